@@ -20,6 +20,9 @@ OVERRIDES = ["sim.duration=3", "sim.warmup=0.5", "beta=0.77", "T_sw=0.35", "L_st
              "plant.filter_tau=0.005", "plant.release_floor=0.5", "sim.comm_step=0.001",
              "sim.output_interval=0.005", "sim.settle=0.5", "start.LF=0.75", "start.RF=0.25",
              "start.LH=1.0", "start.RH=0.5"]
+# the per-leg figures the reference holds (figures added to the summary later are not in it)
+LEG_KEYS = ["duty_factor", "swing_duration_s", "stance_duration_s", "cycle_duration_s", "stride_length_m",
+            "footprint_stride_m", "touchdowns", "cycles", "phase_offset", "phase_coherence"]
 KEYS = ["distance_m", "lateral_displacement_m", "heading_change_deg", "min_trunk_height_m",
         "max_abs_roll_deg", "max_abs_pitch_deg", "fell", "status"]
 
@@ -31,8 +34,8 @@ def reference(backend="direct", fmu_path=None):
 
     res = run_walk(Scenario.load(None, OVERRIDES, load_robot().l), backend=backend, fmu_path=fmu_path)
     out = {k: res.summary[k] for k in KEYS}
-    out["legs"] = {leg: {k: v for k, v in d.items()} for leg, d in res.summary["legs"].items()}
-    out["transitions"] = [[t, leg, kind] for t, leg, kind, _, _ in res.transitions]
+    out["legs"] = {leg: {k: d[k] for k in LEG_KEYS} for leg, d in res.summary["legs"].items()}
+    out["transitions"] = [[t, leg, kind] for t, leg, kind, *_ in res.transitions]
     out["x_final"] = float(res.records["x"][-1])
     return out
 

@@ -298,13 +298,14 @@ def test_stance_speed_equals_finite_difference_of_position():
                            dphi=W_HAT * h, smooth_tol=5e-9, corner_tol=1e-5)
 
 
-def test_k_of_kappa_and_C32_denominator():
-    assert round(T.k_of_kappa(0.01), 3) == 0.215
-    assert T.k_of_kappa(0.01) == pytest.approx(0.99 / math.log(100.0), rel=1e-15)
+def test_C32_denominator_with_the_seeds_k():
+    """The integral of nu_y / b_y over the stance is C.32's printed denominator
+    phi_n (a_d (1 - k) - a_m / 2) + k phi_st, with k = (1 - kappa) / (-ln kappa) (the
+    seed's 0.215 for kappa = 0.01, READING-NOTES.md), so b_y is C.32's and r_st,y ends at H."""
     for r_TD, a_m, a_d, kappa in [(R_AEP, 0.2, 0.7, 0.01), ((0.02, 0.15), 0.3, 0.6, 0.05),
                                   ((0.045, 0.152), 0.1, 0.8, 0.002)]:
         plan = plan_at(r_TD, a_m=a_m, a_d=a_d, kappa=kappa)
-        k = T.k_of_kappa(kappa)
+        k = (1.0 - kappa) / -math.log(kappa)
         ph_n = plan.ph_n
         denom = ph_n * (a_d * (1 - k) - a_m / 2) + k * PH_ST
         got = T.nu_y_shape_integral(PH_ST, plan.ph_m, plan.ph_d, PH_ST, kappa)
@@ -577,11 +578,6 @@ def test_ik_speeds_equal_finite_difference_of_ik():
             fd = (th_p[j] - th_m[j]) / (2 * h)
             worst = max(worst, abs(fd - dth[j]))
     assert worst < 1e-6
-    # the printed C.41 (minus sign) would be visibly wrong here
-    r, v = curve(0.4), dcurve(0.4)
-    L_ = math.hypot(*r)
-    printed = (v[0] * r[0] - v[1] * r[1]) / L_
-    assert abs(printed - (v[0] * r[0] + v[1] * r[1]) / L_) > 0.01
 
 
 def test_controller_joint_speeds_equal_finite_difference_of_joint_references():

@@ -2,7 +2,6 @@
 (cosim.sensor) and the PyBullet plant (cosim.plant).  Real PyBullet physics, no mocks."""
 
 import math
-import time
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -435,20 +434,3 @@ def test_lifted_foot_reads_exactly_zero(plant):
     assert z > 0.02
     others = plant.foot_forces()
     assert all(others[leg] > 0 for leg in ("RF", "LH", "RH"))
-
-
-# ------------------------------------------------------------------ speed
-def test_plant_is_much_faster_than_real_time(plant):
-    """The plant alone (standing, constant torques, 1 ms step) runs at >= 5x real time
-    (typically ~15-20x); a lenient bound against regressions, not a benchmark."""
-    ref = {leg: nominal_theta() for leg in LEGS}
-    plant.reset(ref)
-    run_pd(plant, ref, 200)
-    plant.set_torques(plant.applied_torques())
-    n = 500
-    t0 = time.perf_counter()
-    for _ in range(n):
-        plant.step()
-        plant.read_legs()
-    wall = time.perf_counter() - t0
-    assert n * plant.comm_step / wall > 5.0

@@ -97,11 +97,6 @@ def swing_reference(phi, omega, p, r_LO, v_LO, r_AEP, phi_AEP, a1, h_tc):
 
 # ---------------------------------------------------------------- stance (C.19-C.34)
 
-def k_of_kappa(kappa):
-    """k = (1 - kappa) / (-ln kappa): integral of C.33's exponential tail over its unit span."""
-    return (1.0 - kappa) / (-math.log(kappa))
-
-
 def nu_x_integral(ph, b_x, ph_td):
     """X(ph) = integral of nu_x (C.29) over [0, ph] (the x displacement, C.30)."""
     if ph <= ph_td:
