@@ -37,7 +37,8 @@ frictions of the two bodies, so the foot's lateral_friction of the URDF is the f
 coefficient), restitution 0.  The robot is loaded with
 URDF_USE_INERTIA_FROM_FILE (the URDF's inertia tensors), without self-collision
 (PyBullet's default), and PyBullet's default link damping (0.04) is set to 0, so the
-only dissipation is in the contacts and the controller.  The default velocity motors
+only dissipation is in the contacts, the controller and the URDF's joint damping
+(robot.joint_damping, 0 by default).  The default velocity motors
 are disabled (VELOCITY_CONTROL with force 0); the joints are then torque-controlled
 (TORQUE_CONTROL).  PyBullet clears applied torques after every stepSimulation, so the
 torques of set_torques are re-applied at every sub-step until the next call (a
@@ -232,7 +233,7 @@ class Plant:
 
         for link in range(-1, p.getNumJoints(self.robot, physicsClientId=cid)):
             p.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0,
-                             jointDamping=0.0, physicsClientId=cid)
+                             jointDamping=spec.joint_damping, physicsClientId=cid)
         p.setJointMotorControlArray(self.robot, joint_ids, p.VELOCITY_CONTROL,
                                     forces=[0.0] * len(joint_ids), physicsClientId=cid)
         # base frame (URDF link frame) <-> PyBullet's base pose (its inertial frame)

@@ -5,6 +5,11 @@
     spec.total_mass, spec.trunk_mass           # [kg]
     spec.hip_positions["LF"]       # (x, y, z) [m] of the hip joint in the trunk frame
     spec.foot_radius               # [m]
+    spec.foot_contact["stiffness"] # the foot link's <contact> values (lateral_friction, ...)
+    spec.joint_damping             # [N.m.s/rad], <dynamics damping> of every joint
+
+The URDF is generated from named robot values by cosim/robot_model.py (urdf/quadruped.urdf
+is its default); this module reads whatever URDF a run uses.
 
 Nothing else in the project repeats these numbers: the master passes spec.l to the
 leg-controller FMUs, the plant reads its joint names and effort limits from here.
@@ -69,6 +74,9 @@ class RobotSpec:
     link_names: Mapping = field(hash=False)      # leg -> (femur, tibia, metatarsus, foot) link names
     limits: Mapping = field(hash=False)          # kind ("hip", "knee", "ankle") -> JointLimit
     link_masses: Mapping = field(hash=False)     # link name -> mass [kg]
+    joint_damping: float = 0.0                   # [N.m.s/rad], the same for every joint
+    foot_contact: Mapping = field(hash=False, default_factory=lambda: MappingProxyType({}))
+    # <contact> values of the foot links (lateral_friction, stiffness, damping, ...)
 
     @property
     def weight(self):
@@ -129,7 +137,7 @@ def load_robot(path=None) -> RobotSpec:
         return j
 
     lengths, hips, jnames, lnames, limits = {}, {}, {}, {}, {}
-    leg_masses, foot_radii = {}, {}
+    leg_masses, foot_radii, dampings, contacts = {}, {}, {}, {}
     for leg in LEGS:
         seg_links = [f"{leg}_{s}" for s in SEGMENTS]
         foot_link = f"{leg}_foot"
@@ -159,6 +167,8 @@ def load_robot(path=None) -> RobotSpec:
             if kind in limits and limits[kind] != jl:
                 raise RobotError(f"{path}: joint {name} limits {jl} differ from the other legs' {limits[kind]}")
             limits[kind] = jl
+            dyn = j.find("dynamics")
+            dampings[name] = float(dyn.get("damping", 0.0)) if dyn is not None else 0.0
         fj = joint(f"{leg}_foot_joint", "fixed", seg_links[-1], foot_link)
         xyz, rpy = _origin(fj, f"joint {leg}_foot_joint")
         if any(abs(r) > _TOL for r in rpy):
@@ -169,6 +179,9 @@ def load_robot(path=None) -> RobotSpec:
         if len(spheres) != 1:
             raise RobotError(f"{path}: link {foot_link} needs exactly one collision sphere")
         foot_radii[leg] = float(spheres[0].get("radius"))
+        contact = links[foot_link].find("contact")
+        contacts[leg] = {} if contact is None else {
+            c.tag: float(c.get("value")) for c in contact if c.get("value") is not None}
         jnames[leg] = names
         lnames[leg] = tuple(seg_links) + (foot_link,)
         leg_masses[leg] = sum(_mass(links[n]) for n in lnames[leg])
@@ -178,6 +191,10 @@ def load_robot(path=None) -> RobotSpec:
         for what, d in (("segment lengths", lengths), ("foot radius", foot_radii), ("mass", leg_masses)):
             if abs(_maxdiff(d[leg], d[ref])) > 1e-12:
                 raise RobotError(f"{path}: leg {leg}'s {what} {d[leg]} differ from {ref}'s {d[ref]}")
+        if contacts[leg] != contacts[ref]:
+            raise RobotError(f"{path}: leg {leg}'s foot contact {contacts[leg]} differs from {ref}'s {contacts[ref]}")
+    if len(set(dampings.values())) > 1:
+        raise RobotError(f"{path}: the joints' damping differs: {dampings}")
 
     trunk = links[TRUNK_LINK]
     boxes = trunk.findall("collision/geometry/box")
@@ -202,6 +219,8 @@ def load_robot(path=None) -> RobotSpec:
         link_names=MappingProxyType(lnames),
         limits=MappingProxyType(limits),
         link_masses=MappingProxyType(masses),
+        joint_damping=next(iter(dampings.values())),
+        foot_contact=MappingProxyType(contacts[ref]),
     )
 
 

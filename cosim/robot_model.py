@@ -11,7 +11,93 @@ defaults, regenerated with
 
 (tests/test_robot_model.py checks the file equals the generator's output byte for byte).
 The URDF stays the one source of truth for a run: cosim/robot.py reads segment lengths,
-masses, hip positions and the foot radius back from it.
+masses, hip positions and the foot radius back from it.  The generated file carries
+short comments with its own numbers; the reasons behind the default values are here.
+
+Frames (URDF/ROS): x forward, y left, z up.  The trunk link's origin is the trunk's
+geometric centre; its centre of mass is offset from it by (com_x, com_y, com_z) (0 by
+default).  PyBullet loads the URDF with URDF_USE_INERTIA_FROM_FILE, so the inertia tensors
+written are the ones simulated: those of the solid shapes, about each link's centre of
+mass.  A CoM offset moves the centre of mass as if ballast were shifted; the tensor about
+it stays that of the shapes.
+
+MASS BUDGET (default total 4.20 kg, weight 41.2 N; the controller's unloading threshold
+chi_hat = 10 N is "slightly less than one fourth of the weight", 10.3 N): trunk 3.20 kg
+(body, batteries, electronics and the actuators: they sit in the trunk, so the legs are
+light), per leg 0.25 kg: femur 0.10 (transmission parts near the hip), tibia 0.05,
+metatarsus 0.04, foot 0.06 (rubber pad and its force sensor).  76 % of the mass is in the
+trunk, with its centre of mass in the middle of the four hips: standing, each leg carries
+a quarter of the weight, and a swing leg hardly disturbs the body, so that leg loading
+(f_n) reflects the body's motion, the signal the leg controllers switch on.
+The distal masses are also a numerical-stability choice: the controller's PD law (eq.
+4.12) is sampled at the communication step h and its torque held over the step; for a
+joint-space mode of inertia I this is stable only if 2 Kd h / I + Kp h^2 / I < 4.  A
+leg's lightest mode is the ankle's (metatarsus and foot swinging about the ankle).  With
+Kd = 0.08 N.m.s/rad, Kp = 6 N.m/rad and h = 1 ms, a 30 g metatarsus and 20 g foot would
+give Kd h / I = 1.9 at a foot depth of 0.16 m (on the edge: a 500 Hz chatter); 40 g and
+60 g give Kd h / I = 1.1 at 0.13-0.16 m and <= 1.4 up to 0.18 m (stable: 2 Kd h / I +
+Kp h^2 / I = 2.2-2.9).  A nearly stretched leg, hip-foot distance > ~0.19 m (knee
+interior angle > ~2.55 rad), stays beyond these gains at h = 1 ms: that mode's inertia
+vanishes at the stretched singularity.  Lighter distal segments (metatarsus_mass,
+foot_mass) therefore need the gains or h checked.
+
+TRUNK: a core box and two side pods (the batteries) of width trunk_pod_ly on its outer
+sides, carrying trunk_pod_mass_share of the trunk mass.  The pods put mass away from the
+roll axis (default: roll inertia 2.5 times that of the core box with the whole trunk
+mass; a design lever, see the README: the slower the body rolls, the less the lateral
+rolling locks the two legs of a side together into a pace).  Inertia about the centre:
+core and pods Ixx = m (ly^2 + lz^2)/12, Iyy = m (lx^2 + lz^2)/12, Izz = m (lx^2 + ly^2)/12
+about their own centres, plus m d^2 on Ixx and Izz for the pods (d their lateral offset),
+all times trunk_inertia_scale.  The hand-written URDF this generator replaced had Iyy =
+0.0391723 kg.m^2, an arithmetic slip (core 0.0208098 for 0.0208108) for the derived
+0.0391733; the default trunk keeps it (LEGACY_TRUNK_IYY, see _trunk_tensor) so that
+default results stay bit-identical with the runs before the generator.  The collision shape is one box trunk_lx x trunk_ly x
+trunk_lz.
+
+HIP SPACING: default hips at x = +-0.1933 m (fore/hind), y = +-0.1196 m (left/right),
+1 cm below the trunk's centre plane.  Both were chosen by measurement (README, "Design
+levers"): with the lateral base narrow (y = +-0.05..0.085 m) the body's rolling locks the
+two legs of each side together and the emergent gait is a pace, or the robot tips over;
+with it wide on a short body (y >= +-0.095 m, x = +-0.12 m) pitching locks the fore pair
+and the hind pair and it bounds.  The long, wide base keeps roll and pitch coupling
+comparable.  The hips lie outside the side pods (outer face at 0.09 m), so a leg swings
+beside the trunk.
+
+LEGS: four identical tri-segmented (pantograph-like) legs LF, RF, LH, RH.  Each has hip,
+knee and ankle revolute joints about the lateral axis, axis (0, -1, 0), so that a
+positive joint angle q rotates a downward-hanging segment towards +x (forward).  All
+segments hang straight down at q = 0: femur l1 (hip -> knee), tibia l2 (knee -> ankle),
+metatarsus l3 (ankle -> foot centre), rods of fixed radii (FEMUR_RADIUS, ...) with their
+centre of mass at mid-length, Ixx = Iyy = m (3 r^2 + L^2)/12, Izz = m r^2/2.  The
+controller (fmu_src/lc_core/kinematics.py) uses interior angles, its frame at the hip has
+x forward and y DOWN: q_hip = theta1, q_knee = theta2 - pi, q_ankle = pi - theta3 (see
+cosim/plant.py).  Joint limits: hip q in [-1.2, 1.2]; knee q in [0.4 - pi, -0.1] (theta2
+in [0.4, pi - 0.1]: the knee never reaches or passes straight, it bends "forward"); ankle
+q in [0.1, pi - 0.4] (theta3 in [0.4, pi - 0.1]: zig-zag leg).  Effort joint_effort (a
+small servo; the plant clips commanded torques to it, PyBullet's TORQUE_CONTROL would
+not), velocity 30 rad/s (informative).  Joint damping joint_damping (default 0: the PD
+law of the controller is the only joint impedance), no joint friction.
+
+FOOT: a rubber pad, a sphere of radius foot_radius on its own link XX_foot, attached to
+the end of the metatarsus by a fixed joint XX_foot_joint whose origin gives l3; I = 2 m
+r^2 / 5.  The foot link's frame is the sphere's centre, the point the controller's
+kinematics calls "the foot".  Only the feet and the trunk need to touch the ground; the
+segments have collision shapes too, so that a fallen robot rests on its knees instead of
+sinking (their contacts are not counted as foot force).  The metatarsus collision rod
+ends METATARSUS_PAD_GAP (5 mm) above the pad: only the foot pad, whose load the force
+sensor measures, touches the ground, even with the pad sunk a few mm into the floor and
+the metatarsus far from vertical.
+
+CONTACT of the rubber pad (PyBullet reads lateral_friction, spinning_friction,
+rolling_friction, restitution, stiffness and damping from the link's <contact>):
+lateral friction 0.9, rubber on a floor (PyBullet multiplies it with the ground's, 1.0 in
+the plant).  Spinning and rolling friction 0: a rounded pad's rolling resistance and
+drilling torque are negligible next to the leg torques, and the ankle turns the pad
+during stance anyway, so they would only add a parasitic torque; PyBullet adds one solver
+row per contact for spinning and two for rolling friction, so leaving them out makes the
+plant ~1/3 faster.  Restitution 0: the pad does not bounce.  Stiffness 5000 N/m, damping
+100 N.s/m: a compliant pad, not a rigid impact; the generated comment gives the sink
+depth, natural frequency and damping ratio these give with the robot's mass.
 """
 
 from __future__ import annotations
@@ -86,3 +172,286 @@ class RobotValueError(ValueError):
 def defaults() -> dict:
     """{name: default} of all robot values, in ROBOT_PARAMETERS order."""
     return {p.name: p.default for p in ROBOT_PARAMETERS}
+
+
+G = 9.81                        # m/s^2, as in cosim.robot.RobotSpec.weight
+FEMUR_RADIUS = 0.012            # m, collision/visual rods of the segments
+TIBIA_RADIUS = 0.008
+METATARSUS_RADIUS = 0.006
+METATARSUS_PAD_GAP = 0.005      # m, metatarsus collision rod ends this far above the pad
+HIP_LIMIT = 1.2                 # rad, |q_hip|
+THETA_MIN, THETA_MAX_GAP = 0.4, 0.1     # rad, interior knee/ankle angles in [0.4, pi - 0.1]
+JOINT_VELOCITY = 30.0           # rad/s (informative)
+LEG_COLOURS = ("leg_blue", "leg_orange", "leg_blue")
+# Iyy [kg.m^2] of the hand-written URDF, written for the default trunk instead of the derived
+# 0.0391733 (its slip: core 0.0208098 for 0.0208108).  Drop it with the next intended model
+# change (then regenerate urdf/quadruped.urdf and tests/data/reference_walk.json).
+LEGACY_TRUNK_IYY = 0.0391723
+_TRUNK_SHAPE = ("trunk_mass", "trunk_lx", "trunk_ly", "trunk_lz", "trunk_pod_ly", "trunk_pod_mass_share",
+                "trunk_inertia_scale")
+LEGS = (("LF", 1, 1), ("RF", 1, -1), ("LH", -1, 1), ("RH", -1, -1))   # name, sign x, sign y
+
+
+def robot_values(values=None) -> dict:
+    """All robot values, defaults updated with `values` ({name: number}), checked.
+
+    Raises RobotValueError naming the value (as robot.NAME) when a name is unknown, a
+    value is not a finite number or lies outside [lo, hi], or values contradict each other.
+    """
+    out = defaults()
+    for name, v in (values or {}).items():
+        if name not in PARAMETERS_BY_NAME:
+            raise RobotValueError(f"unknown robot value robot.{name}; known: {', '.join(out)}")
+        p = PARAMETERS_BY_NAME[name]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise RobotValueError(f"robot.{name} = {v!r} is not a finite number [{p.unit}]")
+        if not p.lo <= v <= p.hi:
+            raise RobotValueError(f"robot.{name} = {v!r} {p.unit} is outside its range "
+                                  f"[{p.lo:g}, {p.hi:g}] {p.unit} ({p.description})")
+        out[name] = float(v)
+    v = out
+    if v["trunk_ly"] - 2.0 * v["trunk_pod_ly"] < 0.001:
+        raise RobotValueError(f"robot.trunk_pod_ly = {v['trunk_pod_ly']:g} m: two pods leave no core "
+                              f"in robot.trunk_ly = {v['trunk_ly']:g} m")
+    for axis, size in (("x", "trunk_lx"), ("y", "trunk_ly"), ("z", "trunk_lz")):
+        if abs(v[f"com_{axis}"]) > v[size] / 2.0:
+            raise RobotValueError(f"robot.com_{axis} = {v[f'com_{axis}']:g} m lies outside the trunk "
+                                  f"(robot.{size} = {v[size]:g} m)")
+    if v["l3"] < v["foot_radius"] + METATARSUS_PAD_GAP + 0.005:
+        raise RobotValueError(f"robot.l3 = {v['l3']:g} m is too short for robot.foot_radius = "
+                              f"{v['foot_radius']:g} m (needs l3 >= foot_radius + 0.01 m)")
+    return out
+
+
+def _n(x):
+    """A number as URDF text: up to 10 significant digits, no '-0'."""
+    s = f"{x:.10g}"
+    return "0" if s in ("-0", "0") else s
+
+
+def _i6(x):
+    return "0" if x == 0 else f"{x:.6g}"
+
+
+def _inertial(xyz, mass, ixx, iyy, izz, fmt=_n):
+    return (f'    <inertial>\n'
+            f'      <origin xyz="{xyz}" rpy="0 0 0"/>\n'
+            f'      <mass value="{_n(mass)}"/>\n'
+            f'      <inertia ixx="{fmt(ixx)}" ixy="0" ixz="0" iyy="{fmt(iyy)}" iyz="0" izz="{fmt(izz)}"/>\n'
+            f'    </inertial>\n')
+
+
+def _geom(tag, xyz, geometry, material=None):
+    mat = f'      <material name="{material}"/>\n' if material else ""
+    return (f'    <{tag}>\n'
+            f'      <origin xyz="{xyz}" rpy="0 0 0"/>\n'
+            f'      <geometry>{geometry}</geometry>\n'
+            f'{mat}'
+            f'    </{tag}>\n')
+
+
+def _box(m, lx, ly, lz):
+    return (m * (ly * ly + lz * lz) / 12.0, m * (lx * lx + lz * lz) / 12.0, m * (lx * lx + ly * ly) / 12.0)
+
+
+def trunk_inertia(v) -> tuple:
+    """(core, pod, total) inertia triples (Ixx, Iyy, Izz) [kg.m^2] of the trunk, about its
+    centre of mass; pod includes its own m d^2 term; total = (core + 2 pod) * scale."""
+    m_pod = v["trunk_mass"] * v["trunk_pod_mass_share"] / 2.0
+    m_core = v["trunk_mass"] - 2.0 * m_pod
+    core_ly = v["trunk_ly"] - 2.0 * v["trunk_pod_ly"]
+    d = (v["trunk_ly"] - v["trunk_pod_ly"]) / 2.0
+    core = _box(m_core, v["trunk_lx"], core_ly, v["trunk_lz"])
+    own = _box(m_pod, v["trunk_lx"], v["trunk_pod_ly"], v["trunk_lz"])
+    pod = (own[0] + m_pod * d * d, own[1], own[2] + m_pod * d * d)
+    total = tuple(v["trunk_inertia_scale"] * (c + 2.0 * q) for c, q in zip(core, pod))
+    return core, pod, total
+
+
+def _trunk_tensor(v, total):
+    """The trunk's (Ixx, Iyy, Izz) written to the URDF: trunk_inertia's, but LEGACY_TRUNK_IYY
+    for the default trunk shape and masses."""
+    if all(v[n] == PARAMETERS_BY_NAME[n].default for n in _TRUNK_SHAPE):
+        return total[0], LEGACY_TRUNK_IYY, total[2]
+    return total
+
+
+def _rod(m, r, length):
+    ixx = m * (3.0 * r * r + length * length) / 12.0
+    return ixx, ixx, m * r * r / 2.0
+
+
+def _header(v):
+    leg = v["femur_mass"] + v["tibia_mass"] + v["metatarsus_mass"] + v["foot_mass"]
+    total = v["trunk_mass"] + 4.0 * leg
+    weight = total * G
+    m_quarter = total / 4.0
+    k, c = v["foot_contact_stiffness"], v["foot_contact_damping"]
+    omega = math.sqrt(k / m_quarter)
+    c_crit = 2.0 * math.sqrt(k * m_quarter)
+    values = "\n".join(f"    {p.name:<24} {_n(v[p.name]):>10} {p.unit}" for p in ROBOT_PARAMETERS)
+    return f"""<?xml version="1.0"?>
+<!--
+  Quadruped for the load-switched leg-controller co-simulation.
+
+  GENERATED by cosim/robot_model.py (python -m cosim.robot_model > urdf/quadruped.urdf);
+  do not edit: change the robot values there or in a scenario (robot.NAME).  The
+  reasons behind the default values are in that module's docstring.  cosim/robot.py
+  reads segment lengths (joint origins), masses, hip positions and the foot radius
+  back from this file; PyBullet loads it with URDF_USE_INERTIA_FROM_FILE, so the
+  inertia tensors below (of the solid shapes, about each link's centre of mass) are
+  the ones simulated.  Frames: x forward, y left, z up; the trunk link's origin is the
+  trunk's geometric centre.
+
+  Robot values:
+{values}
+
+  Mass {_n(round(total, 6))} kg (trunk {_n(v["trunk_mass"])} kg, {_n(round(100 * v["trunk_mass"] / total, 1))} %; each leg {_n(round(leg, 6))} kg), weight {weight:.1f} N,
+  a quarter of it {weight / 4:.2f} N.  Legs LF, RF, LH, RH: hip, knee, ankle revolute about
+  (0, -1, 0), segments hanging straight down at q = 0 (femur {_n(v["l1"])}, tibia {_n(v["l2"])},
+  metatarsus {_n(v["l3"])} m to the foot pad's centre).  Foot pad contact: standing, a foot
+  sinks {1000 * weight / 4 / k:.1f} mm; with a quarter of the mass, its natural frequency is
+  {omega:.0f} rad/s ({omega / (2 * math.pi):.0f} Hz) and its damping {c / c_crit:.2f} of critical ({c_crit:.0f} N.s/m).
+-->
+<robot name="quadruped">
+
+  <material name="trunk_grey"><color rgba="0.55 0.58 0.62 1"/></material>
+  <material name="leg_blue"><color rgba="0.15 0.30 0.60 1"/></material>
+  <material name="leg_orange"><color rgba="0.90 0.50 0.10 1"/></material>
+  <material name="rubber"><color rgba="0.08 0.08 0.08 1"/></material>
+
+"""
+
+
+def _trunk(v):
+    core, pod, total = trunk_inertia(v)
+    m_pod = v["trunk_mass"] * v["trunk_pod_mass_share"] / 2.0
+    m_core = v["trunk_mass"] - 2.0 * m_pod
+    lx, ly, lz, wp = v["trunk_lx"], v["trunk_ly"], v["trunk_lz"], v["trunk_pod_ly"]
+    core_ly = ly - 2.0 * wp
+    d = (ly - wp) / 2.0
+    ratio = total[0] / _box(v["trunk_mass"], lx, core_ly, lz)[0]
+    scale = v["trunk_inertia_scale"]
+    sc = "" if scale == 1.0 else f"{_n(scale)} x "
+    comment = (
+        f"  <!-- Trunk, {_n(v['trunk_mass'])} kg: a core box {_n(lx)} x {_n(core_ly)} x {_n(lz)} m ({_n(round(m_core, 9))} kg) and\n"
+        f"       two side pods {_n(lx)} x {_n(wp)} x {_n(lz)} m centred at y = +-{_n(d)} m ({_n(round(m_pod, 9))} kg each);\n"
+        f"       roll inertia {ratio:.2f} times that of the core box with the whole trunk mass.\n"
+        f"       Inertia about the centre of mass (robot_model.trunk_inertia), core + 2 pods:\n"
+        f"         Ixx = {sc}({core[0]:.7f} + 2 x {pod[0]:.7f}) = {total[0]:.7f}\n"
+        f"         Iyy = {sc}({core[1]:.7f} + 2 x {pod[1]:.7f}) = {total[1]:.7f}\n"
+        f"         Izz = {sc}({core[2]:.7f} + 2 x {pod[2]:.7f}) = {total[2]:.7f}\n")
+    if _trunk_tensor(v, total) != total:
+        comment += (f"       Iyy is written as {_i6(LEGACY_TRUNK_IYY)}, the hand-written file's value (a slip, kept for\n"
+                    f"       bit-identical default results: robot_model.LEGACY_TRUNK_IYY).\n")
+    comment += "  -->\n"
+    com = f"{_n(v['com_x'])} {_n(v['com_y'])} {_n(v['com_z'])}"
+    return (comment
+            + '  <link name="trunk">\n'
+            + _inertial(com, v["trunk_mass"], *_trunk_tensor(v, total), fmt=_i6)
+            + _geom("visual", "0 0 0", f'<box size="{_n(lx)} {_n(core_ly)} {_n(lz)}"/>', "trunk_grey")
+            + _geom("visual", f"0 {_n(d)} 0", f'<box size="{_n(lx)} {_n(wp)} {_n(lz)}"/>', "rubber")
+            + _geom("visual", f"0 {_n(-d)} 0", f'<box size="{_n(lx)} {_n(wp)} {_n(lz)}"/>', "rubber")
+            + _geom("collision", "0 0 0", f'<box size="{_n(lx)} {_n(ly)} {_n(lz)}"/>')
+            + '  </link>\n\n')
+
+
+def _joint(name, parent, child, xyz, lower, upper, v):
+    return (f'  <joint name="{name}" type="revolute">\n'
+            f'    <parent link="{parent}"/>\n'
+            f'    <child link="{child}"/>\n'
+            f'    <origin xyz="{xyz}" rpy="0 0 0"/>\n'
+            f'    <axis xyz="0 -1 0"/>\n'
+            f'    <limit lower="{_n(lower)}" upper="{_n(upper)}" effort="{_n(v["joint_effort"])}" '
+            f'velocity="{_n(JOINT_VELOCITY)}"/>\n'
+            f'    <dynamics damping="{_n(v["joint_damping"])}" friction="0"/>\n'
+            f'  </joint>\n\n')
+
+
+def _segment(link, what, length, radius, mass, colour, collision_length=None, note=""):
+    half = f"0 0 {_n(-length / 2.0)}"
+    rod = f'<cylinder radius="{_n(radius)}" length="{_n(length)}"/>'
+    if collision_length is None:
+        collision = _geom("collision", half, rod)
+    else:
+        collision = _geom("collision", f"0 0 {_n(-collision_length / 2.0)}",
+                          f'<cylinder radius="{_n(radius)}" length="{_n(collision_length)}"/>')
+        collision = collision.replace("    <collision>\n", f"    <collision>\n{note}", 1)
+    return (f"  <!-- {what}: rod {_n(length)} m long, radius {_n(radius)} m, {_n(mass)} kg, "
+            f"centre of mass at mid-length. -->\n"
+            f'  <link name="{link}">\n'
+            + _inertial(half, mass, *_rod(mass, radius, length))
+            + _geom("visual", half, rod, colour)
+            + collision
+            + '  </link>\n\n')
+
+
+def _leg(leg, sx, sy, v):
+    pi = math.pi
+    hip = f"{_n(sx * v['hip_x'])} {_n(sy * v['hip_y'])} {_n(v['hip_z'])}"
+    l1, l2, l3, r = v["l1"], v["l2"], v["l3"], v["foot_radius"]
+    above = r + METATARSUS_PAD_GAP
+    note = (f"      <!-- ends {_n(round(1000 * above, 6))} mm above the foot centre "
+            f"({_n(round(1000 * METATARSUS_PAD_GAP, 6))} mm above the pad): only the foot pad\n"
+            f"           touches the ground -->\n")
+    mf = v["foot_mass"]
+    i_foot = 2.0 * mf * r * r / 5.0
+    return (
+        f"  <!-- ===================== leg {leg} ===================== -->\n"
+        + _joint(f"{leg}_hip", "trunk", f"{leg}_femur", hip, -HIP_LIMIT, HIP_LIMIT, v)
+        + _segment(f"{leg}_femur", "Femur", l1, FEMUR_RADIUS, v["femur_mass"], LEG_COLOURS[0])
+        + _joint(f"{leg}_knee", f"{leg}_femur", f"{leg}_tibia", f"0 0 {_n(-l1)}",
+                 THETA_MIN - pi, -THETA_MAX_GAP, v)
+        + _segment(f"{leg}_tibia", "Tibia", l2, TIBIA_RADIUS, v["tibia_mass"], LEG_COLOURS[1])
+        + _joint(f"{leg}_ankle", f"{leg}_tibia", f"{leg}_metatarsus", f"0 0 {_n(-l2)}",
+                 THETA_MAX_GAP, pi - THETA_MIN, v)
+        + _segment(f"{leg}_metatarsus", "Metatarsus", l3, METATARSUS_RADIUS, v["metatarsus_mass"],
+                   LEG_COLOURS[2], collision_length=l3 - above, note=note)
+        + f'  <joint name="{leg}_foot_joint" type="fixed">\n'
+          f'    <parent link="{leg}_metatarsus"/>\n'
+          f'    <child link="{leg}_foot"/>\n'
+          f'    <origin xyz="0 0 {_n(-l3)}" rpy="0 0 0"/>\n'
+          f'  </joint>\n\n'
+        + f"  <!-- Foot pad: sphere of radius {_n(r)} m, {_n(mf)} kg, I = 2 m r^2 / 5; frame = sphere centre. -->\n"
+          f'  <link name="{leg}_foot">\n'
+          f'    <contact>\n'
+          f'      <lateral_friction value="{_n(v["foot_lateral_friction"])}"/>\n'
+          f'      <spinning_friction value="{_n(v["foot_spinning_friction"])}"/>\n'
+          f'      <rolling_friction value="{_n(v["foot_rolling_friction"])}"/>\n'
+          f'      <restitution value="{_n(v["foot_restitution"])}"/>\n'
+          f'      <stiffness value="{_n(v["foot_contact_stiffness"])}"/>\n'
+          f'      <damping value="{_n(v["foot_contact_damping"])}"/>\n'
+          f'    </contact>\n'
+        + _inertial("0 0 0", mf, i_foot, i_foot, i_foot)
+        + _geom("visual", "0 0 0", f'<sphere radius="{_n(r)}"/>', "rubber")
+        + _geom("collision", "0 0 0", f'<sphere radius="{_n(r)}"/>')
+        + '  </link>\n\n')
+
+
+def generate_urdf(values: dict | None = None) -> str:
+    """The quadruped's URDF text for the robot values (defaults for any not given)."""
+    v = robot_values(values)
+    return (_header(v) + _trunk(v) + "".join(_leg(leg, sx, sy, v) for leg, sx, sy in LEGS)
+            + "</robot>\n")
+
+
+def main(argv=None):
+    """python -m cosim.robot_model [NAME=VALUE ...]: print the URDF (defaults, or these values)."""
+    import sys
+    values = {}
+    for arg in (sys.argv[1:] if argv is None else argv):
+        name, sep, text = arg.partition("=")
+        if not sep:
+            raise SystemExit(f"usage: python -m cosim.robot_model [NAME=VALUE ...]; got {arg!r}")
+        try:
+            values[name.removeprefix("robot.")] = float(text)
+        except ValueError:
+            raise SystemExit(f"robot.{name}: {text!r} is not a number") from None
+    try:
+        sys.stdout.write(generate_urdf(values))
+    except RobotValueError as e:
+        raise SystemExit(str(e)) from None
+
+
+if __name__ == "__main__":
+    main()

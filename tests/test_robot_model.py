@@ -1,0 +1,165 @@
+"""Tests of cosim/robot_model.py: the named robot values and the URDF generated from them."""
+
+import subprocess
+import sys
+
+import pybullet as p
+import pytest
+
+from cosim.plant import Plant
+from cosim.robot import DEFAULT_URDF, JOINT_KINDS, LEGS, load_robot
+from cosim.robot_model import (PARAMETERS_BY_NAME, ROBOT_PARAMETERS, RobotValueError, defaults,
+                               generate_urdf, robot_values, trunk_inertia)
+
+# a robot unlike the default in every value the co-simulation reads back
+OTHER = {"hip_x": 0.15, "hip_y": 0.11, "hip_z": 0.005, "trunk_mass": 4.1, "trunk_lx": 0.33,
+         "trunk_ly": 0.16, "trunk_lz": 0.06, "com_x": 0.012, "com_y": -0.004, "com_z": 0.003,
+         "femur_mass": 0.12, "tibia_mass": 0.07, "metatarsus_mass": 0.045, "foot_mass": 0.05,
+         "l1": 0.075, "l2": 0.085, "l3": 0.055, "foot_radius": 0.012, "foot_lateral_friction": 0.7,
+         "foot_contact_stiffness": 8000.0, "foot_contact_damping": 120.0, "joint_effort": 4.0,
+         "joint_damping": 0.01}
+
+
+def test_default_urdf_file_is_the_generated_default():
+    assert DEFAULT_URDF.read_text() == generate_urdf()
+    assert generate_urdf(defaults()) == generate_urdf()
+
+
+def test_cli_entry_prints_the_urdf():
+    out = subprocess.run([sys.executable, "-m", "cosim.robot_model"], capture_output=True, text=True,
+                         check=True).stdout
+    assert out == generate_urdf()
+    out = subprocess.run([sys.executable, "-m", "cosim.robot_model", "robot.hip_y=0.11"],
+                         capture_output=True, text=True, check=True).stdout
+    assert out == generate_urdf({"hip_y": 0.11}) != generate_urdf()
+    bad = subprocess.run([sys.executable, "-m", "cosim.robot_model", "hip_y=-1"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "robot.hip_y" in bad.stderr
+
+
+def test_parameter_table():
+    names = [q.name for q in ROBOT_PARAMETERS]
+    assert len(names) == len(set(names)) == len(PARAMETERS_BY_NAME)
+    for needed in ("hip_x", "hip_y", "hip_z", "trunk_mass", "trunk_lx", "trunk_ly", "trunk_lz", "com_x",
+                   "trunk_inertia_scale", "femur_mass", "tibia_mass", "metatarsus_mass", "foot_mass",
+                   "l1", "l2", "l3", "foot_radius", "foot_lateral_friction", "foot_contact_stiffness",
+                   "foot_contact_damping", "joint_effort", "joint_damping"):
+        assert needed in PARAMETERS_BY_NAME
+    for q in ROBOT_PARAMETERS:
+        assert q.lo <= q.default <= q.hi and q.lo < q.hi, q.name
+        assert q.unit and q.description, q.name
+    robot_values(OTHER)     # the test robot is valid
+
+
+def test_load_robot_reads_back_a_non_default_robot(tmp_path):
+    path = tmp_path / "other.urdf"
+    path.write_text(generate_urdf(OTHER))
+    spec = load_robot(path)
+    v = robot_values(OTHER)
+    assert spec.l == pytest.approx((v["l1"], v["l2"], v["l3"]), abs=1e-12)
+    leg = v["femur_mass"] + v["tibia_mass"] + v["metatarsus_mass"] + v["foot_mass"]
+    assert spec.trunk_mass == pytest.approx(v["trunk_mass"], abs=1e-12)
+    assert spec.leg_mass == pytest.approx(leg, abs=1e-12)
+    assert spec.total_mass == pytest.approx(v["trunk_mass"] + 4 * leg, abs=1e-12)
+    assert spec.link_masses["RH_tibia"] == pytest.approx(v["tibia_mass"], abs=1e-12)
+    sx = {"LF": 1, "RF": 1, "LH": -1, "RH": -1}
+    sy = {"LF": 1, "RF": -1, "LH": 1, "RH": -1}
+    for name in LEGS:
+        assert spec.hip_positions[name] == pytest.approx(
+            (sx[name] * v["hip_x"], sy[name] * v["hip_y"], v["hip_z"]), abs=1e-12)
+    assert spec.trunk_com == pytest.approx((v["com_x"], v["com_y"], v["com_z"]), abs=1e-12)
+    assert spec.trunk_size == pytest.approx((v["trunk_lx"], v["trunk_ly"], v["trunk_lz"]), abs=1e-12)
+    assert spec.foot_radius == pytest.approx(v["foot_radius"], abs=1e-12)
+    assert spec.effort_limits == (4.0, 4.0, 4.0)
+    assert spec.joint_damping == 0.01
+    assert spec.foot_contact["lateral_friction"] == 0.7
+    assert spec.foot_contact["stiffness"] == 8000.0 and spec.foot_contact["damping"] == 120.0
+
+
+def test_pybullet_simulates_the_generated_values(tmp_path):
+    """What PyBullet holds after loading (masses, inertia, contact, joint damping) is the values'."""
+    path = tmp_path / "other.urdf"
+    path.write_text(generate_urdf(OTHER))
+    v = robot_values(OTHER)
+    with Plant(urdf=path) as plant:
+        cid, rid = plant.client, plant.robot
+        base = p.getDynamicsInfo(rid, -1, physicsClientId=cid)
+        assert base[0] == pytest.approx(v["trunk_mass"], rel=1e-12)
+        assert base[2] == pytest.approx(trunk_inertia(v)[2], rel=1e-5)   # URDF keeps 6 digits
+        assert base[3] == pytest.approx((v["com_x"], v["com_y"], v["com_z"]), abs=1e-7)
+        infos = [p.getJointInfo(rid, i, physicsClientId=cid) for i in range(p.getNumJoints(rid, physicsClientId=cid))]
+        by_name = {info[12].decode(): i for i, info in enumerate(infos)}      # child link -> index
+        joints = {info[1].decode(): info for info in infos}
+        foot = p.getDynamicsInfo(rid, by_name["LH_foot"], physicsClientId=cid)
+        assert foot[0] == pytest.approx(v["foot_mass"], rel=1e-12)
+        assert foot[1] == pytest.approx(v["foot_lateral_friction"], rel=1e-6)
+        assert foot[9] == pytest.approx(v["foot_contact_stiffness"], rel=1e-6)
+        assert foot[8] == pytest.approx(v["foot_contact_damping"], rel=1e-6)
+        for name in (f"RF_{k}" for k in JOINT_KINDS):
+            info = joints[name]
+            assert info[6] == pytest.approx(v["joint_damping"], rel=1e-9), name
+            assert info[10] == v["joint_effort"]
+
+
+def test_trunk_inertia_derivation():
+    v = robot_values({"trunk_pod_mass_share": 0.0})
+    m, lx, lz = v["trunk_mass"], v["trunk_lx"], v["trunk_lz"]
+    ly = v["trunk_ly"] - 2 * v["trunk_pod_ly"]       # massless pods: the core box alone
+    assert trunk_inertia(v)[2] == pytest.approx(
+        (m * (ly**2 + lz**2) / 12, m * (lx**2 + lz**2) / 12, m * (lx**2 + ly**2) / 12), rel=1e-12)
+    base = trunk_inertia(robot_values())[2]
+    # the default pods raise the roll inertia 2.5-fold over the core box with the whole mass
+    assert base[0] / (3.2 * (0.12**2 + 0.05**2) / 12) == pytest.approx(2.5, abs=0.01)
+    scaled = trunk_inertia(robot_values({"trunk_inertia_scale": 1.5}))[2]
+    assert scaled == pytest.approx(tuple(1.5 * i for i in base), rel=1e-12)
+
+
+@pytest.mark.parametrize("values, match", [
+    ({"femur_mass": -0.1}, r"robot\.femur_mass = -0\.1 kg is outside its range"),
+    ({"hip_y": 0.5}, r"robot\.hip_y = 0\.5 m is outside its range \[0\.03, 0\.3\]"),
+    ({"trunk_mass": float("nan")}, r"robot\.trunk_mass .* not a finite number"),
+    ({"l1": "long"}, r"robot\.l1 = 'long' is not a finite number"),
+    ({"l2": True}, r"robot\.l2 = True is not a finite number"),
+    ({"hip_w": 0.1}, r"unknown robot value robot\.hip_w"),
+    ({"l3": 0.03, "foot_radius": 0.025}, r"robot\.l3 = 0\.03 m is too short for robot\.foot_radius"),
+    ({"trunk_pod_ly": 0.1}, r"robot\.trunk_pod_ly = 0\.1 m: two pods leave no core"),
+    ({"com_x": 0.1, "trunk_lx": 0.15}, r"robot\.com_x = 0\.1 m lies outside the trunk"),
+])
+def test_bad_values_name_the_value(values, match):
+    with pytest.raises(RobotValueError, match=match):
+        generate_urdf(values)
+
+
+def _knee_speed_after_coasting(tmp_path, damping):
+    """Knee speed [rad/s] after 20 ms with zero torque, from 5 rad/s, trunk fixed."""
+    path = tmp_path / f"damping_{damping}.urdf"
+    path.write_text(generate_urdf({"joint_damping": damping}))
+    with Plant(urdf=path, fixed_base=True) as plant:
+        plant.reset({leg: (0.0, 2.0, 2.0) for leg in LEGS})
+        knee = plant._joint_ids[1]
+        p.resetJointState(plant.robot, knee, -1.2, 5.0, physicsClientId=plant.client)
+        for _ in range(20):
+            plant.set_torques([(0.0, 0.0, 0.0)] * 4)
+            plant.step()
+        return p.getJointState(plant.robot, knee, physicsClientId=plant.client)[1]
+
+
+def test_joint_damping_acts_in_the_plant(tmp_path):
+    """robot.joint_damping is not overridden by the plant: a damped knee coasts to a slower speed."""
+    free, damped = _knee_speed_after_coasting(tmp_path, 0.0), _knee_speed_after_coasting(tmp_path, 0.05)
+    assert abs(damped) < 0.8 * abs(free)
+
+
+def test_legacy_trunk_iyy_only_for_the_default_trunk(tmp_path):
+    """The default trunk keeps the hand-written file's Iyy (bit-identical default results);
+    any other trunk gets the derived tensor."""
+    from cosim.robot_model import LEGACY_TRUNK_IYY
+    import xml.etree.ElementTree as ET
+
+    def iyy(values):
+        root = ET.fromstring(generate_urdf(values))
+        return float(root.find("link[@name='trunk']/inertial/inertia").get("iyy"))
+
+    assert iyy(None) == iyy({"hip_y": 0.11}) == LEGACY_TRUNK_IYY
+    derived = trunk_inertia(robot_values())[2][1]
+    assert abs(derived - LEGACY_TRUNK_IYY) < 2e-6        # a slip in the 6th digit, no more
+    assert iyy({"trunk_inertia_scale": 1.001}) == pytest.approx(1.001 * derived, rel=1e-5)
