@@ -10,7 +10,7 @@ cosim/plant.py, sensor.py and robot.py bundled as the private package _Quadruped
 and urdf/quadruped.urdf in its resources; its loader does not pool instances (each holds a
 PyBullet client, released at fmi2FreeInstance).  QuadrupedWalk.ssp (SSP 1.0) holds the five
 FMUs, their connections, the scenario's parameter values (one SSV parameter set per
-component) and the communication step (see docs/masters.md).
+component) and the communication step (see docs/ssp-and-masters.md).
 
 pythonfmu packs the adapter script, the bundled controller core and its own runtime.
 pythonfmu's linux64 binary needs a Python process around it, so this script compiles
@@ -280,11 +280,13 @@ def build_plant(out_dir: Path) -> Path:
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+      "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+      # OMSimulator's own annotations (its SSD importer matches the prefix "oms:" literally)
+      "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
 LEG_COMPONENT = "leg_{}"          # the controller of leg XX is the component leg_XX
 PLANT_COMPONENT = "plant"
-CONTROLLER_INPUTS = ("f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]")
-CONTROLLER_OUTPUTS = ("tau[1]", "tau[2]", "tau[3]", "phi", "stance")
+from lc_core.interface import BOOLEAN_OUTPUTS, LEG_INPUTS as CONTROLLER_INPUTS, LEGS, STEP_OUTPUTS  # noqa: E402
+CONTROLLER_OUTPUTS = STEP_OUTPUTS + BOOLEAN_OUTPUTS       # the connected ones: torques, phase, stance
 PLANT_TRUNK_OUTPUTS = tuple(f"trunk.{v}[{j}]" for v in ("r", "rpy", "v", "omega") for j in (1, 2, 3))
 SSP_UNITS = {"s": {"s": 1}, "m": {"m": 1}, "rad": {"rad": 1}, "m/s": {"m": 1, "s": -1},
              "rad/s": {"rad": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2}}
@@ -309,7 +311,7 @@ def ssp_parameter_sets(scenario=None, urdf=None) -> dict:
 
     from cosim.plant import Plant
     from cosim.robot import load_robot
-    from cosim.scenario import LEGS, Scenario
+    from cosim.scenario import Scenario, ScenarioError
     from lc_core import LegController, kinematics
 
     robot = load_robot(urdf)
@@ -317,7 +319,11 @@ def ssp_parameter_sets(scenario=None, urdf=None) -> dict:
         scenario = Scenario.load(None, (), robot.l)
     l = robot.l
     scenario.validate(l)
-    pl = scenario.values["plant"]
+    pl, c = scenario.plant, scenario.controller
+    # the plant's settle law has one set of gains: per-leg gains would settle differently than native
+    if any((cl.Kp, cl.Kd) != (c.Kp, c.Kd) for cl in scenario.controllers.values()):
+        raise ScenarioError("the SSP's plant settles with one set of gains Kp, Kd for the four legs: "
+                            "per-leg controller.LEG.Kp / Kd need the native master")
     theta0 = {}
     for leg in LEGS:   # as cosim.master.run_walk places the robot
         rc, _, _ = kinematics.clamp_to_workspace(scenario.start_foot(leg), (0.0, 0.0), *l)
@@ -326,13 +332,12 @@ def ssp_parameter_sets(scenario=None, urdf=None) -> dict:
         plant.reset(theta0)
         read = plant.read_legs()
     sets = {}
-    plant_set = {"comm_step": scenario.comm_step, "substeps": int(pl["substeps"]),
-                 "filter_tau": float(pl["filter_tau"]), "release_floor": float(pl["release_floor"]),
-                 "base_height": 0.0, "settle": float(scenario.values["sim"]["settle"])}
-    c = scenario.values["controller"]
+    plant_set = {"comm_step": scenario.comm_step, "substeps": pl.substeps,
+                 "filter_tau": pl.filter_tau, "release_floor": pl.release_floor,
+                 "base_height": 0.0, "settle": scenario.sim.settle}
     for j in range(3):
-        plant_set[f"settle_Kp[{j + 1}]"] = float(c["Kp"][j])
-        plant_set[f"settle_Kd[{j + 1}]"] = float(c["Kd"][j])
+        plant_set[f"settle_Kp[{j + 1}]"] = c.Kp[j]
+        plant_set[f"settle_Kd[{j + 1}]"] = c.Kd[j]
     for leg in LEGS:
         params = scenario.controller_params(leg, l)
         th, dth, fn = read[leg]
@@ -379,8 +384,6 @@ def _ssv(name: str, values: dict) -> bytes:
 
 
 def _ssd(scenario, name: str) -> bytes:
-    from cosim.scenario import LEGS
-
     E, S = ElementTree.Element, ElementTree.SubElement
     h = scenario.comm_step
     root = E(_q("ssd", "SystemStructureDescription"), {
@@ -433,6 +436,14 @@ def _ssd(scenario, name: str) -> bytes:
         for v in CONTROLLER_INPUTS:
             S(conns, _q("ssd", "Connection"), {"startElement": PLANT_COMPONENT, "startConnector": f"{leg}.{v}",
                                                "endElement": comp_name, "endConnector": v})
+    # OMSimulator picks the system's type from its own annotation (without it the import is
+    # refused): a weakly coupled (co-simulation) system with its fixed-step master "oms-ma"
+    # at the communication step (OMSimulator's Model::getSystemType, SystemWC::
+    # importFromSSD_SimulationInformation)
+    oms = S(S(S(system, _q("ssd", "Annotations")), _q("ssc", "Annotation"), {"type": "org.openmodelica"}),
+            _q("oms", "Annotations"))
+    S(S(oms, _q("oms", "SimulationInformation")), _q("oms", "FixedStepMaster"),
+      {"description": "oms-ma", "stepSize": repr(h), "relativeTolerance": "0.0001"})
     units = S(root, _q("ssd", "Units"))
     for uname, exps in SSP_UNITS.items():
         u = S(units, _q("ssc", "Unit"), {"name": uname})

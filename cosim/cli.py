@@ -34,7 +34,7 @@ def cmd_walk(args):
     fps = 25
     frame_every = None
     if args.gif:
-        oi = float(scenario.values["sim"]["output_interval"])
+        oi = scenario.sim.output_interval
         frame_every = max(1, int(round(1.0 / (fps * oi))))
     master = getattr(args, "master", "native")
     if master != "native":
@@ -79,7 +79,7 @@ def build_parser():
     w.add_argument("--master", choices=("native", "fmpy-ssp", "libcosim"), default="native",
                    help="native: cosim.master with PyBullet in-process (default); fmpy-ssp / libcosim: "
                         "QuadrupedWalk.ssp (plant FMU + four controller FMUs) run by fmpy's SSP support or "
-                        "libcosim, Jacobi coupling (docs/masters.md)")
+                        "libcosim, Jacobi coupling (docs/ssp-and-masters.md)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_walk)
     # sweep: a grid of walks on Dask; arguments and command in cosim/sweep.py

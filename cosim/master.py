@@ -23,7 +23,9 @@ from lc_core import kinematics
 from .analysis import gait_figures
 from .controllers import ControllerError, DirectBank, FMUBank
 from .robot import load_robot
-from .scenario import LEGS, Scenario
+from lc_core.interface import LEGS
+
+from .scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FMU = ROOT / "fmus" / "LegController.fmu"
@@ -86,11 +88,9 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     scenario.validate(l)
     params = {leg: scenario.controller_params(leg, l) for leg in LEGS}
     h = scenario.comm_step
-    n_steps = int(round(scenario.duration / h))
-    sim = scenario.values["sim"]
-    rec_every = max(1, int(round(sim["output_interval"] / h)))
-    fall = scenario.values["fall"]
-    pl = scenario.values["plant"]
+    n_steps = scenario.sim.n_steps
+    rec_every = scenario.sim.record_every
+    pl = scenario.plant
 
     theta0 = {}
     for leg in LEGS:
@@ -104,9 +104,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     status = "ok"
     fell = False
     wall0 = time.perf_counter()
-    plant = Plant(urdf=robot.urdf, comm_step=h, substeps=int(pl["substeps"]),
-                  sensor=SensorParams(filter_tau=float(pl["filter_tau"]),
-                                      release_floor=float(pl["release_floor"])), gui=gui)
+    plant = Plant(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
+                  sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui)
     bank = None
     k = 0
     t = 0.0
@@ -123,7 +122,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         # Settling: the robot, placed with its feet just touching the ground, comes to rest
         # under the controllers' own PD law holding their initial references (tau is
         # feedthrough, read without stepping the controllers, whose clock starts after).
-        for _ in range(int(round(float(sim["settle"]) / h))):
+        for _ in range(scenario.sim.settle_steps):
             inputs = plant.read_inputs()
             plant.set_torques([bank.exchange(i, inputs[i]) for i in range(4)])
             plant.step()
@@ -134,7 +133,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         if progress:
             from tqdm import tqdm
             bar = tqdm(total=n_steps, unit="step", unit_scale=True, desc="walk", leave=False)
-        min_h, max_tilt = float(fall["min_height"]), math.radians(float(fall["max_tilt_deg"]))
+        fall_status = scenario.fall.status
         taus = [None] * len(LEGS)
         exchange = bank.exchange
         for k in range(n_steps + 1):
@@ -166,10 +165,9 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                 n_rec += 1
                 if frame_every and on_frame and (n_rec - 1) % frame_every == 0:
                     on_frame(plant.camera_image(*frame_size))
-                if pos[2] < min_h or abs(rpy[0]) > max_tilt or abs(rpy[1]) > max_tilt:
-                    fell = True
-                    status = (f"fell at t = {t:.3f} s: trunk height {pos[2]:.3f} m, roll "
-                              f"{math.degrees(rpy[0]):.1f} deg, pitch {math.degrees(rpy[1]):.1f} deg")
+                fallen = fall_status(t, pos[2], rpy[0], rpy[1])
+                if fallen is not None:
+                    fell, status = True, fallen
                     break
             if k == n_steps:
                 break
@@ -207,10 +205,9 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
     else:
         distance = lateral = dyaw = 0.0
         min_h = max_roll = max_pitch = float("nan")
-    warmup = float(scenario.values["sim"]["warmup"])
-    legs, order, gait, gait_dist = gait_figures(transitions, warmup, duration)
-    c = scenario.values["controller"]
-    beta, T_sw, L_str = float(c["beta"]), float(c["T_sw"]), float(c["L_str"])
+    legs, order, gait, gait_dist = gait_figures(transitions, scenario.sim.warmup, duration)
+    c = scenario.controller
+    beta, T_sw, L_str = c.beta, c.T_sw, c.L_str
     nominal_speed = L_str * (1 - beta) / (beta * T_sw)
     return {
         "duration_s": duration,

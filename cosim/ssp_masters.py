@@ -44,7 +44,9 @@ from pathlib import Path
 import numpy as np
 
 from .master import WalkResult, record_dtype, summarize
-from .scenario import LEGS, ScenarioError
+from lc_core.interface import LEGS
+
+from .scenario import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_DIR = ROOT / "fmus"
@@ -84,15 +86,6 @@ for _leg in LEGS:
 CONTROLLER_REAL = [("tau[1]", "tau1"), ("tau[2]", "tau2"), ("tau[3]", "tau3"), ("phi", "phi")]
 
 
-def fall_status(t, z, roll, pitch, fall):
-    """The native master's fall test (at the recorded samples); a status string or None."""
-    min_h, max_tilt = float(fall["min_height"]), math.radians(float(fall["max_tilt_deg"]))
-    if z < min_h or abs(roll) > max_tilt or abs(pitch) > max_tilt:
-        return (f"fell at t = {t:.3f} s: trunk height {z:.3f} m, roll {math.degrees(roll):.1f} deg, "
-                f"pitch {math.degrees(pitch):.1f} deg")
-    return None
-
-
 def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
     """WalkResult (records, summary, transitions) from a series (series_dtype rows, k = 0, 1, ...).
 
@@ -101,14 +94,14 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
     between two communication points k - 1 and k, dated t_k - h with the foot positions of
     t_k, x0/y0/yaw0 from the trunk at t = 0."""
     h = scenario.comm_step
-    rec_every = max(1, int(round(float(scenario.values["sim"]["output_interval"]) / h)))
-    fall = scenario.values["fall"]
+    rec_every = scenario.sim.record_every
+    fall_status = scenario.fall.status
     n = len(series)
     fell = False
     k_end = n - 1
     for k in range(0, n, rec_every):
         r = series[k]
-        st = fall_status(float(r["time"]), float(r["z"]), float(r["roll"]), float(r["pitch"]), fall)
+        st = fall_status(float(r["time"]), float(r["z"]), float(r["roll"]), float(r["pitch"]))
         if st is not None:
             fell, status, k_end = True, st, k
             break
@@ -304,8 +297,8 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
     h = scenario.comm_step
     n_steps = int(round(scenario.duration / h))
     times, steps = _time_grid(h, n_steps, time_grid)
-    rec_every = max(1, int(round(float(scenario.values["sim"]["output_interval"]) / h)))
-    fall = scenario.values["fall"]
+    rec_every = scenario.sim.record_every
+    fall_status = scenario.fall.status
     messages = _fmpy_logger()
     del messages[:]
     wall0 = time.perf_counter()
@@ -363,7 +356,7 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                     row[i] = c.value
             series[k] = tuple(row)
             k_done = k
-            if k % rec_every == 0 and fall_status(row[0], row[3], row[4], row[5], fall):
+            if k % rec_every == 0 and fall_status(row[0], row[3], row[4], row[5]):
                 break
             if k == n_steps:
                 break
@@ -420,8 +413,8 @@ def _run_libcosim(scenario, ssp_path, progress, block=500):
 
     h = scenario.comm_step
     n_steps = int(round(scenario.duration / h))
-    rec_every = max(1, int(round(float(scenario.values["sim"]["output_interval"]) / h)))
-    fall = scenario.values["fall"]
+    rec_every = scenario.sim.record_every
+    fall_status = scenario.fall.status
     ssv = _ssv_values(ssp_path)
     stance0 = [ssv[leg_component(leg)].get("stance_start", True) for leg in LEGS]
     phi_aep = [2.0 * math.pi * (1.0 - float(ssv[leg_component(leg)]["beta"])) for leg in LEGS]
@@ -481,7 +474,7 @@ def _run_libcosim(scenario, ssp_path, progress, block=500):
             fell = False
             for k in range(k0 + (-k0) % rec_every, k1 + 1, rec_every):
                 r = series[k]
-                if fall_status(k * h, r["z"], r["roll"], r["pitch"], fall):
+                if fall_status(k * h, r["z"], r["roll"], r["pitch"]):
                     k_done, fell = k, True
                     break
             if bar is not None:

@@ -1,0 +1,67 @@
+"""The `sweep` subcommand: arguments, exit codes (see cosim.sweep)."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from .grid import SETTLE_STEP, SweepError, parse_grid
+from .run import run_sweep
+
+
+def _package_doc():
+    from . import __doc__ as doc
+    return doc
+
+
+def _out_dir(arg):
+    from ..results import new_run_dir
+    return new_run_dir("sweep", arg)
+
+
+def cmd_sweep(args):
+    grid = [parse_grid(g) for g in (args.grid or [])]
+    if not grid:
+        raise SweepError("give at least one --grid NAME=SPEC")
+    if args.workers is not None and args.workers < 1:
+        raise SweepError(f"--workers {args.workers} must be >= 1")
+    overrides = list(args.set or [])
+    if args.duration is not None:
+        overrides.append(f"sim.duration={args.duration!r}")
+    out = _out_dir(args.out)
+    log = (lambda *a, **k: None) if args.quiet else print
+    rep = run_sweep(grid, out, scenario_file=args.scenario, overrides=overrides, repeats=args.repeats,
+                    scheduler=args.scheduler, workers=args.workers, progress=not args.quiet, log=log)
+    wpm = f"{rep.walks_per_minute:.1f} walks/min" if rep.walks_per_minute else "-"
+    first = f"{rep.first_result_s:.1f} s" if rep.first_result_s is not None else "-"
+    timing = (f"; {rep.workers} workers, {wpm}, first result after {first} (cluster start "
+              f"{rep.cluster_start_s:.1f} s)") if rep.ran else ""
+    print(f"{out}: {rep.points} points: {rep.ran} ran, {rep.skipped} skipped (already in sweep.csv), "
+          f"{rep.fell} fell, {rep.errors} errors{timing}")
+    if rep.interrupted:
+        print(f"interrupted: the finished points are in {out / 'sweep.csv'}; rerun the same command to resume",
+              file=sys.stderr)
+        return 130
+    return 2 if rep.errors else 0
+
+
+def add_parser(sub):
+    """Register the `sweep` subcommand on the cli's subparsers."""
+    s = sub.add_parser("sweep", help="run a grid of walks on Dask (local cluster by default)",
+                       description=_package_doc().split("\n\n")[0],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    s.add_argument("--grid", action="append", metavar="NAME=SPEC",
+                   help="a swept value: NAME as in walk --set (dy_AEP, Kp[1], sim.settle); SPEC a list "
+                        "0,0.005,0.01 or a range start:stop:count (both ends included); repeatable (product)")
+    s.add_argument("--scenario", type=Path, help="TOML scenario file (defaults: cosim/default_scenario.toml)")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed override, as in walk --set")
+    s.add_argument("--duration", type=float, help="simulated time per walk [s] (scenario sim.duration)")
+    s.add_argument("--repeats", type=int, default=1,
+                   help=f"walks per point; repeat r settles r x {SETTLE_STEP} s longer before t = 0 (default 1)")
+    s.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask scheduler (tcp://HOST:PORT) whose workers have the project installed")
+    s.add_argument("--workers", type=int, help="local worker processes (default: one per core)")
+    s.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/); "
+                                            "rerun into the same folder to resume")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_sweep)
+    return s
