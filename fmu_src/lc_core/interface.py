@@ -28,3 +28,8 @@ REFERENCE_OUTPUTS = ("r_ref[1]", "r_ref[2]", "v_ref[1]", "v_ref[2]",
                      "dtheta_ref[1]", "dtheta_ref[2]", "dtheta_ref[3]")
 REAL_OUTPUTS = STEP_OUTPUTS + REFERENCE_OUTPUTS
 BOOLEAN_OUTPUTS = ("stance",)
+
+# The coordination component (lc_core/coordination.py, Coordination.fmu): per leg, its
+# inputs are the leg controllers' outputs and its outputs the controllers' inputs.
+COORDINATION_LEG_INPUTS = ("stance", "phi")
+COORDINATION_LEG_OUTPUTS = COORDINATION_INPUTS

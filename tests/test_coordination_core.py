@@ -1,0 +1,97 @@
+"""The coordination rules (lc_core/coordination.py), outside any FMU."""
+
+import math
+
+import pytest
+
+from lc_core.coordination import DEFAULTS, PARAMETERS, Coordination, InputError
+from lc_core.interface import LEGS
+from lc_core.params import ParameterError
+
+BETA = DEFAULTS["beta"]
+PHI_AEP = 2 * math.pi * (1 - BETA)
+
+
+def outputs(stance, phi, **params):
+    c = Coordination(params)
+    c.set_inputs(stance=stance, phi=phi)
+    return c.outputs()
+
+
+def test_all_in_stance_late_gives_no_modulation():
+    omega, chi = outputs((True,) * 4, (2 * math.pi,) * 4)
+    assert omega == dict.fromkeys(LEGS, 0.0) and chi == dict.fromkeys(LEGS, 0.0)
+
+
+def test_rule1_hind_swing_suppresses_ipsilateral_fore_liftoff_only():
+    # LH swings: LF's threshold is lowered by chi_swing; RF, LH, RH untouched
+    _, chi = outputs((True, True, False, True), (5.0, 5.0, 1.0, 5.0), chi_swing=3.5)
+    assert chi == {"LF": -3.5, "RF": 0.0, "LH": 0.0, "RH": 0.0}
+    _, chi = outputs((True, True, True, False), (5.0, 5.0, 5.0, 1.0), chi_swing=3.5)
+    assert chi == {"LF": 0.0, "RF": -3.5, "LH": 0.0, "RH": 0.0}
+
+
+@pytest.mark.parametrize("s_frac, expected", [(0.0, 1.0), (0.25, 0.75), (0.999, 0.001), (1.0, 0.0), (2.0, 0.0)])
+def test_rule2_favours_fore_liftoff_after_hind_touchdown_fading_linearly(s_frac, expected):
+    w = 1.2
+    phi_hind = PHI_AEP + s_frac * w
+    _, chi = outputs((True, True, True, True), (5.0, 5.0, phi_hind, 2 * math.pi),
+                     chi_touchdown=8.0, window_touchdown=w)
+    assert chi["LF"] == pytest.approx(8.0 * expected, abs=1e-12)
+    assert chi["RF"] == chi["LH"] == chi["RH"] == 0.0
+
+
+def test_rule3_speeds_up_fore_swing_only_while_both_swing():
+    omega, _ = outputs((False, True, False, True), (1.0, 5.0, 1.0, 5.0), omega_swing=2.0)
+    assert omega == {"LF": 2.0, "RF": 0.0, "LH": 0.0, "RH": 0.0}
+    omega, _ = outputs((True, True, False, True), (5.0, 5.0, 1.0, 5.0), omega_swing=2.0)
+    assert omega == dict.fromkeys(LEGS, 0.0)
+
+
+def test_contralateral_term_lowers_threshold_while_the_pair_partner_swings():
+    _, chi = outputs((True, False, True, True), (5.0, 1.0, 5.0, 5.0), chi_contra=2.0, chi_swing=0.0,
+                     chi_touchdown=0.0)
+    assert chi == {"LF": -2.0, "RF": 0.0, "LH": 0.0, "RH": 0.0}
+
+
+def test_disabled_outputs_zero_whatever_the_inputs():
+    omega, chi = outputs((False, False, False, False), (1.0, 1.0, 1.0, 1.0), enabled=False, omega_swing=3.0,
+                         chi_contra=5.0)
+    assert set(omega.values()) == {0.0} and set(chi.values()) == {0.0}
+
+
+def test_each_gain_at_zero_switches_its_term_off():
+    zero = dict(chi_swing=0.0, chi_touchdown=0.0, omega_swing=0.0, chi_contra=0.0)
+    for stance in [(True, True, False, True), (False, True, False, False), (True, True, True, True)]:
+        omega, chi = outputs(stance, (1.0, 1.0, PHI_AEP + 0.1, PHI_AEP + 0.1), **zero)
+        assert set(omega.values()) == {0.0} and set(chi.values()) == {0.0}
+
+
+def test_non_finite_input_is_refused_and_nothing_changes():
+    c = Coordination()
+    c.set_inputs(stance=(True, True, False, True), phi=(5.0, 5.0, 1.0, 5.0))
+    before = c.outputs()
+    with pytest.raises(InputError, match=r"RF\.phi = nan"):
+        c.set_inputs(stance=(False,) * 4, phi=(5.0, float("nan"), 1.0, 5.0))
+    assert c.outputs() == before
+
+
+@pytest.mark.parametrize("p", [p for p in PARAMETERS if p.kind == "Real"], ids=lambda p: p.name)
+def test_every_parameter_range_is_enforced_at_both_ends(p):
+    for end, is_open in ((p.lo, p.lo_open), (p.hi, p.hi_open)):
+        if is_open:
+            with pytest.raises(ParameterError, match=p.name):
+                Coordination({p.name: end})
+        else:
+            Coordination({p.name: end})
+        step = 1e-6 * max(1.0, abs(end))
+        outside = end - step if end == p.lo else end + step
+        with pytest.raises(ParameterError, match=p.name):
+            Coordination({p.name: outside})
+
+
+def test_several_bad_parameters_are_reported_together():
+    with pytest.raises(ParameterError) as e:
+        Coordination({"chi_swing": -1.0, "beta": 2.0, "enabled": 1})
+    msg = str(e.value)
+    assert "chi_swing" in msg and "beta" in msg and "enabled" in msg
