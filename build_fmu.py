@@ -46,6 +46,7 @@ ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "fmu_src"
 SCRIPT = SRC / "leg_controller_fmu.py"
 CORE = SRC / "lc_core"
+BASE = SRC / "fmu_base.py"      # the adapters' shared base, bundled as resources/_<ident>_fmu_base.py
 LOADER = SRC / "loader"
 GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
@@ -60,6 +61,7 @@ PYTHONFMU_VERSION = "0.7.0"  # the loader's status mapping was checked against t
 PLANT_SCRIPT = SRC / "quadruped_plant_fmu.py"
 PLANT_IDENTIFIER = "QuadrupedPlant"
 PLANT_PACKAGE = "_QuadrupedPlant_cosim"                    # resources/<this>/ in the plant FMU
+PLANT_CORE = "_QuadrupedPlant_lc_core"                     # resources/<this>/: lc_core, under a private name
 PLANT_MODULES = [ROOT / "cosim" / n for n in ("plant.py", "sensor.py", "robot.py")]
 URDF = ROOT / "urdf" / "quadruped.urdf"                    # -> resources/urdf/quadruped.urdf
 SSP_NAME = "QuadrupedWalk.ssp"
@@ -67,7 +69,7 @@ SSP_NAME = "QuadrupedWalk.ssp"
 
 def source_files():
     """The files the FMU is built from (used by the master to decide whether to rebuild)."""
-    return [SCRIPT, Path(__file__).resolve(), *sorted(CORE.glob("*.py")),
+    return [SCRIPT, BASE, Path(__file__).resolve(), *sorted(CORE.glob("*.py")),
             *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
 
 
@@ -96,7 +98,7 @@ def python_runtime() -> dict:
 
 def plant_source_files():
     """The files QuadrupedPlant.fmu is built from."""
-    return [PLANT_SCRIPT, Path(__file__).resolve(), *PLANT_MODULES, URDF,
+    return [PLANT_SCRIPT, BASE, Path(__file__).resolve(), *sorted(CORE.glob("*.py")), *PLANT_MODULES, URDF,
             *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
 
 
@@ -179,7 +181,16 @@ def _add_loader(entries: dict, build_dir: Path, ident: str = MODEL_IDENTIFIER, p
     entries[INNER_BINARY] = entries.pop(linux_binary)
     entries[linux_binary] = compile_loader(build_dir, entries["modelDescription.xml"], ident, pool)
     entries[f"resources/{RUNTIME_FILE}"] = _runtime_text(python_runtime(), ident)
+    # the adapters' shared base, under this FMU's private name (two FMUs in one interpreter
+    # never share a bundled file name)
+    entries[f"resources/{base_resource(ident)}"] = BASE.read_bytes()
     return entries
+
+
+def base_resource(ident: str) -> str:
+    """The file name of fmu_src/fmu_base.py in the resources of FMU `ident`; the adapter loads
+    it as the module of the same name (its loader _load_base)."""
+    return f"_{ident}_fmu_base.py"
 
 
 # ------------------------------------------------------------------ the archive
@@ -254,6 +265,8 @@ def _plant_resources() -> dict:
     for path in PLANT_MODULES:
         files[f"{pkg}/{path.name}"] = path.read_bytes()
     files["resources/urdf/quadruped.urdf"] = URDF.read_bytes()
+    for path in sorted(CORE.glob("*.py")):   # the legs and the default gains (lc_core.interface, .params)
+        files[f"resources/{PLANT_CORE}/{path.name}"] = path.read_bytes()
     return files
 
 

@@ -386,6 +386,40 @@ class Plant:
         for _ in range(int(n)):
             self.step()
 
+    # ------------------------------------------------------------ state
+    def to_state(self) -> dict:
+        """The complete state (the PyBullet world as saveBullet bytes, the held torques, the
+        sensors): from_state() of a Plant built with the same parameters continues exactly."""
+        import tempfile
+        fd, path = tempfile.mkstemp(prefix="plant_state_", suffix=".bullet")
+        os.close(fd)
+        try:
+            p.saveBullet(path, physicsClientId=self.client)
+            with open(path, "rb") as f:
+                bullet = f.read()
+        finally:
+            os.unlink(path)
+        return {"time": self.time, "tau": list(self._tau), "f": list(self._f), "raw": list(self._raw),
+                "contact": list(self._contact), "sensors": [s.value for s in self._sensors], "bullet": bullet}
+
+    def from_state(self, state: Mapping) -> None:
+        """Restore a state of to_state()."""
+        import tempfile
+        fd, path = tempfile.mkstemp(prefix="plant_state_", suffix=".bullet")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(state["bullet"])
+            p.restoreState(fileName=path, physicsClientId=self.client)
+        finally:
+            os.unlink(path)
+        self.time = float(state["time"])
+        self._tau = [float(v) for v in state["tau"]]
+        self._f = [float(v) for v in state["f"]]
+        self._raw = [float(v) for v in state["raw"]]
+        self._contact = [bool(v) for v in state["contact"]]
+        for s, v in zip(self._sensors, state["sensors"]):
+            s.value = float(v)
+
     # ------------------------------------------------------------ measurements
     def read_legs(self):
         """{leg: (theta (3), dtheta (3), f_n)} in controller convention, floats."""

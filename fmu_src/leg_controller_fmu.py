@@ -1,87 +1,66 @@
 """LegController: a thin pythonfmu (FMI 2.0 co-simulation) adapter over lc_core.
 
-All the controller lives in the bundled package lc_core (plain Python, stdlib math);
-this module maps FMI variables onto it, writes the hand-written modelDescription
-(units, descriptions, complete ModelStructure), turns bad input into FMI statuses and
-log messages, and captures the full internal state for get/set/serialize FMU state.
+All the controller lives in the bundled package lc_core (plain Python, stdlib math), loaded
+under the private name _LegController_lc_core; everything an FMU adapter shares (set/get
+and their checks, the doStep preamble, the never-raise discipline, the modelDescription
+writer, the FMU state envelope) is fmu_base.py, loaded as _LegController_fmu_base.  This
+module keeps the controller's variables and its step.
 
-Bad input (the pythonfmu 0.7 binary turns any Python exception into fmi2Fatal and releases
-its references to the instance, then again at fmi2FreeInstance, corrupting the interpreter:
-so nothing is ever raised here; problems are logged as errors, and the loader of
-fmu_src/loader/ returns fmi2Error for a call that logged one):
-- non-finite input in setReal: the value is rejected (the previous one is kept) and an
-  error is logged naming it; the next doStep fails naming it;
+Statuses (the loader fmu_src/loader/ in front of pythonfmu's binary on linux64):
+- non-finite input in setReal: the value is rejected (the previous one is kept), an error
+  is logged naming it (fmi2Error); the next doStep fails naming it;
 - step size <= 0, doStep before initialization, setReal of a fixed parameter after
-  initialization: logged error, the call does nothing; doStep fails;
+  initialization: logged error, the call does nothing (fmi2Error);
 - invalid parameters: exitInitializationMode logs the parameter and its range and leaves
-  the instance uninitialized.
-On linux64 the FMU's binary is the loader, which turns these into the FMI 2.0 statuses
-(fmi2Error at the offending call, never fmi2Fatal): README, "FMI statuses".  With
-pythonfmu's binary alone (win64) the calls return fmi2OK with the error logged, and the
+  the instance uninitialized (fmi2Error);
+- the seed's documented readings (the C.28 fallback at a touchdown behind the hip, foot
+  targets clamped to the workspace) are logged under logReadings with fmi2OK.
+With pythonfmu's binary alone (win64) the calls return fmi2OK with the error logged, and the
 next doStep fmi2Discard.
 """
 
-import importlib
-import importlib.util
-import json
-import math
 import os
 import sys
-from xml.etree.ElementTree import Element, SubElement
-
-from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Status
 
 
-def _load_core():
-    """Import the lc_core bundled next to this file under a private name, so that an
-    lc_core (or another FMU's module of that name) already imported in the host's
-    interpreter is never used in its place."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    name = "_LegController_lc_core"
-    if name not in sys.modules:
-        pkg = os.path.join(here, "lc_core")
+def _load_base(alias="_LegController_fmu_base"):
+    """fmu_base.py as the module {alias}: in the FMU resources/{alias}.py (build_fmu.py), in
+    the sources fmu_src/fmu_base.py."""
+    if alias not in sys.modules:
+        import importlib.util
+        here = os.path.dirname(os.path.abspath(__file__))
+        path = os.path.join(here, alias + ".py")
         spec = importlib.util.spec_from_file_location(
-            name, os.path.join(pkg, "__init__.py"), submodule_search_locations=[pkg])
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
+            alias, path if os.path.isfile(path) else os.path.join(here, "fmu_base.py"))
+        sys.modules[alias] = module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
-    return (importlib.import_module(name + ".controller"), importlib.import_module(name + ".params"))
+    return sys.modules[alias]
 
 
-_controller, _params = _load_core()
+base = _load_base()
+_here = os.path.dirname(os.path.abspath(__file__))
+base.load_private("_LegController_lc_core", os.path.join(_here, "lc_core"))
+from _LegController_lc_core import controller as _controller  # noqa: E402
+from _LegController_lc_core import interface as _interface  # noqa: E402
+from _LegController_lc_core import params as _params  # noqa: E402
+
 LegControllerCore = _controller.LegController
-InputError = _controller.InputError
 StepError = _controller.StepError
 ParameterError = _params.ParameterError
+MODEL_NAME = "LegController"
+_U0 = LegControllerCore(_params.DEFAULTS).u         # the core's initial inputs: the inputs' start values
 
-GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
-
-UNITS = {  # name: SI base-unit exponents
-    "1": {},
-    "m": {"m": 1},
-    "s": {"s": 1},
-    "rad": {"rad": 1},
-    "m/s": {"m": 1, "s": -1},
-    "rad/s": {"rad": 1, "s": -1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+_INPUT_TEXT = {
+    "f_n": ("N", "Normal ground reaction force measured by the foot force sensor (Section 4.4.3)"),
+    "theta[1]": ("rad", "Measured hip angle theta1, femur from the downward vertical, + forward (C.39)"),
+    "theta[2]": ("rad", "Measured knee interior angle theta2, pi = straight (C.37)"),
+    "theta[3]": ("rad", "Measured ankle interior angle theta3, pi = straight (C.37)"),
+    "dtheta[1]": ("rad/s", "Measured hip angular speed (eq. 4.12)"),
+    "dtheta[2]": ("rad/s", "Measured knee angular speed (eq. 4.12)"),
+    "dtheta[3]": ("rad/s", "Measured ankle angular speed (eq. 4.12)"),
+    "omega_mod": ("rad/s", "Swing frequency modulation omega_mod (eq. 4.3), 0 unless set"),
+    "chi_mod": ("N", "Unloading threshold modulation chi_mod (Section 4.4.3), 0 unless set"),
 }
-
-# (name, type, unit, start, description)
-INPUTS = [
-    ("f_n", "Real", "N", 0.0, "Normal ground reaction force measured by the foot force sensor (Section 4.4.3)"),
-    ("theta[1]", "Real", "rad", math.pi / 6, "Measured hip angle theta1, femur from the downward vertical, + forward (C.39)"),
-    ("theta[2]", "Real", "rad", 2 * math.pi / 3, "Measured knee interior angle theta2, pi = straight (C.37)"),
-    ("theta[3]", "Real", "rad", 2 * math.pi / 3, "Measured ankle interior angle theta3, pi = straight (C.37)"),
-    ("dtheta[1]", "Real", "rad/s", 0.0, "Measured hip angular speed (eq. 4.12)"),
-    ("dtheta[2]", "Real", "rad/s", 0.0, "Measured knee angular speed (eq. 4.12)"),
-    ("dtheta[3]", "Real", "rad/s", 0.0, "Measured ankle angular speed (eq. 4.12)"),
-    ("omega_mod", "Real", "rad/s", 0.0, "Swing frequency modulation omega_mod (eq. 4.3), 0 unless set"),
-    ("chi_mod", "Real", "N", 0.0, "Unloading threshold modulation chi_mod (Section 4.4.3), 0 unless set"),
-]
 
 # (name, type, unit, description, getter on the core)
 OUTPUTS = [
@@ -101,6 +80,13 @@ OUTPUTS = [
     ("dtheta_ref[2]", "Real", "rad/s", "Desired knee angular speed (C.42)", lambda c: c.dtheta_ref[1]),
     ("dtheta_ref[3]", "Real", "rad/s", "Desired ankle angular speed = knee's (C.42)", lambda c: c.dtheta_ref[2]),
 ]
+_GET = {name: g for name, _, _, _, g in OUTPUTS}
+
+# Value references: parameters, then inputs, then outputs (the XML order).
+VARIABLES = ([base.parameter(p.name, p.kind, p.unit, p.start, p.description) for p in _params.PARAMETERS]
+             + [base.input_var(n, "Real", _INPUT_TEXT[n][0], _U0[i], _INPUT_TEXT[n][1])
+                for i, n in enumerate(_interface.INPUT_NAMES)]
+             + [base.output(name, typ, unit, desc) for name, typ, unit, desc, _ in OUTPUTS])
 
 # Direct feedthrough during simulation (ModelStructure/Outputs): tau_j = Kp_j (theta_ref_j -
 # theta_j) + Kd_j (dtheta_ref_j - dtheta_j), linear with coefficients fixed after
@@ -108,115 +94,48 @@ OUTPUTS = [
 FEEDTHROUGH = {"tau[1]": ("theta[1]", "dtheta[1]"), "tau[2]": ("theta[2]", "dtheta[2]"),
                "tau[3]": ("theta[3]", "dtheta[3]")}
 
-LOG_CATEGORIES = {
-    "logEvents": "Swing/stance transitions, with time, phase and f_n (Section 4.4.3)",
-    "logStatusWarning": "Warnings: foot targets clamped to the workspace, C.28 fallbacks",
-    "logStatusError": "Errors: rejected inputs, invalid calls or parameters",
-    "logStatusFatal": "Fatal errors: the instance is unusable",
-    "logAll": "All messages",
-}
 
-
-class LegController(Fmi2Slave):
-    author = "quadruped-lc-cosim"
+class LegController(base.FmuModel):
+    MODEL_NAME = MODEL_NAME
+    VARIABLES = VARIABLES
+    EVENTS = "Swing/stance transitions, with time, phase and f_n (Section 4.4.3)"
+    READINGS = ("The seed's documented readings, status OK: foot targets clamped to the workspace, "
+                "the C.28 fallback at a touchdown behind the hip")
     description = ("Leg controller of an emergent-gait quadruped (Maufroy, Section 4.4 and Appendix C): "
                    "load-switched swing/stance phases, foot trajectories, pantograph-leg IK, PD torques")
-    version = "0.1.0"
-    log_categories = LOG_CATEGORIES
+    variable_step = True
 
     def __init__(self, **kwargs):
+        self.core = LegControllerCore(_params.DEFAULTS)
         super().__init__(**kwargs)
-        self.modelName = "LegController"
-        self.params = {p.name: p.start for p in _params.PARAMETERS}
-        self.core = LegControllerCore(self.params)
-        self.initialized = False
-        self.start_time = 0.0
-        self.pending = []            # rejected inputs / invalid calls, reported by the next doStep
         self._init_view = None       # Initialization Mode: the outputs' core during one get call
-        self._build_tables()
 
     # ------------------------------------------------------------- variables
-    def _build_tables(self):
-        """Value references: parameters, then inputs, then outputs (the XML order)."""
-        self.var_list = []   # (name, type, causality, variability, initial, unit, start, description)
-        for p in _params.PARAMETERS:
-            self.var_list.append((p.name, p.kind, "parameter", "fixed", "exact", p.unit, p.start, p.description))
-        for name, typ, unit, start, desc in INPUTS:
-            self.var_list.append((name, typ, "input", "continuous", None, unit, start, desc))
-        for name, typ, unit, desc, _ in OUTPUTS:
-            var = "discrete" if typ == "Boolean" else "continuous"
-            self.var_list.append((name, typ, "output", var, "calculated", unit, None, desc))
-        self.vr_of = {v[0]: i for i, v in enumerate(self.var_list)}
-        getters = {name: g for name, _, _, _, g in OUTPUTS}
-        core = self._output_core  # (the core object is replaced at initialization)
-        self.get_of = []
-        for name, typ, causality, *_ in self.var_list:
-            if causality == "parameter":
-                self.get_of.append(lambda n=name: self.params[n])
-            elif causality == "input":
-                self.get_of.append(lambda n=name: self._input_value(n))
-            else:
-                self.get_of.append(lambda g=getters[name]: g(core()))
+    def input_store(self):
+        return self.core.u
 
-        # Hot-path tables (after initialization, per communication step): input index of
-        # each value reference (-1: not an input); Real outputs as a tau index or a getter.
-        self._in_index = [-1] * len(self.var_list)
-        self._real_fast = [None] * len(self.var_list)
-        for vr, (name, typ, causality, *_) in enumerate(self.var_list):
-            if causality == "input":
-                self._in_index[vr] = _controller.INPUT_NAMES.index(name)
-            elif causality == "output" and typ == "Real":
-                self._real_fast[vr] = int(name[4]) - 1 if name.startswith("tau[") else getters[name]
+    def input_index(self, name, vr):
+        return _interface.INPUT_NAMES.index(name)
 
-    def _input_value(self, name):
-        c = self.core
-        i = _controller.INPUT_NAMES.index(name)
-        return [c.f_n, *c.theta, *c.dtheta, c.omega_mod, c.chi_mod][i]
+    def getter(self, vr, var):
+        g = _GET[var.name]
+        return lambda: g(self._output_core())
 
-    def _error(self, msg):
-        self.log(msg, Fmi2Status.error, "logStatusError")
+    def fast_getters(self):
+        return [(lambda g=_GET[v.name]: float(g(self.core))) if v.causality == "output" and v.type == "Real"
+                else None for v in VARIABLES]
 
-    def _set(self, vrs, values, typ):
-        for vr, value in zip(vrs, values):
-            if not 0 <= vr < len(self.var_list) or self.var_list[vr][1] != typ:
-                self._error(f"set{typ}: value reference {vr} is not a {typ} variable; ignored")
-                self.pending.append(f"invalid value reference {vr}")
-                continue
-            name, _, causality = self.var_list[vr][:3]
-            if causality == "parameter":
-                if self.initialized:
-                    self._error(f"set{typ}: {name} is a fixed parameter and cannot be set after "
-                                "initialization; ignored")
-                    self.pending.append(f"set {name} after initialization")
-                elif typ == "Real" and not math.isfinite(value):
-                    self._error(f"setReal: parameter {name} = {value!r} is not finite; ignored")
-                    self.pending.append(f"non-finite parameter {name}")
-                else:
-                    self.params[name] = bool(value) if typ == "Boolean" else float(value)
-            elif causality == "input":
-                try:
-                    self.core.set_input(name, value)
-                except InputError as e:
-                    self._error(f"setReal: {e}")
-                    self.pending.append(str(e))
-            else:
-                self._error(f"set{typ}: {name} is an output and cannot be set; ignored")
-                self.pending.append(f"set output {name}")
+    def begin_get(self):
+        self._init_view = None
 
-    def set_real(self, vrs, values):
-        if self.initialized:
-            idx, u, n = self._in_index, self.core.u, len(self._in_index)
-            for vr, v in zip(vrs, values):
-                i = idx[vr] if 0 <= vr < n else -1
-                if i >= 0 and v - v == 0.0:        # a finite input: the per-step case
-                    u[i] = v
-                else:
-                    self._set((vr,), (v,), "Real")
-            return
-        self._set(vrs, values, "Real")
-
-    def set_boolean(self, vrs, values):
-        self._set(vrs, values, "Boolean")
+    def _started_core(self):
+        """A core started as exitInitializationMode starts it: the current parameters, the
+        current inputs, at the start time (raises ParameterError)."""
+        core = LegControllerCore(self.parameters())
+        core.u[:] = self.core.u
+        core.events.clear()
+        core.reset(self.start_time)
+        return core
 
     def _output_core(self):
         """The core the outputs are read from.  Before exitInitializationMode the outputs are
@@ -226,197 +145,52 @@ class LegController(Fmi2Slave):
         if self.initialized:
             return self.core
         if self._init_view is None:
-            old = self.core
             try:
-                core = LegControllerCore(self.params)
+                self._init_view = self._started_core()
             except ParameterError as e:
-                self._error(f"initial outputs cannot be computed: {e}")
-                self._init_view = old
-                return old
-            core.set_inputs(f_n=old.f_n, theta=old.theta, dtheta=old.dtheta,
-                            omega_mod=old.omega_mod, chi_mod=old.chi_mod)
-            core.reset(self.start_time)
-            self._init_view = core
+                self.error(f"initial outputs cannot be computed: {e}")
+                self._init_view = self.core
         return self._init_view
 
-    def _get(self, vrs, typ):
-        self._init_view = None
-        out = []
-        for vr in vrs:
-            if not 0 <= vr < len(self.var_list) or self.var_list[vr][1] != typ:
-                self._error(f"get{typ}: value reference {vr} is not a {typ} variable")
-                out.append(False if typ == "Boolean" else float("nan"))
-            else:
-                out.append(self.get_of[vr]())
-        return out
-
-    def get_real(self, vrs):
-        if self.initialized:
-            fast, n, core = self._real_fast, len(self._real_fast), self.core
-            out, tau = [], None
-            for vr in vrs:
-                g = fast[vr] if 0 <= vr < n else None
-                if g is None:                      # parameters, inputs, bad references
-                    return [float(x) for x in self._get(vrs, "Real")]
-                if g.__class__ is int:
-                    if tau is None:
-                        tau = core.get_action()    # the three PD torques at once (eq. 4.12)
-                    out.append(tau[g])
-                else:
-                    out.append(float(g(core)))
-            return out
-        return [float(x) for x in self._get(vrs, "Real")]
-
-    def get_boolean(self, vrs):
-        return [bool(x) for x in self._get(vrs, "Boolean")]
-
     # ------------------------------------------------------------- lifecycle
-    def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
-        self.start_time = float(start_time)
-
-    def exit_initialization_mode(self):
+    def initialize(self):
         try:
-            core = LegControllerCore(self.params)
+            core = self._started_core()
         except ParameterError as e:
-            # Logged, not raised: pythonfmu 0.7 releases its references to the instance and
-            # its class on any exception and again at fmi2FreeInstance (a double release that
-            # corrupts the interpreter).  The loader turns the logged error into fmi2Error.
-            self.log(f"exitInitializationMode: {e}", Fmi2Status.error, "logStatusError")
-            return
-        old = self.core
-        core.set_inputs(f_n=old.f_n, theta=old.theta, dtheta=old.dtheta,
-                        omega_mod=old.omega_mod, chi_mod=old.chi_mod)
-        core.events.clear()
-        core.reset(self.start_time)
+            raise base.ModelError(str(e)) from None
         self.core = core
-        self.initialized = True
         self._flush_events()
 
-    def do_step(self, current_time, step_size):
-        if self.pending:
-            self._error(f"doStep at t = {current_time!r} s discarded: " + "; ".join(self.pending))
-            self.pending = []
-            return False
-        if not self.initialized:
-            self._error("doStep called before initialization (exitInitializationMode); discarded")
-            return False
+    def step(self, t, h):
         try:
-            self.core.step(current_time, step_size)
+            self.core.step(t, h)
         except StepError as e:
-            self._error(f"doStep at t = {current_time!r} s: {e}; discarded")
-            return False
+            raise base.ModelError(str(e)) from None
         self._flush_events()
-        return True
 
     def _flush_events(self):
+        # The core's "warning" events are the seed's documented readings (the C.28 fallback, foot
+        # targets clamped to the workspace): logged with status OK, not as a warning status.
         for kind, msg in self.core.events:
-            if kind == "events":
-                self.log(msg, Fmi2Status.ok, "logEvents")
-            else:
-                self.log(msg, Fmi2Status.warning, "logStatusWarning")
+            self.event(msg, "logEvents" if kind == "events" else "logReadings")
         self.core.events.clear()
 
     # ------------------------------------------------------------- FMU state
-    def _get_fmu_state(self):
-        return {"params": dict(self.params), "initialized": self.initialized,
-                "start_time": self.start_time, "pending": list(self.pending),
-                "core": self.core.to_state()}
+    def model_state(self):
+        return {"core": self.core.to_state()}
 
-    def _set_fmu_state(self, state):
-        # Never raises (see the module docstring): a bad state is logged and leaves the
-        # instance as it was; the loader returns fmi2Error for the call.
-        try:
-            if "error" in state:
-                raise ValueError(state["error"])
-            state = json.loads(json.dumps(state))  # deep copy: the host may set one state many times
-            core = LegControllerCore(state["core"]["params"])
-            core.from_state(state["core"])
-            core.events.clear()
-            params, initialized = dict(state["params"]), bool(state["initialized"])
-            start_time, pending = float(state["start_time"]), list(state["pending"])
-        except Exception as e:  # noqa: BLE001  (anything in a foreign state must not raise)
-            self._error(f"setFMUstate: not a state of LegController ({type(e).__name__}: {e}); "
-                        "the instance is unchanged")
-            return
-        self.params, self.initialized, self.start_time, self.pending = params, initialized, start_time, pending
+    def restore_model_state(self, state):
+        core = LegControllerCore(state["core"]["params"])
+        core.from_state(state["core"])
+        core.events.clear()
         self.core = core
 
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return json.dumps(state, sort_keys=True).encode("utf-8")
-
-    @staticmethod
-    def _fmu_state_from_bytes(data):
-        try:
-            return json.loads(data.decode("utf-8"))
-        except Exception as e:  # noqa: BLE001  (never raise into pythonfmu)
-            return {"error": f"the bytes are not a serialized state ({type(e).__name__}: {e})"}
-
-    # pythonfmu's own Integer/String accessors raise on any reference (the model has none):
-    # answered here without an exception (the loader already refuses them on linux64)
-    def get_integer(self, vrs):
-        self._error(f"getInteger: value references {list(vrs)} are not Integer variables (the model has none)")
-        return [0 for _ in vrs]
-
-    def set_integer(self, vrs, values):
-        self._error(f"setInteger: value references {list(vrs)} are not Integer variables (the model has none)")
-
-    def get_string(self, vrs):
-        self._error(f"getString: value references {list(vrs)} are not String variables (the model has none)")
-        return ["" for _ in vrs]
-
-    def set_string(self, vrs, values):
-        self._error(f"setString: value references {list(vrs)} are not String variables (the model has none)")
-
     # ------------------------------------------------------------- modelDescription
-    def to_xml(self, model_options=None):
-        root = Element("fmiModelDescription", dict(
-            fmiVersion="2.0", modelName="LegController", guid=GUID_PLACEHOLDER,
-            description=type(self).description, author=type(self).author, version=type(self).version,
-            generationTool="quadruped-lc-cosim build_fmu.py (pythonfmu 0.7.0)",
-            variableNamingConvention="structured", numberOfEventIndicators="0"))
-        SubElement(root, "CoSimulation", dict(
-            modelIdentifier="LegController", needsExecutionTool="true",
-            canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
-            canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="true",
-            canGetAndSetFMUstate="true", canSerializeFMUstate="true",
-            providesDirectionalDerivative="false"))
-        units = SubElement(root, "UnitDefinitions")
-        for name, exps in UNITS.items():
-            u = SubElement(units, "Unit", dict(name=name))
-            SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
-        cats = SubElement(root, "LogCategories")
-        for name, desc in LOG_CATEGORIES.items():
-            SubElement(cats, "Category", dict(name=name, description=desc))
-        SubElement(root, "DefaultExperiment", dict(startTime="0", stopTime="10", stepSize="0.001"))
-        mv = SubElement(root, "ModelVariables")
-        for vr, (name, typ, causality, variability, initial, unit, start, desc) in enumerate(self.var_list):
-            attrs = dict(name=name, valueReference=str(vr), description=desc,
-                         causality=causality, variability=variability)
-            if initial:
-                attrs["initial"] = initial
-            sv = SubElement(mv, "ScalarVariable", attrs)
-            tattrs = {}
-            if unit:
-                tattrs["unit"] = unit
-            if start is not None:
-                tattrs["start"] = ("true" if start else "false") if typ == "Boolean" else repr(float(start))
-            SubElement(sv, typ, tattrs)
-        ms = SubElement(root, "ModelStructure")
-        index = {v[0]: i + 1 for i, v in enumerate(self.var_list)}
-        outs = SubElement(ms, "Outputs")
-        for name, *_ in OUTPUTS:
-            deps = FEEDTHROUGH.get(name, ())
-            attrs = dict(index=str(index[name]), dependencies=" ".join(str(index[d]) for d in deps))
-            if deps:
-                attrs["dependenciesKind"] = " ".join("fixed" for _ in deps)
-            SubElement(outs, "Unknown", attrs)
-        inits = SubElement(ms, "InitialUnknowns")
-        for name, *_ in OUTPUTS:
-            deps = sorted({index[d] for d in initial_dependencies(name)})
-            SubElement(inits, "Unknown", dict(index=str(index[name]),
-                                              dependencies=" ".join(map(str, deps))))
-        return root
+    def output_dependencies(self, name):
+        return FEEDTHROUGH.get(name, ())
+
+    def initial_dependencies(self, name):
+        return initial_dependencies(name)
 
 
 def initial_dependencies(output):

@@ -313,27 +313,37 @@ def test_warnings_and_errors_are_logged_with_logging_off(new):
                              "setReal: input f_n = nan is not finite; the previous value is kept")]
 
 
-def test_warnings_give_the_warning_status(new):
+def test_documented_readings_are_logged_events_with_status_ok(new):
+    """The C.28 fallback is a documented reading of the seed, not a fault: it is logged under
+    logReadings with fmi2OK (a strict importer, which stops at any status but OK, walks on)."""
     behind = thetas(theta_at((-0.015, 0.15)))           # a foot behind the hip: C.28 has no solution
-    # a start at a touchdown (phi_start = phi_AEP): the warning at exitInitializationMode
+    # a start at a touchdown (phi_start = phi_AEP): the reading at exitInitializationMode
     inst = new("LF", init=False)
     inst.fmu.setupExperiment(startTime=0.0)
     inst.fmu.enterInitializationMode()
     inst.set(**SEED, phi_start=phi_AEP(0.75), f_n=20.0, **behind)
     n0 = len(inst.messages)
-    assert inst.fmu.exitInitializationMode() == WARNING
-    warnings = [m for s, c, m in inst.messages[n0:] if s == WARNING and c == "logStatusWarning"]
-    assert len(warnings) == 1 and "C.28" in warnings[0], inst.messages[n0:]
+    assert inst.fmu.exitInitializationMode() == OK
+    readings = [m for s, c, m in inst.messages[n0:] if s == OK and c == "logReadings"]
+    assert len(readings) == 1 and "C.28" in readings[0], inst.messages[n0:]
+    assert not [m for m in inst.messages[n0:] if m[0] != OK]
     inst.initialized = True
     assert inst.step() == OK
-    # a touchdown there during a doStep: the warning at that doStep, then OK again
+    # a touchdown there during a doStep: the reading at that doStep, status OK
     inst = new("RF", params={**SEED, "stance_start": False, "phi_start": 1.0}, inputs=dict(behind, f_n=0.0))
     assert inst.step() == OK and not inst.stance()
     inst.set(f_n=20.0)
-    assert inst.step() == WARNING and inst.stance()
-    assert "C.28" in inst.messages[-1][2] and inst.messages[-1][0] == WARNING
+    n0 = len(inst.messages)
+    assert inst.step() == OK and inst.stance()
+    assert [(s, c) for s, c, m in inst.messages[n0:] if "C.28" in m] == [(OK, "logReadings")]
     assert inst.step() == OK
     assert not inst.in_error_state()
+    # with logging off the readings are not sent at all (they are debug messages)
+    off = new("off", params={**SEED, "stance_start": False, "phi_start": 1.0}, inputs=dict(behind, f_n=0.0),
+              logging_on=False)
+    off.step()
+    off.set(f_n=20.0)
+    assert off.step() == OK and off.messages == []
 
 
 def test_outputs_valid_right_after_exit_initialization(new):

@@ -215,7 +215,6 @@ def test_bad_input_gives_fmi2Error_with_a_message(plant_md, plant_dir):
     vr = {v.name: v.valueReference for v in plant_md.modelVariables}
     cases = [  # (in Initialization Mode?, call, message)
         (False, lambda f: f.setReal([vr["LF.tau[1]"]], [float("nan")]), "input LF.tau[1] = nan is not finite"),
-        (False, lambda f: f.doStep(0.0, 0.002), "differs from the parameter comm_step"),
         (False, lambda f: f.setReal([vr["settle"]], [1.0]), "settle is a fixed parameter"),
         (False, lambda f: f.setReal([vr["trunk.r[1]"]], [1.0]), "trunk.r[1] is an output"),
         (True, lambda f: f.setReal([vr["comm_step"]], [float("inf")]), "parameter comm_step = inf is not finite"),

@@ -1,0 +1,583 @@
+"""The shared part of the project's pythonfmu adapters (FMI 2.0 co-simulation).
+
+Every FMU of the project (LegController, QuadrupedPlant, and any later one) is one class on
+`FmuModel`, which keeps only its variables and its step.  This module holds the rest:
+
+- `Var`, one row shape for every variable, and the helpers that make rows;
+- the modelDescription writer (`FmuModel.to_xml`): header, CoSimulation capabilities,
+  UnitDefinitions (the units the model uses), LogCategories, DefaultExperiment,
+  ModelVariables, ModelStructure (Outputs with their direct feedthrough, InitialUnknowns);
+  pythonfmu 0.7 writes neither units nor InitialUnknowns, hence a writer of our own;
+- set/get with their checks (type, causality, finiteness, fixed parameters after
+  initialization), the per-step fast paths, and the pending problems that the next doStep
+  reports;
+- the doStep preamble: pending problems, initialization, the fixed communication step of a
+  fixed-step model (within relative 1e-9; a sliver step that only lands on the stop time
+  of fmi2SetupExperiment is accepted; any other size is refused with fmi2Discard, the state
+  intact);
+- the never-raise discipline (`never_raises`): pythonfmu 0.7 turns a Python exception into
+  fmi2Fatal and releases its references to the instance, then again at fmi2FreeInstance,
+  which corrupts the interpreter.  So after instantiation no FMI entry point raises: an
+  exception is logged as an error and the call returns its fallback; the loader
+  (fmu_src/loader/lc_loader.c) returns fmi2Error for a call that logged an error;
+- the FMU state envelope (model name, version, the common fields) and its JSON bytes.
+
+Statuses: fmi2OK for everything that went as documented, including the seed's documented
+readings and clamps, which are logged under "logReadings" with status OK; fmi2Discard for
+a refused step with the state intact; fmi2Error for what really went wrong.
+
+The builder (build_fmu.py) bundles this file in each FMU's resources; each adapter loads it
+under a private module name, `_<modelName>_fmu_base`, so that two FMUs in one interpreter
+never share (or replace) each other's copy.  It is also the Python side of the loader's
+runtime record (`add_build_site_packages`).
+"""
+
+import base64
+import functools
+import importlib.util
+import json
+import math
+import os
+import sys
+from typing import NamedTuple, Optional
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Slave
+from pythonfmu.enums import Fmi2Status
+
+GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"   # build_fmu.py puts the content's GUID here
+GENERATION_TOOL = "quadruped-lc-cosim build_fmu.py (pythonfmu 0.7.0)"
+RUNTIME_FILE = "python_runtime.txt"      # resources/<this>: the interpreter that built the FMU
+STEP_RTOL = 1e-9                         # a communication step within this of the fixed step is that step
+SLIVER_RTOL = 1e-6                       # a step below this fraction of the fixed step is a rounding sliver
+
+UNITS = {  # name: SI base-unit exponents (UnitDefinitions lists those a model uses, in this order)
+    "1": {},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "rad": {"rad": 1},
+    "m/s": {"m": 1, "s": -1},
+    "rad/s": {"rad": 1, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+}
+
+# Every model has these; a model adds its own descriptions of logEvents (and may add more).
+LOG_CATEGORIES = {
+    "logEvents": "Events of the model (status OK)",
+    "logReadings": "The seed's documented readings and clamps as they are applied (status OK)",
+    "logStatusWarning": "Warnings",
+    "logStatusDiscard": "Refused steps: the step was not taken, the state is intact (fmi2Discard)",
+    "logStatusError": "Errors: rejected inputs or parameters, invalid calls, failures of the model",
+    "logStatusFatal": "Fatal errors: the instance is unusable",
+    "logAll": "All messages",
+}
+
+
+class Var(NamedTuple):
+    """One variable of a model; its value reference is its index in the model's list."""
+    name: str
+    type: str                   # Real, Integer, Boolean
+    causality: str              # parameter, calculatedParameter, input, output
+    variability: str
+    initial: Optional[str]
+    unit: Optional[str]
+    start: object
+    description: str
+    min: object = None
+
+
+def parameter(name, typ, unit, start, description, vmin=None):
+    return Var(name, typ, "parameter", "fixed", "exact", unit, start, description, vmin)
+
+
+def calculated_parameter(name, typ, unit, description):
+    return Var(name, typ, "calculatedParameter", "fixed", "calculated", unit, None, description)
+
+
+def input_var(name, typ, unit, start, description):
+    return Var(name, typ, "input", "continuous", None, unit, start, description)
+
+
+def output(name, typ, unit, description):
+    return Var(name, typ, "output", "discrete" if typ == "Boolean" else "continuous", "calculated",
+               unit, None, description)
+
+
+class ModelError(Exception):
+    """An expected failure of a model's hook (bad parameters, a step it cannot take): logged as
+    an error naming what was wrong; the call does nothing else."""
+
+
+# ------------------------------------------------------------------ loading bundled code
+def load_private(alias, path):
+    """Import the module or package at `path` as sys.modules[alias] (once per interpreter).
+
+    The FMUs bundle their code under private names (`_<modelName>_...`): pythonfmu runs every
+    FMU in one interpreter, where a shared name would hand one FMU another's module."""
+    if alias not in sys.modules:
+        is_pkg = os.path.isdir(path)
+        spec = importlib.util.spec_from_file_location(
+            alias, os.path.join(path, "__init__.py") if is_pkg else path,
+            submodule_search_locations=[path] if is_pkg else None)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[alias] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[alias]
+            raise
+    return sys.modules[alias]
+
+
+def read_runtime(resources):
+    """{key: value} of resources/python_runtime.txt ({} if absent)."""
+    try:
+        with open(os.path.join(resources, RUNTIME_FILE), encoding="utf-8") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return {}
+    return dict(line.split("=", 1) for line in lines if "=" in line and not line.startswith("#"))
+
+
+def add_build_site_packages(resources):
+    """In the interpreter the loader started for a host without Python (isolated, no site),
+    add the site-packages of the environment that built the FMU (a venv, a conda env, a user
+    install: `site` in the runtime record), so that its packages are found; an older record
+    without it falls back on the interpreter's own site-packages.  No-op in a host's Python."""
+    if not sys.flags.no_site or "site" in sys.modules and getattr(sys.modules["site"], "_fmu_added", False):
+        return
+    import site
+    dirs = [d for d in read_runtime(resources).get("site", "").split(os.pathsep) if d]
+    if dirs:
+        for d in dirs:
+            if os.path.isdir(d) and d not in sys.path:
+                site.addsitedir(d)
+    else:
+        site.main()
+    site._fmu_added = True
+
+
+# ------------------------------------------------------------------ never raise
+def never_raises(fallback):
+    """Wrap an FMI entry point so that it never raises into pythonfmu: an exception is logged
+    as an error (the loader then returns fmi2Error) and the call returns fallback(self, *args)."""
+    def wrap(method):
+        @functools.wraps(method)
+        def guarded(self, *args):
+            try:
+                return method(self, *args)
+            except Exception as e:  # noqa: BLE001  (see the module docstring)
+                what = str(e) if isinstance(e, ModelError) else f"{type(e).__name__}: {e}"
+                try:
+                    if isinstance(self, type):     # a classmethod (pythonfmu calls it on the class)
+                        return fallback(self, *args)
+                    self.error(f"{_FMI_NAMES.get(method.__name__, method.__name__)}: {what}")
+                    return fallback(self, *args)
+                except Exception:  # noqa: BLE001
+                    return None
+        guarded.never_raises = True
+        return guarded
+    return wrap
+
+
+_FMI_NAMES = {"setup_experiment": "setupExperiment", "enter_initialization_mode": "enterInitializationMode",
+              "exit_initialization_mode": "exitInitializationMode", "do_step": "doStep", "terminate": "terminate",
+              "get_real": "getReal", "get_integer": "getInteger", "get_boolean": "getBoolean",
+              "get_string": "getString", "set_real": "setReal", "set_integer": "setInteger",
+              "set_boolean": "setBoolean", "set_string": "setString", "_get_fmu_state": "getFMUstate",
+              "_set_fmu_state": "setFMUstate", "_fmu_state_to_bytes": "serializeFMUstate",
+              "_fmu_state_from_bytes": "deSerializeFMUstate"}
+_NONE = (lambda self, *a: None)
+_NAN = {"Real": float("nan"), "Integer": 0, "Boolean": False, "String": ""}
+
+
+def _bytes_to_json(obj):
+    if isinstance(obj, (bytes, bytearray)):
+        return {"__bytes__": base64.b64encode(bytes(obj)).decode("ascii")}
+    raise TypeError(f"{type(obj).__name__} is not serializable")
+
+
+def _json_to_bytes(d):
+    return base64.b64decode(d["__bytes__"]) if set(d) == {"__bytes__"} else d
+
+
+# ------------------------------------------------------------------ the base class
+class FmuModel(Fmi2Slave):
+    """A pythonfmu slave with the project's conventions.  A model sets the class attributes
+    MODEL_NAME, VARIABLES (list of Var), EVENTS and READINGS (what its logEvents and
+    logReadings hold),
+    description, variable_step, and implements the hooks below; it never overrides an FMI
+    entry point (they are wrapped by never_raises here)."""
+
+    MODEL_NAME = None
+    VARIABLES = []
+    EVENTS = "Events of the model (status OK)"
+    READINGS = LOG_CATEGORIES["logReadings"]
+    STATE_VERSION = 1
+    author = "quadruped-lc-cosim"
+    description = ""
+    version = "0.1.0"
+    variable_step = True          # canHandleVariableCommunicationStepSize
+    default_experiment = dict(startTime="0", stopTime="10", stepSize="0.001")
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        for name in _FMI_NAMES:
+            if not getattr(getattr(cls, name), "never_raises", False):
+                raise TypeError(f"{cls.__name__}.{name} overrides an FMI entry point of FmuModel; "
+                                "implement the hook instead")
+        cls.log_categories = {**LOG_CATEGORIES, "logEvents": cls.EVENTS, "logReadings": cls.READINGS}
+        cls.VR = {v.name: i for i, v in enumerate(cls.VARIABLES)}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.modelName = self.MODEL_NAME
+        variables = self.VARIABLES
+        self.values = [v.start if v.causality in ("parameter", "input") else None for v in variables]
+        self.initialized = False
+        self.start_time = 0.0
+        self.stop_time = None
+        self.pending = []             # rejected inputs / invalid calls, reported by the next doStep
+        self._types = [v.type for v in variables]
+        self._in_index = [-1] * len(variables)       # index into input_store() of an input, else -1
+        for vr, v in enumerate(variables):
+            if v.causality == "input":
+                self._in_index[vr] = self.input_index(v.name, vr)
+        self._getters = None          # built on first use (the hooks may need the model's state)
+
+    # ------------------------------------------------------------- hooks of a model
+    def input_store(self):
+        """The list that holds the inputs (the per-step set path writes into it)."""
+        return self.values
+
+    def input_index(self, name, vr):
+        """Index of input `name` in input_store()."""
+        return vr
+
+    def getter(self, vr, var):
+        """A function of no argument giving the value of output (or calculated parameter) vr."""
+        raise NotImplementedError
+
+    def fast_getters(self):
+        """Per value reference, after initialization: a function of no argument for a Real
+        output that get_real may call directly (None: the checked path)."""
+        return [None] * len(self.VARIABLES)
+
+    def begin_get(self):
+        """Called at the start of every get call."""
+
+    def initialize(self):
+        """exitInitializationMode: raise ModelError (logged) to stay uninitialized."""
+
+    def fixed_step(self):
+        """The fixed communication step of the model [s], or None if it takes any step."""
+        return None
+
+    def step(self, t, h):
+        """Advance from t to t + h; raise ModelError (logged, fmi2Error) if it cannot."""
+        raise NotImplementedError
+
+    def sliver_step(self, t, h):
+        """A fixed-step model's rounding sliver h << fixed_step() that ends on the stop time."""
+
+    def model_state(self):
+        """The model's own part of the FMU state (JSON-able; bytes allowed)."""
+        return {}
+
+    def restore_model_state(self, state):
+        """Restore model_state()'s dict; may raise (the instance is then left unchanged only
+        if nothing was assigned before the exception)."""
+
+    # ------------------------------------------------------------- messages
+    def error(self, msg):
+        self.log(msg, Fmi2Status.error, "logStatusError")
+
+    def event(self, msg, category="logEvents"):
+        self.log(msg, Fmi2Status.ok, category)
+
+    def parameters(self):
+        """{name: value} of the parameters."""
+        return {v.name: self.values[i] for i, v in enumerate(self.VARIABLES) if v.causality == "parameter"}
+
+    def value(self, name):
+        return self.values[self.VR[name]]
+
+    # ------------------------------------------------------------- set
+    def _bad_vr(self, vr, typ):
+        return not 0 <= vr < len(self._types) or self._types[vr] != typ
+
+    def _set(self, vrs, values, typ):
+        art = "an" if typ[0] == "I" else "a"
+        for vr, value in zip(vrs, values):
+            if self._bad_vr(vr, typ):
+                self.error(f"set{typ}: value reference {vr} is not {art} {typ} variable; ignored")
+                self.pending.append(f"invalid value reference {vr}")
+                continue
+            var = self.VARIABLES[vr]
+            name, causality = var.name, var.causality
+            finite = typ != "Real" or math.isfinite(value)
+            if causality == "parameter":
+                if self.initialized:
+                    self.error(f"set{typ}: {name} is a fixed parameter and cannot be set after "
+                               "initialization; ignored")
+                    self.pending.append(f"set {name} after initialization")
+                elif not finite:
+                    self.error(f"set{typ}: parameter {name} = {value!r} is not finite; ignored")
+                    self.pending.append(f"non-finite parameter {name}")
+                else:
+                    self.values[vr] = {"Real": float, "Integer": int, "Boolean": bool}[typ](value)
+            elif causality == "input":
+                if not finite:
+                    msg = f"input {name} = {value!r} is not finite; the previous value is kept"
+                    self.error(f"set{typ}: {msg}")
+                    self.pending.append(msg)
+                else:
+                    self.input_store()[self._in_index[vr]] = float(value) if typ == "Real" else value
+            else:
+                what = "an output" if causality == "output" else "a calculated parameter"
+                self.error(f"set{typ}: {name} is {what} and cannot be set; ignored")
+                self.pending.append(f"set {name}")
+
+    @never_raises(_NONE)
+    def set_real(self, vrs, values):
+        if self.initialized:
+            idx, u, n = self._in_index, self.input_store(), len(self._in_index)
+            for vr, v in zip(vrs, values):
+                i = idx[vr] if 0 <= vr < n else -1
+                if i >= 0 and v - v == 0.0:        # a finite input: the per-step case
+                    u[i] = v
+                else:
+                    self._set((vr,), (v,), "Real")
+            return
+        self._set(vrs, values, "Real")
+
+    @never_raises(_NONE)
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, "Integer")
+
+    @never_raises(_NONE)
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, "Boolean")
+
+    @never_raises(_NONE)
+    def set_string(self, vrs, values):
+        self._set(vrs, values, "String")
+
+    # ------------------------------------------------------------- get
+    def _get(self, vrs, typ):
+        self.begin_get()
+        if self._getters is None:
+            self._getters = [self.getter(vr, v) if v.causality in ("output", "calculatedParameter") else None
+                             for vr, v in enumerate(self.VARIABLES)]
+        out = []
+        art = "an" if typ[0] == "I" else "a"
+        for vr in vrs:
+            if self._bad_vr(vr, typ):
+                self.error(f"get{typ}: value reference {vr} is not {art} {typ} variable")
+                out.append(_NAN[typ])
+            elif self._getters[vr] is None:
+                i = self._in_index[vr]
+                out.append(self.values[vr] if i < 0 else self.input_store()[i])
+            else:
+                out.append(self._getters[vr]())
+        return out
+
+    @never_raises(lambda self, vrs: [float("nan")] * len(vrs))
+    def get_real(self, vrs):
+        if self.initialized:
+            fast = getattr(self, "_fast", None)
+            if fast is None:
+                fast = self._fast = self.fast_getters()
+            n = len(fast)
+            out = []
+            for vr in vrs:
+                g = fast[vr] if 0 <= vr < n else None
+                if g is None:                      # parameters, inputs, bad references
+                    return [float(x) for x in self._get(vrs, "Real")]
+                out.append(g())
+            return out
+        return [float(x) for x in self._get(vrs, "Real")]
+
+    @never_raises(lambda self, vrs: [0] * len(vrs))
+    def get_integer(self, vrs):
+        return [int(x) for x in self._get(vrs, "Integer")]
+
+    @never_raises(lambda self, vrs: [False] * len(vrs))
+    def get_boolean(self, vrs):
+        return [bool(x) for x in self._get(vrs, "Boolean")]
+
+    @never_raises(lambda self, vrs: [""] * len(vrs))
+    def get_string(self, vrs):
+        return [str(x) for x in self._get(vrs, "String")]
+
+    # ------------------------------------------------------------- lifecycle
+    @never_raises(_NONE)
+    def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
+        self.start_time = float(start_time)
+        self.stop_time = None if stop_time is None else float(stop_time)
+
+    @never_raises(_NONE)
+    def enter_initialization_mode(self):
+        pass
+
+    @never_raises(_NONE)
+    def exit_initialization_mode(self):
+        self.initialize()
+        self.initialized = True
+        self._fast = None
+
+    @never_raises(_NONE)
+    def terminate(self):
+        pass
+
+    @never_raises(lambda self, t, h: False)
+    def do_step(self, current_time, step_size):
+        if self.pending:
+            self.error(f"doStep at t = {current_time!r} s discarded: " + "; ".join(self.pending))
+            self.pending = []
+            return False
+        if not self.initialized:
+            self.error("doStep called before initialization (exitInitializationMode); discarded")
+            return False
+        h = self.fixed_step()
+        if h is not None and abs(step_size - h) > STEP_RTOL * h:
+            if (step_size < SLIVER_RTOL * h and self.stop_time is not None
+                    and abs(current_time + step_size - self.stop_time) <= STEP_RTOL * h):
+                self.event(f"doStep at t = {current_time!r} s: a sliver step of {step_size!r} s onto the stop "
+                           f"time {self.stop_time!r} s (below {SLIVER_RTOL:g} of the fixed step {h!r} s): "
+                           "taken without a physics step")
+                self.sliver_step(current_time, step_size)
+                return True
+            self.log(f"doStep at t = {current_time!r} s: communicationStepSize = {step_size!r} s differs from "
+                     f"the fixed communication step {h!r} s (the parameter comm_step); the step is refused, "
+                     "the state is intact", Fmi2Status.discard, "logStatusDiscard")
+            return False
+        try:
+            self.step(current_time, step_size)
+        except ModelError as e:
+            self.error(f"doStep at t = {current_time!r} s: {e}; discarded")
+            return False
+        return True
+
+    # ------------------------------------------------------------- FMU state
+    @never_raises(lambda self: {"model": None, "error": "getFMUstate failed"})
+    def _get_fmu_state(self):
+        return {"model": self.MODEL_NAME, "version": self.STATE_VERSION, "values": list(self.values),
+                "initialized": self.initialized, "start_time": self.start_time, "stop_time": self.stop_time,
+                "pending": list(self.pending), "model_state": self.model_state()}
+
+    @never_raises(_NONE)
+    def _set_fmu_state(self, state):
+        if (not isinstance(state, dict) or state.get("model") != self.MODEL_NAME
+                or state.get("version") != self.STATE_VERSION):
+            why = state.get("error") if isinstance(state, dict) else None
+            raise ModelError(f"not an FMU state of {self.MODEL_NAME} (version {self.STATE_VERSION})"
+                             + (f": {why}" if why else "") + "; the instance is unchanged")
+        # a deep copy: the host may set one state many times
+        state = json.loads(json.dumps(state, default=_bytes_to_json), object_hook=_json_to_bytes)
+        if len(state["values"]) != len(self._types):
+            raise ModelError(f"the state has {len(state['values'])} values, {self.MODEL_NAME} {len(self._types)}")
+        values = [None if v is None else {"Real": float, "Integer": int, "Boolean": bool}[t](v)
+                  for v, t in zip(state["values"], self._types)]
+        self.restore_model_state(state["model_state"])
+        self.values, self.initialized = values, bool(state["initialized"])
+        self.start_time = float(state["start_time"])
+        self.stop_time = None if state["stop_time"] is None else float(state["stop_time"])
+        self.pending = list(state["pending"])
+        self._fast = None
+
+    # pythonfmu calls these two on the class: classmethods, whose failure is not logged (no
+    # instance) but shows at the following fmi2SetFMUstate, which refuses the result.
+    @classmethod
+    @never_raises(lambda cls, state: b"{}")
+    def _fmu_state_to_bytes(cls, state):
+        return json.dumps(state, sort_keys=True, default=_bytes_to_json).encode("utf-8")
+
+    @classmethod
+    @never_raises(lambda cls, data: {"model": None, "error": "not a serialized state"})
+    def _fmu_state_from_bytes(cls, data):
+        try:
+            s = json.loads(bytes(data).decode("utf-8"), object_hook=_json_to_bytes)
+            if not isinstance(s, dict) or s.get("model") != cls.MODEL_NAME:
+                raise ValueError
+        except Exception:  # noqa: BLE001  (a foreign state is refused by setFMUstate, not here)
+            return {"model": None, "error": f"the bytes are not a serialized FMU state of {cls.MODEL_NAME}"}
+        return s
+
+    # ------------------------------------------------------------- modelDescription
+    def output_dependencies(self, name):
+        """Knowns an output depends on directly during simulation (ModelStructure/Outputs, kind fixed)."""
+        return ()
+
+    def initial_dependencies(self, name):
+        """Knowns an initial unknown depends on in Initialization Mode."""
+        return ()
+
+    def to_xml(self, model_options=None):
+        cls = type(self)
+        variables = cls.VARIABLES
+        root = Element("fmiModelDescription", dict(
+            fmiVersion="2.0", modelName=cls.MODEL_NAME, guid=GUID_PLACEHOLDER,
+            description=cls.description, author=cls.author, version=cls.version,
+            generationTool=GENERATION_TOOL, variableNamingConvention="structured", numberOfEventIndicators="0"))
+        SubElement(root, "CoSimulation", dict(
+            modelIdentifier=cls.MODEL_NAME, needsExecutionTool="true",
+            canHandleVariableCommunicationStepSize="true" if cls.variable_step else "false",
+            canInterpolateInputs="false", canBeInstantiatedOnlyOncePerProcess="false",
+            canNotUseMemoryManagementFunctions="true", canGetAndSetFMUstate="true", canSerializeFMUstate="true",
+            providesDirectionalDerivative="false"))
+        used = {v.unit for v in variables}
+        units = SubElement(root, "UnitDefinitions")
+        for name, exps in UNITS.items():
+            if name in used:
+                u = SubElement(units, "Unit", dict(name=name))
+                SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
+        missing = used - set(UNITS) - {None}
+        if missing:
+            raise ValueError(f"{cls.MODEL_NAME}: units {sorted(missing)} are not in fmu_base.UNITS")
+        cats = SubElement(root, "LogCategories")
+        for name, desc in cls.log_categories.items():
+            SubElement(cats, "Category", dict(name=name, description=desc))
+        SubElement(root, "DefaultExperiment", dict(cls.default_experiment))
+        mv = SubElement(root, "ModelVariables")
+        for vr, v in enumerate(variables):
+            attrs = dict(name=v.name, valueReference=str(vr), description=v.description,
+                         causality=v.causality, variability=v.variability)
+            if v.initial:
+                attrs["initial"] = v.initial
+            sv = SubElement(mv, "ScalarVariable", attrs)
+            tattrs = {}
+            if v.unit:
+                tattrs["unit"] = v.unit
+            if v.min is not None:
+                tattrs["min"] = _xml_value(v.type, v.min)
+            if v.start is not None:
+                tattrs["start"] = _xml_value(v.type, v.start)
+            SubElement(sv, v.type, tattrs)
+        ms = SubElement(root, "ModelStructure")
+        index = {v.name: i + 1 for i, v in enumerate(variables)}
+        outs = SubElement(ms, "Outputs")
+        for v in variables:
+            if v.causality == "output":
+                deps = self.output_dependencies(v.name)
+                attrs = dict(index=str(index[v.name]), dependencies=" ".join(str(index[d]) for d in deps))
+                if deps:
+                    attrs["dependenciesKind"] = " ".join("fixed" for _ in deps)
+                SubElement(outs, "Unknown", attrs)
+        inits = SubElement(ms, "InitialUnknowns")
+        for v in variables:
+            if v.causality in ("output", "calculatedParameter"):
+                deps = sorted({index[d] for d in self.initial_dependencies(v.name)})
+                SubElement(inits, "Unknown", dict(index=str(index[v.name]), dependencies=" ".join(map(str, deps))))
+        return root
+
+
+def _xml_value(typ, x):
+    if typ == "Boolean":
+        return "true" if x else "false"
+    if typ == "Integer":
+        return str(int(x))
+    return repr(float(x))
