@@ -298,15 +298,49 @@ def test_ssp_structure(built):
     plant_set = comps["plant"].parameterBindings[0].parameterValues[0]      # SSV, schema-validated
     values = {p.name: p.value for p in plant_set.parameters}
     assert float(values["comm_step"]) == built["scenario"].comm_step
-    assert float(values["settle"]) == float(built["scenario"].values["sim"]["settle"])
+    assert float(values["settle"]) == built["scenario"].sim.settle
     leg_set = comps["leg_RH"].parameterBindings[0].parameterValues[0]
     leg = {p.name: p.value for p in leg_set.parameters}
-    assert float(leg["beta"]) == built["scenario"].values["controller"]["beta"]
-    assert float(leg["phi_start"]) == 2 * math.pi * built["scenario"].values["start"]["RH"]
+    assert float(leg["beta"]) == built["scenario"].controllers["RH"].beta
+    assert float(leg["phi_start"]) == 2 * math.pi * built["scenario"].start.RH
     with zipfile.ZipFile(built["ssp"]) as z:
         ssd_text = z.read("SystemStructure.ssd").decode()
     assert f'baseStepSize="{built["scenario"].comm_step!r}"' in ssd_text
     assert f'stopTime="{DURATION!r}"' in ssd_text
+
+
+def test_ssd_carries_omsimulators_fixed_step_annotation():
+    """What OMSimulator's SSD importer needs to take the system as a co-simulation (weakly
+    coupled) system with its fixed-step master at the communication step: an
+    org.openmodelica annotation on the system holding oms:SimulationInformation /
+    oms:FixedStepMaster (Model::getSystemType, SystemWC::importFromSSD_SimulationInformation
+    in OMSimulatorLib; its pugixml reader matches the prefixed names literally, so the
+    prefixes are checked too), besides the OSP step annotation; schema-valid (SSP 1.0)."""
+    import build_fmu
+    from fmpy.ssp.ssd import validate_tree
+    from lxml import etree
+
+    from cosim.scenario import Scenario
+
+    h = 0.002
+    sc = Scenario.load(None, [f"sim.comm_step={h}", "sim.output_interval=0.01"])
+    root = etree.fromstring(build_fmu._ssd(sc, "QuadrupedWalk"))
+    validate_tree(root, "SystemStructureDescription.xsd")
+
+    def child(node, qname, **attrs):
+        found = [e for e in node if isinstance(e.tag, str) and f"{e.prefix}:{etree.QName(e).localname}" == qname
+                 and all(e.get(k) == v for k, v in attrs.items())]
+        assert len(found) == 1, (qname, attrs, [e.tag for e in node])
+        return found[0]
+
+    system = child(root, "ssd:System")
+    ann = child(child(system, "ssd:Annotations"), "ssc:Annotation", type="org.openmodelica")
+    master = child(child(child(ann, "oms:Annotations"), "oms:SimulationInformation"), "oms:FixedStepMaster")
+    assert master.get("description") == "oms-ma"          # OMSimulator's fixed-step master
+    assert float(master.get("stepSize")) == h
+    osp = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation/osp:Algorithm/osp:FixedStepAlgorithm",
+                    dict(root.nsmap))
+    assert float(osp.get("baseStepSize")) == h
 
 
 # ------------------------------------------------------------------ the masters
