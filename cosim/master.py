@@ -23,9 +23,10 @@ from lc_core import kinematics
 from .analysis import gait_figures
 from .controllers import ControllerError, DirectBank, FMUBank
 from .robot import load_robot
+from .robot_model import RobotValueError, urdf_for
 from lc_core.interface import LEGS
 
-from .scenario import Scenario
+from .scenario import Scenario, ScenarioError
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FMU = ROOT / "fmus" / "LegController.fmu"
@@ -68,6 +69,7 @@ class WalkResult:
     records: np.ndarray
     summary: dict
     transitions: list = field(default_factory=list)
+    urdf: Path = None       # the URDF simulated (None: urdf/quadruped.urdf, as the plant FMU bundles)
 
 
 def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progress=False,
@@ -83,7 +85,10 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     from .plant import Plant
     from .sensor import SensorParams
 
-    robot = load_robot(urdf)
+    try:    # the URDF of the scenario's robot values, or the explicit `urdf`
+        robot = load_robot(urdf_for(scenario.robot, urdf))
+    except RobotValueError as e:
+        raise ScenarioError(str(e)) from None
     l = robot.l
     scenario.validate(l)
     params = {leg: scenario.controller_params(leg, l) for leg in LEGS}
@@ -187,7 +192,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     wall = time.perf_counter() - wall0
     rec = records[:n_rec]
     summary = summarize(rec, transitions, scenario, t, wall, fell, status, x0, y0, yaw0)
-    return WalkResult(rec, summary, transitions)
+    return WalkResult(rec, summary, transitions, urdf=robot.urdf)
 
 
 def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw0):

@@ -48,11 +48,14 @@ def write_summary(path, summary):
 
 
 def write_all(out_dir, result, plots=True):
-    """Write results.csv, summary.json and (plots=True) gait.png and trunk.png into out_dir."""
+    """Write results.csv, summary.json, robot.urdf (the URDF simulated) and (plots=True)
+    gait.png and trunk.png into out_dir."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "results.csv", result.records)
     write_summary(out / "summary.json", result.summary)
+    from .robot import DEFAULT_URDF
+    (out / "robot.urdf").write_bytes(Path(getattr(result, "urdf", None) or DEFAULT_URDF).read_bytes())
     if plots and len(result.records):
         from .plots import gait_diagram, trunk_plot
         gait_diagram(result.records, result.summary, out / "gait.png")

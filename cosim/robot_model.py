@@ -102,8 +102,15 @@ depth, natural frequency and damping ratio these give with the robot's mass.
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import math
+import os
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
+
+from .robot import DEFAULT_URDF
 
 
 @dataclass(frozen=True)
@@ -192,35 +199,87 @@ _TRUNK_SHAPE = ("trunk_mass", "trunk_lx", "trunk_ly", "trunk_lz", "trunk_pod_ly"
 LEGS = (("LF", 1, 1), ("RF", 1, -1), ("LH", -1, 1), ("RH", -1, -1))   # name, sign x, sign y
 
 
-def robot_values(values=None) -> dict:
-    """All robot values, defaults updated with `values` ({name: number}), checked.
+def _as_dict(values):
+    """{name: value} from a dict, a dataclass (the scenario's robot section) or None."""
+    if values is None:
+        return {}
+    if dataclasses.is_dataclass(values) and not isinstance(values, type):
+        return dataclasses.asdict(values)
+    return dict(values)
 
-    Raises RobotValueError naming the value (as robot.NAME) when a name is unknown, a
-    value is not a finite number or lies outside [lo, hi], or values contradict each other.
-    """
-    out = defaults()
-    for name, v in (values or {}).items():
+
+def robot_problems(values=None) -> list:
+    """Every problem of these robot values ({name: number}, or the scenario's robot section),
+    each naming the value as robot.NAME: unknown names, values that are not finite numbers
+    or lie outside [lo, hi], and values that contradict each other.  [] if they are usable."""
+    problems = []
+    v = defaults()
+    for name, x in _as_dict(values).items():
         if name not in PARAMETERS_BY_NAME:
-            raise RobotValueError(f"unknown robot value robot.{name}; known: {', '.join(out)}")
+            problems.append(f"unknown robot value robot.{name}; known: {', '.join(v)}")
+            continue
         p = PARAMETERS_BY_NAME[name]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise RobotValueError(f"robot.{name} = {v!r} is not a finite number [{p.unit}]")
-        if not p.lo <= v <= p.hi:
-            raise RobotValueError(f"robot.{name} = {v!r} {p.unit} is outside its range "
-                                  f"[{p.lo:g}, {p.hi:g}] {p.unit} ({p.description})")
-        out[name] = float(v)
-    v = out
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            problems.append(f"robot.{name} = {x!r} is not a finite number [{p.unit}]")
+        elif not p.lo <= x <= p.hi:
+            problems.append(f"robot.{name} = {x!r} {p.unit} is outside its range "
+                            f"[{p.lo:g}, {p.hi:g}] {p.unit} ({p.description})")
+        else:
+            v[name] = float(x)
     if v["trunk_ly"] - 2.0 * v["trunk_pod_ly"] < 0.001:
-        raise RobotValueError(f"robot.trunk_pod_ly = {v['trunk_pod_ly']:g} m: two pods leave no core "
-                              f"in robot.trunk_ly = {v['trunk_ly']:g} m")
+        problems.append(f"robot.trunk_pod_ly = {v['trunk_pod_ly']:g} m: two pods leave no core "
+                        f"in robot.trunk_ly = {v['trunk_ly']:g} m")
     for axis, size in (("x", "trunk_lx"), ("y", "trunk_ly"), ("z", "trunk_lz")):
         if abs(v[f"com_{axis}"]) > v[size] / 2.0:
-            raise RobotValueError(f"robot.com_{axis} = {v[f'com_{axis}']:g} m lies outside the trunk "
-                                  f"(robot.{size} = {v[size]:g} m)")
+            problems.append(f"robot.com_{axis} = {v[f'com_{axis}']:g} m lies outside the trunk "
+                            f"(robot.{size} = {v[size]:g} m)")
     if v["l3"] < v["foot_radius"] + METATARSUS_PAD_GAP + 0.005:
-        raise RobotValueError(f"robot.l3 = {v['l3']:g} m is too short for robot.foot_radius = "
-                              f"{v['foot_radius']:g} m (needs l3 >= foot_radius + 0.01 m)")
-    return out
+        problems.append(f"robot.l3 = {v['l3']:g} m is too short for robot.foot_radius = "
+                        f"{v['foot_radius']:g} m (needs l3 >= foot_radius + 0.01 m)")
+    return problems
+
+
+def robot_values(values=None) -> dict:
+    """All robot values, defaults updated with `values` ({name: number}, or the scenario's
+    robot section), checked: RobotValueError lists robot_problems(values), if any."""
+    problems = robot_problems(values)
+    if problems:
+        raise RobotValueError("; ".join(problems))
+    return {**defaults(), **{k: float(x) for k, x in _as_dict(values).items()}}
+
+
+def non_defaults(values=None) -> dict:
+    """{name: value} of the values that differ from their defaults."""
+    return {k: x for k, x in robot_values(values).items() if x != PARAMETERS_BY_NAME[k].default}
+
+
+def urdf_for(values=None, urdf=None) -> Path:
+    """The URDF file a run simulates.
+
+    urdf given (--urdf FILE, an explicit override): that file; the robot values must then
+    be the defaults, else RobotValueError names the conflict.  Otherwise the URDF generated
+    from the values: urdf/quadruped.urdf for the defaults (it is generate_urdf(), see
+    tests/test_robot_model.py), else a file named by its content's hash in a cache folder
+    under the temporary directory (written atomically: parallel runs may share it)."""
+    changed = non_defaults(values)
+    if urdf is not None:
+        if changed:
+            listed = ", ".join(f"robot.{k} = {x:g}" for k, x in changed.items())
+            raise RobotValueError(f"--urdf {urdf} and {listed} conflict: an explicit URDF fixes the robot; "
+                                  f"set robot values without --urdf, or edit the URDF")
+        return Path(urdf)
+    if not changed:
+        return DEFAULT_URDF
+    text = generate_urdf(changed)
+    folder = Path(tempfile.gettempdir()) / "cosim-robots"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"quadruped-{hashlib.sha256(text.encode()).hexdigest()[:20]}.urdf"
+    if not path.is_file() or path.read_text() != text:
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".urdf.tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    return path
 
 
 def _n(x):

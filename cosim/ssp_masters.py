@@ -173,9 +173,19 @@ def _check_urdf(urdf):
                             f"--urdf {urdf} needs --master native")
 
 
+def _check_robot(scenario):
+    from .robot_model import non_defaults
+    changed = non_defaults(scenario.robot) if scenario is not None else {}
+    if changed:
+        listed = ", ".join(f"robot.{k} = {x:g}" for k, x in changed.items())
+        raise ScenarioError(f"the SSP masters run QuadrupedPlant.fmu, which bundles the default robot "
+                            f"(urdf/quadruped.urdf); {listed} needs --master native")
+
+
 def write_ssp(scenario, out_dir, urdf=None, log=print):
     """Pack the scenario into out_dir/QuadrupedWalk.ssp (FMUs from fmus/, rebuilt if stale)."""
     _check_urdf(urdf)
+    _check_robot(scenario)
     controller, plant = ensure_fmus(log)
     return _build_module().build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant)
 
@@ -193,6 +203,7 @@ def run_walk_ssp(scenario, master="fmpy-ssp", coupling=None, urdf=None, ssp_path
     simulate_ssp); "ns", libcosim's: t_k = (k h_ns) / 1e9 s from the integer step h_ns in
     nanoseconds and step sizes t_{k+1} - t_k, which differ from h in the last bits."""
     scenario.validate()
+    _check_robot(scenario)
     tmp = None
     try:
         if ssp_path is None:

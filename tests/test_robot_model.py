@@ -163,3 +163,46 @@ def test_legacy_trunk_iyy_only_for_the_default_trunk(tmp_path):
     derived = trunk_inertia(robot_values())[2][1]
     assert abs(derived - LEGACY_TRUNK_IYY) < 2e-6        # a slip in the 6th digit, no more
     assert iyy({"trunk_inertia_scale": 1.001}) == pytest.approx(1.001 * derived, rel=1e-5)
+
+
+# ------------------------------------------------------------------ runs use the scenario's robot
+def _scenario(*overrides):
+    from cosim.scenario import Scenario
+    return Scenario.load(None, ["sim.duration=0.05", "sim.settle=0.05", *overrides])
+
+
+def test_a_walk_simulates_and_writes_the_scenarios_robot(tmp_path):
+    from cosim.master import run_walk
+    from cosim.results import write_all
+
+    res = run_walk(_scenario("robot.hip_y=0.11", "robot.l1=0.075"), backend="direct")
+    assert res.urdf.read_text() == generate_urdf({"hip_y": 0.11, "l1": 0.075})
+    spec = load_robot(res.urdf)
+    assert spec.hip_positions["RH"] == pytest.approx((-0.1933, -0.11, -0.01), abs=1e-12)
+    assert spec.l[0] == 0.075
+    write_all(tmp_path, res, plots=False)
+    assert (tmp_path / "robot.urdf").read_text() == res.urdf.read_text()
+    default = run_walk(_scenario(), backend="direct")
+    assert default.urdf == DEFAULT_URDF.resolve()
+
+
+def test_explicit_urdf_and_robot_values_conflict(tmp_path):
+    from cosim.master import run_walk
+    from cosim.scenario import ScenarioError
+
+    path = tmp_path / "mine.urdf"
+    path.write_text(generate_urdf({"foot_mass": 0.07}))
+    assert load_robot(run_walk(_scenario(), urdf=path, backend="direct").urdf).link_masses["LF_foot"] == 0.07
+    with pytest.raises(ScenarioError, match=r"--urdf .*mine\.urdf and robot\.hip_x = 0\.15 conflict"):
+        run_walk(_scenario("robot.hip_x=0.15"), urdf=path, backend="direct")
+
+
+def test_ssp_masters_refuse_a_non_default_robot(tmp_path):
+    from cosim.scenario import ScenarioError
+    from cosim.ssp_masters import run_walk_ssp, write_ssp
+
+    sc = _scenario("robot.trunk_mass=3.5")
+    with pytest.raises(ScenarioError, match=r"robot\.trunk_mass = 3\.5 needs --master native"):
+        run_walk_ssp(sc, master="fmpy-ssp")
+    with pytest.raises(ScenarioError, match=r"robot\.trunk_mass = 3\.5 needs --master native"):
+        write_ssp(sc, tmp_path)
