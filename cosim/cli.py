@@ -85,6 +85,9 @@ def build_parser():
     # sweep: a grid of walks on Dask; arguments and command in cosim/sweep.py
     from .sweep import add_parser as add_sweep_parser
     add_sweep_parser(sub)
+    # tune: an optuna study of walks on the same cluster; arguments and command in cosim/tune.py
+    from .tune import add_parser as add_tune_parser
+    add_tune_parser(sub)
     return ap
 
 

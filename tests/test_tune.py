@@ -1,0 +1,299 @@
+"""The tuner (cosim/tune.py) and its objectives (cosim/objectives.py): the objectives on
+constructed summaries, the search-space syntax, a small real study on a LocalCluster,
+resumed, and the command's argument errors."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from cosim import objectives as ob
+from cosim import tune
+from cosim.analysis import GAIT_TEMPLATES
+from cosim.cli import main
+from cosim.master import run_walk
+from cosim.robot import load_robot
+from cosim.scenario import Scenario
+from cosim.sweep import connect
+from lc_core.interface import LEGS
+
+L = load_robot().l
+SHORT = ["sim.duration=1.5", "sim.warmup=0.5"]
+SPACE = ["plant.filter_tau=0.002:0.05:log", "Kp[1]=12:20"]
+
+
+# ---------------------------------------------------------------------------- objectives
+def good_summary(L_str=0.064, beta=0.76, T_sw=0.36, duration=60.0):
+    """A summary meeting every issue-16 target, built from the seed's relations."""
+    v_nom = L_str * (1 - beta) / (beta * T_sw)
+    offsets = dict(zip(("RF", "LH", "RH"), GAIT_TEMPLATES["lateral-sequence walk"]))
+    legs = {leg: {"duty_factor": beta, "stride_length_m": L_str, "phase_offset": offsets.get(leg, 0.0),
+                  "phase_coherence": 1.0, "liftoff_trigger": {"load": 1.0, "phase": 0.0, "both": 0.0}}
+            for leg in LEGS}
+    return {"fell": False, "status": "ok", "duration_s": duration, "mean_speed_mps": v_nom,
+            "nominal_speed_mps": v_nom, "heading_change_deg": 0.0, "heading_change_deg_per_60s": 0.0,
+            "min_speed_moving_mean_mps": 0.5 * v_nom, "legs": legs,
+            "parameters": {"L_str": L_str, "beta": beta, "T_sw": T_sw, "sim.warmup": 3.0}}
+
+
+def test_a_walk_meeting_every_target_scores_zero():
+    terms, missing = ob.fidelity_terms(good_summary())
+    assert set(terms) == set(ob.TARGETS) and missing == []
+    assert all(v == 0.0 for v in terms.values())
+    assert ob.fidelity(good_summary()) == 0.0
+
+
+def _only(terms, name):
+    return {k for k, v in terms.items() if v > 0} == {name}
+
+
+@pytest.mark.parametrize("change, target", [
+    (lambda s: s["legs"]["LH"].update(phase_coherence=0.5), "coherence"),
+    (lambda s: s["legs"]["RF"]["liftoff_trigger"].update(load=0.6), "unloading"),
+    (lambda s: s["legs"]["RH"].update(stride_length_m=0.5 * s["parameters"]["L_str"]), "stroke"),
+    (lambda s: s["legs"]["LF"].update(duty_factor=s["parameters"]["beta"] - 0.12), "duty"),
+    (lambda s: s.update(mean_speed_mps=1.3 * s["nominal_speed_mps"]), "speed"),
+    (lambda s: s.update(heading_change_deg_per_60s=-20.0), "heading"),
+    (lambda s: s.update(min_speed_moving_mean_mps=-0.2 * s["nominal_speed_mps"]), "backwards"),
+])
+def test_each_missed_target_gives_its_own_shortfall(change, target):
+    s = good_summary()
+    change(s)
+    terms, _ = ob.fidelity_terms(s)
+    assert _only(terms, target), terms
+    assert 0.0 < terms[target] <= 1.0
+    assert ob.fidelity(s) == pytest.approx(terms[target])
+
+
+def test_shortfalls_are_normalized_distances_to_the_thresholds():
+    s = good_summary()
+    for leg in LEGS:
+        s["legs"][leg]["stride_length_m"] = 0.7 * s["parameters"]["L_str"]     # 30 % short: 15 % beyond
+        s["legs"][leg]["liftoff_trigger"]["load"] = 0.4                          # half the required share
+    s["legs"]["RF"]["phase_coherence"] = 0.0
+    terms, _ = ob.fidelity_terms(s)
+    assert terms["stroke"] == pytest.approx(0.30 - ob.STROKE_TOL)
+    assert terms["unloading"] == pytest.approx(0.5)
+    assert terms["coherence"] == pytest.approx(1.0 / 3.0)                         # one of the three legs at 0
+    # within the tolerance is met, at any distance inside it
+    s = good_summary()
+    s["legs"]["LF"]["duty_factor"] += 0.9 * ob.DUTY_TOL
+    s["mean_speed_mps"] *= 1 + 0.9 * ob.SPEED_TOL
+    assert ob.fidelity(s) == 0.0
+
+
+def test_missing_figures_count_as_not_met_and_are_named():
+    s = good_summary()
+    del s["legs"]["LH"]["liftoff_trigger"]
+    del s["min_speed_moving_mean_mps"]
+    terms, missing = ob.fidelity_terms(s)
+    assert terms["unloading"] == pytest.approx(0.25) and "LH.liftoff_trigger[load]" in missing
+    assert terms["backwards"] == 1.0 and "min_speed_moving_mean_mps" in missing
+
+
+def test_the_moving_mean_comes_from_the_records_when_the_summary_lacks_it():
+    s = good_summary()
+    del s["min_speed_moving_mean_mps"]
+    v = s["nominal_speed_mps"]
+    t = np.arange(0.0, 10.0, 0.005)
+    speed = np.full_like(t, v)
+    speed[(t > 1.0) & (t < 1.6)] = -v            # backwards during the warm-up: not counted
+    rec = {"time": t, "speed": speed}
+    assert ob.fidelity_terms(s, rec)[0]["backwards"] == 0.0
+    speed[(t > 5.0) & (t < 5.6)] = -0.5 * v       # half a nominal speed backwards, after it
+    assert ob.fidelity_terms(s, rec)[0]["backwards"] == pytest.approx(0.5, abs=0.02)
+
+
+def test_a_fall_or_a_controller_failure_is_the_worst_value():
+    for change in ({"fell": True, "status": "fell at t = 2 s"}, {"status": "controller LF: doStep failed"}):
+        s = good_summary()
+        s.update(change)
+        assert ob.fidelity(s) == ob.FALL_VALUE == len(ob.TARGETS)
+        assert ob.Objective("pattern=trot")(s)[0] == ob.FALL_VALUE + 1.0
+    # a walk with every figure missing scores as much as a fall, never more
+    s = good_summary()
+    s["legs"] = {}
+    s.update(mean_speed_mps=None, heading_change_deg_per_60s=None, heading_change_deg=None,
+             min_speed_moving_mean_mps=None)
+    assert ob.fidelity(s) == pytest.approx(ob.FALL_VALUE)
+
+
+def test_pattern_distance_to_a_template():
+    s = good_summary()                                   # offsets = the lateral-sequence walk
+    obj = ob.Objective("pattern=lateral-sequence-walk")
+    assert obj.spec == "pattern=lateral-sequence walk"
+    value, terms, _ = obj(s)
+    assert value == 0.0 and terms["pattern"] == 0.0
+    # the diagonal-sequence walk differs from it by half a cycle in LH and RH
+    d = ob.Objective("pattern=diagonal-sequence walk")(s)[1]["pattern"]
+    assert d == pytest.approx(2.0 * (0.0 + 0.5 + 0.5) / 3.0)
+    # circular: 0.98 is 0.02 from 0.0
+    s["legs"]["RH"]["phase_offset"] = (GAIT_TEMPLATES["lateral-sequence walk"][2] - 0.02) % 1.0
+    assert obj(s)[1]["pattern"] == pytest.approx(2.0 * 0.02 / 3.0)
+    s["legs"]["LH"]["phase_offset"] = None
+    assert obj(s)[1]["pattern"] == 1.0
+    # plus fidelity
+    s = good_summary()
+    s["legs"]["LF"]["duty_factor"] -= 0.2
+    v, terms, _ = obj(s)
+    assert v == pytest.approx(terms["duty"]) and v > 0
+
+
+@pytest.mark.parametrize("spec", ["pattern=gallop", "speed", "", "pattern="])
+def test_unknown_objectives_are_clear_errors(spec):
+    with pytest.raises(ob.ObjectiveError, match="unknown") as e:
+        ob.Objective(spec)
+    assert "fidelity" in str(e.value) or "lateral-sequence-walk" in str(e.value)
+
+
+# ---------------------------------------------------------------------------- search space
+def test_param_specs():
+    from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
+
+    base = Scenario.load(None, [], L)
+    name, d = tune.parse_param("beta=0.6:0.9", base)
+    assert name == "beta" and d == FloatDistribution(0.6, 0.9)
+    assert tune.parse_param("plant.filter_tau=0.002:0.05:log", base)[1] == FloatDistribution(0.002, 0.05, log=True)
+    assert tune.parse_param("plant.substeps=1:4", base)[1] == IntDistribution(1, 4)     # an integer value
+    assert tune.parse_param("Kp[1]=10:30", base)[1] == FloatDistribution(10.0, 30.0)    # a float value
+    assert tune.parse_param("plant.substeps=1,2,4", base)[1] == CategoricalDistribution([1, 2, 4])
+    assert tune.parse_param("coordination.enabled=true,false", base)[1] == CategoricalDistribution([True, False])
+
+
+@pytest.mark.parametrize("spec, word", [
+    ("beta", "NAME=SPEC"), ("beta=", "NAME=SPEC"), ("nosuch=1:2", "unknown scenario value"),
+    ("beta=0.9:0.6", "must be <"), ("beta=0.6:0.6", "must be <"), ("beta=0:1:log", "lo > 0"),
+    ("beta=0.6:0.9:lin", "lo:hi:log"), ("beta=a:b", "numbers"), ("beta=0.7", "--set beta"),
+    ("beta=0.7,0.7", "repeated"), ("beta=nan:1", "finite"), ("beta=0.6:0.7:log:x", "lo:hi:log"),
+])
+def test_bad_param_specs_are_clear_errors(spec, word):
+    base = Scenario.load(None, [], L)
+    with pytest.raises(tune.TuneError, match="--param") as e:
+        tune.parse_param(spec, base)
+    assert word in str(e.value)
+
+
+def test_values_the_scenario_rejects_are_caught_before_a_walk():
+    p = tune.make_problem(["beta=0.6:0.9"], "fidelity", None, SHORT, L)
+    with pytest.raises(tune.ScenarioError, match="beta"):
+        p.scenario({"beta": 1.5})
+    assert p.scenario({"beta": 0.7}).controller.beta == 0.7
+
+
+# ---------------------------------------------------------------------------- a real study
+@pytest.fixture(scope="module")
+def client():
+    """The tuner's own cluster (cosim.sweep.connect) of 2 worker processes, for the module."""
+    c, cluster = connect(None, 2)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu_path, tmp_path):
+    import optuna
+    from optuna.trial import TrialState
+
+    out = tmp_path / "study"
+    problem = tune.make_problem(SPACE, "fidelity", None, SHORT, L)
+    rep = tune.run_tune(problem, out, 2, seed=3, client=client, fmu_path=fmu_path, progress=False)
+    assert (rep.trials, rep.ran, rep.errors, rep.workers) == (2, 2, 0, 2)
+    for f in ("study.db", "trials.csv", "best.toml", "history.png", "importance.png"):
+        assert (out / f).is_file(), f
+    study = optuna.load_study(study_name="cosim-tune", storage=f"sqlite:///{out / 'study.db'}")
+    first = [(t.number, t.params, t.value) for t in study.trials]
+    assert [t.state for t in study.trials] == [TrialState.COMPLETE] * 2
+    for t in study.trials:                       # the objective and its parts, from the trial's own walk
+        s = json.loads((out / "trials" / str(t.number) / "summary.json").read_text())
+        value, terms, missing = problem.objective(s)
+        assert t.value == pytest.approx(value) and 0.0 <= t.value <= ob.FALL_VALUE
+        assert {k: t.user_attrs[f"shortfall_{k}"] for k in terms} == pytest.approx(terms)
+        assert t.user_attrs["missing"] == missing
+        assert s["parameters"]["plant.filter_tau"] == t.params["plant.filter_tau"]
+    rows = read_csv(out / "trials.csv")
+    assert [int(r["trial"]) for r in rows] == [0, 1]
+    assert float(rows[0]["plant.filter_tau"]) == first[0][1]["plant.filter_tau"]
+
+    # best.toml is a scenario file giving the best trial's walk
+    best = min(study.trials, key=lambda t: t.value)
+    sc = Scenario.load(out / "best.toml", [], L)
+    assert sc.plant.filter_tau == best.params["plant.filter_tau"]
+    assert sc.controller.Kp[0] == best.params["Kp[1]"]
+    walk = run_walk(sc, fmu_path=fmu_path).summary
+    stored = json.loads((out / "trials" / str(best.number) / "summary.json").read_text())
+    assert walk["distance_m"] == stored["distance_m"] and walk["legs"] == stored["legs"]
+
+    # a trial left running by a killed run: failed on resume, its values run again first
+    killed = study.ask(problem.space)
+    rep2 = tune.run_tune(problem, out, 3, seed=3, client=client, fmu_path=fmu_path, progress=False)
+    assert (rep2.trials, rep2.ran, rep2.errors) == (3, 1, 0)
+    study = optuna.load_study(study_name="cosim-tune", storage=f"sqlite:///{out / 'study.db'}")
+    trials = study.trials
+    assert len(trials) == 4
+    assert [(t.number, t.params, t.value) for t in trials[:2]] == first      # earlier trials kept
+    assert trials[killed.number].state == TrialState.FAIL
+    assert trials[killed.number].user_attrs["status"] == "interrupted"
+    assert trials[3].state == TrialState.COMPLETE and trials[3].params == killed.params
+    assert len(read_csv(out / "trials.csv")) == 4
+    # the study already holds 3: nothing runs
+    rep3 = tune.run_tune(problem, out, 3, seed=3, client=client, fmu_path=fmu_path, progress=False)
+    assert (rep3.trials, rep3.ran) == (3, 0)
+
+    # another space, objective or base scenario is not this study
+    for other in (tune.make_problem(SPACE[:1], "fidelity", None, SHORT, L),
+                  tune.make_problem(SPACE, "pattern=trot", None, SHORT, L),
+                  tune.make_problem(SPACE, "fidelity", None, SHORT + ["beta=0.7"], L)):
+        with pytest.raises(tune.TuneError, match="another"):
+            tune.run_tune(other, out, 4, client=client, fmu_path=fmu_path, progress=False)
+
+
+def test_rejected_values_are_errored_trials_and_the_study_goes_on(client, fmu_path, tmp_path):
+    # beta = 0.2 is outside the core's range (beta > 1/4): the scenario rejects it, no walk runs
+    problem = tune.make_problem(["beta=0.2:0.8"], "fidelity", None, SHORT, L)
+    with pytest.raises(tune.ScenarioError, match="beta"):
+        problem.scenario({"beta": 0.2})
+    out = tmp_path / "s"
+    tune.open_study(out, problem).enqueue_trial({"beta": 0.2})     # the first trial asked
+    rep = tune.run_tune(problem, out, 2, seed=0, client=client, fmu_path=fmu_path, progress=False)
+    assert (rep.trials, rep.errors, rep.ran) == (2, 1, 1)
+    rows = read_csv(out / "trials.csv")
+    assert rows[0]["state"] == "FAIL" and float(rows[0]["beta"]) == 0.2
+    assert rows[0]["status"].startswith("error:") and "beta" in rows[0]["status"]
+    assert rows[1]["state"] == "COMPLETE" and float(rows[1]["beta"]) != 0.2
+    assert not (out / "trials" / "0").exists()
+
+
+# ---------------------------------------------------------------------------- the command
+@pytest.mark.parametrize("args, word", [
+    ([], "--study"),
+    (["--param", "beta=0.6:0.9", "--trials", "0"], "--trials"),
+    (["--param", "beta=0.6:0.9", "--trials", "x"], "--trials"),
+    (["--param", "beta=0.6:0.9", "--workers", "0"], "--workers"),
+    (["--param", "nosuch=1:2"], "nosuch"),
+    (["--param", "beta=0.9:0.6"], "--param"),
+    (["--param", "beta=0.6:0.9", "--param", "beta=0.6:0.8"], "twice"),
+    (["--param", "beta=0.6:0.9", "--objective", "pattern=gallop"], "gallop"),
+    (["--param", "beta=0.6:0.9", "--set", "nosuch=1"], "nosuch"),
+    (["--param", "beta=0.6:0.9", "--duration", "-1"], "sim.duration"),
+    (["--param", "beta=0.6:0.9", "--scenario", "/nonexistent.toml"], "nonexistent"),
+])
+def test_cli_bad_arguments_exit_3_and_run_nothing(tmp_path, capsys, args, word):
+    study = [] if args == [] else ["--study", str(tmp_path / "s")]
+    assert main(["tune", *study, *args]) == 3
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and word in err
+    assert not (tmp_path / "s" / "study.db").exists()
+
+
+def test_cli_resume_with_another_space_exits_3(tmp_path, capsys):
+    out = tmp_path / "s"
+    tune.open_study(out, tune.make_problem(["beta=0.6:0.9"], "fidelity", None, [], L))
+    assert main(["tune", "--study", str(out), "--param", "beta=0.6:0.8", "--trials", "1"]) == 3
+    err = capsys.readouterr().err
+    assert "another space" in err and "--study DIR" in err
