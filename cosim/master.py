@@ -20,7 +20,7 @@ import numpy as np
 
 from lc_core import kinematics
 
-from .analysis import gait_figures
+from .analysis import gait_figures, mechanism_figures
 from .controllers import ControllerError, DirectBank, FMUBank
 from .robot import load_robot
 from .robot_model import RobotValueError, urdf_for
@@ -61,6 +61,7 @@ def record_dtype():
         fields += [(f"{leg}_f_n", "f8"), (f"{leg}_stance", "i1"), (f"{leg}_phi", "f8")]
         fields += [(f"{leg}_tau{j}", "f8") for j in (1, 2, 3)]
         fields += [(f"{leg}_theta{j}", "f8") for j in (1, 2, 3)]
+        fields += [(f"{leg}_chi", "f8")]      # unloading threshold chi_hat + chi_mod (4.4.3)
     return np.dtype(fields)
 
 
@@ -134,6 +135,9 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         trunk0 = plant.trunk()
         (x0, y0, _), yaw0 = trunk0[0], trunk0[1][2]
         prev_stance = None
+        # the unloading threshold chi_hat + chi_mod per leg (chi_mod unconnected: 0)
+        chi = [params[leg]["chi_hat"] + 0.0 for leg in LEGS]
+        seen = seen_before = None     # per leg (f_n, phi, chi) at t_{k-1} and t_{k-2}
         bar = None
         if progress:
             from tqdm import tqdm
@@ -149,14 +153,19 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
             for i in range(4):
                 taus[i] = exchange(i, inputs[i])
             stance = tuple(bank.stance)
+            now = [(inputs[i][0], bank.phi[i], chi[i]) for i in range(4)]
             if prev_stance is not None and stance != prev_stance:
                 feet = plant.foot_positions_world()
                 hip = plant.foot_positions_hip_frame()
                 for i, leg in enumerate(LEGS):
                     if stance[i] != prev_stance[i]:
                         kind = "touchdown" if stance[i] else "liftoff"
-                        transitions.append((t - h, leg, kind, tuple(feet[leg][:2]), hip[leg][0]))
+                        # decided in doStep(t - h) from f_n and phi at t - h; with the
+                        # values of t - 2h: what ended the phase (analysis.transition_trigger)
+                        transitions.append((t - h, leg, kind, tuple(feet[leg][:2]), hip[leg][0],
+                                            seen[i], seen_before[i] if seen_before else None))
             prev_stance = stance
+            seen_before, seen = seen, now
             if k % rec_every == 0:
                 # trunk state, fall test and records at the output interval
                 bank.check_stance()
@@ -165,7 +174,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                        vel[0] * math.cos(rpy[2]) + vel[1] * math.sin(rpy[2])]
                 for i in range(4):                # the field order of record_dtype()
                     inp = inputs[i]
-                    row += (inp[0], stance[i], bank.phi[i], *taus[i], inp[1], inp[2], inp[3])
+                    row += (inp[0], stance[i], bank.phi[i], *taus[i], inp[1], inp[2], inp[3], chi[i])
                 records[n_rec] = tuple(row)
                 n_rec += 1
                 if frame_every and on_frame and (n_rec - 1) % frame_every == 0:
@@ -191,11 +200,12 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         plant.close()
     wall = time.perf_counter() - wall0
     rec = records[:n_rec]
-    summary = summarize(rec, transitions, scenario, t, wall, fell, status, x0, y0, yaw0)
+    summary = summarize(rec, transitions, scenario, t, wall, fell, status, x0, y0, yaw0, robot=robot)
     return WalkResult(rec, summary, transitions, urdf=robot.urdf)
 
 
-def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw0):
+def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw0, robot=None):
+    """The walk's summary (summary.json); robot: the RobotSpec walked (default: the default URDF's)."""
     h = scenario.comm_step
     duration = float(t_end)
     if len(rec):
@@ -210,7 +220,8 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
     else:
         distance = lateral = dyaw = 0.0
         min_h = max_roll = max_pitch = float("nan")
-    legs, order, gait, gait_dist = gait_figures(transitions, scenario.sim.warmup, duration)
+    legs, order, gait, gait_dist = gait_figures(transitions, scenario.sim.warmup, duration,
+                                                beta={leg: scenario.controllers[leg].beta for leg in LEGS})
     c = scenario.controller
     beta, T_sw, L_str = c.beta, c.T_sw, c.L_str
     nominal_speed = L_str * (1 - beta) / (beta * T_sw)
@@ -234,5 +245,6 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
         "footfall_order": order,
         "gait": gait,
         "gait_template_distance": gait_dist,
+        **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
         "parameters": scenario.flat(),
     }

@@ -108,8 +108,12 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
     series = series[:k_end + 1]
     rec_rows = series[::rec_every]
     records = np.zeros(len(rec_rows), dtype=record_dtype())
+    # the unloading threshold chi_hat + chi_mod per leg (chi_mod unconnected: 0)
+    chi = {leg: float(scenario.controllers[leg].chi_hat) + 0.0 for leg in LEGS}
     for name in records.dtype.names:
-        if name == "speed":
+        if name.endswith("_chi"):
+            records[name] = chi[name[:-len("_chi")]]
+        elif name == "speed":
             yaw = rec_rows["yaw"]
             records["speed"] = rec_rows["vx"] * np.cos(yaw) + rec_rows["vy"] * np.sin(yaw)
         else:
@@ -120,9 +124,13 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
         for leg in LEGS:
             s0, s1 = prev[f"{leg}_stance"], cur[f"{leg}_stance"]
             if s0 != s1:
+                # (f_n, phi, chi) at t_{k-1} (the deciding step) and t_{k-2}, as run_walk's
+                def seen(r):
+                    return float(r[f"{leg}_f_n"]), float(r[f"{leg}_phi"]), chi[leg]
                 transitions.append((float(cur["time"]) - h, leg, "touchdown" if s1 else "liftoff",
                                     (float(cur[f"{leg}_foot_x"]), float(cur[f"{leg}_foot_y"])),
-                                    float(cur[f"{leg}_hip_x"])))
+                                    float(cur[f"{leg}_hip_x"]), seen(prev),
+                                    seen(series[k - 2]) if k >= 2 else None))
     t_end = float(series["time"][-1]) if len(series) else 0.0
     if len(series):
         x0, y0, yaw0 = (float(series[0][k]) for k in ("x", "y", "yaw"))
