@@ -19,7 +19,7 @@ binaries/linux64/LegController.so, ships pythonfmu's binary next to it as
 pythonfmu_export.so, and records the CPython running this script in
 resources/python_runtime.txt: a host without Python (a C program, an FMI Library based
 tool) then loads that interpreter at fmi2Instantiate, which must stay installed at the
-same place.  See docs/using-the-fmu.md.
+same place.  See docs/fmu-in-other-tools.md.
 
 The archive is then rewritten reproducibly: sorted entries, fixed timestamps and
 permissions, no __pycache__, and a GUID derived from the content; the loader is compiled

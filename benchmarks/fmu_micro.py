@@ -30,10 +30,9 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "fmu_src"))
 
 import build_fmu  # noqa: E402
+from lc_core.interface import LEG_INPUTS, TAU_NAMES  # noqa: E402
 
 H_STEP = 1e-3
-IN_NAMES = ["f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]"]
-TAU_NAMES = ["tau[1]", "tau[2]", "tau[3]"]
 
 
 def ensure_fmu(out_dir):
@@ -80,9 +79,9 @@ def bench_fmu(fmu_path, rows, n, blocks):
     fmu.instantiate(loggingOn=False)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
-    fmu.setReal([vr[n_] for n_ in IN_NAMES], rows[0])
+    fmu.setReal([vr[n_] for n_ in LEG_INPUTS], rows[0])
     fmu.exitInitializationMode()
-    vr_in = [vr[n_] for n_ in IN_NAMES]
+    vr_in = [vr[n_] for n_ in LEG_INPUTS]
     vr_tau = [vr[n_] for n_ in TAU_NAMES]
     setReal, doStep, getReal = fmu.setReal, fmu.doStep, fmu.getReal
     clock = time.perf_counter_ns

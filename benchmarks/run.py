@@ -59,11 +59,10 @@ for _p in (ROOT, ROOT / "fmu_src"):
 from cosim import plant as plant_mod  # noqa: E402
 from cosim.master import ensure_fmu, run_walk  # noqa: E402
 from cosim.robot import load_robot  # noqa: E402
-from cosim.scenario import LEGS, Scenario  # noqa: E402
+from cosim.scenario import Scenario  # noqa: E402
+from lc_core.interface import LEG_INPUTS, LEGS, TAU_NAMES  # noqa: E402
 
 C_HOST_SRC = ROOT / "tests" / "c_host" / "fmi2_host.c"
-IN_NAMES = ("f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]")
-TAU_NAMES = ("tau[1]", "tau[2]", "tau[3]")
 
 # run sizes: the full run is for the note, --quick for CI (a few seconds)
 FULL = dict(duration=20.0, reps=5, sweep_duration=10.0, sweep_reps=3, profile_duration=10.0,
@@ -101,10 +100,7 @@ def walk_overrides(duration, comm_step=None, record=True):
 
 def loop_shape(sc):
     """(h, n_settle, n_steps, rec_every) exactly as cosim.master.run_walk computes them."""
-    h = sc.comm_step
-    sim = sc.values["sim"]
-    return (h, int(round(float(sim["settle"]) / h)), int(round(sc.duration / h)),
-            max(1, int(round(sim["output_interval"] / h))))
+    return sc.comm_step, sc.sim.settle_steps, sc.sim.n_steps, sc.sim.record_every
 
 
 # ------------------------------------------------------------------ timing the master's loop
@@ -161,48 +157,39 @@ def timed_walk(sc, backend, fmu, unzipdir, hook=None):
 # ------------------------------------------------------------------ physics floor
 class PlantRecorder:
     """Records what a run_walk does to its Plant (constructor arguments, reset, every
-    set_torques) by wrapping the Plant class's methods for the duration of a `with`."""
+    set_torques): run_walk(..., plant_type=recorder.plant_type) runs a Plant subclass
+    that records each call and then does what Plant does."""
 
     def __init__(self):
         self.init = None
         self.reset = None
         self.torques = []
-
-    def __enter__(self):
-        P = plant_mod.Plant
-        self._orig = (P.__init__, P.reset, P.set_torques)
-        o_init, o_reset, o_set = self._orig
         rec = self
 
-        def init(self_, *a, **k):
-            rec.init = (a, dict(k))
-            return o_init(self_, *a, **k)
+        class RecordingPlant(plant_mod.Plant):
+            def __init__(self, *a, **k):
+                rec.init = (a, dict(k))
+                super().__init__(*a, **k)
 
-        def reset(self_, theta, *a, **k):
-            rec.reset = ({leg: tuple(theta[leg]) for leg in LEGS}, a, dict(k))
-            return o_reset(self_, theta, *a, **k)
+            def reset(self, theta, *a, **k):
+                rec.reset = ({leg: tuple(theta[leg]) for leg in LEGS}, a, dict(k))
+                return super().reset(theta, *a, **k)
 
-        def set_torques(self_, tau):
-            if isinstance(tau, Mapping):
-                rows = tuple(tuple(float(v) for v in tau[leg]) for leg in LEGS)
-            else:
-                rows = tuple(tuple(float(v) for v in row) for row in tau)
-            rec.torques.append(rows)
-            return o_set(self_, tau)
+            def set_torques(self, tau):
+                if isinstance(tau, Mapping):
+                    rows = tuple(tuple(float(v) for v in tau[leg]) for leg in LEGS)
+                else:
+                    rows = tuple(tuple(float(v) for v in row) for row in tau)
+                rec.torques.append(rows)
+                return super().set_torques(tau)
 
-        P.__init__, P.reset, P.set_torques = init, reset, set_torques
-        return self
-
-    def __exit__(self, *exc):
-        P = plant_mod.Plant
-        P.__init__, P.reset, P.set_torques = self._orig
-        return False
+        self.plant_type = RecordingPlant
 
 
 def record_walk(sc):
     """One direct walk (identical to the fmu walk, tests/test_walk.py) with its plant calls recorded."""
-    with PlantRecorder() as rec:
-        res = run_walk(sc, backend="direct")
+    rec = PlantRecorder()
+    res = run_walk(sc, backend="direct", plant_type=rec.plant_type)
     _, n_settle, n, _ = loop_shape(sc)
     if rec.init is None or rec.reset is None or len(rec.torques) != n_settle + n:
         raise RuntimeError(f"recording the walk's torques failed: {len(rec.torques)} set_torques calls, "
@@ -276,7 +263,7 @@ def micro_rows(n, sc):
     from lc_core import kinematics
 
     l = load_robot().l
-    H = float(sc.values["controller"]["H"])
+    H = sc.controller.H
     th0 = kinematics.inverse((0.0, H), (0.0, 0.0), *l)[0]
     rows = []
     for k in range(n):
@@ -301,7 +288,7 @@ def bench_micro(fmu, unzipdir, sc, n, blocks):
     rows = micro_rows((blocks + 1) * n, sc)
     md = fmpy.read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    vr_in, vr_tau = [vr[x] for x in IN_NAMES], [vr[x] for x in TAU_NAMES]
+    vr_in, vr_tau = [vr[x] for x in LEG_INPUTS], [vr[x] for x in TAU_NAMES]
     params = {"LF": sc.controller_params("LF", load_robot().l)}
 
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
@@ -405,11 +392,11 @@ def bench_c_host(exe, unzipdir, sc, rounds, reps, work):
 
     def script(n):
         lines = [f"load {md.coSimulation.modelIdentifier}", f"instantiate 0 bench {md.guid} 0", "setup 0 0",
-                 "enter 0", "set_real 0 " + " ".join(f"{vr[k]} {x!r}" for k, x in zip(IN_NAMES, rows[0])),
+                 "enter 0", "set_real 0 " + " ".join(f"{vr[k]} {x!r}" for k, x in zip(LEG_INPUTS, rows[0])),
                  "exit 0"]
         get = "get_real 0 " + " ".join(str(vr[k]) for k in TAU_NAMES)
         for k in range(n):
-            lines.append("set_real 0 " + " ".join(f"{vr[kk]} {x!r}" for kk, x in zip(IN_NAMES, rows[k + 1])))
+            lines.append("set_real 0 " + " ".join(f"{vr[kk]} {x!r}" for kk, x in zip(LEG_INPUTS, rows[k + 1])))
             lines.append(f"step 0 {k * h!r} {h!r}")
             lines.append(get)
         lines += ["terminate 0", "free 0"]

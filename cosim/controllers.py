@@ -17,8 +17,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-INPUTS = ("f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]")
-REAL_OUT = ("tau[1]", "tau[2]", "tau[3]", "phi")
+from lc_core.interface import LEG_INPUTS, STEP_OUTPUTS
 
 
 class ControllerError(RuntimeError):
@@ -54,10 +53,10 @@ class FMUBank:
         self.phi = [0.0] * n
         self.stance = [False] * n
         # preallocated ctypes buffers: one set per call kind
-        self._in_vr = (ctypes.c_uint * len(INPUTS))(*[self.vr[k] for k in INPUTS])
-        self._in_val = (ctypes.c_double * len(INPUTS))()
-        self._out_vr = (ctypes.c_uint * len(REAL_OUT))(*[self.vr[k] for k in REAL_OUT])
-        self._out_val = (ctypes.c_double * len(REAL_OUT))()
+        self._in_vr = (ctypes.c_uint * len(LEG_INPUTS))(*[self.vr[k] for k in LEG_INPUTS])
+        self._in_val = (ctypes.c_double * len(LEG_INPUTS))()
+        self._out_vr = (ctypes.c_uint * len(STEP_OUTPUTS))(*[self.vr[k] for k in STEP_OUTPUTS])
+        self._out_val = (ctypes.c_double * len(STEP_OUTPUTS))()
         self._st_vr = (ctypes.c_uint * 1)(self.vr["stance"])
         self._st_val = (ctypes.c_int * 1)()
         self.t = 0.0
@@ -111,7 +110,7 @@ class FMUBank:
                 bools = {k: v for k, v in self._params[leg].items() if self.types[k] == "Boolean"}
                 fmu.setReal([self.vr[k] for k in reals], list(reals.values()))
                 fmu.setBoolean([self.vr[k] for k in bools], list(bools.values()))
-                fmu.setReal([self.vr[k] for k in INPUTS], list(inputs[i]))
+                fmu.setReal([self.vr[k] for k in LEG_INPUTS], list(inputs[i]))
                 fmu.exitInitializationMode()
                 self.stance[i] = fmu.getBoolean([self.vr["stance"]])[0]
                 self.phi[i] = fmu.getReal([self.vr["phi"]])[0]

@@ -75,13 +75,15 @@ class WalkResult:
 
 def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progress=False,
              gui=False, frame_every=None, frame_size=(320, 240), on_frame=None, input_hook=None,
-             unzipdir=None):
+             unzipdir=None, plant_type=None):
     """Run one walk; never raises for a fall or a controller failure: the summary's
     `status` and `fell` say what happened and the records hold what was recorded.
 
     input_hook(t, leg, inputs) -> inputs, if given, may alter the seven controller inputs
     (f_n, theta[1..3], dtheta[1..3]) on their way from the plant (fault injection in tests).
     unzipdir, if given, is an existing extraction of the FMU, reused (not deleted) by FMUBank.
+    plant_type, if given, is the plant class to run (a subclass of cosim.plant.Plant, e.g.
+    one recording its calls, as benchmarks/run.py does); default cosim.plant.Plant.
     """
     from .plant import Plant
     from .sensor import SensorParams
@@ -110,7 +112,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     status = "ok"
     fell = False
     wall0 = time.perf_counter()
-    plant = Plant(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
+    plant = (plant_type or Plant)(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
                   sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui)
     bank = None
     k = 0

@@ -381,11 +381,6 @@ class Plant:
         self._f = [sen.update(r, c) for sen, r, c in zip(self._sensors, self._raw, contact)]
         self.time += self.comm_step
 
-    def run(self, n):
-        """n communication steps with the current torques."""
-        for _ in range(int(n)):
-            self.step()
-
     # ------------------------------------------------------------ state
     def to_state(self) -> dict:
         """The complete state (the PyBullet world as saveBullet bytes, the held torques, the

@@ -28,7 +28,7 @@ controllers' inputs in the SSV, and by libcosim's initial iterations too); the p
 settles for sim.settle seconds at fmi2ExitInitializationMode under the controllers' PD law
 with their initial references (the native master's settle phase); the exchange after
 initialization then gives the first step its inputs (libcosim does this; fmpy's
-simulate_ssp would start from zeros, see docs/masters.md).
+simulate_ssp would start from zeros, see docs/ssp-and-masters.md).
 
 The series of one communication point k holds: the plant's outputs at t_k, the
 controllers' phase and stance at t_k, and the torques the plant applies over [t_k, t_k + h].

@@ -4,7 +4,7 @@
     python docs/make_masters_plot.py [--duration 2] [--speed-duration 10]
 
 Writes docs/masters_comparison.png and prints the agreement and speed tables of
-docs/masters.md: the walk of --duration seconds with native, fmpy-ssp in native's
+docs/ssp-and-masters.md: the walk of --duration seconds with native, fmpy-ssp in native's
 Gauss-Seidel order, fmpy-ssp (Jacobi, its own time grid and libcosim's) and libcosim, then
 --repeat walks of --speed-duration seconds per master for the real-time factors (the best).
 """

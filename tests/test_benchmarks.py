@@ -16,7 +16,8 @@ import pytest
 
 from cosim.master import run_walk
 from cosim.robot import load_robot
-from cosim.scenario import LEGS, Scenario
+from cosim.scenario import Scenario
+from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
 RUN = ROOT / "benchmarks" / "run.py"

@@ -15,7 +15,7 @@ import pytest
 import compliance_support as cs
 
 CYCLES, WARMUP = 500, 50
-MAX_GROWTH_KB = 4096  # after the warm-up; measured: a few hundred kB (see docs/using-the-fmu.md)
+MAX_GROWTH_KB = 4096  # after the warm-up; measured: a few hundred kB (see docs/fmu-in-other-tools.md)
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 never a crash or a hang.  Each case runs in its own process (so that a crash would show as a
 crash, with a timeout against hangs), through the C host (the FMU loads Python itself) and
 through fmpy (the host's Python).  The statuses are the ones documented in
-docs/using-the-fmu.md ("Status of bad input"); fmi2Error puts the instance in the FMI error
+docs/fmu-in-other-tools.md ("Status of bad input"); fmi2Error puts the instance in the FMI error
 state, from which fmi2Reset (checked at the end of each case) recovers.
 """
 

@@ -1,6 +1,6 @@
 """The leg controller core (fmu_src/lc_core), equation by equation, without FMI.
 
-References: the seed (Section 4.4, Appendix C) and its READING-NOTES.md.  The tests use
+References: the seed (Section 4.4, Appendix C) and the readings in docs/controller.md.  The tests use
 a fixed parameter set (SEED below, the seed's own trajectory values where it gives them),
 not the FMU's defaults, which are tuned for the robot and may change:
 beta = 0.75, T_sw = 0.25 s, L_str = 0.06 m, H = 0.16 m, dy_AEP = 5 mm, h_tc = 2 cm,
@@ -301,7 +301,7 @@ def test_stance_speed_equals_finite_difference_of_position():
 def test_C32_denominator_with_the_seeds_k():
     """The integral of nu_y / b_y over the stance is C.32's printed denominator
     phi_n (a_d (1 - k) - a_m / 2) + k phi_st, with k = (1 - kappa) / (-ln kappa) (the
-    seed's 0.215 for kappa = 0.01, READING-NOTES.md), so b_y is C.32's and r_st,y ends at H."""
+    seed's 0.215 for kappa = 0.01, docs/controller.md), so b_y is C.32's and r_st,y ends at H."""
     for r_TD, a_m, a_d, kappa in [(R_AEP, 0.2, 0.7, 0.01), ((0.02, 0.15), 0.3, 0.6, 0.05),
                                   ((0.045, 0.152), 0.1, 0.8, 0.002)]:
         plan = plan_at(r_TD, a_m=a_m, a_d=a_d, kappa=kappa)

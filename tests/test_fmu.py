@@ -2,7 +2,7 @@
 
 The FMU is built once per session (conftest.py).  Each instance gets its own logger
 callback that collects (status, category, message); the bad-input cases check the
-status of the table "FMI statuses" in docs/using-the-fmu.md (the linux64 loader,
+status of the table "FMI statuses" in docs/fmu-in-other-tools.md (the linux64 loader,
 fmu_src/loader/lc_loader.c, in front of pythonfmu's binary) and the message.  Any call
 that returns fmi2Error puts the instance in the FMI error state, which only fmi2Reset or
 fmi2SetFMUstate leave; the teardown (Instance.close) resets such an instance instead of
@@ -40,10 +40,7 @@ SEED = {"beta": 0.75, "T_sw": 0.25, "L_str": 0.06, "H": 0.16, "dy_AEP": 0.005, "
         "Kd[1]": 0.08, "Kd[2]": 0.08, "Kd[3]": 0.08}
 TWO_PI = 2.0 * math.pi
 L = (0.07, 0.08, 0.05)
-INPUTS = ["f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]"]
-OUT_REAL = ["tau[1]", "tau[2]", "tau[3]", "phi", "r_ref[1]", "r_ref[2]", "v_ref[1]", "v_ref[2]",
-            "theta_ref[1]", "theta_ref[2]", "theta_ref[3]", "dtheta_ref[1]", "dtheta_ref[2]",
-            "dtheta_ref[3]"]
+from lc_core.interface import REAL_OUTPUTS as OUT_REAL  # noqa: E402
 
 
 def phi_AEP(beta):
@@ -110,7 +107,7 @@ class Instance:
 
     def in_error_state(self):
         """Every fmi2Error is logged (category logStatusError) and puts the instance in the
-        error state (docs/using-the-fmu.md, "FMI statuses"): so the instance is in it iff an
+        error state (docs/fmu-in-other-tools.md, "FMI statuses"): so the instance is in it iff an
         error was logged since it was created, reset or restored."""
         return any(s >= ERROR for s, _, _ in self.messages[self.recovered_at:])
 

@@ -17,6 +17,7 @@ whatever joint state was set last.
 import math
 
 from . import kinematics
+from .interface import INPUT_NAMES
 from .oscillator import TWO_PI, PHI_PEP, advance, omega_hat, phi_AEP, swing_rate
 from .params import DEFAULTS, ParameterError, validate
 from .trajectory import StancePlan, swing_p_increment, swing_reference
@@ -28,10 +29,6 @@ class InputError(ValueError):
 
 class StepError(ValueError):
     """A step that cannot be taken (step size <= 0, time going backwards)."""
-
-
-INPUT_NAMES = ("f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]",
-               "omega_mod", "chi_mod")
 
 
 class LegController:

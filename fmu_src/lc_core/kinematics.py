@@ -7,7 +7,7 @@ interior angles at knee and ankle (pi = straight).  The pantograph constraint
 theta2 = theta3 keeps segment 3 parallel to segment 1, so the leg acts as a two-link
 leg with links A = l1 + l3 and l2.
 
-Corrections of the printed equations (see READING-NOTES.md):
+Corrections of the printed equations (see docs/controller.md):
 - C.35/C.38 use atan2 instead of atan, so that alpha and rho do not jump by pi when a
   denominator changes sign (l2 - A cos(theta2) does during a normal stride).
 - C.41: dL/dt = (v_x r_x + v_y r_y) / L; the printed minus sign is a typo.

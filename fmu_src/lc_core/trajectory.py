@@ -2,7 +2,7 @@
 
 Positions in the hip frame (x forward, y down) [m]; speeds are time derivatives [m/s].
 
-Swing (C.1-C.18), corrected where the printed text is wrong (READING-NOTES.md):
+Swing (C.1-C.18), corrected where the printed text is wrong (docs/controller.md):
 - C.9 / C.14: the printed max(((phi1 - phi)/phi1) v_LO, 0) is 0 for the (negative)
   stance speed at lift-off and breaks the speed continuity C.1 demands.  Implemented:
   p_dot = max((phi1 - phi)/phi1, 0) v_LO, which fades the lift-off speed linearly to 0

@@ -20,7 +20,7 @@
  *
  * Any fmi2Error puts the instance in the FMI "error" state: only getters, the FMU-state
  * functions, fmi2Reset and fmi2FreeInstance are then allowed (FMI 2.0, section 2.1.3).
- * See docs/using-the-fmu.md for the status of each bad-input case.
+ * See docs/fmu-in-other-tools.md for the status of each bad-input case.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h> /* for the PyConfig/PyStatus layouts only: nothing is linked against libpython */
