@@ -82,7 +82,7 @@ def build_parser():
                         "libcosim, Jacobi coupling (docs/ssp-and-masters.md)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_walk)
-    # sweep: a grid of walks on Dask; arguments and command in cosim/sweep.py
+    # sweep: a grid of walks on Dask; arguments and command in cosim/sweep/cli.py
     from .sweep import add_parser as add_sweep_parser
     add_sweep_parser(sub)
     # tune: an optuna study of walks on the same cluster; arguments and command in cosim/tune.py

@@ -1,4 +1,4 @@
-"""Parameter sweeps on Dask (cosim/sweep.py): a LocalCluster against in-process walks,
+"""Parameter sweeps on Dask (cosim/sweep/): a LocalCluster against in-process walks,
 failures, resuming, the CLI."""
 
 import csv
