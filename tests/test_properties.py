@@ -1,0 +1,298 @@
+"""Laws that hold over a domain, checked on random points of it (hypothesis).
+
+- IK (C.35-C.44): FK(IK(r)) = r over the reachable annulus of random legs; the IK speeds
+  equal the time derivative of FK (and a finite difference of IK along r + v t).
+- Swing (C.1-C.18) and stance (C.19-C.34) trajectories: the boundary conditions C.1 and
+  C.22 over random valid parameters, and their speeds equal the time derivative of their
+  positions.
+- The FMU state (fmi2Get/SetFMUstate, fmi2(De)SerializeFMUstate) through the real
+  LegController FMU: taken at a random moment after real transitions, with random
+  omega_mod and chi_mod, it gives the same outputs before the first step and over the
+  following steps, in the same instance and in a fresh one.
+
+HYPOTHESIS_PROFILE=mutation (benchmarks/mutation.py) runs more cases, derandomized.
+"""
+
+import math
+import os
+
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
+
+from lc_core import kinematics as K
+from lc_core import trajectory as T
+from lc_core.oscillator import TWO_PI, omega_hat, phi_AEP
+
+# (conftest's autouse fixture is function-scoped: it resets fmpy's logger proxy, which
+# the examples of one test can share)
+HEALTH = [HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+settings.register_profile("ci", deadline=None, database=None, print_blob=True, suppress_health_check=HEALTH)
+# mutation: a failure only has to be seen, not shrunk
+settings.register_profile("mutation", deadline=None, database=None, derandomize=True,
+                          suppress_health_check=HEALTH, phases=[Phase.explicit, Phase.generate])
+PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci")
+settings.load_profile(PROFILE)
+SCALE = 4 if PROFILE == "mutation" else 1
+
+
+def examples(n):
+    return settings(max_examples=n * SCALE)
+
+
+def finite(lo, hi):
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+
+
+# ------------------------------------------------------------------ inverse kinematics
+
+@st.composite
+def leg_and_target(draw, margin=0.0):
+    """Segment lengths and a foot position in the leg's reachable annulus (any direction
+    within 70 deg of the downward vertical), radius at least margin inside its edges."""
+    l = (draw(finite(0.02, 0.15)), draw(finite(0.02, 0.15)), draw(finite(0.01, 0.1)))
+    L_min, L_max = K.workspace(*l)
+    u = draw(finite(0.0, 1.0))
+    rad = L_min + margin * (L_max - L_min) + u * (1.0 - 2.0 * margin) * (L_max - L_min)
+    alpha = draw(finite(-1.2, 1.2))
+    return l, (rad * math.sin(alpha), rad * math.cos(alpha))
+
+
+@examples(150)
+@given(leg_and_target())
+def test_fk_of_ik_is_the_identity_on_the_workspace(case):
+    l, r = case
+    (t1, t2, t3), _ = K.inverse(r, (0.0, 0.0), *l)
+    assert t3 == t2
+    assert K.THETA2_MIN - 1e-9 <= t2 <= K.THETA2_MAX + 1e-9
+    fk = K.forward(t1, t2, *l)
+    assert math.hypot(fk[0] - r[0], fk[1] - r[1]) < 1e-14
+
+
+@examples(150)
+@given(leg_and_target(margin=0.02), finite(-2.0, 2.0), finite(-2.0, 2.0))
+def test_ik_speeds_are_the_derivative_of_the_ik(case, vx, vy):
+    l, r = case
+    v = (vx, vy)
+    th, dth = K.inverse(r, v, *l)
+    assert dth[2] == dth[1]
+    # C.40-C.44 invert the derivative of the FK
+    fv = K.forward_velocity(th[0], th[1], dth[0], dth[1], *l)
+    assert math.hypot(fv[0] - vx, fv[1] - vy) <= 1e-9 * (1.0 + math.hypot(vx, vy))
+    # and equal a central difference of the IK along r + v t
+    h = 1e-7
+    p = K.inverse((r[0] + vx * h, r[1] + vy * h), (0.0, 0.0), *l)[0]
+    m = K.inverse((r[0] - vx * h, r[1] - vy * h), (0.0, 0.0), *l)[0]
+    for j in range(3):
+        fd = (p[j] - m[j]) / (2.0 * h)
+        assert abs(fd - dth[j]) <= 1e-5 * (1.0 + abs(dth[j])), j
+
+
+# ------------------------------------------------------------------ swing (C.1-C.18)
+
+@st.composite
+def swing_case(draw):
+    beta = draw(finite(0.3, 0.95))
+    T_sw = draw(finite(0.1, 1.0))
+    w = omega_hat(beta, T_sw) + draw(finite(-0.5, 3.0))
+    return dict(phi_AEP=phi_AEP(beta), omega=max(w, 0.1), a1=draw(finite(0.01, 1.0)),
+                h_tc=draw(finite(0.0, 0.08)),
+                r_LO=(draw(finite(-0.06, 0.02)), draw(finite(0.12, 0.19))),
+                v_LO=(draw(finite(-0.5, 0.2)), draw(finite(-0.2, 0.2))),
+                r_AEP=(draw(finite(0.0, 0.06)), draw(finite(0.12, 0.19))))
+
+
+def swing(c, phi, p):
+    return T.swing_reference(phi, c["omega"], p, c["r_LO"], c["v_LO"], c["r_AEP"], c["phi_AEP"],
+                             c["a1"], c["h_tc"])
+
+
+def p_at(c, phi):
+    """The C.10/C.15 integral from lift-off to phase phi."""
+    return T.swing_p_increment(0.0, phi, c["omega"], c["a1"] * c["phi_AEP"], c["v_LO"])
+
+
+@examples(150)
+@given(swing_case())
+def test_swing_boundary_conditions_C1(c):
+    r, v = swing(c, 0.0, (0.0, 0.0))
+    assert r == pytest.approx(c["r_LO"], abs=1e-15)
+    assert v == pytest.approx(c["v_LO"], abs=1e-15)            # speed continuous at lift-off
+    end = c["phi_AEP"]
+    r, v = swing(c, end, p_at(c, end))
+    assert r == pytest.approx(c["r_AEP"], abs=1e-15)
+    assert v == (0.0, 0.0)                                      # frozen at phi_AEP
+    # and the speed tends to v_AEP = 0 as the phase reaches phi_AEP
+    phi = end * (1.0 - 1e-7)
+    _, v = swing(c, phi, p_at(c, phi))
+    scale = c["omega"] / end * (abs(c["r_AEP"][1] - c["r_LO"][1]) + abs(c["r_AEP"][0] - c["r_LO"][0])
+                                + c["h_tc"])
+    assert math.hypot(*v) <= 1e-5 * (scale + 1e-3)
+
+
+@examples(150)
+@given(swing_case(), finite(0.0, 1.0))
+def test_swing_speed_is_the_derivative_of_the_position(c, u):
+    end, phi1 = c["phi_AEP"], c["a1"] * c["phi_AEP"]
+    d = 1e-6 * end
+    phi = d + u * (end - 2 * d)
+    if abs(phi - phi1) < 2 * d:           # the kink of the fade at phi1
+        phi = phi1 + 2 * d if phi1 + 2 * d < end - d else phi1 - 2 * d
+    (rp, _), (rm, _) = swing(c, phi + d, p_at(c, phi + d)), swing(c, phi - d, p_at(c, phi - d))
+    _, v = swing(c, phi, p_at(c, phi))
+    dt = 2 * d / c["omega"]
+    for j in range(2):
+        fd = (rp[j] - rm[j]) / dt
+        assert abs(fd - v[j]) <= 1e-5 * (1.0 + abs(v[j])), j
+
+
+# ------------------------------------------------------------------ stance (C.19-C.34)
+
+@st.composite
+def stance_case(draw):
+    beta = draw(finite(0.3, 0.95))
+    T_sw = draw(finite(0.1, 1.0))
+    a_m = draw(finite(0.01, 0.9))
+    a_d = draw(finite(a_m + 0.01, 0.99))
+    pa = phi_AEP(beta)
+    ph0 = draw(st.one_of(st.just(0.0), finite(0.0, 0.95 * (TWO_PI - pa))))
+    return dict(beta=beta, omega=omega_hat(beta, T_sw), phi_AEP=pa, ph0=ph0,
+                L_str=draw(finite(0.005, 0.1)), H=draw(finite(0.12, 0.19)),
+                a_td=draw(finite(0.01, 1.0)), a_m=a_m, a_d=a_d, kappa=draw(finite(0.001, 0.5)),
+                r_TD=(draw(finite(-0.05, 0.06)), draw(finite(0.12, 0.19))), T_sw=T_sw)
+
+
+def plan(c):
+    return T.StancePlan(c["r_TD"], c["ph0"], c["phi_AEP"], c["L_str"], c["H"], c["a_td"], c["a_m"],
+                        c["a_d"], c["kappa"])
+
+
+@examples(150)
+@given(stance_case())
+def test_stance_boundary_conditions_C22(c):
+    pl = plan(c)
+    ph_st = TWO_PI - c["phi_AEP"]
+    assert pl.ph_st == ph_st and 0.0 < pl.ph_m < pl.ph_d <= pl.ph_n <= ph_st
+    r, v = pl.reference(c["ph0"], c["omega"])
+    assert r == pytest.approx(c["r_TD"], abs=1e-15)            # r_st(0) = r_TD
+    if c["ph0"] == 0.0:
+        assert v == (0.0, 0.0)                                  # v_st(0) = v_TD = 0
+    r, v = pl.reference(ph_st, c["omega"])
+    assert r[1] == pytest.approx(c["H"], abs=1e-12)             # r_PEP,y = H
+    # r_PEP,x = r_TD,x - L_str within a_td L_str / 2 (the reading b_x = L_str / phi_st, C.29)
+    X = T.nu_x_integral(ph_st, pl.b_x, pl.ph_td) - T.nu_x_integral(c["ph0"], pl.b_x, pl.ph_td)
+    assert r[0] == pytest.approx(c["r_TD"][0] + X, abs=1e-15)
+    if c["ph0"] == 0.0:
+        assert r[0] == pytest.approx(c["r_TD"][0] - c["L_str"] * (1.0 - c["a_td"] / 2.0), abs=1e-15)
+    assert v == (0.0, 0.0)                                      # frozen at 2 pi
+    # just before the end: v_PEP,x of C.23 (eq. 4.11), and v_y decayed to kappa b_y omega
+    r, v = pl.reference(ph_st * (1.0 - 1e-12), c["omega"])
+    v_pep = -c["L_str"] * (1.0 - c["beta"]) / (c["beta"] * c["T_sw"])
+    if pl.ph_td < ph_st * (1.0 - 1e-12):
+        assert v[0] == pytest.approx(v_pep, rel=1e-9)
+    assert v[1] == pytest.approx(c["kappa"] * pl.b_y * c["omega"], rel=1e-6, abs=1e-15)
+
+
+@examples(150)
+@given(stance_case(), finite(0.0, 1.0))
+def test_stance_speed_is_the_derivative_of_the_position(c, u):
+    pl = plan(c)
+    d = 1e-6 * pl.ph_st
+    ph = c["ph0"] + d + u * (pl.ph_st - c["ph0"] - 2 * d)
+    if any(abs(ph - k) < 2 * d for k in (pl.ph_td, pl.ph_m, pl.ph_d)):    # the corners of C.29/C.33
+        return
+    (rp, _), (rm, _) = pl.reference(ph + d, c["omega"]), pl.reference(ph - d, c["omega"])
+    _, v = pl.reference(ph, c["omega"])
+    dt = 2 * d / c["omega"]
+    for j in range(2):
+        assert abs((rp[j] - rm[j]) / dt - v[j]) <= 1e-5 * (1.0 + abs(v[j])), j
+
+
+# ------------------------------------------------------------------ FMU state round trip
+
+STEP = 1e-3
+FEEDBACK = ["phi", "theta_ref[1]", "theta_ref[2]", "theta_ref[3]", "dtheta_ref[1]", "dtheta_ref[2]",
+            "dtheta_ref[3]"]
+LEG_INPUTS = ["f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]"]
+
+
+def drive(inst, k):
+    """One step of a closed-loop-like driver: the load from the phase (loaded in stance
+    until phi = 5.6, then unloaded; loaded in swing from phi = 1.2), the joint state = the
+    references plus a k-dependent error.  Returns all the outputs after the step."""
+    out = inst.fmu.getReal([inst.vr[n] for n in FEEDBACK])
+    phi, th, dth = out[0], out[1:4], out[4:7]
+    if inst.stance():
+        f_n = 25.0 if phi < 5.6 else 2.0
+    else:
+        f_n = 18.0 if phi > 1.2 else 0.0
+    e = [0.002 * math.sin(0.013 * k + j) for j in range(3)]
+    values = [f_n] + [a + b for a, b in zip(th, e)] + [a - 5 * b for a, b in zip(dth, e)]
+    inst.fmu.setReal([inst.vr[n] for n in LEG_INPUTS], values)
+    inst.step(STEP)
+    return inst.outputs()
+
+
+@examples(60)
+@given(beta=finite(0.7, 0.8), n_transitions=st.integers(1, 4), extra=st.integers(0, 500),
+       omega_mod=finite(-4.0, 6.0), chi_mod=finite(-6.0, 20.0), mod_at=finite(0.0, 1.0),
+       n_after=st.integers(1, 40))
+def test_fmu_state_round_trip_at_random_moments(fmu_dir, model_description, beta, n_transitions, extra,
+                                                 omega_mod, chi_mod, mod_at, n_after):
+    from test_fmu import SEED, Instance, theta_at, thetas
+
+    params = {**SEED, "beta": beta}
+    made = []
+    try:
+        a = Instance(fmu_dir, model_description, "A", params=params, inputs=thetas(theta_at((0.03, 0.155))))
+        made.append(a)
+        # real transitions first, omega_mod/chi_mod set on the way, then a random extra time
+        k, seen, stance, mods_set = 0, 0, a.stance(), False
+        while seen < n_transitions and k < 4000:
+            if not mods_set and (seen >= mod_at * n_transitions):
+                a.set(omega_mod=omega_mod, chi_mod=chi_mod)
+                mods_set = True
+            drive(a, k)
+            k += 1
+            if a.stance() != stance:
+                seen, stance = seen + 1, a.stance()
+        assert seen == n_transitions, (seen, k)
+        if not mods_set:
+            a.set(omega_mod=omega_mod, chi_mod=chi_mod)
+        for _ in range(extra):
+            drive(a, k)
+            k += 1
+        t0, k0 = a.t, k
+        state = a.fmu.getFMUstate()
+        data = a.fmu.serializeFMUstate(state)
+        before = a.outputs()
+        after = [drive(a, k0 + i) for i in range(n_after)]
+
+        # the same instance, from the state and from its bytes
+        a.fmu.setFMUstate(state)
+        a.t = t0
+        assert a.outputs() == before
+        assert [drive(a, k0 + i) for i in range(n_after)] == after
+        s2 = a.fmu.deSerializeFMUstate(data)
+        a.fmu.setFMUstate(s2)
+        a.fmu.freeFMUstate(s2)
+        a.t = t0
+        assert a.outputs() == before
+        assert [drive(a, k0 + i) for i in range(n_after)] == after
+        a.fmu.freeFMUstate(state)
+
+        # a fresh instance with other parameters and inputs takes the bytes
+        b = Instance(fmu_dir, model_description, "B", params={**SEED, "beta": 0.76, "T_sw": 0.3},
+                     inputs=thetas(theta_at((0.0, 0.15))))
+        made.append(b)
+        s3 = b.fmu.deSerializeFMUstate(data)
+        b.fmu.setFMUstate(s3)
+        b.fmu.freeFMUstate(s3)
+        b.t = t0
+        assert b.get("beta", "omega_mod", "chi_mod") == [beta, omega_mod, chi_mod]
+        assert b.outputs() == before
+        assert [drive(b, k0 + i) for i in range(n_after)] == after
+        assert not a.errors() and not b.errors()
+    finally:
+        for inst in made:
+            inst.close()
