@@ -98,7 +98,8 @@ def _build(cls, name, table, problems):
     if not ok:
         return None
     section = cls(**values)
-    problems.extend(section.problems())
+    if hasattr(section, "problems"):            # checks across a section's fields
+        problems.extend(section.problems())
     return section
 
 
@@ -138,17 +139,11 @@ class PlantSection:
     filter_tau: float = check(0.0)                      # s, foot force sensor low-pass (0 = off)
     release_floor: float = check(0.0)                   # N, sensor forced to 0 below this off the ground
 
-    def problems(self):
-        return []
-
 
 @dataclass(frozen=True)
 class Fall:
     min_height: float = check(0.0, lo_open=True)        # m, trunk height below which the robot fell
     max_tilt_deg: float = check(0.0, 180.0, lo_open=True)  # deg, roll or pitch beyond which it fell
-
-    def problems(self):
-        return []
 
     def status(self, t, z, roll, pitch):
         """The fall test of every master, at the recorded samples: None while standing,
@@ -162,22 +157,17 @@ class Fall:
 
 # initial phase of each leg as a fraction of the cycle (0 = lift-off, 1 - beta = touchdown)
 Start = dataclasses.make_dataclass(
-    "Start", [(leg, float, check(0.0, 1.0)) for leg in LEGS], frozen=True,
-    namespace={"problems": lambda self: []})
+    "Start", [(leg, float, check(0.0, 1.0)) for leg in LEGS], frozen=True)
 
 
 @dataclass(frozen=True)
 class Coordination:
     enabled: bool = field(metadata={})                  # couple the legs through Coordination.fmu
 
-    def problems(self):
-        return []
-
 
 # The robot's named values (cosim.robot_model.ROBOT_PARAMETERS: defaults, SI units, closed ranges)
 Robot = dataclasses.make_dataclass(
-    "Robot", [(p.name, float, check(p.lo, p.hi)) for p in ROBOT_PARAMETERS], frozen=True,
-    namespace={"problems": lambda self: []})
+    "Robot", [(p.name, float, check(p.lo, p.hi)) for p in ROBOT_PARAMETERS], frozen=True)
 
 SECTIONS = {"sim": Sim, "plant": PlantSection, "fall": Fall, "start": Start, "robot": Robot,
             "coordination": Coordination}
