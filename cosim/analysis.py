@@ -45,7 +45,7 @@ GAIT_TEMPLATES = {
 TRIGGERS = ("load", "phase", "both")
 SIDES = {"left": ("LH", "LF"), "right": ("RH", "RF")}    # (hind, fore) of each side
 SPEED_WINDOW_S = 0.5        # moving mean of the forward speed (issue 16)
-TROT_PACE_BAND = 0.0625     # limb phases within 1/16 cycle of 0.5 (0) are called trot (pace)
+TROT_PACE_BAND = 0.05       # limb phases within 0.05 cycle of 0.5 (0) are called trot (pace): our tolerance
 
 
 def _circ_mean(fracs):
@@ -290,12 +290,23 @@ def hildebrand_region(limb_phase, duty_factor):
     return f"{seq} {'walk' if duty_factor >= 0.5 else 'run'}"
 
 
+def hildebrand_couplets(limb_phase):
+    """Which footfalls pair up in time (Hildebrand 1976): "diagonal" couplets when the limb
+    phase is nearer 0.5 than 0 (circularly), "lateral" when nearer 0 (the ipsilateral feet
+    land close together), "singlefoot" midway (0.25, 0.75: evenly spaced footfalls)."""
+    if limb_phase is None:
+        return None
+    d = _circ_dist(limb_phase % 1.0, 0.5)
+    return "diagonal" if d < 0.25 else "lateral" if d > 0.25 else "singlefoot"
+
+
 def hildebrand_figures(transitions, warmup, legs=None):
     """Limb phase per side and pooled (touchdowns after the warm-up, each fore footfall
     against the ipsilateral hind stride containing it, mean on the circle, coherence as
     for the phase offsets) and Hildebrand's name for it.  legs: gait_figures' per-leg
     figures, for the hind duty factor.  The name is given only when both sides are
-    phase-locked (coherence >= COHERENCE_MIN); otherwise "irregular"."""
+    phase-locked (coherence >= COHERENCE_MIN), "irregular" otherwise; the couplets
+    (hildebrand_couplets) likewise."""
     td, _, _ = _split(transitions, warmup)
     times = {leg: [e[0] for e in td[leg]] for leg in LEGS}
     sides, pooled = {}, []
@@ -309,12 +320,14 @@ def hildebrand_figures(transitions, warmup, legs=None):
     duty_hind = float(np.mean(duties)) if duties else None
     locked = all(s["coherence"] is not None and s["coherence"] >= COHERENCE_MIN for s in sides.values())
     name = hildebrand_region(mean, duty_hind) if locked else ("irregular" if pooled else None)
+    couplets = hildebrand_couplets(mean) if locked else None
     return {
         "limb_phase": None if mean is None else float(mean),
         "limb_phase_coherence": _coherence(pooled),
         "limb_phase_sides": sides,
         "duty_factor_hind": duty_hind,
         "hildebrand_gait": name,
+        "hildebrand_couplets": couplets,
     }
 
 

@@ -114,14 +114,16 @@ def footfalls(offsets, n=8, period=1.0, periods=None):
     return sorted(out)
 
 
-@pytest.mark.parametrize("offsets, limb_phase, hildebrand, template", [
+@pytest.mark.parametrize("offsets, limb_phase, hildebrand, couplets, template", [
     # footfall times vs LH; the classic name from the LF-referenced templates too
-    ({"LH": 0.0, "LF": 0.25, "RH": 0.5, "RF": 0.75}, 0.25, "lateral-sequence walk", "lateral-sequence walk"),
-    ({"LH": 0.0, "LF": 0.75, "RH": 0.5, "RF": 0.25}, 0.75, "diagonal-sequence walk", "diagonal-sequence walk"),
-    ({"LH": 0.0, "LF": 0.5, "RH": 0.5, "RF": 0.0}, 0.5, "trot", "trot"),
-    ({"LH": 0.02, "LF": 0.0, "RH": 0.52, "RF": 0.5}, 0.98, "pace", "pace"),
+    ({"LH": 0.0, "LF": 0.3, "RH": 0.5, "RF": 0.8}, 0.3, "lateral-sequence walk", "diagonal", "lateral-sequence walk"),
+    ({"LH": 0.0, "LF": 0.7, "RH": 0.5, "RF": 0.2}, 0.7, "diagonal-sequence walk", "diagonal",
+     "diagonal-sequence walk"),
+    ({"LH": 0.0, "LF": 0.8, "RH": 0.5, "RF": 0.3}, 0.8, "diagonal-sequence walk", "lateral", "diagonal-sequence walk"),
+    ({"LH": 0.0, "LF": 0.5, "RH": 0.5, "RF": 0.0}, 0.5, "trot", "diagonal", "trot"),
+    ({"LH": 0.02, "LF": 0.0, "RH": 0.52, "RF": 0.5}, 0.98, "pace", "lateral", "pace"),
 ])
-def test_limb_phase_of_the_classic_patterns(offsets, limb_phase, hildebrand, template):
+def test_limb_phase_of_the_classic_patterns(offsets, limb_phase, hildebrand, couplets, template):
     tr = footfalls(offsets)
     legs = {leg: {"duty_factor": 0.75} for leg in LEGS}
     h = hildebrand_figures(tr, 0.0, legs)
@@ -131,7 +133,7 @@ def test_limb_phase_of_the_classic_patterns(offsets, limb_phase, hildebrand, tem
         assert h["limb_phase_sides"][side]["coherence"] == pytest.approx(1.0)
         assert h["limb_phase_sides"][side]["n"] >= 6
     assert h["duty_factor_hind"] == 0.75
-    assert h["hildebrand_gait"] == hildebrand
+    assert h["hildebrand_gait"] == hildebrand and h["hildebrand_couplets"] == couplets
     assert gait_figures(tr, 0.0, 8.0)[2] == template
 
 
@@ -150,14 +152,16 @@ def test_limb_phase_on_the_circle_and_a_drifting_fore_leg():
     h = hildebrand_figures(drift, 0.0, {leg: {"duty_factor": 0.7} for leg in LEGS})
     assert h["limb_phase_sides"]["left"]["coherence"] < 0.5
     assert h["limb_phase_sides"]["right"]["coherence"] == pytest.approx(1.0)
-    assert h["hildebrand_gait"] == "irregular"
+    assert h["hildebrand_gait"] == "irregular" and h["hildebrand_couplets"] is None
 
 
 def test_hildebrand_regions():
     assert hildebrand_region(0.3, 0.7) == "lateral-sequence walk"
     assert hildebrand_region(0.3, 0.4) == "lateral-sequence run"
     assert hildebrand_region(0.7, 0.6) == "diagonal-sequence walk"
-    assert hildebrand_region(0.45, 0.6) == "trot" and hildebrand_region(0.03, 0.6) == "pace"
+    assert hildebrand_region(0.46, 0.6) == "trot" and hildebrand_region(0.03, 0.6) == "pace"
+    assert hildebrand_region(0.44, 0.6) == "lateral-sequence walk"
+    assert analysis.hildebrand_couplets(0.25) == "singlefoot" and analysis.hildebrand_couplets(0.9) == "lateral"
     assert hildebrand_region(None, 0.6) is None
 
 

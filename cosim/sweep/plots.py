@@ -1,5 +1,6 @@
-"""The sweep's figures: figures.png (one grid variable), heatmaps.png (two) and
-phase_offsets.png (the leg pairs' phase offsets against the first grid variable)."""
+"""The sweep's figures: figures.png (one grid variable), heatmaps.png (two),
+phase_offsets.png (the leg pairs' phase offsets against the first grid variable) and
+hildebrand.png (cosim.plots.hildebrand_plot of the walks)."""
 
 import itertools
 import math
@@ -196,6 +197,12 @@ def make_plots(out, grid, points, rows):
     fig.savefig(out / "phase_offsets.png", dpi=100)
     plt.close(fig)
     written.append(out / "phase_offsets.png")
+    from ..plots import hildebrand_plot     # limb phase vs hind duty factor, one point per walk
+    hildebrand_plot([{"limb_phase": value(r.get("limb_phase")), "duty_factor": value(r.get("duty_factor_hind")),
+                      "coherence": value(r.get("limb_phase_coherence")),
+                      "label": ", ".join(f"{n}={r.get(n)}" for n in names)}
+                     for rs in groups.values() for r in rs], out / "hildebrand.png")
+    written.append(out / "hildebrand.png")
     return written
 
 

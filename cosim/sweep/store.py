@@ -10,7 +10,8 @@ from pathlib import Path
 from lc_core.interface import LEGS
 
 SUMMARY_COLUMNS = ("distance_m", "mean_speed_mps", "fell", "status", "lateral_drift_m",
-                   "heading_change_deg", "realtime_factor", "gait", "footfall_order")
+                   "heading_change_deg", "realtime_factor", "gait", "footfall_order",
+                   "limb_phase", "limb_phase_coherence", "duty_factor_hind")
 LEG_COLUMNS = ("duty_factor", "stride_length_m", "phase_offset")
 EXTRA_COLUMNS = ("duration_s", "wall_time_s", "worker")
 
