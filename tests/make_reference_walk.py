@@ -2,8 +2,13 @@
 
     python tests/make_reference_walk.py
 
-Only after an intended change of the model (controller, plant, robot): speed-ups must
-leave the reference bit-identical (test_walk.py::test_speed_ups_leave_the_reference_walk_unchanged).
+Only after an intended change of the model (controller, plant, robot) or of the default
+scenario: speed-ups must leave the reference bit-identical
+(test_walk.py::test_speed_ups_leave_the_reference_walk_unchanged).  The file holds:
+- the golden walk (a 3 s walk with every value pinned) and the platform it was recorded on;
+- "default_walk": the figures of the default scenario's 5 s walk, which
+  test_short_walk_matches_the_recorded_default_walk holds the current code to (so a
+  change of the defaults is followed by regenerating this file).
 """
 
 import json
@@ -40,6 +45,28 @@ def reference(backend="direct", fmu_path=None):
     return out
 
 
+# The default scenario's short walk (test_walk.py's short_walk fixture)
+DEFAULT_WALK = ["sim.duration=5", "sim.warmup=1.5"]
+DEFAULT_LEG_KEYS = ["duty_factor", "phase_offset", "touchdowns"]
+DEFAULT_KEYS = ["distance_m", "nominal_speed_mps", "duration_s", "heading_change_deg", "fell", "status"]
+
+
+def figures(summary, transitions, keys=DEFAULT_KEYS, leg_keys=DEFAULT_LEG_KEYS):
+    out = {k: summary[k] for k in keys}
+    out["legs"] = {leg: {k: d[k] for k in leg_keys} for leg, d in summary["legs"].items()}
+    out["n_transitions"] = len(transitions)
+    return out
+
+
+def default_walk(backend="direct", fmu_path=None):
+    from cosim.master import run_walk
+    from cosim.robot import load_robot
+    from cosim.scenario import Scenario
+
+    res = run_walk(Scenario.load(None, DEFAULT_WALK, load_robot().l), backend=backend, fmu_path=fmu_path)
+    return figures(res.summary, res.transitions)
+
+
 def platform_key():
     """What bit-identity across machines depends on: the interpreter, PyBullet's build and
     the CPU features that select libm's code paths (glibc picks FMA variants at run time)."""
@@ -64,5 +91,6 @@ if __name__ == "__main__":
     path = HERE / "data" / "reference_walk.json"
     data = reference()
     data["platform"] = platform_key()
+    data["default_walk"] = default_walk()
     path.write_text(json.dumps(data, indent=1) + "\n")
     print(f"wrote {path}")

@@ -13,6 +13,7 @@ from cosim.master import run_walk
 from cosim.results import read_csv, write_all
 from cosim.robot import load_robot
 from cosim.scenario import Scenario, ScenarioError
+from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot()
@@ -33,14 +34,65 @@ def short_walk(fmu_path):
     return run_walk(scenario("sim.duration=5", "sim.warmup=1.5"), fmu_path=fmu_path)
 
 
-def test_short_walk_moves_forward_without_falling(short_walk):
-    s = short_walk.summary
-    assert s["status"] == "ok" and not s["fell"]
-    assert s["distance_m"] > 0.4 * s["nominal_speed_mps"] * s["duration_s"]
-    assert abs(s["heading_change_deg"]) < 20
-    for leg in ("LF", "RF", "LH", "RH"):
-        assert s["legs"][leg]["touchdowns"] >= 3, leg
-        assert 0.4 < s["legs"][leg]["duty_factor"] < 0.95, leg
+sys.path.insert(0, str(ROOT / "tests"))
+import make_reference_walk as ref  # noqa: E402
+
+REFERENCE = json.loads((ROOT / "tests" / "data" / "reference_walk.json").read_text())
+
+# How far a walk's figures may move from the recorded ones and still be the same walk.
+# Measured: perturbing H or Kp by 1e-5 (relative) moves the golden walk's distance by
+# < 1e-7 m and leaves every transition on the same 1 ms step, so a machine whose libm or
+# PyBullet build differs in the last bits lands far inside these; the bugs they must
+# catch (a wrong controller law) move transitions by whole steps and the trunk by mm.
+GOLDEN_TOL = {"distance_m": 1e-3, "heading_change_deg": 0.5, "duty_factor": 0.01, "phase_offset": 0.01,
+              "touchdowns": 0, "n_transitions": 0}
+# The default walk is longer (5 s) and runs through the FMUs: a little looser.
+DEFAULT_TOL = {"distance_m": 3e-3, "heading_change_deg": 1.0, "duty_factor": 0.02, "phase_offset": 0.03,
+               "touchdowns": 0, "n_transitions": 1}
+
+
+def figure_problems(got, expected, tol):
+    """Where the figures got differ from expected by more than tol (an empty list: the same walk).
+    Phase offsets are compared on the circle (an offset near 1 is near 0)."""
+    problems = []
+
+    def check(what, a, b, t, cyclic=False):
+        d = abs(a - b)
+        if cyclic:
+            d = min(d, 1.0 - d)
+        if d > t:
+            problems.append(f"{what}: {a!r} vs recorded {b!r} (tolerance {t})")
+
+    for k in ("fell", "status"):
+        if got[k] != expected[k]:
+            problems.append(f"{k}: {got[k]!r} vs recorded {expected[k]!r}")
+    check("distance_m", got["distance_m"], expected["distance_m"], tol["distance_m"])
+    check("heading_change_deg", got["heading_change_deg"], expected["heading_change_deg"],
+          tol["heading_change_deg"])
+    for leg in LEGS:
+        g, e = got["legs"][leg], expected["legs"][leg]
+        check(f"{leg} duty_factor", g["duty_factor"], e["duty_factor"], tol["duty_factor"])
+        check(f"{leg} phase_offset", g["phase_offset"], e["phase_offset"], tol["phase_offset"], cyclic=True)
+        check(f"{leg} touchdowns", g["touchdowns"], e["touchdowns"], tol["touchdowns"])
+    n_got = got.get("n_transitions", len(got.get("transitions", [])))
+    n_exp = expected.get("n_transitions", len(expected.get("transitions", [])))
+    check("n_transitions", n_got, n_exp, tol["n_transitions"])
+    return problems
+
+
+def test_short_walk_matches_the_recorded_default_walk(short_walk):
+    """The default scenario's 5 s walk gives the figures recorded in
+    tests/data/reference_walk.json ("default_walk", regenerated with the reference):
+    distance, heading, each leg's duty factor, phase offset and touchdowns, the number of
+    transitions.  A wrong controller law moves them out of DEFAULT_TOL."""
+    got = ref.figures(short_walk.summary, short_walk.transitions)
+    expected = REFERENCE["default_walk"]
+    assert got["duration_s"] == expected["duration_s"]
+    assert got["nominal_speed_mps"] == pytest.approx(expected["nominal_speed_mps"], rel=1e-12)
+    assert not figure_problems(got, expected, DEFAULT_TOL)
+    # and it is a walk: forward, without falling, every leg stepping
+    assert not got["fell"] and got["distance_m"] > 0.5 * got["nominal_speed_mps"] * got["duration_s"]
+    assert all(got["legs"][leg]["touchdowns"] >= 3 for leg in LEGS)
 
 
 def test_outputs_are_written_with_the_required_keys(short_walk, tmp_path):
@@ -144,19 +196,52 @@ def test_cli_walk_writes_gif(tmp_path):
     assert frames[0].std() > 5  # a real picture, not a blank frame
 
 
+def golden_expected():
+    expected = dict(REFERENCE)
+    recorded = expected.pop("platform")
+    expected.pop("default_walk", None)
+    return expected, recorded
+
+
+def check_golden_walk(fmu_path, backends=("fmu", "direct")):
+    """Bit-identity on the platform the reference was recorded on; elsewhere (another
+    interpreter, PyBullet build or libm code path) the same figures within GOLDEN_TOL."""
+    expected, recorded = golden_expected()
+    same_platform = recorded == ref.platform_key()
+    got = None
+    for backend in backends:
+        got = json.loads(json.dumps(ref.reference(backend, fmu_path)))  # same float -> JSON path
+        if same_platform:
+            assert got == expected, backend
+        else:
+            assert not figure_problems(got, expected, GOLDEN_TOL), backend
+    return same_platform, got
+
+
 def test_speed_ups_leave_the_reference_walk_unchanged(fmu_path):
     """A 3 s walk with every value pinned gives exactly the figures recorded in
     tests/data/reference_walk.json (regenerate it with tests/make_reference_walk.py only
     for an intended model change): optimisations of the FMU, the master or the plant must
-    not move a single bit, through the FMUs or in-process."""
-    sys.path.insert(0, str(ROOT / "tests"))
-    import make_reference_walk as ref
+    not move a single bit, through the FMUs or in-process.  On another platform than the
+    recorded one, the figures must agree within GOLDEN_TOL: no machine skips this test."""
+    check_golden_walk(fmu_path)
 
-    expected = json.loads((ROOT / "tests" / "data" / "reference_walk.json").read_text())
-    recorded = expected.pop("platform")
-    if recorded != ref.platform_key():
-        pytest.skip(f"reference recorded on {recorded}, this is {ref.platform_key()}: bit-identity "
-                    "across interpreters, PyBullet builds or libm code paths is not expected")
-    for backend in ("fmu", "direct"):
-        got = json.loads(json.dumps(ref.reference(backend, fmu_path)))  # same float -> JSON path
-        assert got == expected, backend
+
+def test_golden_walk_on_another_platform_is_a_tolerance_check(fmu_path, monkeypatch):
+    """The branch other machines take, forced here: the platform detection says "another
+    CPU", the golden walk must still agree within GOLDEN_TOL, and a recorded figure moved
+    past its tolerance fails the check."""
+    monkeypatch.setattr(ref, "platform_key", lambda: {"cpu_features": ["sse4_2"], "machine": "other"})
+    same_platform, got = check_golden_walk(fmu_path, backends=("direct",))
+    assert same_platform is False
+    expected, _ = golden_expected()
+    for key, moved in [("distance_m", 2e-3), ("heading_change_deg", 1.0)]:
+        wrong = {**expected, key: expected[key] + moved}
+        assert [p for p in figure_problems(got, wrong, GOLDEN_TOL) if p.startswith(key)]
+    wrong = json.loads(json.dumps(expected))
+    wrong["legs"]["RH"]["duty_factor"] += 0.02
+    wrong["legs"]["LF"]["phase_offset"] = 0.98          # 0.02 away from 0.0 on the circle
+    wrong["transitions"] = wrong["transitions"][:-1]
+    assert len(figure_problems(got, wrong, GOLDEN_TOL)) == 3
+    wrong["legs"]["LF"]["phase_offset"] = 0.995         # 0.005 away: within tolerance
+    assert len(figure_problems(got, wrong, GOLDEN_TOL)) == 2
