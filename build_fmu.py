@@ -4,6 +4,8 @@
     python build_fmu.py [--out DIR]            # LegController.fmu
     python build_fmu.py --plant [--out DIR]    # and QuadrupedPlant.fmu (the PyBullet plant)
     python build_fmu.py --ssp [--out DIR]      # both FMUs and QuadrupedWalk.ssp (the whole walk)
+    python build_fmu.py --coordination [--out DIR]  # and Coordination.fmu (with --ssp: and
+                                                    # QuadrupedWalkCoordinated.ssp, written by --ssp anyway)
 
 QuadrupedPlant.fmu is built the same way from fmu_src/quadruped_plant_fmu.py, with
 cosim/plant.py, sensor.py and robot.py bundled as the private package _QuadrupedPlant_cosim
@@ -65,6 +67,11 @@ PLANT_CORE = "_QuadrupedPlant_lc_core"                     # resources/<this>/: 
 PLANT_MODULES = [ROOT / "cosim" / n for n in ("plant.py", "sensor.py", "robot.py")]
 URDF = ROOT / "urdf" / "quadruped.urdf"                    # -> resources/urdf/quadruped.urdf
 SSP_NAME = "QuadrupedWalk.ssp"
+
+# The coordination FMU (fmu_src/coordination_fmu.py over lc_core.coordination) and the walk with it
+COORDINATION_SCRIPT = SRC / "coordination_fmu.py"
+COORDINATION_IDENTIFIER = "Coordination"
+COORDINATED_SSP_NAME = "QuadrupedWalkCoordinated.ssp"
 
 
 def source_files():
@@ -279,6 +286,27 @@ def build_plant(out_dir: Path) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
 
     def edit(entries):
+def coordination_source_files():
+    """The files Coordination.fmu is built from."""
+    return [COORDINATION_SCRIPT, BASE, Path(__file__).resolve(), *sorted(CORE.glob("*.py")),
+            *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
+
+
+def build_coordination(out_dir: Path) -> Path:
+    """Build Coordination.fmu into out_dir and return its path (lc_core bundled as
+    resources/lc_core, which the adapter loads under the private name _Coordination_lc_core)."""
+    from pythonfmu import FmuBuilder
+
+    _check_pythonfmu()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="lc_build_") as tmp:
+        built = FmuBuilder.build_FMU(COORDINATION_SCRIPT, dest=tmp, project_files=[CORE])
+        data = _normalise(Path(built).read_bytes(),
+                          edit=lambda entries: _add_loader(entries, Path(tmp) / "loader", COORDINATION_IDENTIFIER))
+    return _write_atomic(out_dir / f"{COORDINATION_IDENTIFIER}.fmu", data)
+
+
         entries = _add_loader(entries, Path(tmp) / "loader", PLANT_IDENTIFIER, pool=False)
         entries.update(_plant_resources())
         return entries
@@ -523,3 +551,7 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+    ap.add_argument("--coordination", action="store_true",
+                    help="also build Coordination.fmu (the legs' ascending coordination)")
+    if args.coordination:
+        print(f"wrote {build_coordination(args.out)}")
