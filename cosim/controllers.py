@@ -9,6 +9,13 @@ Per communication point the master calls, for each leg i:
     tau = bank.exchange(i, inputs)   # set f_n, theta, dtheta; read tau (feedthrough)
 then bank.step(t, h) once for all legs.  bank.phi[i] and bank.stance[i] hold the
 outputs read at the last exchange.
+
+With the coordination (scenario coordination.enabled), between the exchange and the step:
+    omega_mod, chi_mod = coordination.exchange(bank.stance, bank.phi)   # feedthrough
+    bank.set_coordination(omega_mod, chi_mod)    # the controllers' inputs for doStep(t_k)
+and coordination.step(t, h) after bank.step.  Two implementations here too:
+FMUCoordination (Coordination.fmu via fmpy, raw ctypes calls) and DirectCoordination
+(lc_core.coordination in-process); they give the same floats.
 """
 
 import ctypes
@@ -17,11 +24,34 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from lc_core.interface import LEG_INPUTS, STEP_OUTPUTS
+from lc_core.interface import COORDINATION_INPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEG_INPUTS, \
+    STEP_OUTPUTS
 
 
 class ControllerError(RuntimeError):
     """A controller failed; the message names the leg, the time and the FMU's message."""
+
+
+def logger_callbacks(messages):
+    """fmi2CallbackFunctions whose logger keeps each instance's warnings and errors (the last
+    50) in messages[instance name] (see FMUBank._make_callbacks); the caller keeps them alive."""
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from fmpy import calloc, free
+
+    labels = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+
+    def log(env, name, status, category, message):
+        if status >= 1:  # warnings and worse; events (status OK) are not kept
+            store = messages.setdefault(name.decode("utf-8", "replace") if name else "?", [])
+            store.append(f"[{labels[status]}] {message.decode('utf-8', 'replace')}")
+            del store[:-50]
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(log)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return cb
 
 
 class FMUBank:
@@ -59,6 +89,8 @@ class FMUBank:
         self._out_val = (ctypes.c_double * len(STEP_OUTPUTS))()
         self._st_vr = (ctypes.c_uint * 1)(self.vr["stance"])
         self._st_val = (ctypes.c_int * 1)()
+        self._cm_vr = (ctypes.c_uint * 2)(*[self.vr[k] for k in COORDINATION_INPUTS])
+        self._cm_val = (ctypes.c_double * 2)()
         self.t = 0.0
 
     def _make_callbacks(self, leg):
@@ -70,24 +102,7 @@ class FMUBank:
         and once this bank is gone any other FMU using fmpy's default callbacks would call
         a freed callback.  The FMI logger is variadic; the message is taken as it is (this
         FMU's messages carry no printf arguments)."""
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        from fmpy import calloc, free
-
-        messages = self.messages
-        labels = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
-
-        def log(env, name, status, category, message):
-            if status >= 1:  # warnings and worse; events (status OK) are not kept
-                store = messages.setdefault(name.decode("utf-8", "replace") if name else "?", [])
-                store.append(f"[{labels[status]}] {message.decode('utf-8', 'replace')}")
-                del store[:-50]
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(log)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks[leg] = cb
+        cb = self._callbacks[leg] = logger_callbacks(self.messages)
         return cb
 
     def _fail(self, i, t, what, exc):
@@ -147,6 +162,15 @@ class FMUBank:
         if self._stepped:
             self.stance[i] = phi > self._phi_AEP[i]
         return out[0], out[1], out[2]
+
+    def set_coordination(self, omega_mod, chi_mod):
+        """Set every leg's omega_mod and chi_mod inputs (per-leg sequences in self.legs order)."""
+        val = self._cm_val
+        for i in range(len(self.fmus)):
+            val[0], val[1] = omega_mod[i], chi_mod[i]
+            st = self._set_real[i](self._comp[i], self._cm_vr, 2, val)
+            if st > 1:
+                self._fail(i, self.t, "fmi2SetReal", RuntimeError(f"fmi2SetReal returned status {st}"))
 
     def check_stance(self):
         """Read each FMU's `stance` output and check it against the phase-derived value."""
@@ -210,6 +234,13 @@ class DirectBank:
         self.stance[i] = core.stance
         return core.get_action()
 
+    def set_coordination(self, omega_mod, chi_mod):
+        for i, core in enumerate(self.cores):
+            try:
+                core.set_inputs(omega_mod=omega_mod[i], chi_mod=chi_mod[i])
+            except ValueError as e:
+                raise ControllerError(f"controller error in leg {self.legs[i]} at t = {self.t:.4f} s: {e}") from e
+
     def check_stance(self):
         pass
 
@@ -220,6 +251,145 @@ class DirectBank:
             except ValueError as e:
                 raise ControllerError(f"controller error in leg {self.legs[i]} at t = {t:.4f} s: {e}") from e
             core.events.clear()
+        self.t = t + h
+
+    def close(self):
+        pass
+
+
+# ---------------------------------------------------------------------- the coordination
+class FMUCoordination:
+    """One Coordination.fmu instance via fmpy (its outputs are direct feedthrough of the legs'
+    stance and phase: set, then read, at every communication point)."""
+
+    def __init__(self, fmu_path, legs, params, unzipdir=None):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.legs = tuple(legs)
+        fmu_path = Path(fmu_path)
+        if not fmu_path.is_file():
+            raise FileNotFoundError(f"FMU {fmu_path} does not exist (build it with: python build_fmu.py "
+                                    "--coordination)")
+        self.md = read_model_description(str(fmu_path))
+        self._own_dir = unzipdir is None
+        self.unzipdir = unzipdir or extract(str(fmu_path), tempfile.mkdtemp(prefix="lc_coord_"))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.messages = {}
+        self._params = dict(params)
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="coordination")
+        self._callbacks = logger_callbacks(self.messages)     # (kept alive with the instance)
+        self.fmu.instantiate(loggingOn=True, callbacks=self._callbacks)
+        stance_name, phi_name = COORDINATION_LEG_INPUTS
+        n = len(self.legs)
+        self._st_vr = (ctypes.c_uint * n)(*[self.vr[f"{leg}.{stance_name}"] for leg in self.legs])
+        self._st_val = (ctypes.c_int * n)()
+        self._phi_vr = (ctypes.c_uint * n)(*[self.vr[f"{leg}.{phi_name}"] for leg in self.legs])
+        self._phi_val = (ctypes.c_double * n)()
+        # outputs in (leg, COORDINATION_LEG_OUTPUTS) order: omega_mod, chi_mod of each leg
+        self._out_vr = (ctypes.c_uint * (2 * n))(*[self.vr[f"{leg}.{o}"] for leg in self.legs
+                                                   for o in COORDINATION_LEG_OUTPUTS])
+        self._out_val = (ctypes.c_double * (2 * n))()
+        self.omega_mod = [0.0] * n
+        self.chi_mod = [0.0] * n
+        self.t = 0.0
+
+    def _fail(self, t, what, exc):
+        msgs = [m for m in self.messages.get("coordination", []) if "ERROR" in m or "FATAL" in m or "DISCARD" in m]
+        raise ControllerError(f"FMU error in the coordination at t = {t:.4f} s during {what}: "
+                              f"{msgs[-1] if msgs else exc}") from exc
+
+    def initialize(self, t0, stance, phi):
+        """Parameters, the legs' initial stance and phase; returns the initial outputs."""
+        from fmpy.fmi1 import FMICallException
+
+        self.t = t0
+        fmu = self.fmu
+        try:
+            fmu.setupExperiment(startTime=t0)
+            fmu.enterInitializationMode()
+            for name, v in self._params.items():
+                if self.types[name] == "Boolean":
+                    fmu.setBoolean([self.vr[name]], [bool(v)])
+                else:
+                    fmu.setReal([self.vr[name]], [float(v)])
+            fmu.exitInitializationMode()
+        except FMICallException as e:
+            self._fail(t0, "initialization", e)
+        f = fmu._functions
+        self._set_bool, self._set_real = f["fmi2SetBoolean"], f["fmi2SetReal"]
+        self._get_real, self._do_step = f["fmi2GetReal"], f["fmi2DoStep"]
+        self._comp = fmu.component
+        return self.exchange(stance, phi)
+
+    def exchange(self, stance, phi):
+        """Set the legs' stance and phase (per-leg sequences), read (omega_mod, chi_mod) lists."""
+        n = len(self.legs)
+        sv, pv = self._st_val, self._phi_val
+        for i in range(n):
+            sv[i] = 1 if stance[i] else 0
+            pv[i] = phi[i]
+        c = self._comp
+        for what, st in (("fmi2SetBoolean", self._set_bool(c, self._st_vr, n, sv)),
+                         ("fmi2SetReal", self._set_real(c, self._phi_vr, n, pv))):
+            if st > 1:
+                self._fail(self.t, what, RuntimeError(f"{what} returned status {st}"))
+        out = self._out_val
+        st = self._get_real(c, self._out_vr, 2 * n, out)
+        if st > 1:
+            self._fail(self.t, "fmi2GetReal", RuntimeError(f"fmi2GetReal returned status {st}"))
+        self.omega_mod[:] = out[0::2]
+        self.chi_mod[:] = out[1::2]
+        return self.omega_mod, self.chi_mod
+
+    def step(self, t, h):
+        st = self._do_step(self._comp, t, h, 1)
+        if st > 1:
+            self._fail(t, "doStep", RuntimeError(f"fmi2DoStep returned status {st}"))
+        self.t = t + h
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except Exception:
+            pass
+        try:
+            self.fmu.freeInstance()
+        except Exception:
+            pass
+        if self._own_dir:
+            shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+
+class DirectCoordination:
+    """The coordination rules (lc_core.coordination) in-process, without FMI."""
+
+    def __init__(self, legs, params):
+        from lc_core.coordination import Coordination
+
+        self.legs = tuple(legs)
+        self.core = Coordination(params)
+        self.omega_mod = [0.0] * len(self.legs)
+        self.chi_mod = [0.0] * len(self.legs)
+        self.t = 0.0
+
+    def initialize(self, t0, stance, phi):
+        self.t = t0
+        return self.exchange(stance, phi)
+
+    def exchange(self, stance, phi):
+        try:
+            self.core.set_inputs(stance=dict(zip(self.legs, stance)), phi=dict(zip(self.legs, phi)))
+        except ValueError as e:
+            raise ControllerError(f"coordination error at t = {self.t:.4f} s: {e}") from e
+        omega, chi = self.core.outputs()
+        self.omega_mod[:] = [omega[leg] for leg in self.legs]
+        self.chi_mod[:] = [chi[leg] for leg in self.legs]
+        return self.omega_mod, self.chi_mod
+
+    def step(self, t, h):
         self.t = t + h
 
     def close(self):

@@ -6,7 +6,11 @@ At each communication point t_k = k h:
     -> tau (direct feedthrough, no step) -> plant torques for [t_k, t_k + h]
     -> the plant steps, then every controller steps doStep(t_k, h)
 (Each controller decides its transition at the start of doStep from the inputs set for
-t_k, as its timing contract says.)  The controllers are a bank: FMUBank (the shipped
+t_k, as its timing contract says.)  With scenario coordination.enabled, between the
+exchange and the steps: the controllers' stance and phase at t_k -> the coordination
+(Coordination.fmu, or its core with backend "direct"; direct feedthrough) -> omega_mod,
+chi_mod at t_k -> each controller's inputs, used by its doStep(t_k); the coordination
+steps after the controllers.  The controllers are a bank: FMUBank (the shipped
 configuration, fmpy) or DirectBank (the cores in-process, for comparison).
 """
 
@@ -21,7 +25,7 @@ import numpy as np
 from lc_core import kinematics
 
 from .analysis import gait_figures, mechanism_figures
-from .controllers import ControllerError, DirectBank, FMUBank
+from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBank, FMUCoordination
 from .robot import load_robot
 from .robot_model import RobotValueError, urdf_for
 from lc_core.interface import LEGS
@@ -30,6 +34,7 @@ from .scenario import Scenario, ScenarioError
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FMU = ROOT / "fmus" / "LegController.fmu"
+DEFAULT_COORDINATION_FMU = ROOT / "fmus" / "Coordination.fmu"
 
 
 def _build_module():
@@ -54,6 +59,38 @@ def ensure_fmu(path=None, log=print):
     return path
 
 
+def ensure_coordination_fmu(path=None, log=print):
+    """Return Coordination.fmu's path, building the default one first when it is missing or
+    older than its sources: in a fresh interpreter (a process that has loaded a pythonfmu FMU
+    cannot build one) and under a lock (the workers of a sweep may all ask at once)."""
+    import fcntl
+    import subprocess
+    import sys
+
+    path = Path(path) if path else DEFAULT_COORDINATION_FMU
+    if path != DEFAULT_COORDINATION_FMU:
+        if not path.is_file():
+            raise FileNotFoundError(f"FMU {path} does not exist")
+        return path
+    sources = _build_module().coordination_source_files()
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    def stale():
+        return not path.is_file() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
+
+    if stale():
+        with open(path.parent / ".Coordination.fmu.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if stale():
+                log(f"building {path} ...")
+                proc = subprocess.run([sys.executable, "-c", "import build_fmu, sys; "
+                                       "build_fmu.build_coordination(sys.argv[1])", str(path.parent)],
+                                      cwd=str(ROOT), capture_output=True, text=True)
+                if proc.returncode != 0:
+                    raise RuntimeError(f"building {path} failed:\n{proc.stderr}")
+    return path
+
+
 def record_dtype():
     fields = [("time", "f8"), ("x", "f8"), ("y", "f8"), ("z", "f8"), ("roll", "f8"), ("pitch", "f8"),
               ("yaw", "f8"), ("speed", "f8")]
@@ -62,6 +99,7 @@ def record_dtype():
         fields += [(f"{leg}_tau{j}", "f8") for j in (1, 2, 3)]
         fields += [(f"{leg}_theta{j}", "f8") for j in (1, 2, 3)]
         fields += [(f"{leg}_chi", "f8")]      # unloading threshold chi_hat + chi_mod (4.4.3)
+        fields += [(f"{leg}_omega_mod", "f8")]  # swing speed modulation omega_mod (eq. 4.3)
     return np.dtype(fields)
 
 
@@ -75,7 +113,7 @@ class WalkResult:
 
 def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progress=False,
              gui=False, frame_every=None, frame_size=(320, 240), on_frame=None, input_hook=None,
-             unzipdir=None, plant_type=None):
+             unzipdir=None, plant_type=None, coordination_fmu=None):
     """Run one walk; never raises for a fall or a controller failure: the summary's
     `status` and `fell` say what happened and the records hold what was recorded.
 
@@ -84,6 +122,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     unzipdir, if given, is an existing extraction of the FMU, reused (not deleted) by FMUBank.
     plant_type, if given, is the plant class to run (a subclass of cosim.plant.Plant, e.g.
     one recording its calls, as benchmarks/run.py does); default cosim.plant.Plant.
+    coordination_fmu: Coordination.fmu to run with scenario coordination.enabled and backend
+    "fmu" (default fmus/Coordination.fmu, built when missing or stale).
     """
     from .plant import Plant
     from .sensor import SensorParams
@@ -95,6 +135,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     l = robot.l
     scenario.validate(l)
     params = {leg: scenario.controller_params(leg, l) for leg in LEGS}
+    coord_params = scenario.coordination_params() if scenario.coordination.enabled else None
     h = scenario.comm_step
     n_steps = scenario.sim.n_steps
     rec_every = scenario.sim.record_every
@@ -114,7 +155,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     wall0 = time.perf_counter()
     plant = (plant_type or Plant)(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
                   sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui)
-    bank = None
+    bank = coord = None
     k = 0
     t = 0.0
     x0 = y0 = yaw0 = 0.0
@@ -127,6 +168,10 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         else:
             raise ValueError(f"unknown controller backend {backend!r}")
         bank.initialize(0.0, plant.read_inputs())
+        if coord_params is not None:
+            coord = (FMUCoordination(ensure_coordination_fmu(coordination_fmu), LEGS, coord_params)
+                     if backend == "fmu" else DirectCoordination(LEGS, coord_params))
+            coord.initialize(0.0, bank.stance, bank.phi)
         # Settling: the robot, placed with its feet just touching the ground, comes to rest
         # under the controllers' own PD law holding their initial references (tau is
         # feedthrough, read without stepping the controllers, whose clock starts after).
@@ -139,6 +184,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         prev_stance = None
         # the unloading threshold chi_hat + chi_mod per leg (chi_mod unconnected: 0)
         chi = [params[leg]["chi_hat"] + 0.0 for leg in LEGS]
+        omega_mod = [0.0] * len(LEGS)
         seen = seen_before = None     # per leg (f_n, phi, chi) at t_{k-1} and t_{k-2}
         bar = None
         if progress:
@@ -154,6 +200,11 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                 inputs = [input_hook(t, leg, inp) for leg, inp in zip(LEGS, inputs)]
             for i in range(4):
                 taus[i] = exchange(i, inputs[i])
+            if coord is not None:
+                # from the stance and phase at t_k: the inputs the controllers decide on in doStep(t_k)
+                omega_mod, chi_mod = coord.exchange(bank.stance, bank.phi)
+                bank.set_coordination(omega_mod, chi_mod)
+                chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
             stance = tuple(bank.stance)
             now = [(inputs[i][0], bank.phi[i], chi[i]) for i in range(4)]
             if prev_stance is not None and stance != prev_stance:
@@ -176,7 +227,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                        vel[0] * math.cos(rpy[2]) + vel[1] * math.sin(rpy[2])]
                 for i in range(4):                # the field order of record_dtype()
                     inp = inputs[i]
-                    row += (inp[0], stance[i], bank.phi[i], *taus[i], inp[1], inp[2], inp[3], chi[i])
+                    row += (inp[0], stance[i], bank.phi[i], *taus[i], inp[1], inp[2], inp[3], chi[i],
+                            omega_mod[i])
                 records[n_rec] = tuple(row)
                 n_rec += 1
                 if frame_every and on_frame and (n_rec - 1) % frame_every == 0:
@@ -190,6 +242,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
             plant.set_torques(taus)
             plant.step()
             bank.step(t, h)
+            if coord is not None:
+                coord.step(t, h)
             if bar is not None and k % 500 == 0:
                 bar.update(500 if k else 0)
         if bar is not None:
@@ -197,6 +251,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     except ControllerError as e:
         status = str(e)
     finally:
+        if coord is not None:
+            coord.close()
         if bank is not None:
             bank.close()
         plant.close()

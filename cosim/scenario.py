@@ -30,6 +30,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lc_core import coordination as lc_coordination
 from lc_core import params as lc_params
 from lc_core.interface import LEGS, PARAMETER_DEFAULTS, PARAMETERS
 
@@ -160,9 +161,26 @@ Start = dataclasses.make_dataclass(
     "Start", [(leg, float, check(0.0, 1.0)) for leg in LEGS], frozen=True)
 
 
-@dataclass(frozen=True)
-class Coordination:
-    enabled: bool = field(metadata={})                  # couple the legs through Coordination.fmu
+# coordination.enabled couples the legs through Coordination.fmu (the rules of
+# lc_core.coordination); the rules' parameters are its keys, defaults from the core
+# (lc_core.coordination.DEFAULTS), except beta, which is the hind legs' controller beta.
+COORDINATION_KEYS = tuple(p.name for p in lc_coordination.PARAMETERS if p.name != "beta")
+
+
+def _coordination_problems(self):
+    """The core's checks (lc_core.coordination.validate), for what the fields' ranges miss."""
+    try:
+        lc_coordination.validate({**dataclasses.asdict(self), "beta": 0.5})
+    except lc_params.ParameterError as e:
+        return [f"invalid coordination value: {e}"]
+    return []
+
+
+Coordination = dataclasses.make_dataclass(
+    "Coordination",
+    [(p.name, bool, field(metadata={})) if p.kind == "Boolean" else (p.name, float, check(p.lo, p.hi, p.lo_open))
+     for p in lc_coordination.PARAMETERS if p.name in COORDINATION_KEYS], frozen=True,
+    namespace={"problems": _coordination_problems})
 
 
 # The robot's named values (cosim.robot_model.ROBOT_PARAMETERS: defaults, SI units, closed ranges)
@@ -326,9 +344,11 @@ def default_tables():
     _merge(ctrl, tables.get("controller", {}), "controller.", problems)
     robot = {p.name: p.default for p in ROBOT_PARAMETERS}
     _merge(robot, tables.get("robot", {}), "robot.", problems)
+    coordination = {k: lc_coordination.DEFAULTS[k] for k in COORDINATION_KEYS}
+    _merge(coordination, tables.get("coordination", {}), "coordination.", problems)
     if problems:
         raise ScenarioError(problems)
-    tables["controller"], tables["robot"] = ctrl, robot
+    tables["controller"], tables["robot"], tables["coordination"] = ctrl, robot, coordination
     return tables
 
 
@@ -501,6 +521,17 @@ class Scenario:
     def controller_params(self, leg, segment_lengths):
         """The FMU parameters of one leg, by FMU name (l[j] from the URDF)."""
         return leg_params(self.controllers[leg], getattr(self.start, leg), segment_lengths)
+
+    def coordination_params(self):
+        """Coordination.fmu's parameters (lc_core.coordination names): the scenario's rule
+        values, and beta, which locates the hind legs' phi_AEP (rule 2): the hind legs'
+        controller beta, which must then be one value."""
+        betas = {self.controllers[leg].beta for leg in lc_coordination.HIND_OF.values()}
+        if len(betas) != 1:
+            raise ScenarioError("the coordination needs one beta for the hind legs (rule 2 reads their phase "
+                                f"against phi_AEP = 2 pi (1 - beta)); controller.LH.beta and controller.RH.beta "
+                                f"differ: {sorted(betas)}")
+        return {**dataclasses.asdict(self.coordination), "beta": betas.pop()}
 
     def start_foot(self, leg):
         """Initial foot position in the hip frame for the leg's start phase: on its
