@@ -30,8 +30,16 @@ with their initial references (the native master's settle phase); the exchange a
 initialization then gives the first step its inputs (libcosim does this; fmpy's
 simulate_ssp would start from zeros, see docs/ssp-and-masters.md).
 
+The coordinated system (scenario coordination.enabled: QuadrupedWalkCoordinated.ssp, a sixth
+component `coordination`, Coordination.fmu): in native's order (gauss-seidel) the
+coordination gets the controllers' stance and phase at t_k after their exchange and its
+outputs (direct feedthrough) are set as their omega_mod, chi_mod before they step, as
+native does; in Jacobi (fmpy-ssp, libcosim) it steps with the others, so the omega_mod,
+chi_mod a controller steps from at t_k come from the stance and phase of t_{k-1}.
+
 The series of one communication point k holds: the plant's outputs at t_k, the
-controllers' phase and stance at t_k, and the torques the plant applies over [t_k, t_k + h].
+controllers' phase and stance at t_k, the torques the plant applies over [t_k, t_k + h],
+and the coordination's outputs the controllers step from at t_k (0 without it).
 """
 
 import importlib.util
@@ -43,8 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .master import WalkResult, record_dtype, summarize
-from lc_core.interface import LEGS
+from .master import WalkResult, ensure_coordination_fmu, record_dtype, summarize
+from lc_core.interface import COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS
 
 from .scenario import ScenarioError
 
@@ -53,6 +61,7 @@ FMU_DIR = ROOT / "fmus"
 MASTERS = ("native", "fmpy-ssp", "libcosim")
 COUPLINGS = ("jacobi", "gauss-seidel")
 PLANT = "plant"
+COORDINATION = "coordination"
 
 
 def leg_component(leg):
@@ -70,6 +79,7 @@ def series_dtype():
         fields += [(f"{leg}_foot_x", "f8"), (f"{leg}_foot_y", "f8"), (f"{leg}_hip_x", "f8")]
         fields += [(f"{leg}_stance", "i1"), (f"{leg}_phi", "f8")]
         fields += [(f"{leg}_tau{j}", "f8") for j in (1, 2, 3)]
+        fields += [(f"{leg}_{o}", "f8") for o in COORDINATION_LEG_OUTPUTS]
     return np.dtype(fields)
 
 
@@ -84,6 +94,8 @@ for _leg in LEGS:
                      (f"{_leg}.r_foot[1]", f"{_leg}_hip_x")]
 # controller output -> series field suffix
 CONTROLLER_REAL = [("tau[1]", "tau1"), ("tau[2]", "tau2"), ("tau[3]", "tau3"), ("phi", "phi")]
+# coordination output -> series field ({leg}_omega_mod, {leg}_chi_mod)
+COORDINATION_FIELDS = [(f"{leg}.{o}", f"{leg}_{o}") for leg in LEGS for o in COORDINATION_LEG_OUTPUTS]
 
 
 def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
@@ -108,11 +120,14 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
     series = series[:k_end + 1]
     rec_rows = series[::rec_every]
     records = np.zeros(len(rec_rows), dtype=record_dtype())
-    # the unloading threshold chi_hat + chi_mod per leg (chi_mod unconnected: 0)
-    chi = {leg: float(scenario.controllers[leg].chi_hat) + 0.0 for leg in LEGS}
+    # the unloading threshold chi_hat + chi_mod per leg (chi_mod from the coordination, else 0)
+    chi_hat = {leg: float(scenario.controllers[leg].chi_hat) for leg in LEGS}
     for name in records.dtype.names:
         if name.endswith("_chi"):
-            records[name] = chi[name[:-len("_chi")]]
+            leg = name[:-len("_chi")]
+            records[name] = chi_hat[leg] + rec_rows[f"{leg}_chi_mod"]
+        elif name.endswith("_omega_mod"):
+            records[name] = 0.0          # the SSP has no coordination: omega_mod unconnected
         elif name == "speed":
             yaw = rec_rows["yaw"]
             records["speed"] = rec_rows["vx"] * np.cos(yaw) + rec_rows["vy"] * np.sin(yaw)
@@ -126,7 +141,7 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
             if s0 != s1:
                 # (f_n, phi, chi) at t_{k-1} (the deciding step) and t_{k-2}, as run_walk's
                 def seen(r):
-                    return float(r[f"{leg}_f_n"]), float(r[f"{leg}_phi"]), chi[leg]
+                    return float(r[f"{leg}_f_n"]), float(r[f"{leg}_phi"]), chi_hat[leg] + float(r[f"{leg}_chi_mod"])
                 transitions.append((float(cur["time"]) - h, leg, "touchdown" if s1 else "liftoff",
                                     (float(cur[f"{leg}_foot_x"]), float(cur[f"{leg}_foot_y"])),
                                     float(cur[f"{leg}_hip_x"]), seen(prev),
@@ -191,10 +206,14 @@ def _check_robot(scenario):
 
 
 def write_ssp(scenario, out_dir, urdf=None, log=print):
-    """Pack the scenario into out_dir/QuadrupedWalk.ssp (FMUs from fmus/, rebuilt if stale)."""
+    """Pack the scenario into out_dir/QuadrupedWalk.ssp, or QuadrupedWalkCoordinated.ssp with
+    coordination.enabled (FMUs from fmus/, rebuilt if stale)."""
     _check_urdf(urdf)
     _check_robot(scenario)
     controller, plant = ensure_fmus(log)
+    if scenario.coordination.enabled:
+        return _build_module().build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant,
+                                         coordinated=True, coordination_fmu=ensure_coordination_fmu(log=log))
     return _build_module().build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant)
 
 
@@ -329,6 +348,7 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
     con = {c.name: {x.name: x for x in c.connectors} for c in components}
     plant = by_name[PLANT]
     legs = [by_name[leg_component(leg)] for leg in LEGS]
+    coord = by_name.get(COORDINATION)
     unzipdir = extract(str(ssp_path))
     series = np.zeros(n_steps + 1, dtype=series_dtype())
     names = series.dtype.names
@@ -337,6 +357,10 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
     leg_cons = [[con[c.name][v] for v, _ in CONTROLLER_REAL] + [con[c.name]["stance"]] for c in legs]
     leg_idx = [[names.index(f"{leg}_{f}") for _, f in CONTROLLER_REAL] + [names.index(f"{leg}_stance")]
                for leg in LEGS]
+    coord_cons = [con[COORDINATION][v] for v, _ in COORDINATION_FIELDS] if coord is not None else []
+    coord_idx = [names.index(f) for _, f in COORDINATION_FIELDS]
+    # the controllers' connectors the coordination drives (gauss-seidel sets them again after it)
+    leg_mod_cons = [[c for c in comp.connectors if c.name in COORDINATION_LEG_OUTPUTS] for comp in legs]
     status = "ok"
     k_done = -1
     instantiated = []
@@ -367,12 +391,27 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                             c.value = get_value(comp, c.name)
                 for a, b in connections:
                     b.value = a.value
+                if coord is not None:
+                    # the stance and phase of t_k -> omega_mod, chi_mod of t_k, for the controllers' doStep
+                    for c in coord.connectors:
+                        if c.kind == "input":
+                            set_value(coord, c.name, c.value)
+                    for c in coord.connectors:
+                        if c.kind == "output":
+                            c.value = get_value(coord, c.name)
+                    for a, b in connections:
+                        b.value = a.value
+                    for comp, cs in zip(legs, leg_mod_cons):
+                        for c in cs:
+                            set_value(comp, c.name, c.value)
             row[0] = k * h
             for i, c in zip(plant_idx, plant_cons):
                 row[i] = c.value
             for idx, cs in zip(leg_idx, leg_cons):
                 for i, c in zip(idx, cs):
                     row[i] = c.value
+            for i, c in zip(coord_idx, coord_cons):
+                row[i] = c.value
             series[k] = tuple(row)
             k_done = k
             if k % rec_every == 0 and fall_status(row[0], row[3], row[4], row[5]):
@@ -387,7 +426,7 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                     b.value = a.value
             else:
                 do_step(plant, t, dt)
-                for comp in legs:
+                for comp in legs + ([coord] if coord is not None else []):
                     comp.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
                 for a, b in connections:
                     b.value = a.value
@@ -449,6 +488,12 @@ def _run_libcosim(scenario, ssp_path, progress, block=500):
         idx = ex.slave_index_from_instance_name(leg_component(leg))
         lv = {v.name.decode(): v.reference for v in ex.slave_variables(idx)}
         observed += [(idx, lv[v]) for v, _ in CONTROLLER_REAL]
+    columns = [f for _, f in PLANT_FIELDS] + [f"{leg}_{f}" for leg in LEGS for _, f in CONTROLLER_REAL]
+    idx = ex.slave_index_from_instance_name(COORDINATION)        # None in the uncoupled system
+    if idx is not None:
+        cv = {v.name.decode(): v.reference for v in ex.slave_variables(idx)}
+        observed += [(idx, cv[v]) for v, _ in COORDINATION_FIELDS]
+        columns += [f for _, f in COORDINATION_FIELDS]
     for slave, ref in observed:
         if not obs.start_time_series(slave, ref, CosimVariableType.REAL):
             raise RuntimeError(f"libcosim cannot observe variable {ref} of slave {slave}")
@@ -461,7 +506,6 @@ def _run_libcosim(scenario, ssp_path, progress, block=500):
     values, steps, times = (c_double * (block + 1))(), (c_int64 * (block + 1))(), (c_int64 * (block + 1))()
 
     series = np.zeros(n_steps + 1, dtype=series_dtype())
-    columns = [f for _, f in PLANT_FIELDS] + [f"{leg}_{f}" for leg in LEGS for _, f in CONTROLLER_REAL]
     status = "ok"
     k_done = -1
     bar = _progress(progress, n_steps)

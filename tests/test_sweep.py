@@ -16,6 +16,7 @@ from cosim.master import run_walk
 from cosim.results import write_summary
 from cosim.robot import load_robot
 from cosim.scenario import Scenario
+from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
 L = load_robot().l
@@ -144,7 +145,7 @@ def test_cluster_sweep_equals_in_process_walks(client, fmu_path, tmp_path):
             assert float(row[k]) == ref[k], k
         assert row["status"] == ref["status"] and row["fell"] == str(ref["fell"]) and row["gait"] == ref["gait"]
         assert row["footfall_order"] == "-".join(ref["footfall_order"])
-        for leg in ("LF", "RF", "LH", "RH"):
+        for leg in LEGS:
             for k in ("duty_factor", "stride_length_m", "phase_offset"):
                 v = ref["legs"][leg][k]
                 assert (row[f"{leg}_{k}"] == "") if v is None else (float(row[f"{leg}_{k}"]) == v), (leg, k)
