@@ -198,15 +198,26 @@ def test_speed_moving_mean_and_heading_rate():
 
 
 # ------------------------------------------------------------------ one real walk
-@pytest.fixture(scope="module")
-def walk():
+def run_recorded_walk(*overrides):
     """4 s at the default scenario, the cores in-process, recorded at every communication step."""
     from cosim.master import run_walk
     from cosim.robot import load_robot
     from cosim.scenario import Scenario
 
-    sc = Scenario.load(None, ["sim.duration=4", "sim.warmup=1", "sim.output_interval=0.001"], load_robot().l)
+    sc = Scenario.load(None, ["sim.duration=4", "sim.warmup=1", "sim.output_interval=0.001", *overrides],
+                       load_robot().l)
     return sc, run_walk(sc, backend="direct")
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return run_recorded_walk()
+
+
+@pytest.fixture(scope="module")
+def coordinated_walk():
+    """The same with the coordination mechanism driving chi_mod (the threshold moves per step)."""
+    return run_recorded_walk("coordination.enabled=true")
 
 
 def conditions(stance, f_n, phi, chi):
@@ -216,16 +227,21 @@ def conditions(stance, f_n, phi, chi):
     return f_n > 0.0, phi > AEP / 2.0
 
 
-def test_walk_transitions_follow_the_seed_rule_at_every_step(walk):
+@pytest.mark.parametrize("which", ["walk", "coordinated_walk"])
+def test_walk_transitions_follow_the_seed_rule_at_every_step(which, request):
     """Every step's (f_n, phi, chi) in the records, re-evaluated with the rule: the controller
-    switched exactly where both conditions held, so the recorded values are the ones it used."""
-    sc, res = walk
+    switched exactly where both conditions held, so the recorded values are the ones it used
+    (chi = chi_hat without coordination, moving with chi_mod with it)."""
+    sc, res = request.getfixturevalue(which)
     rec = res.records
     assert res.summary["status"] == "ok" and len(rec) == 4001
     assert all(sc.controllers[leg].beta == BETA for leg in LEGS)
+    moving = [leg for leg in LEGS if len(np.unique(rec[f"{leg}_chi"])) > 1]
+    assert (moving != []) == (which == "coordinated_walk")
     for leg in LEGS:
         st, fn, phi, chi = (rec[f"{leg}_{n}"] for n in ("stance", "f_n", "phi", "chi"))
-        assert (chi == sc.controllers[leg].chi_hat).all()
+        if leg not in moving:
+            assert (chi == sc.controllers[leg].chi_hat).all()
         switched = st[1:] != st[:-1]
         predicted = np.array([all(conditions(bool(s), f, p, c)) for s, f, p, c in
                               zip(st[:-1], fn[:-1], phi[:-1], chi[:-1])])
@@ -236,8 +252,9 @@ def test_walk_transitions_follow_the_seed_rule_at_every_step(walk):
         assert np.allclose(t_sw, t_tr, atol=1e-12), leg
 
 
-def test_walk_summary_trigger_shares_match_the_records(walk):
-    sc, res = walk
+@pytest.mark.parametrize("which", ["walk", "coordinated_walk"])
+def test_walk_summary_trigger_shares_match_the_records(which, request):
+    sc, res = request.getfixturevalue(which)
     rec, s = res.records, res.summary
     t = rec["time"]
     for leg in LEGS:
