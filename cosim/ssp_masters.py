@@ -126,8 +126,6 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
         if name.endswith("_chi"):
             leg = name[:-len("_chi")]
             records[name] = chi_hat[leg] + rec_rows[f"{leg}_chi_mod"]
-        elif name.endswith("_omega_mod"):
-            records[name] = 0.0          # the SSP has no coordination: omega_mod unconnected
         elif name == "speed":
             yaw = rec_rows["yaw"]
             records["speed"] = rec_rows["vx"] * np.cos(yaw) + rec_rows["vy"] * np.sin(yaw)
