@@ -263,6 +263,27 @@ def build(out_dir: Path) -> Path:
     return _write_atomic(out_dir / "LegController.fmu", data)
 
 
+def coordination_source_files():
+    """The files Coordination.fmu is built from."""
+    return [COORDINATION_SCRIPT, BASE, Path(__file__).resolve(), *sorted(CORE.glob("*.py")),
+            *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
+
+
+def build_coordination(out_dir: Path) -> Path:
+    """Build Coordination.fmu into out_dir and return its path (lc_core bundled as
+    resources/lc_core, which the adapter loads under the private name _Coordination_lc_core)."""
+    from pythonfmu import FmuBuilder
+
+    _check_pythonfmu()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="lc_build_") as tmp:
+        built = FmuBuilder.build_FMU(COORDINATION_SCRIPT, dest=tmp, project_files=[CORE])
+        data = _normalise(Path(built).read_bytes(),
+                          edit=lambda entries: _add_loader(entries, Path(tmp) / "loader", COORDINATION_IDENTIFIER))
+    return _write_atomic(out_dir / f"{COORDINATION_IDENTIFIER}.fmu", data)
+
+
 def _plant_resources() -> dict:
     """The plant's bundled files: {archive name: bytes}."""
     pkg = f"resources/{PLANT_PACKAGE}"
@@ -286,27 +307,6 @@ def build_plant(out_dir: Path) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
 
     def edit(entries):
-def coordination_source_files():
-    """The files Coordination.fmu is built from."""
-    return [COORDINATION_SCRIPT, BASE, Path(__file__).resolve(), *sorted(CORE.glob("*.py")),
-            *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
-
-
-def build_coordination(out_dir: Path) -> Path:
-    """Build Coordination.fmu into out_dir and return its path (lc_core bundled as
-    resources/lc_core, which the adapter loads under the private name _Coordination_lc_core)."""
-    from pythonfmu import FmuBuilder
-
-    _check_pythonfmu()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="lc_build_") as tmp:
-        built = FmuBuilder.build_FMU(COORDINATION_SCRIPT, dest=tmp, project_files=[CORE])
-        data = _normalise(Path(built).read_bytes(),
-                          edit=lambda entries: _add_loader(entries, Path(tmp) / "loader", COORDINATION_IDENTIFIER))
-    return _write_atomic(out_dir / f"{COORDINATION_IDENTIFIER}.fmu", data)
-
-
         entries = _add_loader(entries, Path(tmp) / "loader", PLANT_IDENTIFIER, pool=False)
         entries.update(_plant_resources())
         return entries
@@ -326,7 +326,9 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
 LEG_COMPONENT = "leg_{}"          # the controller of leg XX is the component leg_XX
 PLANT_COMPONENT = "plant"
+COORDINATION_COMPONENT = "coordination"
 from lc_core.interface import BOOLEAN_OUTPUTS, LEG_INPUTS as CONTROLLER_INPUTS, LEGS, STEP_OUTPUTS  # noqa: E402
+from lc_core.interface import COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS  # noqa: E402
 CONTROLLER_OUTPUTS = STEP_OUTPUTS + BOOLEAN_OUTPUTS       # the connected ones: torques, phase, stance
 PLANT_TRUNK_OUTPUTS = tuple(f"trunk.{v}[{j}]" for v in ("r", "rpy", "v", "omega") for j in (1, 2, 3))
 SSP_UNITS = {"s": {"s": 1}, "m": {"m": 1}, "rad": {"rad": 1}, "m/s": {"m": 1, "s": -1},
@@ -339,8 +341,11 @@ def _plant_leg_outputs(leg):
             *((f"{leg}.p_foot[{j}]", "m") for j in (1, 2, 3)), *((f"{leg}.r_foot[{j}]", "m") for j in (1, 2)))
 
 
-def ssp_parameter_sets(scenario=None, urdf=None) -> dict:
-    """{component: {variable: value}}: the scenario's values for the SSP's five components.
+def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
+    """{component: {variable: value}}: the scenario's values for the SSP's five components
+    (coordinated: six, with the coordination's rule values, `enabled` true, and as start
+    values of its inputs the controllers' initial stance and phase; the controllers then get
+    its initial outputs as start values of their omega_mod, chi_mod).
 
     The controllers get their parameters and, as start values of their inputs, the plant's
     outputs in Initialization Mode (the robot placed in the start pose: joint angles as
@@ -393,11 +398,32 @@ def ssp_parameter_sets(scenario=None, urdf=None) -> dict:
             plant_set[f"{leg}.settle_theta_ref[{j + 1}]"] = float(core.theta_ref[j])
             plant_set[f"{leg}.settle_dtheta_ref[{j + 1}]"] = float(core.dtheta_ref[j])
     sets[PLANT_COMPONENT] = plant_set
+    if coordinated:
+        sets[COORDINATION_COMPONENT] = _coordination_set(scenario, sets)
     for comp in sets.values():
         for k, v in comp.items():
             if isinstance(v, float) and not math.isfinite(v):
                 raise ValueError(f"SSP parameter {k} = {v!r} is not finite")
     return sets
+
+
+def _coordination_set(scenario, sets) -> dict:
+    """The coordination's SSV values; adds the controllers' omega_mod/chi_mod start values."""
+    from lc_core.coordination import Coordination
+
+    params = {**scenario.coordination_params(), "enabled": True}
+    legs = {leg: sets[LEG_COMPONENT.format(leg)] for leg in LEGS}
+    # the controllers' outputs at initialization: stance_start, phi_start
+    stance = {leg: bool(legs[leg]["stance_start"]) for leg in LEGS}
+    phi = {leg: float(legs[leg]["phi_start"]) for leg in LEGS}
+    core = Coordination(params)
+    core.set_inputs(stance=stance, phi=phi)
+    for out, by_leg in zip(COORDINATION_LEG_OUTPUTS, core.outputs()):
+        for leg in LEGS:
+            legs[leg][out] = by_leg[leg]
+    stance_in, phi_in = COORDINATION_LEG_INPUTS
+    return {**params, **{f"{leg}.{stance_in}": stance[leg] for leg in LEGS},
+            **{f"{leg}.{phi_in}": phi[leg] for leg in LEGS}}
 
 
 def _xml(root) -> bytes:
@@ -424,7 +450,10 @@ def _ssv(name: str, values: dict) -> bytes:
     return _xml(root)
 
 
-def _ssd(scenario, name: str) -> bytes:
+def _ssd(scenario, name: str, coordinated: bool = False) -> bytes:
+    """The SSD; coordinated: with the sixth component `coordination` (Coordination.fmu) and
+    its 16 connections: leg_XX.stance, phi -> coordination.XX.stance, phi and
+    coordination.XX.omega_mod, chi_mod -> leg_XX.omega_mod, chi_mod."""
     for prefix, uri in NS.items():      # the prefixes are part of what OMSimulator reads
         ElementTree.register_namespace(prefix, uri)
     E, S = ElementTree.Element, ElementTree.SubElement
@@ -433,20 +462,22 @@ def _ssd(scenario, name: str) -> bytes:
         "version": "1.0", "name": name, "generationTool": "quadruped-lc-cosim build_fmu.py",
         "description": "The quadruped walk: four LegController FMUs against the QuadrupedPlant FMU (PyBullet), "
                        f"fixed communication step {h!r} s"})
-    system = S(root, _q("ssd", "System"), {"name": name, "description": "Four leg controllers and the plant"})
+    system = S(root, _q("ssd", "System"), {"name": name, "description": "Four leg controllers and the plant"
+                                           + (", coupled by the coordination" if coordinated else "")})
 
     def connector(parent, cname, kind, typ="Real", unit=None):
         c = S(parent, _q("ssd", "Connector"), {"name": cname, "kind": kind})
         S(c, _q("ssc", typ), {"unit": unit} if unit else {})
 
     elements = S(system, _q("ssd", "Elements"))
-    units_of = {"f_n": "N", "theta": "rad", "dtheta": "rad/s", "tau": "N.m", "phi": "rad"}
+    units_of = {"f_n": "N", "theta": "rad", "dtheta": "rad/s", "tau": "N.m", "phi": "rad", "omega_mod": "rad/s",
+                "chi_mod": "N"}
     for leg in LEGS:
         comp_name = LEG_COMPONENT.format(leg)
         comp = S(elements, _q("ssd", "Component"), {"name": comp_name, "source": "resources/LegController.fmu",
                                                     "type": "application/x-fmu-sharedlibrary"})
         cons = S(comp, _q("ssd", "Connectors"))
-        for v in CONTROLLER_INPUTS:
+        for v in CONTROLLER_INPUTS + (COORDINATION_LEG_OUTPUTS if coordinated else ()):
             connector(cons, v, "input", unit=units_of[v.split("[")[0]])
         for v in CONTROLLER_OUTPUTS:
             if v == "stance":
@@ -469,6 +500,22 @@ def _ssd(scenario, name: str) -> bytes:
         connector(cons, v, "output", unit=trunk_units[v[6:].split("[")[0]])
     S(S(comp, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"),
       {"source": f"resources/{PLANT_COMPONENT}.ssv"})
+    if coordinated:
+        comp = S(elements, _q("ssd", "Component"), {
+            "name": COORDINATION_COMPONENT, "source": f"resources/{COORDINATION_IDENTIFIER}.fmu",
+            "type": "application/x-fmu-sharedlibrary"})
+        cons = S(comp, _q("ssd", "Connectors"))
+        for leg in LEGS:
+            for v in COORDINATION_LEG_INPUTS:
+                if v == "stance":
+                    connector(cons, f"{leg}.{v}", "input", "Boolean")
+                else:
+                    connector(cons, f"{leg}.{v}", "input", unit=units_of[v])
+        for leg in LEGS:
+            for v in COORDINATION_LEG_OUTPUTS:
+                connector(cons, f"{leg}.{v}", "output", unit=units_of[v])
+        S(S(comp, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"),
+          {"source": f"resources/{COORDINATION_COMPONENT}.ssv"})
 
     conns = S(system, _q("ssd", "Connections"))
     for leg in LEGS:
@@ -479,6 +526,14 @@ def _ssd(scenario, name: str) -> bytes:
         for v in CONTROLLER_INPUTS:
             S(conns, _q("ssd", "Connection"), {"startElement": PLANT_COMPONENT, "startConnector": f"{leg}.{v}",
                                                "endElement": comp_name, "endConnector": v})
+        if coordinated:
+            for v in COORDINATION_LEG_INPUTS:
+                S(conns, _q("ssd", "Connection"), {"startElement": comp_name, "startConnector": v,
+                                                   "endElement": COORDINATION_COMPONENT, "endConnector": f"{leg}.{v}"})
+            for v in COORDINATION_LEG_OUTPUTS:
+                S(conns, _q("ssd", "Connection"), {"startElement": COORDINATION_COMPONENT,
+                                                   "startConnector": f"{leg}.{v}", "endElement": comp_name,
+                                                   "endConnector": v})
     # OMSimulator picks the system's type from its own annotation (without it the import is
     # refused): a weakly coupled (co-simulation) system with its fixed-step master "oms-ma"
     # at the communication step (OMSimulator's Model::getSystemType, SystemWC::
@@ -498,25 +553,33 @@ def _ssd(scenario, name: str) -> bytes:
 
 
 def build_ssp(out_dir: Path, scenario=None, urdf=None, controller_fmu=None, plant_fmu=None,
-              name: str = SSP_NAME) -> Path:
-    """Write QuadrupedWalk.ssp for a scenario (default: cosim/default_scenario.toml) into out_dir.
+              name: str = None, coordinated: bool = False, coordination_fmu=None) -> Path:
+    """Write QuadrupedWalk.ssp for a scenario (default: cosim/default_scenario.toml) into out_dir;
+    coordinated: QuadrupedWalkCoordinated.ssp, the same with the coordination (its `enabled`
+    true whatever the scenario's coordination.enabled, its rules' values the scenario's).
 
-    controller_fmu / plant_fmu: the FMUs to pack (default: built into out_dir first)."""
+    controller_fmu / plant_fmu / coordination_fmu: the FMUs to pack (default: built into
+    out_dir first)."""
     for prefix, uri in NS.items():
         ElementTree.register_namespace(prefix, uri)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     controller_fmu = Path(controller_fmu) if controller_fmu else build(out_dir)
     plant_fmu = Path(plant_fmu) if plant_fmu else build_plant(out_dir)
+    if coordinated:
+        coordination_fmu = Path(coordination_fmu) if coordination_fmu else build_coordination(out_dir)
+    name = name or (COORDINATED_SSP_NAME if coordinated else SSP_NAME)
     if scenario is None:
         from cosim.robot import load_robot
         from cosim.scenario import Scenario
         scenario = Scenario.load(None, (), load_robot(urdf).l)
-    sets = ssp_parameter_sets(scenario, urdf)
+    sets = ssp_parameter_sets(scenario, urdf, coordinated)
     system_name = Path(name).stem
-    entries = {"SystemStructure.ssd": _ssd(scenario, system_name),
+    entries = {"SystemStructure.ssd": _ssd(scenario, system_name, coordinated),
                "resources/LegController.fmu": controller_fmu.read_bytes(),
                f"resources/{PLANT_IDENTIFIER}.fmu": plant_fmu.read_bytes()}
+    if coordinated:
+        entries[f"resources/{COORDINATION_IDENTIFIER}.fmu"] = coordination_fmu.read_bytes()
     for comp, values in sets.items():
         entries[f"resources/{comp}.ssv"] = _ssv(f"{comp}_walk", values)
     out = io.BytesIO()
@@ -534,11 +597,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "fmus", help="output folder (default: fmus/)")
     ap.add_argument("--plant", action="store_true", help="also build QuadrupedPlant.fmu (the PyBullet plant)")
+    ap.add_argument("--coordination", action="store_true",
+                    help="also build Coordination.fmu (the legs' ascending coordination)")
     ap.add_argument("--ssp", action="store_true",
-                    help="build both FMUs and QuadrupedWalk.ssp (the default scenario's walk as an SSP)")
+                    help="build the FMUs, QuadrupedWalk.ssp (the default scenario's walk as an SSP) and "
+                         "QuadrupedWalkCoordinated.ssp (the same with the coordination)")
     args = ap.parse_args(argv)
     path = build(args.out)
     print(f"wrote {path}")
+    coordination = None
+    if args.coordination or args.ssp:
+        coordination = build_coordination(args.out)
+        print(f"wrote {coordination}")
     if args.plant or args.ssp:
         plant = build_plant(args.out)
         print(f"wrote {plant}")
@@ -546,12 +616,11 @@ def main(argv=None) -> int:
             if str(ROOT) not in sys.path:
                 sys.path.insert(0, str(ROOT))
             print(f"wrote {build_ssp(args.out, controller_fmu=path, plant_fmu=plant)}")
+            coordinated = build_ssp(args.out, controller_fmu=path, plant_fmu=plant, coordinated=True,
+                                    coordination_fmu=coordination)
+            print(f"wrote {coordinated}")
     return 0
 
 
 if __name__ == "__main__":
     sys.exit(main())
-    ap.add_argument("--coordination", action="store_true",
-                    help="also build Coordination.fmu (the legs' ascending coordination)")
-    if args.coordination:
-        print(f"wrote {build_coordination(args.out)}")
