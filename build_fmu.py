@@ -81,8 +81,29 @@ def source_files():
 
 
 # ------------------------------------------------------------------ the interpreter
+def _site_dirs() -> list:
+    """The site-packages of the environment running this script, in the order `site` put them
+    on sys.path: a venv's (and, with --system-site-packages, its base's), a conda env's, the
+    user site if enabled; only existing folders."""
+    import site
+    dirs = list(site.getsitepackages()) if hasattr(site, "getsitepackages") else []
+    if site.ENABLE_USER_SITE:
+        dirs.append(site.getusersitepackages())
+    seen, out = set(), []
+    for d in dirs:
+        d = os.path.realpath(d)
+        if os.path.isdir(d) and d not in seen:
+            seen.add(d)
+            out.append(d)
+    order = {os.path.realpath(p): i for i, p in enumerate(sys.path)}
+    return sorted(out, key=lambda d: order.get(d, len(order)))
+
+
 def python_runtime() -> dict:
-    """The CPython running this script, as recorded in resources/python_runtime.txt."""
+    """The CPython running this script, as recorded in resources/python_runtime.txt: its base
+    interpreter (libpython, home, stdlib), which the loader starts in a host without Python,
+    and the environment it runs in (prefix: the venv or conda env; site: its site-packages),
+    which the FMU's adapter adds to that interpreter's sys.path (fmu_base.add_build_site_packages)."""
     cfg = sysconfig.get_config_var
     version = platform.python_version()
     home = sys.base_prefix
@@ -100,7 +121,8 @@ def python_runtime() -> dict:
             break
     return {"implementation": platform.python_implementation(), "version": version,
             "libpython": libpython, "home": home, "stdlib": stdlib, "executable": executable,
-            "shared": str(bool(cfg("Py_ENABLE_SHARED"))).lower()}
+            "shared": str(bool(cfg("Py_ENABLE_SHARED"))).lower(), "prefix": sys.prefix,
+            "site": os.pathsep.join(_site_dirs())}
 
 
 def plant_source_files():
@@ -111,9 +133,10 @@ def plant_source_files():
 
 def _runtime_text(rt: dict, ident: str = MODEL_IDENTIFIER) -> bytes:
     lines = [f"# The CPython that built this FMU; binaries/linux64/{ident}.so loads it in a host",
-             "# without Python (written by build_fmu.py). It must stay installed at this place.",
+             "# without Python (written by build_fmu.py), with the site-packages of the environment",
+             "# that built it (prefix, site). It must stay installed at this place.",
              *(f"{k}={rt[k]}" for k in ("implementation", "version", "libpython", "home", "stdlib",
-                                        "executable", "shared"))]
+                                        "executable", "shared", "prefix", "site"))]
     return ("\n".join(lines) + "\n").encode("utf-8")
 
 

@@ -374,6 +374,9 @@ class QuadrupedPlant(base.FmuModel):
         n = self._settle()
         self.time = self.start_time
         pos = self.plant.trunk().position
+        # (not logged at instantiation: pythonfmu 0.7's fmi2Reset mishandles a message logged in __init__)
+        self.event(f"physics: pybullet {sys.modules['pybullet'].__file__}, numpy {sys.modules['numpy'].__file__} "
+                   f"(Python {sys.version.split()[0]}, {sys.prefix})")
         self.event(f"placed the robot at trunk height {self._height:.6g} m; "
                    + (f"settled for {n} steps ({n * self.value('comm_step'):.6g} s): " if n else "no settling: ")
                    + f"trunk at ({pos[0]:.6g}, {pos[1]:.6g}, {pos[2]:.6g}) m, f_n = "

@@ -1,7 +1,13 @@
 """Shared machinery of the FMI compliance suite (tests/test_compliance_*.py).
 
-- builds LegController.fmu once per test session (build_fmu.build into a temporary folder)
-  and extracts it; compiles the C host tests/c_host/fmi2_host.c once;
+The suite runs over every FMU of the project, as the Reference-FMUs run one test over every
+model: FMUS lists them (adding an FMU is one entry: its identifier, its builder in
+build_fmu.py, a deterministic input sequence and the parameters of the nominal run); a test
+module parametrizes its fixture `m` over IDENTS, and uses LegController alone (`lc`) only
+where a check is about that model's own behaviour.
+
+- builds each FMU once per test session (build_fmu.<builder> in a fresh process, into a
+  temporary folder) and extracts it; compiles the C host tests/c_host/fmi2_host.c once;
 - writes host scripts (the small command language of fmi2_host, see its header comment) and
   runs them in a subprocess through the C host (under an empty environment, like `env -i`)
   or through fmpy (this file run as a script: ``python compliance_support.py fmpy DIR SCRIPT``
@@ -18,14 +24,16 @@ import subprocess
 import sys
 import tempfile
 import zipfile
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 C_HOST_SRC = ROOT / "tests" / "c_host" / "fmi2_host.c"
-MODEL_IDENTIFIER = "LegController"
+MODEL_IDENTIFIER = "LegController"   # the model of the checks that are about the controller's behaviour
 STEP = 1e-3          # communication step of the runs [s]
 N_STEPS = 300        # a few hundred doSteps
 
@@ -41,12 +49,20 @@ def work_dir() -> Path:
     return _cache["work"]
 
 
-def fmu_file() -> Path:
-    """LegController.fmu, built once per process from the working tree."""
-    if "fmu" not in _cache:
-        import build_fmu
-        _cache["fmu"] = build_fmu.build(work_dir() / "fmu")
-    return _cache["fmu"]
+def fmu_file(ident: str = MODEL_IDENTIFIER) -> Path:
+    """<ident>.fmu, built once per process from the working tree, in a fresh interpreter (once
+    a pythonfmu FMU is loaded, `pythonfmu` in a process is that FMU's bundled copy)."""
+    key = ("fmu", ident)
+    if key not in _cache:
+        out = work_dir() / "fmu" / ident
+        out.mkdir(parents=True, exist_ok=True)
+        code = f"import build_fmu, pathlib, sys; build_fmu.{CASES[ident].builder}(pathlib.Path(sys.argv[1]))"
+        proc = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True,
+                              cwd=str(ROOT), timeout=300)
+        if proc.returncode != 0:
+            raise RuntimeError(f"building {ident}.fmu failed:\n{proc.stdout}{proc.stderr}")
+        _cache[key] = out / f"{ident}.fmu"
+    return _cache[key]
 
 
 def extract(fmu: Path, dest: Path) -> Path:
@@ -61,10 +77,11 @@ def extract(fmu: Path, dest: Path) -> Path:
     return dest
 
 
-def fmu_dir() -> Path:
-    if "dir" not in _cache:
-        _cache["dir"] = extract(fmu_file(), work_dir() / "extracted")
-    return _cache["dir"]
+def fmu_dir(ident: str = MODEL_IDENTIFIER) -> Path:
+    key = ("dir", ident)
+    if key not in _cache:
+        _cache[key] = extract(fmu_file(ident), work_dir() / "extracted" / ident)
+    return _cache[key]
 
 
 def fmpy_c_code() -> Path:
@@ -92,7 +109,11 @@ class Model:
 
     def __init__(self, directory: Path):
         from fmpy import read_model_description
+        self.dir = Path(directory)
         self.md = read_model_description(str(Path(directory) / "modelDescription.xml"))
+        self.ident = self.md.coSimulation.modelIdentifier
+        self.case = CASES[self.ident]
+        self.variable_step = bool(self.md.coSimulation.canHandleVariableCommunicationStepSize)
         self.guid = self.md.guid
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
@@ -108,11 +129,15 @@ class Model:
             return str(v.start).lower() in ("true", "1")
         return float(v.start) if v.type == "Real" else v.start
 
+    def inputs_at(self, k: int) -> dict:
+        return self.case.inputs_at(k)
 
-def model() -> Model:
-    if "model" not in _cache:
-        _cache["model"] = Model(fmu_dir())
-    return _cache["model"]
+
+def model(ident: str = MODEL_IDENTIFIER) -> Model:
+    key = ("model", ident)
+    if key not in _cache:
+        _cache[key] = Model(fmu_dir(ident))
+    return _cache[key]
 
 
 def inputs_at(k: int) -> dict:
@@ -136,6 +161,31 @@ def inputs_at(k: int) -> dict:
 NOMINAL_PARAMETERS = {"Kp[1]": 7.0, "Kd[2]": 0.09, "h_tc": 0.025}
 
 
+def plant_inputs_at(k: int) -> dict:
+    """QuadrupedPlant: joint torques (exact doubles) that move every joint both ways."""
+    from lc_core.interface import LEGS
+    return {f"{leg}.tau[{j}]": 0.0625 * (((k + 7 * i + 3 * j) % 17) - 8) / 8.0
+            for i, leg in enumerate(LEGS) for j in (1, 2, 3)}
+
+
+@dataclass(frozen=True)
+class FmuCase:
+    """One FMU of the project, as the compliance suite runs it."""
+    ident: str                            # modelIdentifier
+    builder: str                          # the function of build_fmu.py that builds it into a folder
+    inputs_at: Callable[[int], dict]      # the inputs at step k of the nominal run
+    parameters: dict = field(default_factory=dict)   # the nominal run's parameter values
+    step: float = STEP                    # its communication step [s]
+
+
+FMUS = [
+    FmuCase("LegController", "build", inputs_at, NOMINAL_PARAMETERS),
+    FmuCase("QuadrupedPlant", "build_plant", plant_inputs_at, {"filter_tau": 0.004, "release_floor": 0.4}),
+]
+CASES = {c.ident: c for c in FMUS}
+IDENTS = [c.ident for c in FMUS]
+
+
 def fmt(x) -> str:
     return repr(float(x)) if not isinstance(x, bool) else str(int(x))
 
@@ -152,31 +202,33 @@ def set_lines(m: Model, slot: int, values: dict):
 
 
 def get_lines(m: Model, slot: int):
+    """Read every output: one get_real line, and one get_bool line if the model has Booleans."""
     return [f"get_real {slot} " + " ".join(str(m.vr[n]) for n in m.real_outputs),
-            f"get_bool {slot} " + " ".join(str(m.vr[n]) for n in m.bool_outputs)]
+            *([f"get_bool {slot} " + " ".join(str(m.vr[n]) for n in m.bool_outputs)] if m.bool_outputs else [])]
 
 
 def header(m: Model, slot=0, name="leg", logging=0):
-    return ["load " + MODEL_IDENTIFIER, f"instantiate {slot} {name} {m.guid} {logging}"]
+    return ["load " + m.ident, f"instantiate {slot} {name} {m.guid} {logging}"]
 
 
 def init_lines(m: Model, slot=0, params=None, k0=0):
-    return [f"setup {slot} 0", f"enter {slot}", *set_lines(m, slot, {**(params or {}), **inputs_at(k0)}),
+    return [f"setup {slot} 0", f"enter {slot}", *set_lines(m, slot, {**(params or {}), **m.inputs_at(k0)}),
             f"exit {slot}", *get_lines(m, slot)]
 
 
-def step_lines(m: Model, slot, k_from, k_to, h=STEP):
+def step_lines(m: Model, slot, k_from, k_to, h=None):
     """Steps k_from..k_to-1: set the inputs at t_k, doStep(t_k, h), read the outputs at t_k+1."""
+    h = m.case.step if h is None else h
     out = []
     for k in range(k_from, k_to):
         if k > k_from or k_from > 0:
-            out += set_lines(m, slot, inputs_at(k))
+            out += set_lines(m, slot, m.inputs_at(k))
         out += [f"step {slot} {fmt(k * h)} {fmt(h)}", *get_lines(m, slot)]
     return out
 
 
 def nominal_script(m: Model, n=N_STEPS, logging=0):
-    return [*header(m, logging=logging), *init_lines(m, params=NOMINAL_PARAMETERS),
+    return [*header(m, logging=logging), *init_lines(m, params=m.case.parameters),
             *step_lines(m, 0, 0, n), "terminate 0", "free 0"]
 
 
@@ -209,10 +261,16 @@ def write_script(lines, name="script") -> Path:
     return Path(path)
 
 
+def script_dir(lines) -> Path:
+    """The extracted FMU a script loads (its `load IDENT` line)."""
+    ident = next((ln.split()[1] for ln in lines if ln.startswith("load ")), MODEL_IDENTIFIER)
+    return fmu_dir(ident)
+
+
 def run_c_host(lines, directory=None, timeout=120, env=None) -> Run:
     """The C host in a subprocess with an empty environment (no PYTHON*, no LD_*, no PATH)."""
     script = write_script(lines, "c")
-    proc = subprocess.run([str(c_host()), str(directory or fmu_dir()), str(script)], env=env or {},
+    proc = subprocess.run([str(c_host()), str(directory or script_dir(lines)), str(script)], env=env or {},
                           capture_output=True, text=True, timeout=timeout)
     return Run(proc)
 
@@ -220,7 +278,7 @@ def run_c_host(lines, directory=None, timeout=120, env=None) -> Run:
 def run_fmpy(lines, directory=None, timeout=120) -> Run:
     """The same script through fmpy, in a fresh Python process."""
     script = write_script(lines, "fmpy")
-    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "fmpy", str(directory or fmu_dir()),
+    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "fmpy", str(directory or script_dir(lines)),
                            str(script)], capture_output=True, text=True, timeout=timeout, cwd=str(work_dir()))
     return Run(proc)
 
@@ -275,7 +333,7 @@ def fmpy_interpret(directory: str, script: str, out=sys.stdout):
         if cmd == "cycles":  # cycles N WARMUP GUID VR X ...
             n, warm, guid = int(a[1]), int(a[2]), a[3]
             vrs, xs = [int(x) for x in a[4::2]], [float(x) for x in a[5::2]]
-            f = FMU2Slave(guid=guid, unzipDirectory=directory, modelIdentifier=MODEL_IDENTIFIER,
+            f = FMU2Slave(guid=guid, unzipDirectory=directory, modelIdentifier=m.ident,
                           instanceName="cycle")
             worst, rss_warm = 0, rss_kb()
             for c in range(n):
@@ -297,7 +355,7 @@ def fmpy_interpret(directory: str, script: str, out=sys.stdout):
         i = int(a[1])
         f = fmus.get(i)
         if cmd == "instantiate":
-            f = FMU2Slave(guid=a[3], unzipDirectory=directory, modelIdentifier=MODEL_IDENTIFIER,
+            f = FMU2Slave(guid=a[3], unzipDirectory=directory, modelIdentifier=m.ident,
                           instanceName=a[2])
             try:
                 f.instantiate(callbacks=callbacks, loggingOn=bool(int(a[4])))
@@ -309,7 +367,25 @@ def fmpy_interpret(directory: str, script: str, out=sys.stdout):
             f.fmi2FreeInstance(f.component)
             say("free ok")
         elif cmd == "setup":
-            say(cmd, status(f.fmi2SetupExperiment, f.component, 0, 0.0, float(a[2]), 0, 0.0))
+            stop = len(a) > 3
+            say(cmd, status(f.fmi2SetupExperiment, f.component, 0, 0.0, float(a[2]), int(stop),
+                            float(a[3]) if stop else 0.0))
+        elif cmd == "grid":         # as fmi2_host.c's run_grid
+            t, h, tstop = float(a[2]), float(a[3]), float(a[4])
+            counts, n, last = [0] * 6, 0, 0.0
+            while t < tstop:
+                hk = tstop - t if t + h > tstop else h
+                try:
+                    st = f.fmi2DoStep(f.component, t, hk, 1)
+                except FMICallException as e:
+                    st = e.status
+                counts[st] += 1
+                n, last = n + 1, hk
+                if st > 1:
+                    break
+                t += hk
+            say("grid steps", n, "ok", counts[0], "warning", counts[1], "discard", counts[2], "error",
+                sum(counts[3:]), "last_h", repr(last))
         elif cmd == "enter":
             say(cmd, status(f.fmi2EnterInitializationMode, f.component))
         elif cmd == "exit":

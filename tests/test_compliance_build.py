@@ -1,11 +1,12 @@
-"""Reproducible build of LegController.fmu, and no build-machine path inside it.
+"""Reproducible build of every FMU of the project, and no build-machine path inside it.
 
 Building twice from the same sources (once through the CLI) gives the same bytes, with the
 loader compiled in; no file of the FMU contains the repository path, the temporary build
-folders or the output folder; the only absolute path is the recorded interpreter, in
-resources/python_runtime.txt.
+folders or the output folder; the only absolute paths are the recorded interpreter and the
+environment that built the FMU (its prefix and site-packages), in resources/python_runtime.txt.
 """
 
+import os
 import subprocess
 import sys
 import tempfile
@@ -20,33 +21,42 @@ RUNTIME = "resources/python_runtime.txt"
 
 
 @pytest.fixture(scope="module")
-def two_builds(tmp_path_factory):
-    import build_fmu
-    a = build_fmu.build(tmp_path_factory.mktemp("build_a"))
-    out_b = tmp_path_factory.mktemp("build_b")
-    proc = subprocess.run([sys.executable, str(cs.ROOT / "build_fmu.py"), "--out", str(out_b)],
-                          capture_output=True, text=True, cwd=str(out_b), timeout=300)
+def cli_build(tmp_path_factory):
+    """Every FMU built by the command line (python build_fmu.py --plant), from another folder."""
+    out = tmp_path_factory.mktemp("build_cli")
+    proc = subprocess.run([sys.executable, str(cs.ROOT / "build_fmu.py"), "--plant", "--out", str(out)],
+                          capture_output=True, text=True, cwd=str(out), timeout=300)
     assert proc.returncode == 0, proc.stderr
-    return a, out_b / "LegController.fmu"
+    return out
+
+
+@pytest.fixture(scope="module", params=cs.IDENTS)
+def two_builds(request, cli_build):
+    """(the session's build through build_fmu.<builder>, the command line's) of one FMU."""
+    ident = request.param
+    b = cli_build / f"{ident}.fmu"
+    if not b.is_file():                      # an FMU the command line does not build
+        pytest.fail(f"python build_fmu.py --plant did not build {ident}.fmu")
+    return cs.fmu_file(ident), b
 
 
 def test_two_builds_give_the_same_bytes(two_builds):
     a, b = two_builds
     assert a.read_bytes() == b.read_bytes()
-    assert a.read_bytes() == cs.fmu_file().read_bytes()  # and the session's build too
 
 
 def test_archive_is_normalised_and_carries_the_loader(two_builds):
     a, _ = two_builds
+    ident = a.stem
     with zipfile.ZipFile(a) as z:
         infos = z.infolist()
         names = [i.filename for i in infos]
         assert names == sorted(names)
         assert all(i.date_time == (1980, 1, 1, 0, 0, 0) for i in infos)
         assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
-        for n in ("binaries/linux64/LegController.so", "binaries/linux64/pythonfmu_export.so", RUNTIME):
+        for n in (f"binaries/linux64/{ident}.so", "binaries/linux64/pythonfmu_export.so", RUNTIME):
             assert n in names
-        loader = z.read("binaries/linux64/LegController.so")
+        loader = z.read(f"binaries/linux64/{ident}.so")
         inner = z.read("binaries/linux64/pythonfmu_export.so")
     assert loader[:4] == b"\x7fELF" and loader != inner
     assert b"fmi2Instantiate" in loader
@@ -75,6 +85,9 @@ def test_no_build_machine_path_in_the_fmu(two_builds):
                 if needle in data:
                     problems.append(f"{name}: contains {needle.decode(errors='replace')!r}")
     assert not problems, problems
-    # what is recorded is the interpreter that built the FMU, and nothing else
-    assert f"home={sys.base_prefix}\n" in runtime
-    assert all(p.startswith(sys.base_prefix) for p in recorded), recorded
+    # what is recorded is the interpreter that built the FMU and its environment, nothing else
+    assert f"home={sys.base_prefix}\n" in runtime and f"prefix={sys.prefix}\n" in runtime
+    import site
+    roots = (sys.base_prefix, sys.prefix, os.path.realpath(sys.base_prefix), os.path.realpath(sys.prefix),
+             site.getuserbase())
+    assert all(q.startswith(roots) for p in recorded for q in p.split(os.pathsep)), recorded

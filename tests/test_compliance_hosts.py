@@ -1,11 +1,18 @@
-"""LegController.fmu in importers other than the Python process that built it.
+"""The project's FMUs (compliance_support.FMUS) in importers other than the Python process
+that built them.
 
 - a C host (tests/c_host/fmi2_host.c, compiled here against the official FMI 2.0 headers that
   fmpy ships) under an empty environment: no PYTHONHOME, no PYTHONPATH, no LD_PRELOAD, no
   PATH; its outputs are bit-identical to the same run through fmpy;
 - the loader's failure when the recorded interpreter is gone: instantiation fails with a
   logged message naming it;
-- libcosim (libcosimpy; FMI Library) and Ecos (ecospy), four instances with a fixed step,
+- a strict importer's time grid (accumulated t += h, then a sliver step onto the stop time):
+  fmi2OK throughout; a changed step size: fmi2Discard with the state intact for a fixed-step
+  model, fmi2OK for one that handles variable steps;
+- a host that exits with its instances alive exits normally; a host whose own interpreter is
+  finalized before its last FMI calls gets statuses, not a crash;
+- the plant FMU built from a venv runs in a host without Python on that venv's pybullet;
+- libcosim (libcosimpy; FMI Library) and Ecos (ecospy), four LegController instances with a fixed step,
   in-process and, for Ecos, through its proxyfmu process as well: bit-identical to fmpy on
   the communication points each engine uses (tolerance 0).
 """
@@ -24,9 +31,14 @@ import pytest
 import compliance_support as cs
 
 
+@pytest.fixture(scope="module", params=cs.IDENTS)
+def m(request):
+    return cs.model(request.param)
+
+
 @pytest.fixture(scope="module")
-def m():
-    return cs.model()
+def lc():
+    return cs.model(cs.MODEL_IDENTIFIER)
 
 
 def test_c_host_under_empty_environment_matches_fmpy(m):
@@ -38,10 +50,12 @@ def test_c_host_under_empty_environment_matches_fmpy(m):
     assert not bad, (bad, c.stderr)
     assert "[Error]" not in c.stderr and "[Fatal]" not in c.stderr, c.stderr
     cv, pv = c.values(), py.values()
-    assert len(cv) == 2 * (cs.N_STEPS + 1)
+    assert len(cv) == len(cs.get_lines(m, 0)) * (cs.N_STEPS + 1)
     assert cv == pv  # bit-identical: %.17g round-trips doubles
-    stance = [row[0] for row in cv[1::2]]
-    assert 0.0 in stance and 1.0 in stance, "the run should cover stance and swing"
+    assert len({tuple(row) for row in cv}) > cs.N_STEPS // 2, "the outputs should move"
+    if "stance" in m.bool_outputs:
+        stance = [row[0] for row in cv[1::2]]
+        assert 0.0 in stance and 1.0 in stance, "the run should cover stance and swing"
 
 
 def test_host_environment_does_not_leak_into_the_fmu(m):
@@ -59,7 +73,7 @@ def test_host_environment_does_not_leak_into_the_fmu(m):
 STATIC_PYTHON = Path("/usr/bin/python3")
 
 
-def test_python_host_with_a_static_interpreter_gets_no_second_libpython(m):
+def test_python_host_with_a_static_interpreter_gets_no_second_libpython(lc):
     """A host that is itself a Python with a statically linked interpreter (Debian's
     /usr/bin/python3, here possibly another patch version than the one recorded): the FMU runs
     in that interpreter, and no libpython is loaded into the process."""
@@ -68,9 +82,10 @@ def test_python_host_with_a_static_interpreter_gets_no_second_libpython(m):
     libs = subprocess.run(["ldd", str(STATIC_PYTHON.resolve())], capture_output=True, text=True).stdout
     if "libpython" in libs:
         pytest.skip(f"{STATIC_PYTHON} links libpython dynamically")
+    m = lc
     lines = cs.nominal_script(m)
     script = cs.write_script(lines, "static")
-    proc = subprocess.run([str(STATIC_PYTHON), "-I", str(Path(cs.__file__).resolve()), "ctypes", str(cs.fmu_dir()),
+    proc = subprocess.run([str(STATIC_PYTHON), "-I", str(Path(cs.__file__).resolve()), "ctypes", str(m.dir),
                            str(script)], capture_output=True, text=True, timeout=120, env={})
     run = cs.Run(proc).check()
     assert run.lines[-1] == ["maps", "no-libpython"], run.stdout[-500:]
@@ -84,17 +99,26 @@ def test_c_host_is_not_python(m):
     exe = cs.c_host()
     out = subprocess.run(["ldd", str(exe)], capture_output=True, text=True).stdout
     assert "libpython" not in out
-    rt = dict(line.split("=", 1) for line in
-              (cs.fmu_dir() / "resources" / "python_runtime.txt").read_text().splitlines()
-              if line and not line.startswith("#"))
+    rt = runtime(m.dir)
     assert rt["implementation"] == "CPython"
     assert rt["version"] == ".".join(map(str, sys.version_info[:3]))
     assert Path(rt["libpython"]).is_file() and Path(rt["home"]) == Path(sys.base_prefix)
+    # the environment that built it, site-packages included (a venv's, not only its base's)
+    assert Path(rt["prefix"]) == Path(sys.prefix)
+    import site
+    assert {os.path.realpath(d) for d in site.getsitepackages() if os.path.isdir(d)} <= set(rt["site"].split(os.pathsep))
 
 
-def test_logging_categories_and_events(m):
+def runtime(directory):
+    return dict(line.split("=", 1) for line in
+                (Path(directory) / "resources" / "python_runtime.txt").read_text().splitlines()
+                if line and not line.startswith("#"))
+
+
+def test_logging_categories_and_events(lc):
     """Debug messages (status OK, logEvents) follow loggingOn and fmi2SetDebugLogging;
     warnings and errors are always passed on."""
+    m = lc
     body = [*cs.init_lines(m), *cs.step_lines(m, 0, 0, 200)]
     quiet = cs.run_c_host([*cs.header(m, logging=0), *body]).check()
     loud = cs.run_c_host([*cs.header(m, logging=1), *body]).check()
@@ -108,9 +132,9 @@ def test_logging_categories_and_events(m):
     assert unknown.statuses("debug_logging") == ["Warning"]
 
 
-def copy_fmu_dir(tmp_path):
+def copy_fmu_dir(tmp_path, m):
     dest = tmp_path / "fmu"
-    shutil.copytree(cs.fmu_dir(), dest, symlinks=True)
+    shutil.copytree(m.dir, dest, symlinks=True)
     return dest
 
 
@@ -124,7 +148,7 @@ def rewrite_runtime(directory, **changes):
 
 
 def test_missing_interpreter_fails_instantiation_with_a_clear_message(m, tmp_path):
-    d = copy_fmu_dir(tmp_path)
+    d = copy_fmu_dir(tmp_path, m)
     gone = tmp_path / "gone" / "lib" / "libpython3.11.so.1.0"
     rewrite_runtime(d, libpython=gone, home=tmp_path / "gone")
     run = cs.run_c_host([*cs.header(m), "instantiate 1 again " + m.guid + " 0"], directory=d).check()
@@ -132,26 +156,117 @@ def test_missing_interpreter_fails_instantiation_with_a_clear_message(m, tmp_pat
     assert re.search(r"\[Error\] leg logStatusError: fmi2Instantiate: the Python runtime this FMU was built "
                      r"with is missing: " + re.escape(str(gone)), run.stderr), run.stderr
     # the standard library gone, libpython still there
-    d2 = copy_fmu_dir(tmp_path / "b")
+    d2 = copy_fmu_dir(tmp_path / "b", m)
     rewrite_runtime(d2, stdlib=tmp_path / "nostdlib")
     run = cs.run_c_host(cs.header(m), directory=d2).check()
     assert run.statuses("instantiate") == ["null"]
     assert "standard library of the Python runtime" in run.stderr and str(tmp_path / "nostdlib") in run.stderr
     # no record at all
-    d3 = copy_fmu_dir(tmp_path / "c")
+    d3 = copy_fmu_dir(tmp_path / "c", m)
     (d3 / "resources" / "python_runtime.txt").unlink()
     run = cs.run_c_host(cs.header(m), directory=d3).check()
     assert run.statuses("instantiate") == ["null"] and "python_runtime.txt" in run.stderr
 
 
 def test_instantiation_checks_guid_and_type(m):
-    run = cs.run_c_host(["load LegController", "instantiate 0 leg {0badc0de-0000-4000-8000-000000000000} 0",
+    run = cs.run_c_host([f"load {m.ident}", "instantiate 0 leg {0badc0de-0000-4000-8000-000000000000} 0",
                          f"instantiate 1 - {m.guid} 0", f"instantiate 2 me {m.guid} 0 me",
                          f"instantiate 3 fine {m.guid} 0", "free 3"]).check()
     assert run.statuses("instantiate") == ["null", "null", "null", "ok"]
     assert "does not match the guid" in run.stderr
     assert "instanceName must be a non-empty string" in run.stderr
     assert "supports FMI for Co-Simulation only" in run.stderr
+
+
+# ------------------------------------------------------------------ strict importers
+GRID_STOP = 2.0   # with h = 1 ms, t += h ends 1.09e-13 s short of 2 s: the grid's last step is a sliver
+
+
+def host_grid(h, stop):
+    """The steps of a host with an accumulated grid (t += h_k, h_k = min(h, stop - t))."""
+    t, steps = 0.0, []
+    while t < stop:
+        steps.append(stop - t if t + h > stop else h)
+        t += steps[-1]
+    return steps
+
+
+@pytest.mark.parametrize("host", ["c", "fmpy"])
+def test_accumulated_time_grid_ending_on_a_sliver_step_is_ok_throughout(m, host):
+    """As OMSimulator steps (its accumulated grid, the stop time set in fmi2SetupExperiment):
+    2000 steps of h (each within rounding of h), then a 1.1e-13 s sliver onto the stop time;
+    every fmi2DoStep returns fmi2OK, and fmi2Terminate too."""
+    h = m.case.step
+    steps = host_grid(h, GRID_STOP)
+    assert len(steps) == 2001 and 0.0 < steps[-1] < 1e-12       # the case this test is about
+    lines = [*cs.header(m), f"setup 0 0 {cs.fmt(GRID_STOP)}", "enter 0",
+             *cs.set_lines(m, 0, {**m.case.parameters, **m.inputs_at(0)}), "exit 0",
+             f"grid 0 0 {cs.fmt(h)} {cs.fmt(GRID_STOP)}", "terminate 0", "free 0"]
+    run = (cs.run_c_host(lines) if host == "c" else cs.run_fmpy(lines)).check()
+    grid = next(ln for ln in run.lines if ln[0] == "grid")
+    assert grid[1:11] == ["steps", "2001", "ok", "2001", "warning", "0", "discard", "0", "error", "0"], run.stderr
+    assert float(grid[12]) == steps[-1]
+    assert run.statuses("terminate") == ["OK"] and "[Warning]" not in run.stderr, run.stderr
+
+
+def test_a_changed_step_size_is_refused_with_discard_and_the_state_intact(m):
+    """A fixed-step model (canHandleVariableCommunicationStepSize false) refuses a step of
+    another size with fmi2Discard and keeps its state: the outputs are unchanged, and after
+    fmi2SetFMUstate the run goes on as if the refused step had never been asked for.  A
+    variable-step model takes it with fmi2OK."""
+    h = m.case.step
+    init = [*cs.header(m), "setup 0 0", "enter 0", *cs.set_lines(m, 0, {**m.case.parameters, **m.inputs_at(0)}),
+            "exit 0"]
+    probe = cs.run_c_host([*init, *cs.get_lines(m, 0), *cs.step_lines(m, 0, 0, 4), "get_state 0 0",
+                           *cs.get_lines(m, 0), f"step 0 {cs.fmt(4 * h)} {cs.fmt(2.5 * h)}", *cs.get_lines(m, 0),
+                           "set_state 0 0", *cs.step_lines(m, 0, 4, 8), "free 0"]).check()
+    plain = cs.run_c_host([*init, *cs.get_lines(m, 0), *cs.step_lines(m, 0, 0, 8), "free 0"]).check()
+    n = len(cs.get_lines(m, 0))
+    steps = probe.statuses("step")
+    if m.variable_step:
+        assert steps == ["OK"] * 9, probe.stderr
+        return
+    assert steps == ["OK"] * 4 + ["Discard"] + ["OK"] * 4, probe.stderr
+    assert re.search(r"\[Discard\] leg logStatusDiscard: doStep at t = .*: communicationStepSize = .* differs "
+                     r"from the fixed communication step .* the state is intact", probe.stderr), probe.stderr
+    v, ref = probe.values(), plain.values()
+    before, after_discard = v[5 * n:6 * n], v[6 * n:7 * n]
+    assert before == ref[4 * n:5 * n]
+    assert after_discard == before                          # the refused step changed nothing
+    assert v[7 * n:] == ref[5 * n:]                         # and the run continues exactly
+
+
+# ------------------------------------------------------------------ hosts that end abruptly
+@pytest.mark.parametrize("host", ["c", "fmpy"])
+def test_host_exiting_with_its_instances_alive_exits_normally(m, host):
+    """Instances instantiated, initialized, stepped, one of them in the error state, none
+    freed: the host process ends with status 0 (no crash in the loader's or pythonfmu's exit
+    handlers, nor in the interpreter's finalization)."""
+    lines = [*cs.header(m), *cs.init_lines(m, params=m.case.parameters), *cs.step_lines(m, 0, 0, 5),
+             f"instantiate 1 second {m.guid} 0", *cs.init_lines(m, 1), "step 1 0 0"]
+    run = (cs.run_c_host(lines) if host == "c" else cs.run_fmpy(lines))
+    assert run.returncode == 0, (run.returncode, run.stdout[-2000:], run.stderr[-2000:])
+    assert run.statuses("step")[-1] == "Error" and set(run.statuses("step")[:-1]) == {"OK"}
+
+
+def test_no_fmi_call_reaches_python_after_the_hosts_interpreter_is_finalized(m):
+    """A host with its own interpreter (as OMSimulator's Python API) finalizes it before its
+    last FMI calls: those return statuses without reaching Python (fmi2Terminate fmi2OK, the
+    others fmi2Error), fmi2FreeInstance frees what it can, a new fmi2Instantiate fails, and
+    the process exits with status 0 (with pythonfmu reached after Py_FinalizeEx it crashed)."""
+    rt = runtime(m.dir)
+    lines = [f"python_init {rt['libpython']}", *cs.header(m), *cs.init_lines(m, params=m.case.parameters),
+             *cs.step_lines(m, 0, 0, 5), "get_state 0 0", f"instantiate 1 alive {m.guid} 0", "python_finalize",
+             f"step 0 {cs.fmt(5 * m.case.step)} {cs.fmt(m.case.step)}", *cs.get_lines(m, 0), "set_state 0 0",
+             "free_state 0 0", "terminate 0", "free 0", f"instantiate 2 late {m.guid} 0"]
+    # the host's interpreter finds the environment's packages as a Python host's would
+    run = cs.run_c_host(lines, env={"PYTHONPATH": rt["site"]})
+    assert run.returncode == 0, (run.returncode, run.stdout[-2000:], run.stderr[-2000:])
+    assert run.statuses("python_finalize") == ["ok"]
+    after = run.lines[[ln[0] for ln in run.lines].index("python_finalize") + 1:]
+    assert [ln[:2] for ln in after] == [["step", "Error"], *[[g.split()[0], "Error"] for g in cs.get_lines(m, 0)],
+                                        ["set_state", "Error"], ["free_state", "OK"], ["terminate", "OK"],
+                                        ["free", "ok"], ["instantiate", "null"]], run.stdout
 
 
 def run_engine(mode, tmp_path, env=None):
@@ -211,3 +326,40 @@ def test_ecos_proxyfmu_process_matches_fmpy(tmp_path):
     rows = run_engine("ecos-proxy", tmp_path, env=env)
     ref = cs.fmpy_engine_reference(cs.fmu_dir(), "ecos")
     assert_rows_equal(rows, ref, "ecos via proxyfmu")
+
+
+# ------------------------------------------------------------------ an FMU built from a venv
+def test_plant_fmu_built_in_a_venv_runs_in_a_c_host_on_the_venvs_packages(tmp_path):
+    """The path most users take: a venv (not --system-site-packages) with pybullet, numpy and
+    pythonfmu installed, the FMUs built there.  QuadrupedPlant.fmu records the venv (prefix,
+    site-packages) besides its base interpreter, and a host without Python under an empty
+    environment runs it on the venv's pybullet (the base interpreter's site-packages are not
+    used: before, the FMU recorded only the base interpreter, and failed where it has none)."""
+    import build_fmu
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    py = venv / "bin" / "python"
+    pip = subprocess.run([str(py), "-m", "pip", "install", "-q", "pybullet", "numpy",
+                          f"pythonfmu=={build_fmu.PYTHONFMU_VERSION}"], capture_output=True, text=True, timeout=900)
+    if pip.returncode != 0:
+        pytest.skip(f"pip cannot install pybullet/numpy/pythonfmu into a venv here: {pip.stderr[-500:]}")
+    site_dir = subprocess.run([str(py), "-c", "import pybullet, os; print(os.path.dirname(pybullet.__file__))"],
+                              capture_output=True, text=True, check=True).stdout.strip()
+    assert site_dir.startswith(str(venv))
+    out = tmp_path / "fmus"
+    env = {**os.environ, "PYTHONPATH": f"{cs.ROOT / 'fmu_src'}{os.pathsep}{cs.ROOT}"}
+    env.pop("VIRTUAL_ENV", None)
+    build = subprocess.run([str(py), str(cs.ROOT / "build_fmu.py"), "--plant", "--out", str(out)], env=env,
+                           capture_output=True, text=True, timeout=300, cwd=str(tmp_path))
+    assert build.returncode == 0, build.stderr
+    d = cs.extract(out / "QuadrupedPlant.fmu", tmp_path / "x")
+    rt = runtime(d)
+    assert Path(rt["prefix"]) == venv and rt["site"].split(os.pathsep) == [site_dir], rt
+    assert Path(rt["home"]) == Path(sys.base_prefix)
+    m = cs.Model(d)
+    lines = [*cs.header(m, name="plant", logging=1), *cs.init_lines(m), *cs.step_lines(m, 0, 0, 20), "terminate 0",
+             "free 0"]
+    run = cs.run_c_host(lines, directory=d, env={}).check()              # env -i
+    assert set(run.statuses()) == {"ok", "OK"}, run.stderr[-2000:]
+    assert f"physics: pybullet {site_dir}/pybullet" in run.stderr, run.stderr[-2000:]

@@ -1,7 +1,9 @@
-"""Lifecycle, FMU state and determinism of LegController.fmu.
+"""Lifecycle, FMU state and determinism of every FMU of the project (compliance_support.FMUS).
 
-- 500 instantiate/free cycles in one process, in the C host (Python loaded by the FMU) and
-  in fmpy (the host's Python): the resident set size grows by a bounded amount;
+- 500 instantiate/free cycles of LegController.fmu in one process (its loader pools the
+  instances; the plant's are really freed, each with its physics client), in the C host
+  (Python loaded by the FMU) and in fmpy (the host's Python): the resident set size grows by
+  a bounded amount;
 - fmi2Reset returns to the initial state; an FMU state taken from one instance and set into
   another reproduces its future exactly; a serialized state survives a new process (and a
   different importer);
@@ -18,9 +20,14 @@ CYCLES, WARMUP = 500, 50
 MAX_GROWTH_KB = 4096  # after the warm-up; measured: a few hundred kB (see docs/fmu-in-other-tools.md)
 
 
+@pytest.fixture(scope="module", params=cs.IDENTS)
+def m(request):
+    return cs.model(request.param)
+
+
 @pytest.fixture(scope="module")
-def m():
-    return cs.model()
+def lc():
+    return cs.model(cs.MODEL_IDENTIFIER)
 
 
 def cycles_line(m):
@@ -38,7 +45,8 @@ def parse_cycles(run):
 
 
 @pytest.mark.parametrize("host", ["c", "fmpy"])
-def test_500_instantiate_free_cycles_bounded_memory(m, host):
+def test_500_instantiate_free_cycles_bounded_memory(lc, host):
+    m = lc
     lines = ["load LegController", cycles_line(m)]
     run = (cs.run_c_host(lines, timeout=300) if host == "c" else cs.run_fmpy(lines, timeout=300)).check()
     worst, warm, end = parse_cycles(run)
@@ -57,7 +65,7 @@ def test_reset_returns_to_the_initial_state(m):
     n = 150
 
     def once(slot):
-        return [*cs.init_lines(m, slot, params=cs.NOMINAL_PARAMETERS), *run_lines(m, slot, 0, n)]
+        return [*cs.init_lines(m, slot, params=m.case.parameters), *run_lines(m, slot, 0, n)]
 
     script = [*cs.header(m), *once(0), "reset 0", *once(0), "free 0",
               f"instantiate 1 fresh {m.guid} 0", *once(1)]
@@ -69,14 +77,15 @@ def test_reset_returns_to_the_initial_state(m):
     assert first == second, "after fmi2Reset the same run gives other outputs"
     assert first == fresh, "a reset instance differs from a fresh one"
     # parameters are back to their start values after the reset
-    after = cs.run_c_host([*cs.header(m), *cs.init_lines(m, params={"Kp[1]": 9.0}), "reset 0", "setup 0 0",
-                           "enter 0", f"get_real 0 {m.vr['Kp[1]']}"]).check()
-    assert after.values()[-1] == [m.start("Kp[1]")]
+    name = next(n for n in m.case.parameters if m.vars[n].type == "Real")
+    after = cs.run_c_host([*cs.header(m), *cs.init_lines(m, params={name: 2 * m.case.parameters[name]}),
+                           "reset 0", "setup 0 0", "enter 0", f"get_real 0 {m.vr[name]}"]).check()
+    assert after.values()[-1] == [m.start(name)]
 
 
 def test_state_from_one_instance_reproduces_its_future_in_another(m):
     n1, n2 = 120, 260
-    script = [*cs.header(m), *cs.init_lines(m, params=cs.NOMINAL_PARAMETERS), *run_lines(m, 0, 0, n1),
+    script = [*cs.header(m), *cs.init_lines(m, params=m.case.parameters), *run_lines(m, 0, 0, n1),
               "get_state 0 0", "# continue instance 0",
               *run_lines(m, 0, n1, n2),
               f"instantiate 1 other {m.guid} 0", "set_state 1 0", *run_lines(m, 1, n1, n2),
@@ -85,19 +94,19 @@ def test_state_from_one_instance_reproduces_its_future_in_another(m):
     run = cs.run_c_host(script).check()
     assert set(run.statuses()) <= {"ok", "OK"}, run.stdout + run.stderr
     v = run.values()
-    tail = 2 * (n2 - n1)
+    tail = len(cs.get_lines(m, 0)) * (n2 - n1)
     continued, other, rewound = v[-3 * tail:-2 * tail], v[-2 * tail:-tail], v[-tail:]
     assert other == continued, "the state set into another instance does not reproduce the future"
     assert rewound == continued
     lst = next(ln for ln in run.lines if ln[0] == "last_successful_time")
-    assert float(lst[2]) == pytest.approx(n2 * cs.STEP, abs=1e-12)
+    assert float(lst[2]) == pytest.approx(n2 * m.case.step, abs=1e-12)
 
 
 @pytest.mark.parametrize("second_host", ["c", "fmpy"])
 def test_serialized_state_survives_a_new_process(m, tmp_path, second_host):
     n1, n2 = 150, 300
     blob = tmp_path / "state.bin"
-    first = cs.run_c_host([*cs.header(m), *cs.init_lines(m, params=cs.NOMINAL_PARAMETERS),
+    first = cs.run_c_host([*cs.header(m), *cs.init_lines(m, params=m.case.parameters),
                            *run_lines(m, 0, 0, n1), "get_state 0 0", f"serialize 0 0 {blob}",
                            "free_state 0 0", "free 0"]).check()
     assert first.statuses("serialize") == ["OK"] and blob.stat().st_size > 24
@@ -106,7 +115,7 @@ def test_serialized_state_survives_a_new_process(m, tmp_path, second_host):
     second = (cs.run_c_host(resume) if second_host == "c" else cs.run_fmpy(resume)).check()
     assert set(second.statuses()) <= {"ok", "OK"}, second.stdout + second.stderr
     whole = cs.run_c_host(cs.nominal_script(m, n=n2)).check()
-    expected = whole.values()[-2 * (n2 - n1):]
+    expected = whole.values()[-len(cs.get_lines(m, 0)) * (n2 - n1):]
     assert second.values() == expected, "the deserialized state does not continue the run"
 
 
@@ -127,4 +136,4 @@ def test_same_inputs_bit_identical_in_two_processes(m, host):
     runner = cs.run_c_host if host == "c" else cs.run_fmpy
     a, b = runner(lines).check(), runner(lines).check()
     assert a.stdout == b.stdout
-    assert len(a.values()) == 2 * (cs.N_STEPS + 1)
+    assert len(a.values()) == len(cs.get_lines(m, 0)) * (cs.N_STEPS + 1)

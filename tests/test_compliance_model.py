@@ -1,12 +1,14 @@
-"""FMI 2.0 compliance of LegController.fmu: the modelDescription and the model structure.
+"""FMI 2.0 compliance of every FMU of the project (compliance_support.FMUS): the
+modelDescription and the model structure.
 
 - modelDescription.xml against the FMI 2.0 XML schema (fmpy's copy of the XSDs, with lxml)
   and fmpy.validation.validate_fmu;
 - what a schema cannot check: units and descriptions, the causality/variability/initial
   table of the standard, start values, complete Outputs and InitialUnknowns;
-- the declared dependencies against the real behaviour: perturb an input and see which
-  outputs change without a doStep; perturb the knowns in Initialization Mode and see which
-  initial unknowns change.
+- the declared dependencies against the real behaviour (LegController, whose outputs depend
+  on its knowns in ways a generic perturbation can show; the plant's are checked in
+  test_masters.py): perturb an input and see which outputs change without a doStep; perturb
+  the knowns in Initialization Mode and see which initial unknowns change.
 """
 
 import math
@@ -17,29 +19,34 @@ import pytest
 import compliance_support as cs
 
 
-@pytest.fixture(scope="module")
-def fmu():
-    return cs.fmu_file()
+@pytest.fixture(scope="module", params=cs.IDENTS)
+def m(request):
+    return cs.model(request.param)
 
 
 @pytest.fixture(scope="module")
-def m():
-    return cs.model()
+def fmu(m):
+    return cs.fmu_file(m.ident)
 
 
 @pytest.fixture(scope="module")
-def xml_root():
+def lc():
+    return cs.model(cs.MODEL_IDENTIFIER)
+
+
+@pytest.fixture(scope="module")
+def xml_root(m):
     from lxml import etree
-    return etree.parse(str(cs.fmu_dir() / "modelDescription.xml")).getroot()
+    return etree.parse(str(m.dir / "modelDescription.xml")).getroot()
 
 
 # ------------------------------------------------------------------ schema and validator
-def test_model_description_valid_against_fmi2_schema():
+def test_model_description_valid_against_fmi2_schema(m):
     from lxml import etree
     import fmpy
     xsd = Path(fmpy.__file__).resolve().parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
     schema = etree.XMLSchema(etree.parse(str(xsd)))
-    doc = etree.parse(str(cs.fmu_dir() / "modelDescription.xml"))
+    doc = etree.parse(str(m.dir / "modelDescription.xml"))
     assert schema.validate(doc), "\n".join(str(e) for e in schema.error_log)
 
 
@@ -51,7 +58,7 @@ def test_fmpy_validate_fmu_reports_no_problem(fmu):
 def test_platform_binaries_and_identity(m, xml_root):
     cs_el = xml_root.find("CoSimulation")
     ident = cs_el.get("modelIdentifier")
-    assert (cs.fmu_dir() / "binaries" / "linux64" / f"{ident}.so").is_file()
+    assert ident == m.ident and (m.dir / "binaries" / "linux64" / f"{ident}.so").is_file()
     assert xml_root.get("fmiVersion") == "2.0"
     assert xml_root.find("ModelExchange") is None  # co-simulation only: the loader refuses ME
     # the GUID is a real one (build_fmu replaces the placeholder by a content hash)
@@ -186,7 +193,7 @@ def declared(m, section):
 
 def new_slave(m, name="probe"):
     from fmpy.fmi2 import FMU2Slave
-    f = FMU2Slave(guid=m.guid, unzipDirectory=str(cs.fmu_dir()), modelIdentifier=cs.MODEL_IDENTIFIER,
+    f = FMU2Slave(guid=m.guid, unzipDirectory=str(m.dir), modelIdentifier=m.ident,
                   instanceName=name)
     f.instantiate()
     return f
@@ -200,10 +207,11 @@ def read_all(f, m, names):
     return vals
 
 
-def test_output_dependencies_match_direct_feedthrough(m):
+def test_output_dependencies_match_direct_feedthrough(lc):
     """Perturb each input at several points of a run: without a doStep, the outputs that change
     are the declared dependencies (tau_j on theta_j, dtheta_j), with the declared 'fixed'
     kind: a constant factor -Kp_j / -Kd_j."""
+    m = lc
     decl = declared(m, "Outputs")
     kinds = {u.variable.name: dict(zip((d.name for d in u.dependencies), u.dependenciesKind or []))
              for u in m.md.outputs}
@@ -251,7 +259,7 @@ def test_output_dependencies_match_direct_feedthrough(m):
 def _core_module(name):
     """A module of the controller core as shipped in the FMU (for phi_AEP and the like)."""
     import importlib.util
-    path = cs.fmu_dir() / "resources" / "lc_core"
+    path = cs.fmu_dir(cs.MODEL_IDENTIFIER) / "resources" / "lc_core"
     pkg = "_compliance_lc_core"
     import sys
     if pkg not in sys.modules:
@@ -300,7 +308,7 @@ def initial_values(f, m, settings, unknowns):
     return after
 
 
-def test_initial_unknown_dependencies_match_initialization(m):
+def test_initial_unknown_dependencies_match_initialization(lc):
     """Perturb every known (inputs, exact parameters) at several configurations (in stance and
     in swing, early and late): every initial unknown that changes declares the known (no missing
     dependency: a tool may rely on an absent one), and the knowns no initial unknown depends on
@@ -308,6 +316,7 @@ def test_initial_unknown_dependencies_match_initialization(m):
     shows are reported as a warning: the declaration is conservative there (FMI 2.0 allows it;
     some only act through the workspace clamp or in other configurations).  stance_start cannot
     be flipped alone (phi_start's valid range depends on it): it is flipped with a valid phi_start."""
+    m = lc
     decl = declared(m, "InitialUnknowns")
     unknowns = list(decl)
     knowns = [n for n in m.inputs + m.parameters if n != "stance_start"]

@@ -20,7 +20,12 @@
  *
  * Any fmi2Error puts the instance in the FMI "error" state: only getters, the FMU-state
  * functions, fmi2Reset and fmi2FreeInstance are then allowed (FMI 2.0, section 2.1.3).
- * See docs/fmu-in-other-tools.md for the status of each bad-input case.
+ *
+ * After the interpreter is gone (a Python host finalized it, or the process is exiting: this
+ * loader's atexit handler has run) no call reaches Python: fmi2Terminate returns fmi2OK,
+ * fmi2FreeInstance and fmi2FreeFMUstate free only the loader's memory, every other call
+ * returns fmi2Error, and nothing is sent to the host's logger (which may be a callback into
+ * the finalized Python).  A host that exits without freeing its instances exits normally.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h> /* for the PyConfig/PyStatus layouts only: nothing is linked against libpython */
@@ -116,6 +121,11 @@ static InnerApi g_api;
 static int g_api_loaded = 0;
 static int g_python = 0;            /* 0: not checked yet, 1: usable, -1: broken for good */
 static char g_python_error[2048];   /* why g_python == -1 */
+static int (*g_py_is_init)(void) = NULL; /* Py_IsInitialized of the process's interpreter */
+static volatile int g_exiting = 0;  /* set by the loader's atexit handler */
+
+/* No FMI call may reach pythonfmu (PyGILState_Ensure) once the interpreter is finalized. */
+static int python_gone(void) { return g_exiting || (g_py_is_init && !g_py_is_init()); }
 
 /* ----------------------------------------------------------------------- instances */
 struct LC;
@@ -303,8 +313,19 @@ static fmi2Status refuse(LC *c, const char *fn, int allowed)
 #define BEGIN(fn, mask)                                                                                     \
     LC *c = as_lc(comp);                                                                                    \
     if (!c) return fmi2Error;                                                                               \
+    if (python_gone()) return after_python(c, fn);                                                          \
     if (!(c->state & (mask))) return refuse(c, fn, mask);                                                   \
     c->logged = fmi2OK
+
+/* A call after the interpreter is gone: nothing reaches the model or the logger. */
+static fmi2Status after_python(LC *c, const char *fn)
+{
+    if (strcmp(fn, "fmi2Terminate") == 0) {
+        c->state = ST_TERMINATED; /* the model is gone with the interpreter: nothing left to end */
+        return fmi2OK;
+    }
+    return fmi2Error;
+}
 
 /* The status of a forwarded call: the worse of the inner status and what the model logged. */
 static fmi2Status finish(LC *c, fmi2Status st)
@@ -528,6 +549,7 @@ static int ensure_python(LC *c, const char *resources)
     void *h = RTLD_DEFAULT;
     int (*is_init)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
     const char *(*get_version)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "Py_GetVersion");
+    if (is_init) g_py_is_init = is_init;
     if (is_init && is_init()) {
         /* A Python host (fmpy, a Python with a static interpreter, ...): use its interpreter. */
         if (get_version && rt.present && rt.version[0] && !same_minor(get_version(), rt.version))
@@ -563,6 +585,7 @@ static int ensure_python(LC *c, const char *resources)
         get_version = (const char *(*)(void))dlsym(h, "Py_GetVersion");
         if (!is_init || !get_version)
             return python_fail(c, fmi2Error, 0, "%s is not a libpython (no Py_IsInitialized)", rt.libpython);
+        g_py_is_init = is_init;
         if (is_init()) { /* the same libpython was already loaded privately and initialised */
             g_python = 1;
             return 0;
@@ -591,7 +614,8 @@ static void (*g_inner_finalize)(void) = NULL;
 
 static void inner_at_exit(void)
 {
-    if (g_inner_finalize) g_inner_finalize();
+    g_exiting = 1; /* from here on no FMI call reaches Python (see python_gone) */
+    if (g_inner_finalize && !(g_py_is_init && !g_py_is_init())) g_inner_finalize();
 }
 
 static int load_inner(LC *c, const char *dir)
@@ -618,7 +642,7 @@ static int load_inner(LC *c, const char *dir)
     INNER(SerializeFMUstate) INNER(DeSerializeFMUstate) INNER(DoStep)
 #undef INNER
     *(void **)(&g_inner_finalize) = dlsym(h, "finalizePythonInterpreter");
-    if (g_inner_finalize) atexit(inner_at_exit);
+    atexit(inner_at_exit);
     g_api = api;
     g_api_loaded = 1;
     return 0;
@@ -655,7 +679,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
                                      fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                                      fmi2Boolean visible, fmi2Boolean loggingOn)
 {
-    if (!functions) return NULL;
+    if (!functions || python_gone()) return NULL;
     LC *c = calloc(1, sizeof *c);
     if (!c) return NULL;
     c->magic = LC_MAGIC;
@@ -755,6 +779,10 @@ EXPORT void fmi2FreeInstance(fmi2Component comp)
     LC *c = as_lc(comp);
     if (!c) return;
     Slot *slot = c->slot;
+    if (slot && python_gone()) {
+        slot->owner = NULL; /* the inner instance belongs to the finalized interpreter: left alone */
+        slot = NULL;
+    }
     if (slot) {
         slot->owner = NULL;
         int pooled = 0;
@@ -997,6 +1025,14 @@ EXPORT fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
 
 EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
 {
+    if (python_gone() && as_lc(comp) && FMUstate && *FMUstate) { /* the inner state is left alone */
+        LCState *w = *FMUstate;
+        if (w->magic != LC_STATE_MAGIC) return fmi2Error;
+        w->magic = 0;
+        free(w);
+        *FMUstate = NULL;
+        return fmi2OK;
+    }
     BEGIN("fmi2FreeFMUstate", M_FMU_STATE);
     if (!FMUstate) return null_arg(c, "fmi2FreeFMUstate", "FMUstate");
     if (!*FMUstate) return fmi2OK;

@@ -9,7 +9,7 @@
  *     load ID                          -> load ok
  *     instantiate I NAME GUID LOG [me] -> instantiate ok|null      (I: instance slot 0..7;
  *                                         NAME "-" is the empty string; "me": fmi2ModelExchange)
- *     setup I T0                       -> setup STATUS
+ *     setup I T0 [TSTOP]               -> setup STATUS            (TSTOP: stopTimeDefined)
  *     enter I | exit I | terminate I | reset I
  *     set_real I VR X [VR X ...]       (X parsed with strtod: nan, inf accepted)
  *     set_bool I VR B [VR B ...]
@@ -26,6 +26,14 @@
  *     cycles N WARMUP GUID VR X ...    -> N x (instantiate, setup, enter, set_real, exit, 10 steps,
  *                                         free); prints the resident set size from /proc/self/statm
  *     rss                              -> rss KB
+ *     grid I T0 H TSTOP                -> grid steps N ok A warning B discard C error D last_h X
+ *                                         doSteps as a host with an accumulated time grid does
+ *                                         (t += h_k, h_k = min(H, TSTOP - t), until t >= TSTOP), stopping
+ *                                         at the first status worse than Warning
+ *     python_init LIBPYTHON            -> python_init ok   (this host has its own interpreter, as a
+ *                                         Python host does: dlopen RTLD_GLOBAL, Py_InitializeEx(0))
+ *     python_finalize                  -> python_finalize ok (Py_FinalizeEx: later FMI calls must not
+ *                                         reach Python; the FMUs are not freed first)
  * STATUS is OK, Warning, Discard, Error, Fatal or Pending.  Log messages go to standard error as
  * "[STATUS] instance category: message".  Compiled against the official FMI 2.0 headers.
  */
@@ -197,9 +205,58 @@ static void run_cycles(int argc, char **argv)
            rss_warm, rss_kb());
 }
 
+static void *libpython;
+
+static void python_init(const char *lib)
+{
+    libpython = dlopen(lib, RTLD_NOW | RTLD_GLOBAL);
+    if (!libpython) die("dlopen %s: %s", lib, dlerror());
+    void (*init)(int) = (void (*)(int))dlsym(libpython, "Py_InitializeEx");
+    void *(*save)(void) = (void *(*)(void))dlsym(libpython, "PyEval_SaveThread");
+    if (!init || !save) die("%s is not a libpython", lib);
+    init(0);
+    save(); /* release the GIL, as a Python host calling into C does */
+    printf("python_init ok\n");
+}
+
+static void python_finalize(void)
+{
+    if (!libpython) die("python_finalize before python_init");
+    int (*ensure)(void) = (int (*)(void))dlsym(libpython, "PyGILState_Ensure");
+    int (*fin)(void) = (int (*)(void))dlsym(libpython, "Py_FinalizeEx");
+    if (!ensure || !fin) die("libpython lacks PyGILState_Ensure/Py_FinalizeEx");
+    ensure();
+    printf("python_finalize %s\n", fin() == 0 ? "ok" : "failed");
+}
+
+static void run_grid(fmi2Component c, double t, double h, double tstop)
+{
+    long counts[6] = {0}, n = 0;
+    double last = 0.0;
+    while (t < tstop) {
+        double hk = t + h > tstop ? tstop - t : h;
+        fmi2Status s = F.DoStep(c, t, hk, fmi2True);
+        counts[(unsigned)s < 6 ? s : 5]++;
+        n++;
+        last = hk;
+        if (s > fmi2Warning) break;
+        t += hk;
+    }
+    printf("grid steps %ld ok %ld warning %ld discard %ld error %ld last_h %.17g\n", n, counts[0], counts[1],
+           counts[2], counts[3] + counts[4] + counts[5], last);
+}
+
 static void command(int argc, char **argv)
 {
     const char *cmd = argv[0];
+    if (!strcmp(cmd, "python_init")) {
+        python_init(argv[1]);
+        return;
+    }
+    if (!strcmp(cmd, "python_finalize")) {
+        python_finalize();
+        return;
+    }
     if (!strcmp(cmd, "load")) {
         load(argv[1]);
         return;
@@ -226,7 +283,11 @@ static void command(int argc, char **argv)
         inst[i] = NULL;
         printf("free ok\n");
     } else if (!strcmp(cmd, "setup")) {
-        print_status(cmd, F.SetupExperiment(c, fmi2False, 0.0, strtod(argv[2], NULL), fmi2False, 0.0));
+        print_status(cmd, F.SetupExperiment(c, fmi2False, 0.0, strtod(argv[2], NULL), argc > 3 ? fmi2True : fmi2False,
+                                            argc > 3 ? strtod(argv[3], NULL) : 0.0));
+    } else if (!strcmp(cmd, "grid")) {
+        if (argc < 5) die("grid I T0 H TSTOP");
+        run_grid(c, strtod(argv[2], NULL), strtod(argv[3], NULL), strtod(argv[4], NULL));
     } else if (!strcmp(cmd, "enter")) {
         print_status(cmd, F.EnterInitializationMode(c));
     } else if (!strcmp(cmd, "exit")) {
