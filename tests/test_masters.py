@@ -1,10 +1,8 @@
 """The whole robot as FMUs: QuadrupedPlant.fmu, QuadrupedWalk.ssp and the three masters.
 
-- the plant FMU: validation (fmpy.validation), units and descriptions, complete ModelStructure
-  with the declared initial dependencies checked by perturbation, no feedthrough, private
-  module names, one PyBullet client per instance (instantiate .. freeInstance), exact FMU
-  state (get/set and serialized into another instance), a clear failure without pybullet,
-  a reproducible build;
+- the plant FMU: its interface, the declared initial dependencies checked by perturbation, no feedthrough, private
+  module names, one PyBullet client per instance (instantiate .. freeInstance), a clear
+  failure without pybullet (what every FMU shares is in tests/test_compliance_*.py);
 - the SSP: schema-valid (fmpy's SSD/SSV readers validate), five components, 40 connections,
   the scenario's values, the communication step;
 - a 2 s walk with native, fmpy-ssp and libcosim, compared like with like:
@@ -74,20 +72,15 @@ def _instance(md, unzipdir, name="plant"):
 
 
 # ------------------------------------------------------------------ the plant FMU
-def test_plant_fmu_validates_and_describes_everything(built, plant_md):
-    from fmpy.validation import validate_fmu
-
-    assert validate_fmu(str(built["plant"])) == []
+def test_plant_fmu_describes_its_interface(built, plant_md):
+    """The plant's own interface; validation, units, descriptions, the ModelStructure's
+    completeness, the reproducible build and the FMU state are checked for every FMU by the
+    compliance suite (tests/test_compliance_*.py)."""
     md = plant_md
     assert md.coSimulation.modelIdentifier == "QuadrupedPlant"
     assert "pybullet" in md.description
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     assert not md.coSimulation.canHandleVariableCommunicationStepSize
-    units = {u.name for u in md.unitDefinitions}
-    for v in md.modelVariables:
-        assert v.description, v.name
-        if v.type == "Real":
-            assert v.unit in units, v.name
     by_causality = {}
     for v in md.modelVariables:
         by_causality.setdefault(v.causality, []).append(v.name)
@@ -116,13 +109,6 @@ def test_plant_fmu_bundles_the_plant_under_private_names(built):
         controller = z.namelist()
     assert not set(n for n in names if n.startswith("resources/") and n.endswith(".py")
                    and not n.startswith("resources/pythonfmu/")) & set(controller)
-
-
-def test_plant_fmu_build_is_reproducible(built, tmp_path):
-    proc = subprocess.run([sys.executable, "-c", f"import build_fmu; build_fmu.build_plant({str(tmp_path)!r})"],
-                          capture_output=True, text=True, cwd=str(ROOT), timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    assert (tmp_path / "QuadrupedPlant.fmu").read_bytes() == built["plant"].read_bytes()
 
 
 def test_one_physics_client_per_instance_from_instantiate_to_free(plant_md, plant_dir):
@@ -172,42 +158,6 @@ def test_initial_dependencies_and_no_feedthrough(plant_md, plant_dir):
         fmu.freeInstance()
 
 
-def test_fmu_state_is_exact_and_serializable(plant_md, plant_dir):
-    md = plant_md
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    out = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-    taus = [vr[f"{leg}.tau[{j}]"] for leg in ("LF", "RF", "LH", "RH") for j in (1, 2, 3)]
-
-    def run(fmu, k0, n):
-        rows = []
-        for k in range(k0, k0 + n):
-            fmu.setReal(taus, [0.4 * math.sin(0.05 * k + i) for i in range(12)])
-            fmu.doStep(k * 0.001, 0.001)
-            rows.append(fmu.getReal(out))
-        return rows
-
-    a, b = _instance(md, plant_dir, "a"), _instance(md, plant_dir, "b")
-    try:
-        for f in (a, b):
-            f.setupExperiment(startTime=0.0)
-            f.enterInitializationMode()
-        a.setReal([vr["settle"]], [0.1])
-        a.exitInitializationMode()
-        b.exitInitializationMode()                 # other parameters: the state brings them
-        run(a, 0, 100)
-        state = a.getFMUstate()
-        first = run(a, 100, 200)
-        a.setFMUstate(state)
-        assert run(a, 100, 200) == first
-        data = a.serializeFMUstate(state)
-        b.setFMUstate(b.deSerializeFMUstate(data))
-        assert run(b, 100, 200) == first
-        a.freeFMUstate(state)
-    finally:
-        a.freeInstance()
-        b.freeInstance()
-
-
 def test_bad_input_gives_fmi2Error_with_a_message(plant_md, plant_dir):
     from fmpy.fmi1 import FMICallException
     from cosim.ssp_masters import _fmpy_logger
@@ -236,34 +186,6 @@ def test_bad_input_gives_fmi2Error_with_a_message(plant_md, plant_dir):
             assert any(text in m for m in messages), (text, messages)
         finally:
             fmu.freeInstance()
-
-
-def test_c_host_without_python_runs_the_plant_and_its_state_continues_in_fmpy(plant_md, plant_dir, tmp_path):
-    """A C host under an empty environment: the loader starts the recorded interpreter, the
-    adapter adds its site-packages (pybullet); a state serialized there continues in fmpy."""
-    import compliance_support as cs
-
-    vr = {v.name: v.valueReference for v in plant_md.modelVariables}
-    z, fn = vr["trunk.r[3]"], vr["LF.f_n"]
-    state = tmp_path / "state.bin"
-    script = ["load QuadrupedPlant", f"instantiate 0 plant {plant_md.guid} 0", "setup 0 0", "enter 0",
-              f"set_real 0 {vr['settle']} 0.05", "exit 0", "step 0 0 0.001", f"get_real 0 {z} {fn}",
-              "get_state 0 0", f"serialize 0 0 {state}", "step 0 0.001 0.001", f"get_real 0 {z} {fn}", "free 0"]
-    run = subprocess.run([str(cs.c_host()), str(plant_dir), "-"], input="\n".join(script) + "\n", env={},
-                         capture_output=True, text=True, timeout=120)
-    lines = [ln for ln in run.stdout.splitlines() if ln.startswith(("get_real", "exit", "step", "serialize"))]
-    assert run.returncode == 0 and all(" OK" in ln for ln in lines), run.stdout + run.stderr
-    c_values = [float(x) for x in lines[-1].split()[2:]]
-    fmu = _instance(plant_md, plant_dir)
-    try:
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        fmu.exitInitializationMode()
-        fmu.setFMUstate(fmu.deSerializeFMUstate(state.read_bytes()))
-        fmu.doStep(0.001, 0.001)
-        assert fmu.getReal([z, fn]) == c_values
-    finally:
-        fmu.freeInstance()
 
 
 def test_without_pybullet_instantiation_fails_with_a_clear_message(plant_md, plant_dir):
