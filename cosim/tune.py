@@ -428,7 +428,7 @@ def run_tune(problem, out, trials, seed=0, scheduler=None, workers=None, client=
                 client, cluster = connect(scheduler, workers)
                 own = [client] + ([cluster] if cluster is not None else [])
             report.workers = len(client.scheduler_info()["workers"])
-            data_f = client.scatter(data, broadcast=True, hash=False)
+            data_f = None
             if progress:
                 from tqdm import tqdm
                 bar = tqdm(total=todo, unit="trial", desc="tune", dynamic_ncols=True)
@@ -436,7 +436,7 @@ def run_tune(problem, out, trials, seed=0, scheduler=None, workers=None, client=
             ac = as_completed()
 
             def submit():
-                nonlocal asked
+                nonlocal asked, data_f
                 while asked < todo and len(in_flight) < max(1, report.workers):
                     trial = study.ask(problem.space)
                     asked += 1
@@ -446,6 +446,10 @@ def run_tune(problem, out, trials, seed=0, scheduler=None, workers=None, client=
                         report.errors += 1
                         tell(trial, status=f"error: {e}", state=TrialState.FAIL)
                         continue
+                    if data_f is None or data_f.status != "finished":
+                        # (again if a dead worker took the scattered bytes with it: the next
+                        # trials would all be cancelled for lost dependencies)
+                        data_f = client.scatter(data, broadcast=True, hash=False)
                     f = client.submit(run_point, f"trial-{trial.number}", _tables(sc), sha, data_f,
                                       key=f"trial-{trial.number}-{uuid.uuid4().hex[:8]}", retries=0)
                     in_flight[f.key] = trial
@@ -486,13 +490,16 @@ def run_tune(problem, out, trials, seed=0, scheduler=None, workers=None, client=
         for obj in own:                       # the client and the cluster made here
             with contextlib.suppress(Exception):
                 obj.close()
-    rows = write_trials_csv(study, out / "trials.csv")
-    best = write_best(study, problem, out / "best.toml")
     report.trials = len(finished(study))
+    best = write_best(study, problem, out / "best.toml")
     if best is not None:
         report.best_value, report.best_trial, report.best_params = best.value, best.number, dict(best.params)
+    rows = write_trials_csv(study, out / "trials.csv")
     if not report.interrupted:
-        report.plots = make_plots(study, out, rows, log=log)
+        try:
+            report.plots = make_plots(study, out, rows, log=log)
+        except KeyboardInterrupt:           # the study is complete and saved; only plots are missing
+            report.interrupted = True
     return report
 
 
