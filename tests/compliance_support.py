@@ -168,6 +168,18 @@ def plant_inputs_at(k: int) -> dict:
             for i, leg in enumerate(LEGS) for j in (1, 2, 3)}
 
 
+def coordination_inputs_at(k: int) -> dict:
+    """Coordination: the legs' stance and phase as four leg controllers would give them, each
+    leg a quarter cycle after the other (exact doubles), so that every rule acts."""
+    from lc_core.interface import LEGS
+    out = {}
+    for i, leg in enumerate(LEGS):
+        phi = 0.0625 * ((k + 25 * i) % 100)          # [0, 6.1875] rad
+        out[f"{leg}.stance"] = phi > 1.5
+        out[f"{leg}.phi"] = phi
+    return out
+
+
 @dataclass(frozen=True)
 class FmuCase:
     """One FMU of the project, as the compliance suite runs it."""
@@ -181,6 +193,8 @@ class FmuCase:
 FMUS = [
     FmuCase("LegController", "build", inputs_at, NOMINAL_PARAMETERS),
     FmuCase("QuadrupedPlant", "build_plant", plant_inputs_at, {"filter_tau": 0.004, "release_floor": 0.4}),
+    FmuCase("Coordination", "build_coordination", coordination_inputs_at,
+            {"omega_swing": 0.5, "chi_contra": 1.5}),
 ]
 CASES = {c.ident: c for c in FMUS}
 IDENTS = [c.ident for c in FMUS]

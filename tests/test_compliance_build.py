@@ -22,9 +22,11 @@ RUNTIME = "resources/python_runtime.txt"
 
 @pytest.fixture(scope="module")
 def cli_build(tmp_path_factory):
-    """Every FMU built by the command line (python build_fmu.py --plant), from another folder."""
+    """Every FMU built by the command line (python build_fmu.py --plant --coordination), from
+    another folder."""
     out = tmp_path_factory.mktemp("build_cli")
-    proc = subprocess.run([sys.executable, str(cs.ROOT / "build_fmu.py"), "--plant", "--out", str(out)],
+    proc = subprocess.run([sys.executable, str(cs.ROOT / "build_fmu.py"), "--plant", "--coordination",
+                           "--out", str(out)],
                           capture_output=True, text=True, cwd=str(out), timeout=300)
     assert proc.returncode == 0, proc.stderr
     return out
@@ -36,7 +38,7 @@ def two_builds(request, cli_build):
     ident = request.param
     b = cli_build / f"{ident}.fmu"
     if not b.is_file():                      # an FMU the command line does not build
-        pytest.fail(f"python build_fmu.py --plant did not build {ident}.fmu")
+        pytest.fail(f"python build_fmu.py --plant --coordination did not build {ident}.fmu")
     return cs.fmu_file(ident), b
 
 
