@@ -220,6 +220,12 @@ def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu
     assert [int(r["trial"]) for r in rows] == [0, 1]
     assert float(rows[0]["plant.filter_tau"]) == first[0][1]["plant.filter_tau"]
 
+    # the sampler is seeded: the same seed asks the same values, another seed others
+    twin = tune.open_study(tmp_path / "twin", problem, seed=3)
+    assert [twin.ask(problem.space).params for _ in first] == [p for _, p, _ in first]
+    other = tune.open_study(tmp_path / "other", problem, seed=4)
+    assert other.ask(problem.space).params != first[0][1]
+
     # best.toml is a scenario file giving the best trial's walk
     best = min(study.trials, key=lambda t: t.value)
     sc = Scenario.load(out / "best.toml", [], L)
