@@ -615,7 +615,9 @@ static void (*g_inner_finalize)(void) = NULL;
 static void inner_at_exit(void)
 {
     g_exiting = 1; /* from here on no FMI call reaches Python (see python_gone) */
-    if (g_inner_finalize && !(g_py_is_init && !g_py_is_init())) g_inner_finalize();
+    /* safe after Py_FinalizeEx too: the guard finalizes only an interpreter pythonfmu started
+     * itself, and here the interpreter is always the host's or the loader's */
+    if (g_inner_finalize) g_inner_finalize();
 }
 
 static int load_inner(LC *c, const char *dir)
