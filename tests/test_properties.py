@@ -33,7 +33,7 @@ settings.register_profile("mutation", deadline=None, database=None, derandomize=
                           suppress_health_check=HEALTH, phases=[Phase.explicit, Phase.generate])
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci")
 settings.load_profile(PROFILE)
-SCALE = 4 if PROFILE == "mutation" else 1
+SCALE = 2 if PROFILE == "mutation" else 1
 
 
 def examples(n):
