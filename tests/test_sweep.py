@@ -105,6 +105,23 @@ def test_unknown_grid_name_and_bad_base_scenario_are_rejected():
         sweep.plan([("dy_AEP", [0.0])], None, SHORT + ["beta=2"], 1, L)
 
 
+def test_zip_varies_its_names_in_lockstep_as_one_dimension_after_the_grid():
+    grid = [("dy_AEP", [0.0, 0.01])]
+    zipped = [("start.LF", [0.75, 0.1, 0.3]), ("start.RF", [0.25, 0.6, 0.8])]
+    pts = sweep.plan(grid, None, SHORT, 1, L, zipped)
+    assert [p.values for p in pts[:3]] == [{"dy_AEP": 0.0, "start.LF": lf, "start.RF": rf}
+                                           for lf, rf in ((0.75, 0.25), (0.1, 0.6), (0.3, 0.8))]
+    assert len(pts) == 6 and len({p.id for p in pts}) == 6
+    f = pts[4].scenario.flat()
+    assert (f["dy_AEP"], f["start.LF"], f["start.RF"]) == (0.01, 0.1, 0.6)
+    only = sweep.plan([], None, SHORT, 1, L, zipped)
+    assert [p.values["start.LF"] for p in only] == [0.75, 0.1, 0.3]
+    with pytest.raises(sweep.SweepError, match="same number"):
+        sweep.plan(grid, None, SHORT, 1, L, [("start.LF", [0.1, 0.2]), ("start.RF", [0.3])])
+    with pytest.raises(sweep.SweepError, match="twice"):
+        sweep.plan(grid, None, SHORT, 1, L, [("dy_AEP", [0.1])])
+
+
 def test_pair_offsets_are_circular_differences():
     row = {"LF_phase_offset": "0.0", "RF_phase_offset": "0.5", "LH_phase_offset": "0.75", "RH_phase_offset": "0.25"}
     assert sweep.pair_offsets(row) == {"LF-LH": 0.75, "RF-RH": 0.75, "LF-RF": 0.5, "LH-RH": 0.5}
@@ -219,6 +236,7 @@ def test_cli_sweep_writes_its_files(tmp_path):
     (["--grid", "dy_AEP=0:0.01"], "start:stop:count"),
     (["--grid", "nope=1,2"], "unknown"),
     ([], "--grid"),
+    (["--zip", "start.LF=0.1,0.2", "--zip", "start.RF=0.3"], "same number"),
     (["--grid", "dy_AEP=0", "--set", "beta=3"], "beta"),
     (["--grid", "dy_AEP=0", "--workers", "0"], "--workers"),
 ])

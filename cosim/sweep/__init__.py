@@ -8,6 +8,8 @@ change); with --scheduler tcp://HOST:PORT on that existing cluster.
 
 - SPEC: a list `0,0.005,0.01` or a range `start:stop:count` (both ends included, like
   numpy.linspace).
+- --zip NAME=LIST (repeatable): values varied in lockstep, one more dimension after the
+  grid's (the k-th walk takes the k-th value of every --zip): start phase sets, say.
 - The FMU is built (ensure_fmu) once on the client; its bytes are broadcast to the
   workers, and each worker process writes and extracts it once (module-level cache
   keyed by its sha256) and reuses the extraction for all its walks.
@@ -38,7 +40,7 @@ kept: rerun the same command to resume).
 from .cli import add_parser, cmd_sweep  # noqa: F401
 from .cluster import (CONNECT_TIMEOUT, EXTRACTIONS, _connect, connect, fmu_payload,  # noqa: F401
                       run_point, worker_fmu)
-from .grid import SETTLE_STEP, Point, SweepError, parse_grid, plan, point_id  # noqa: F401
+from .grid import SETTLE_STEP, Point, SweepError, dimensions, parse_grid, plan, point_id  # noqa: F401
 from .plots import PAIRS, make_plots, pair_offsets  # noqa: F401
 from .run import SweepReport, run_sweep  # noqa: F401
 from .store import columns, make_row, read_rows, value  # noqa: F401

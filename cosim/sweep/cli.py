@@ -20,8 +20,9 @@ def _out_dir(arg):
 
 def cmd_sweep(args):
     grid = [parse_grid(g) for g in (args.grid or [])]
-    if not grid:
-        raise SweepError("give at least one --grid NAME=SPEC")
+    zipped = [parse_grid(z) for z in (args.zip or [])]
+    if not grid and not zipped:
+        raise SweepError("give at least one --grid NAME=SPEC (or --zip NAME=LIST)")
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers {args.workers} must be >= 1")
     overrides = list(args.set or [])
@@ -30,7 +31,8 @@ def cmd_sweep(args):
     out = _out_dir(args.out)
     log = (lambda *a, **k: None) if args.quiet else print
     rep = run_sweep(grid, out, scenario_file=args.scenario, overrides=overrides, repeats=args.repeats,
-                    scheduler=args.scheduler, workers=args.workers, progress=not args.quiet, log=log)
+                    scheduler=args.scheduler, workers=args.workers, progress=not args.quiet, log=log,
+                    zipped=zipped)
     wpm = f"{rep.walks_per_minute:.1f} walks/min" if rep.walks_per_minute else "-"
     first = f"{rep.first_result_s:.1f} s" if rep.first_result_s is not None else "-"
     timing = (f"; {rep.workers} workers, {wpm}, first result after {first} (cluster start "
@@ -52,6 +54,10 @@ def add_parser(sub):
     s.add_argument("--grid", action="append", metavar="NAME=SPEC",
                    help="a swept value: NAME as in walk --set (dy_AEP, Kp[1], sim.settle); SPEC a list "
                         "0,0.005,0.01 or a range start:stop:count (both ends included); repeatable (product)")
+    s.add_argument("--zip", action="append", metavar="NAME=LIST",
+                   help="values varied in lockstep with every other --zip (one dimension: the k-th walk takes "
+                        "the k-th value of each), e.g. start phase sets: --zip start.LF=0.75,0.1 "
+                        "--zip start.RF=0.25,0.6; repeatable")
     s.add_argument("--scenario", type=Path, help="TOML scenario file (defaults: cosim/default_scenario.toml)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed override, as in walk --set")
     s.add_argument("--duration", type=float, help="simulated time per walk [s] (scenario sim.duration)")

@@ -91,19 +91,39 @@ class Point:
     error: str = None       # the ScenarioError, if the scenario rejected the point
 
 
-def plan(grid, scenario_file=None, overrides=(), repeats=1, segment_lengths=None):
-    """The points of a sweep, in grid order (last --grid varies fastest), repeats innermost.
+def check_zip(zipped):
+    """--zip entries [(name, [values]), ...]: one dimension whose values vary in lockstep
+    (the k-th point takes the k-th value of every name); all lists must have one length."""
+    if zipped and len({len(v) for _, v in zipped}) != 1:
+        raise SweepError("--zip: every NAME=LIST must have the same number of values ("
+                         + ", ".join(f"{n}: {len(v)}" for n, v in zipped) + ")")
 
-    grid: [(name, [values]), ...].  Raises SweepError for an unknown grid name or an
-    invalid base scenario; a value the scenario rejects gives a Point with .error."""
+
+def dimensions(grid, zipped=()):
+    """The sweep's dimensions, each a list of {name: value} choices: one per --grid entry,
+    and one for all the --zip entries together (after the grid's, so it varies fastest)."""
+    dims = [[{name: v} for v in vals] for name, vals in grid]
+    if zipped:
+        check_zip(zipped)
+        dims.append([dict(zip([n for n, _ in zipped], combo)) for combo in zip(*[v for _, v in zipped])])
+    return dims
+
+
+def plan(grid, scenario_file=None, overrides=(), repeats=1, segment_lengths=None, zipped=()):
+    """The points of a sweep, in grid order (last --grid varies fastest, then the --zip
+    dimension), repeats innermost.
+
+    grid: [(name, [values]), ...]; zipped: the same, varied in lockstep.  Raises
+    SweepError for an unknown grid name or an invalid base scenario; a value the scenario
+    rejects gives a Point with .error."""
     if segment_lengths is None:
         from ..robot import load_robot
         segment_lengths = load_robot().l
-    if not grid:
-        raise SweepError("no --grid given")
+    if not grid and not zipped:
+        raise SweepError("no --grid or --zip given")
     if repeats < 1:
         raise SweepError(f"--repeats {repeats} must be >= 1")
-    names = [n for n, _ in grid]
+    names = [n for n, _ in grid] + [n for n, _ in zipped]
     if len(set(names)) != len(names):
         raise SweepError(f"--grid: a name is given twice ({', '.join(names)})")
     base = Scenario.load(scenario_file, list(overrides), segment_lengths)
@@ -113,8 +133,8 @@ def plan(grid, scenario_file=None, overrides=(), repeats=1, segment_lengths=None
                              f"beta, dy_AEP, Kp[1], or a dotted path such as sim.duration, start.LF)")
     scenario_text = Path(scenario_file).read_text() if scenario_file is not None else None
     points = []
-    for combo in itertools.product(*[vals for _, vals in grid]):
-        values = dict(zip(names, combo))
+    for combo in itertools.product(*dimensions(grid, zipped)):
+        values = {k: v for choice in combo for k, v in choice.items()}
         ov = list(overrides) + [f"{n}={v!r}" for n, v in values.items()]
         try:
             sc = Scenario.load(scenario_file, ov, segment_lengths)

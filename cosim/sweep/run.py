@@ -37,10 +37,11 @@ class SweepReport:
 
 
 def run_sweep(grid, out, scenario_file=None, overrides=(), repeats=1, scheduler=None, workers=None,
-              client=None, fmu_path=None, progress=True, plots=True, log=print):
+              client=None, fmu_path=None, progress=True, plots=True, log=print, zipped=()):
     """Run (or resume) a sweep into out; returns a SweepReport.
 
-    grid: [(name, [values]), ...] (see parse_grid).  client: an existing
+    grid: [(name, [values]), ...] (see parse_grid); zipped: the same, varied in lockstep
+    (--zip, one dimension; see grid.dimensions).  client: an existing
     dask.distributed.Client to use (else one is made from scheduler/workers, only if
     there is a walk to run).  Nothing is written before the grid, the scenario and the
     connection are known to be good."""
@@ -48,8 +49,8 @@ def run_sweep(grid, out, scenario_file=None, overrides=(), repeats=1, scheduler=
 
     out = Path(out)
     csv_path = out / "sweep.csv"
-    points = plan(grid, scenario_file, overrides, repeats, load_robot().l)
-    names = [n for n, _ in grid]
+    points = plan(grid, scenario_file, overrides, repeats, load_robot().l, zipped)
+    names = [n for n, _ in grid] + [n for n, _ in zipped]
     report = SweepReport(out=out, points=len(points))
     done = set(_done_rows(*read_rows(csv_path)))
     todo = [p for p in points if p.id not in done]
@@ -139,9 +140,9 @@ def run_sweep(grid, out, scenario_file=None, overrides=(), repeats=1, scheduler=
     if writer is None:          # interrupted before anything was written
         return report
     (out / "sweep.json").write_text(json.dumps({
-        "grid": [[n, v] for n, v in grid], "repeats": repeats,
+        "grid": [[n, v] for n, v in grid], "zip": [[n, v] for n, v in zipped], "repeats": repeats,
         "scenario": str(scenario_file) if scenario_file else None, "overrides": list(overrides),
         "scheduler": scheduler or "LocalCluster", **report.as_dict()}, indent=2) + "\n")
     if plots and not report.interrupted:
-        make_plots(out, grid, points, report.rows)
+        make_plots(out, list(grid) or list(zipped[:1]), points, report.rows)
     return report
