@@ -21,6 +21,9 @@ process per core by default, --workers N, or --scheduler tcp://HOST:PORT).
   of trials already in the study, so a study is reproducible given the same seed and the
   same completion order (with one worker it is; with several the order of the finishes,
   and so the trials asked after the first ones, can differ from run to run).
+- DIR/study.toml: the study's inputs (--param, --set, --objective, --trials, --seed,
+  --duration, --scenario), written at its first run; `cosim tune --study DIR` alone then
+  reruns or resumes it with them (a study is one command), --trials N grows it.
 - Resuming: the study (DIR/study.db) keeps every trial; rerunning the command runs
   trials until the study holds --trials finished ones (a larger --trials grows it).  The
   search space, objective and base scenario (scenario file text, --set, --duration) are
@@ -519,9 +522,65 @@ def _int(text, flag, lo):
     return v
 
 
+SPEC_FILE = "study.toml"   # DIR/study.toml: the study's command-line inputs, written at its first run
+
+
+def _spec_text(args):
+    """The study's inputs as TOML (DIR/study.toml), so `cosim tune --study DIR` alone reruns it."""
+    def q(v):
+        return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+    lines = ["# cosim tune: the inputs of this study; `python -m cosim tune --study DIR` (DIR = this",
+             "# folder) resumes it with them, or grows it with --trials N", ""]
+    lines.append("param = [" + ", ".join(q(p) for p in args.param) + "]")
+    lines.append("set = [" + ", ".join(q(p) for p in (args.set or [])) + "]")
+    lines.append(f"objective = {q(args.objective or 'fidelity')}")
+    lines.append(f"trials = {int(args.trials or 20)}")
+    lines.append(f"seed = {int(args.seed or 0)}")
+    if args.duration is not None:
+        lines.append(f"duration = {float(args.duration)!r}")
+    if args.scenario is not None:
+        lines.append(f"scenario = {q(os.path.relpath(Path(args.scenario).resolve()))}")
+    return "\n".join(lines) + "\n"
+
+
+def _apply_spec(args):
+    """Fill the arguments not given on the command line from DIR/study.toml, if it exists."""
+    import tomllib
+
+    path = Path(args.study) / SPEC_FILE
+    if not path.is_file():
+        return False
+    try:
+        spec = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise TuneError(f"{path} is not valid TOML: {e}") from None
+    unknown = set(spec) - {"param", "set", "objective", "trials", "seed", "duration", "scenario"}
+    if unknown:
+        raise TuneError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
+    if not args.param:
+        args.param = list(spec.get("param", []))
+        args.set = list(spec.get("set", [])) + list(args.set or [])
+        if args.objective is None:
+            args.objective = spec.get("objective", "fidelity")
+        if args.duration is None and "duration" in spec:
+            args.duration = str(spec["duration"])
+        if args.scenario is None and "scenario" in spec:
+            args.scenario = Path(spec["scenario"])
+    if args.trials is None and "trials" in spec:
+        args.trials = str(spec["trials"])
+    if args.seed is None and "seed" in spec:
+        args.seed = str(spec["seed"])
+    return True
+
+
 def cmd_tune(args):
     if args.study is None:
         raise TuneError("give --study DIR (the study lives in DIR/study.db)")
+    had_spec = _apply_spec(args)
+    args.objective = args.objective or "fidelity"
+    args.trials = args.trials if args.trials is not None else "20"
+    args.seed = args.seed if args.seed is not None else "0"
     trials = _int(args.trials, "--trials", 1)
     seed = _int(args.seed, "--seed", 0)
     workers = _int(args.workers, "--workers", 1) if args.workers is not None else None
@@ -534,6 +593,9 @@ def cmd_tune(args):
         overrides.append(f"sim.duration={d!r}")
     problem = make_problem(args.param or [], args.objective, args.scenario, overrides)
     log = (lambda *a, **k: None) if args.quiet else print
+    if not had_spec:
+        Path(args.study).mkdir(parents=True, exist_ok=True)
+        (Path(args.study) / SPEC_FILE).write_text(_spec_text(args))
     t0 = time.perf_counter()
     rep = run_tune(problem, args.study, trials, seed=seed, scheduler=args.scheduler, workers=workers,
                    progress=not args.quiet, log=log)
@@ -552,14 +614,16 @@ def add_parser(sub):
     """Register the `tune` subcommand on the cli's subparsers."""
     s = sub.add_parser("tune", help="optimize scenario values with optuna on Dask (local cluster by default)",
                        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    s.add_argument("--study", type=Path, metavar="DIR", help="the study folder (DIR/study.db); rerun to resume")
+    s.add_argument("--study", type=Path, metavar="DIR", help="the study folder (DIR/study.db); its first run writes DIR/study.toml (the "
+                        "inputs), so `--study DIR` alone resumes it")
     s.add_argument("--param", action="append", metavar="NAME=SPEC",
                    help="a tuned value: NAME as in walk --set (beta, Kp[1], plant.filter_tau); SPEC lo:hi, "
                         "lo:hi:log or a list a,b,c (categorical); repeatable")
-    s.add_argument("--objective", default="fidelity", metavar="NAME",
+    s.add_argument("--objective", metavar="NAME",
                    help="fidelity (default) or pattern=NAME (a gait template, e.g. lateral-sequence-walk)")
-    s.add_argument("--trials", default="20", metavar="N", help="finished trials the study should hold (default 20)")
-    s.add_argument("--seed", default="0", metavar="S", help="sampler seed (default 0)")
+    s.add_argument("--trials", metavar="N", help="finished trials the study should hold (default 20, or "
+                                                 "DIR/study.toml's)")
+    s.add_argument("--seed", metavar="S", help="sampler seed (default 0, or DIR/study.toml's)")
     s.add_argument("--scenario", type=Path, help="TOML scenario file (defaults: cosim/default_scenario.toml)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed override, as in walk --set")
     s.add_argument("--duration", metavar="T", help="simulated time per walk [s] (scenario sim.duration)")

@@ -303,3 +303,24 @@ def test_cli_resume_with_another_space_exits_3(tmp_path, capsys):
     assert main(["tune", "--study", str(out), "--param", "beta=0.6:0.8", "--trials", "1"]) == 3
     err = capsys.readouterr().err
     assert "another space" in err and "--study DIR" in err
+
+
+def test_the_first_run_writes_study_toml_and_study_dir_alone_reruns_it(tmp_path):
+    from cosim.cli import build_parser
+
+    out = tmp_path / "s"
+    first = build_parser().parse_args(["tune", "--study", str(out), "--param", "beta=0.6:0.9", "--param",
+                                       "Kp[1]=10:20:log", "--set", "sim.warmup=0.5", "--trials", "3",
+                                       "--duration", "1.5", "--objective", "pattern=trot"])
+    out.mkdir()
+    (out / tune.SPEC_FILE).write_text(tune._spec_text(first))
+    again = build_parser().parse_args(["tune", "--study", str(out)])
+    assert tune._apply_spec(again)
+    assert again.param == ["beta=0.6:0.9", "Kp[1]=10:20:log"] and again.set == ["sim.warmup=0.5"]
+    assert (again.trials, again.seed, again.duration, again.objective) == ("3", "0", "1.5", "pattern=trot")
+    grow = build_parser().parse_args(["tune", "--study", str(out), "--trials", "5"])
+    tune._apply_spec(grow)
+    assert grow.trials == "5" and grow.param == again.param
+    (out / tune.SPEC_FILE).write_text("param = [1\n")
+    with pytest.raises(tune.TuneError, match="study.toml"):
+        tune._apply_spec(build_parser().parse_args(["tune", "--study", str(out)]))
