@@ -445,6 +445,7 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                 except Exception:
                     pass
         shutil.rmtree(unzipdir, ignore_errors=True)
+        _release_freed_instances()
     wall = time.perf_counter() - wall0
     return walk_result_from_series(series[:k_done + 1], scenario, wall, status,
                                    {"master": "fmpy-ssp", "coupling": coupling, "time_grid": time_grid})
@@ -549,9 +550,18 @@ def _run_libcosim(scenario, ssp_path, progress, block=500):
         if bar is not None:
             bar.close()
         del ex           # frees the FMU instances (the plant's PyBullet client)
+        _release_freed_instances()
     wall = time.perf_counter() - wall0
     return walk_result_from_series(series[:k_done + 1], scenario, wall, status,
                                    {"master": "libcosim", "coupling": "jacobi"})
+
+
+def _release_freed_instances():
+    """Collect the freed FMU instances now: a pythonfmu slave object is part of reference
+    cycles (its getters close over it), so after fmi2FreeInstance the plant's PyBullet client
+    is released only when the cyclic garbage collector next runs, not at the end of the walk."""
+    import gc
+    gc.collect()
 
 
 def _ssv_values(ssp_path):

@@ -9,7 +9,12 @@
   native == fmpy-ssp in native's Gauss-Seidel order (bit for bit); fmpy-ssp (Jacobi) ==
   libcosim (Jacobi) bit for bit on libcosim's time grid, and within 1e-5 m of trunk position
   on fmpy's own (libcosim's step sizes t_{k+1} - t_k differ from h in the last bits);
-- the command line: `walk --master libcosim` writes the same results.csv/summary.json.
+- the command line: `walk --master libcosim` writes the same results.csv/summary.json;
+- the coordinated system (QuadrupedWalkCoordinated.ssp, Coordination.fmu, a 1 s walk): the
+  same comparisons; native with the FMU == native with the core; enabled=false and enabled
+  with every gain 0 are the uncoupled walk bit for bit; the records' chi is chi_hat + the
+  rules' chi_mod of the recorded stance and phase, and the transitions carry the chi of their
+  deciding step.
 """
 
 import math
@@ -34,7 +39,7 @@ def built(tmp_path_factory):
     from cosim.scenario import Scenario
 
     out = tmp_path_factory.mktemp("fmus")
-    proc = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--plant", "--out", str(out)],
+    proc = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--plant", "--coordination", "--out", str(out)],
                           capture_output=True, text=True, cwd=str(ROOT), timeout=300)
     assert proc.returncode == 0, proc.stderr
     scenario = Scenario.load(None, [f"sim.duration={DURATION}"])
@@ -333,3 +338,125 @@ def test_cli_walk_with_an_ssp_master(tmp_path, built, monkeypatch):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["master"] == "libcosim" and summary["status"] == "ok"
     assert main(["walk", "--master", "fmpy-ssp", "--gif", "--duration", "0.1", "--out", str(out)]) == 3
+
+
+# ------------------------------------------------------------------ the coordinated system
+COORDINATED = 1.0          # [s] the coordinated walk's duration
+
+
+@pytest.fixture(scope="module")
+def coordinated(built):
+    """The coordinated 1 s walk with every master, and its SSP."""
+    import build_fmu
+    from cosim.master import run_walk
+    from cosim.scenario import Scenario
+    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
+
+    sc = Scenario.load(None, [f"sim.duration={COORDINATED}", "coordination.enabled=true"])
+    d = built["dir"]
+    ssp = build_fmu.build_ssp(d, sc, controller_fmu=built["controller"], plant_fmu=built["plant"],
+                              coordinated=True, coordination_fmu=d / "Coordination.fmu")
+    out = {"ssp": ssp, "scenario": sc,
+           "native": run_walk(sc, fmu_path=built["controller"], coordination_fmu=d / "Coordination.fmu"),
+           "direct": run_walk(sc, backend="direct")}
+    _fmpy_logger()
+    out["fmpy-ssp gauss-seidel"] = run_walk_ssp(sc, "fmpy-ssp", coupling="gauss-seidel", ssp_path=ssp)
+    out["fmpy-ssp"] = run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp)
+    out["fmpy-ssp ns"] = run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp, time_grid="ns")
+    out["libcosim"] = run_walk_ssp(sc, "libcosim", ssp_path=ssp)
+    return out
+
+
+WALKS = ("native", "direct", "fmpy-ssp gauss-seidel", "fmpy-ssp", "fmpy-ssp ns", "libcosim")
+
+
+def test_coordinated_ssp_structure(coordinated):
+    from fmpy.ssp.ssd import find_components, get_connections, read_ssd
+
+    ssd = read_ssd(str(coordinated["ssp"]))
+    comps = {c.name: c for c in find_components(ssd.system)}
+    assert set(comps) == {"leg_LF", "leg_RF", "leg_LH", "leg_RH", "plant", "coordination"}
+    assert comps["coordination"].source == "resources/Coordination.fmu"
+    conns = get_connections(ssd.system)
+    assert len(conns) == 4 * (3 + 7) + 16
+    with zipfile.ZipFile(coordinated["ssp"]) as z:
+        ssd_text = z.read("SystemStructure.ssd").decode()
+    from lxml import etree
+    links = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
+             for c in etree.fromstring(ssd_text.encode()).iter("{*}Connection")
+             if "coordination" in (c.get("startElement"), c.get("endElement"))}
+    assert links == {(f"leg_{leg}", v, "coordination", f"{leg}.{v}") for leg in ("LF", "RF", "LH", "RH")
+                     for v in ("stance", "phi")} | {("coordination", f"{leg}.{v}", f"leg_{leg}", v)
+                                                     for leg in ("LF", "RF", "LH", "RH") for v in ("omega_mod", "chi_mod")}
+    sc = coordinated["scenario"]
+    values = {p.name: p.value for p in comps["coordination"].parameterBindings[0].parameterValues[0].parameters}
+    assert values["enabled"] in ("true", True)
+    assert float(values["chi_swing"]) == sc.coordination.chi_swing
+    assert float(values["beta"]) == sc.controllers["LH"].beta
+    assert float(values["RH.phi"]) == 2 * math.pi * sc.start.RH
+
+
+def test_coordinated_masters_agree(coordinated):
+    for name in WALKS:
+        r = coordinated[name]
+        assert r.summary["status"] == "ok" and not r.summary["fell"], (name, r.summary["status"])
+    chi_hat = coordinated["scenario"].controller.chi_hat
+    for name in ("native", "fmpy-ssp"):         # the coordination acted, in both orders
+        assert (coordinated[name].records["LF_chi"] != chi_hat).any(), name
+    pairs = [("native", "direct"), ("native", "fmpy-ssp gauss-seidel"), ("fmpy-ssp ns", "libcosim")]
+    for a_name, b_name in pairs:                 # bit for bit
+        a, b = coordinated[a_name], coordinated[b_name]
+        for col in a.records.dtype.names:
+            assert np.array_equal(a.records[col], b.records[col]), (a_name, b_name, col)
+        assert a.transitions == b.transitions, (a_name, b_name)
+    j, lc = coordinated["fmpy-ssp"], coordinated["libcosim"]
+    assert _max_pos_diff(j, lc) <= POS_TOL_JACOBI
+    assert [(leg, kind) for _, leg, kind, *_ in j.transitions] == [(leg, kind) for _, leg, kind, *_ in lc.transitions]
+
+
+def test_coordination_off_or_at_zero_gains_is_the_uncoupled_walk():
+    from cosim.master import run_walk
+    from cosim.scenario import Scenario
+
+    base = [f"sim.duration={COORDINATED}"]
+    off = run_walk(Scenario.load(None, base), backend="direct")
+    zero = run_walk(Scenario.load(None, base + ["coordination.enabled=true", "coordination.chi_swing=0",
+                                                "coordination.chi_touchdown=0"]), backend="direct")
+    on = run_walk(Scenario.load(None, base + ["coordination.enabled=true"]), backend="direct")
+    for col in off.records.dtype.names:
+        assert np.array_equal(off.records[col], zero.records[col]), col
+    assert off.transitions == zero.transitions
+    assert not np.array_equal(off.records["LF_chi"], on.records["LF_chi"])
+
+
+def test_records_carry_the_rules_chi_and_transitions_their_deciding_chi():
+    """Every step recorded: each leg's chi = chi_hat + the core's chi_mod for the recorded
+    stance and phase of that step (LF's = chi_hat - chi_swing while LH swings, ...), and each
+    transition's chi is the record's at its deciding step."""
+    from cosim.master import run_walk
+    from cosim.scenario import Scenario
+    from lc_core.coordination import Coordination
+    from lc_core.interface import LEGS
+
+    sc = Scenario.load(None, ["sim.duration=1.5", "sim.output_interval=0.001", "coordination.enabled=true",
+                              "coordination.chi_swing=3", "coordination.chi_contra=1.5"])
+    r = run_walk(sc, backend="direct")
+    rec = r.records
+    assert r.summary["status"] == "ok"
+    core = Coordination(sc.coordination_params())
+    chi_hat = sc.controller.chi_hat
+    for row in rec:
+        core.set_inputs(stance={leg: bool(row[f"{leg}_stance"]) for leg in LEGS},
+                        phi={leg: float(row[f"{leg}_phi"]) for leg in LEGS})
+        _, chi = core.outputs()
+        assert [row[f"{leg}_chi"] for leg in LEGS] == [chi_hat + chi[leg] for leg in LEGS], row["time"]
+    lh_swings = rec["LH_stance"] == 0
+    assert lh_swings.any() and (~lh_swings).any()
+    rf_swings = rec["RF_stance"] == 0
+    only_rule1 = lh_swings & ~rf_swings            # rule 1 alone on LF (no contralateral term)
+    assert only_rule1.any()
+    assert np.all(rec["LF_chi"][only_rule1] == chi_hat - 3.0)
+    index = {round(t, 6): i for i, t in enumerate(rec["time"])}
+    assert r.transitions
+    for t, leg, kind, _, _, at, _ in r.transitions:
+        assert at[2] == rec[f"{leg}_chi"][index[round(t, 6)]], (t, leg, kind)
