@@ -29,8 +29,11 @@ EQUIVALENTS = ROOT / "benchmarks" / "mutation_equivalents.toml"
 # the sensor, and of the plant only its joint/force mappings.
 PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.plant.x_controller_to_joint*",
             "cosim.plant.x_joint_to_controller*", "cosim.plant.x_torque_to_joint*"]
-KILLED = {"killed"}
+KILLED = {"killed", "timeout"}          # a mutant that hangs the tests is caught by them
 SURVIVED = {"survived"}
+# "no tests": no selected test calls the function; for module-level code (the Param table)
+# that is mutmut's blind spot (it switches mutants inside test calls only).  Reported
+# apart, with "not checked" (a run cut short), outside the score.
 
 
 def copy_tree(dest):
@@ -41,7 +44,7 @@ def copy_tree(dest):
         if f and src.is_file() and not f.startswith(("studies/", "docs/", "runs/")):
             (dest / f).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dest / f)
-    shutil.copytree(dest / "fmu_src" / "lc_core", dest / "lc_core")   # see [tool.mutmut]
+    shutil.copytree(dest / "fmu_src" / "lc_core", dest / "lc_core", dirs_exist_ok=True)   # see [tool.mutmut]
 
 
 def load_equivalents():
@@ -89,7 +92,8 @@ def main(argv=None):
     out = {"killed": n_k, "survived": n_s, "equivalent": len(equivalent),
            "score": n_k / (n_k + n_s) if n_k + n_s else None,
            "survivors": survivors, "equivalents": {n: equivalents[n] for n in equivalent},
-           "other": other, "stale_equivalents": sorted(set(equivalents) - set(equivalent)),
+           "no_tests": sorted(n for n, s in other.items() if s == "no tests"),
+           "other": {n: s for n, s in other.items() if s != "no tests"}, "stale_equivalents": sorted(set(equivalents) - set(equivalent)),
            "wall_time_s": round(wall, 1), "mutmut_returncode": run.returncode, "patterns": args.patterns or PATTERNS}
     args.json.write_text(json.dumps(out, indent=1) + "\n")
     print(f"killed {n_k}, survived {n_s}, equivalent {len(equivalent)}, score {out['score']}, "

@@ -741,3 +741,29 @@ def test_to_state_from_state_round_trip_bit_for_bit():
         a, b = drive(lc, 900), drive(other, 900)
         assert a == b                       # bit-for-bit, transitions included
         assert sum(1 for x, y in zip(a, a[1:]) if x[1] != y[1]) >= 2
+
+
+def test_update_advances_to_the_given_time_like_step():
+    """update(t) is doStep(current time, t - current time) (the clock contract)."""
+    a, b = make_leg(stance=False, f_n=0.0), make_leg(stance=False, f_n=0.0)
+    for k in range(1, 40):
+        a.update(k * 2e-3)
+        b.step(b.t, k * 2e-3 - b.t)
+        assert a.t == pytest.approx(k * 2e-3, abs=1e-15)
+        assert a.to_state() == b.to_state()
+    assert a.phi == pytest.approx(min(W_HAT * 39 * 2e-3, PHI_AEP), rel=1e-12)
+
+
+def test_state_before_any_stance_round_trips():
+    """A controller started in swing has no stance plan yet: its state says so, and the
+    restored controller's state is the same (and goes on the same way)."""
+    lc = make_leg(stance=False, f_n=0.0)
+    lc.step(0.0, 1e-3)
+    s = json.loads(json.dumps(lc.to_state()))
+    assert s["plan"] is None
+    other = LegController(s["params"])
+    other.from_state(s)
+    assert other.to_state() == lc.to_state()
+    for lc_ in (lc, other):
+        lc_.step(lc_.t, 1e-3)
+    assert other.to_state() == lc.to_state()

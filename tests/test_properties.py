@@ -296,3 +296,39 @@ def test_fmu_state_round_trip_at_random_moments(fmu_dir, model_description, beta
     finally:
         for inst in made:
             inst.close()
+
+
+# ------------------------------------------------------------------ plant mappings
+
+@examples(60)
+@given(st.lists(st.tuples(finite(-3.0, 3.0), finite(0.3, 3.1), finite(0.3, 3.1), finite(-9.0, 9.0),
+                          finite(-9.0, 9.0), finite(-9.0, 9.0)), min_size=1, max_size=6),
+       st.sampled_from(["flat", "nested", "single"]))
+def test_plant_mappings_array_forms_are_the_tuple_forms(rows, shape):
+    """cosim.plant's joint/torque mappings on an array of shape (..., 3) (a single leg,
+    several legs, legs by robot) give, row by row, the tuple form's values."""
+    import numpy as np
+
+    from cosim.plant import controller_to_joint, joint_to_controller, torque_to_joint
+
+    data = np.array(rows, dtype=float)
+    if shape == "single":
+        data = data[0]
+    elif shape == "nested":
+        data = np.stack([data, data[::-1]])
+    th, dth = data[..., :3], data[..., 3:]
+    flat_th, flat_dth = th.reshape(-1, 3), dth.reshape(-1, 3)
+    q = controller_to_joint(th)
+    assert isinstance(q, np.ndarray) and q.shape == th.shape
+    assert np.array_equal(q.reshape(-1, 3), [controller_to_joint(tuple(r)) for r in flat_th])
+    dq = dth * np.array([1.0, 1.0, -1.0])
+    for q_in, dq_in in ((q, dq), (q.tolist(), dq), (q, dq.tolist())):     # either one an array
+        th2, dth2 = joint_to_controller(q_in, dq_in)
+        assert isinstance(th2, np.ndarray) and th2.shape == th.shape and th2.dtype == float
+        pairs = [joint_to_controller(tuple(a), tuple(b)) for a, b in zip(q.reshape(-1, 3), dq.reshape(-1, 3))]
+        assert np.array_equal(th2.reshape(-1, 3), [p[0] for p in pairs])
+        assert np.array_equal(dth2.reshape(-1, 3), [p[1] for p in pairs])
+        assert np.allclose(th2, th, rtol=0, atol=1e-14) and np.array_equal(dth2, dth)
+    tq = torque_to_joint(dth)
+    assert isinstance(tq, np.ndarray) and tq.shape == dth.shape
+    assert np.array_equal(tq.reshape(-1, 3), [torque_to_joint(tuple(r)) for r in flat_dth])
