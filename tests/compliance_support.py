@@ -169,12 +169,14 @@ def plant_inputs_at(k: int) -> dict:
 
 
 def coordination_inputs_at(k: int) -> dict:
-    """Coordination: the legs' stance and phase as four leg controllers would give them, each
-    leg a quarter cycle after the other (exact doubles), so that every rule acts."""
+    """Coordination: the legs' stance and phase as four leg controllers would give them (exact
+    doubles), each leg with its own cycle (100, 97, 99, 89 steps) so that their relative phases
+    drift over the run: every rule acts (rule 3 on both sides), and with the nominal run's long
+    window_touchdown the outputs change at most steps (the hosts' tests want them to move)."""
     from lc_core.interface import LEGS
     out = {}
     for i, leg in enumerate(LEGS):
-        phi = 0.0625 * ((k + 25 * i) % 100)          # [0, 6.1875] rad
+        phi = 0.0625 * ((k + (0, 50, 10, 60)[i]) % (100, 97, 99, 89)[i])      # [0, 6.1875] rad
         out[f"{leg}.stance"] = phi > 1.5
         out[f"{leg}.phi"] = phi
     return out
@@ -194,7 +196,7 @@ FMUS = [
     FmuCase("LegController", "build", inputs_at, NOMINAL_PARAMETERS),
     FmuCase("QuadrupedPlant", "build_plant", plant_inputs_at, {"filter_tau": 0.004, "release_floor": 0.4}),
     FmuCase("Coordination", "build_coordination", coordination_inputs_at,
-            {"omega_swing": 0.5, "chi_contra": 1.5}),
+            {"omega_swing": 0.5, "chi_contra": 1.5, "window_touchdown": 4.5}),
 ]
 CASES = {c.ident: c for c in FMUS}
 IDENTS = [c.ident for c in FMUS]
