@@ -52,7 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from .master import WalkResult, ensure_coordination_fmu, record_dtype, summarize
-from lc_core.interface import COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS
+from lc_core.interface import COORDINATION_LEG_OUTPUTS, LEGS
 
 from .scenario import ScenarioError
 

@@ -1,9 +1,10 @@
-"""Coordination.fmu (fmu_src/coordination_fmu.py over lc_core.coordination), as the compliance
-suite checks the other FMUs: the FMI 2.0 schema and fmpy's validator, units/ranges/variability,
-the declared ModelStructure against perturbation (Outputs and InitialUnknowns), the outputs
-against the rules' core over a run (with tunable changes), the FMU state (get/set, serialized
-into another instance), bad inputs and parameters (fmi2Error with a logged message), the C
-host under an empty environment, libcosim and Ecos.
+"""Coordination.fmu (fmu_src/coordination_fmu.py over lc_core.coordination): what the compliance
+suite (tests/test_compliance_*.py, which runs its generic checks on it as one FmuCase: schema,
+fmpy validate, hosts, lifecycle, build) does not check for this model: units/ranges/
+variability, the declared ModelStructure against perturbation (Outputs and InitialUnknowns),
+the outputs against the rules' core over a run (with tunable changes), the FMU state (get/set,
+serialized into another instance), bad inputs and parameters (fmi2Error with a logged
+message), the C host under an empty environment against the core, libcosim and Ecos.
 
 Every expected value is the core's (lc_core.coordination.Coordination) for the same inputs.
 """
@@ -126,19 +127,6 @@ def configurations():
 
 
 # ------------------------------------------------------------------ the modelDescription
-def test_model_description_is_valid_for_the_schema_and_fmpy(fmu, unzipped):
-    from fmpy.validation import validate_fmu
-    from lxml import etree
-    import fmpy
-
-    xsd = Path(fmpy.__file__).resolve().parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
-    schema = etree.XMLSchema(etree.parse(str(xsd)))
-    assert schema.validate(etree.parse(str(unzipped / "modelDescription.xml"))), schema.error_log
-    assert validate_fmu(str(fmu)) == []
-    assert (unzipped / "binaries" / "linux64" / f"{IDENT}.so").is_file()
-    assert (unzipped / "resources" / f"_{IDENT}_fmu_base.py").is_file()
-
-
 def test_variables_units_ranges_and_variability(md):
     by = {v.name: v for v in md.modelVariables}
     units = {u.name for u in md.unitDefinitions}
