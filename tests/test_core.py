@@ -767,3 +767,28 @@ def test_state_before_any_stance_round_trips():
     for lc_ in (lc, other):
         lc_.step(lc_.t, 1e-3)
     assert other.to_state() == lc.to_state()
+
+
+def test_transitions_are_reported_as_events():
+    lc = make_leg(stance=False, f_n=0.0)
+    lc.events.clear()
+    run_until(lc, lambda c: c.phi > PHI_AEP / 2.0, 1e-3)
+    lc.set_inputs(f_n=5.0)
+    lc.step(lc.t, 1e-3)
+    assert lc.stance and lc.n_transitions == 1
+    (kind, msg), = lc.events
+    assert kind == "events" and "touchdown (swing -> stance)" in msg and "f_n = 5 N" in msg
+
+
+def test_restoring_a_clamped_state_repeats_no_warning():
+    """The warning that a target is out of reach is given once, when it starts; a state
+    taken while clamped restores as clamped, without a second warning."""
+    lc = make_leg(stance=False, phi_start=0.0, f_n=0.0, r_foot=(-0.027, 0.16), h_tc=0.15)
+    run_until(lc, lambda c: c.clamped, 2e-3)
+    s = json.loads(json.dumps(lc.to_state()))
+    assert s["clamped"] is True
+    other = LegController(s["params"])
+    other.from_state(s)
+    other.events.clear()
+    other.from_state(s)
+    assert other.clamped is True and other.events == []

@@ -332,3 +332,47 @@ def test_plant_mappings_array_forms_are_the_tuple_forms(rows, shape):
     tq = torque_to_joint(dth)
     assert isinstance(tq, np.ndarray) and tq.shape == dth.shape
     assert np.array_equal(tq.reshape(-1, 3), [torque_to_joint(tuple(r)) for r in flat_dth])
+
+
+# ------------------------------------------------------------------ force sensor (cosim/sensor.py)
+
+@pytest.mark.parametrize("name", ["filter_tau", "release_floor"])
+@pytest.mark.parametrize("bad", [True, -1e-9, math.inf, math.nan, "0.1"])
+def test_sensor_parameter_out_of_range_is_refused_naming_it(name, bad):
+    from cosim.sensor import ForceSensor, SensorParams
+
+    with pytest.raises(ValueError, match=rf"sensor parameter {name} = .* must be a finite number >= 0"):
+        SensorParams(**{name: bad})
+    with pytest.raises(ValueError, match=rf"sensor parameter {name} = "):
+        ForceSensor(**{name: bad})
+
+
+@pytest.mark.parametrize("dt", [0.0, -1e-3, math.inf, math.nan])
+def test_sensor_step_must_be_positive(dt):
+    from cosim.sensor import ForceSensor
+
+    with pytest.raises(ValueError, match=r"sensor step dt = .* must be a finite number > 0"):
+        ForceSensor(dt=dt)
+
+
+def test_sensor_default_step_is_the_default_communication_step():
+    from cosim.robot import load_robot
+    from cosim.scenario import Scenario
+    from cosim.sensor import ForceSensor
+
+    assert ForceSensor().dt == Scenario.load(None, [], load_robot().l).sim.comm_step
+
+
+@examples(100)
+@given(finite(0.0, 5.0))
+def test_sensor_releases_strictly_below_the_floor(floor):
+    """Without contact, f_n at or above release_floor is kept (unfiltered here), below it 0."""
+    from cosim.sensor import ForceSensor
+
+    def first(x):
+        return ForceSensor(filter_tau=0.0, release_floor=floor, dt=1e-3).update(x, False)
+
+    assert first(floor) == floor
+    assert first(floor * 2 + 1.0) == floor * 2 + 1.0
+    if floor > 0.0:
+        assert first(math.nextafter(floor, 0.0)) == 0.0
