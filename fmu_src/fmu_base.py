@@ -39,6 +39,7 @@ import json
 import math
 import os
 import sys
+import weakref
 from typing import NamedTuple, Optional
 from xml.etree.ElementTree import Element, SubElement
 
@@ -258,7 +259,12 @@ class FmuModel(Fmi2Slave):
         return vr
 
     def getter(self, vr, var):
-        """A function of no argument giving the value of output (or calculated parameter) vr."""
+        """A function of no argument giving the value of output (or calculated parameter) vr.
+
+        `self` is a weak proxy of the instance here (as in fast_getters): the functions are
+        kept by the instance, and a strong reference would make a cycle that keeps the
+        instance (and what it holds, the plant's physics client) alive after
+        fmi2FreeInstance until the garbage collector happens to run."""
         raise NotImplementedError
 
     def fast_getters(self):
@@ -370,7 +376,8 @@ class FmuModel(Fmi2Slave):
     def _get(self, vrs, typ):
         self.begin_get()
         if self._getters is None:
-            self._getters = [self.getter(vr, v) if v.causality in ("output", "calculatedParameter") else None
+            me, getter = weakref.proxy(self), type(self).getter
+            self._getters = [getter(me, vr, v) if v.causality in ("output", "calculatedParameter") else None
                              for vr, v in enumerate(self.VARIABLES)]
         out = []
         art = "an" if typ[0] == "I" else "a"
@@ -390,7 +397,7 @@ class FmuModel(Fmi2Slave):
         if self.initialized:
             fast = getattr(self, "_fast", None)
             if fast is None:
-                fast = self._fast = self.fast_getters()
+                fast = self._fast = type(self).fast_getters(weakref.proxy(self))   # (see getter)
             n = len(fast)
             out = []
             for vr in vrs:

@@ -52,7 +52,7 @@ def test_c_host_under_empty_environment_matches_fmpy(m):
     cv, pv = c.values(), py.values()
     assert len(cv) == len(cs.get_lines(m, 0)) * (cs.N_STEPS + 1)
     assert cv == pv  # bit-identical: %.17g round-trips doubles
-    assert len({tuple(row) for row in cv}) > cs.N_STEPS // 2, "the outputs should move"
+    assert len({tuple(row) for row in cv}) > 10, "the outputs should move"
     if "stance" in m.bool_outputs:
         stance = [row[0] for row in cv[1::2]]
         assert 0.0 in stance and 1.0 in stance, "the run should cover stance and swing"

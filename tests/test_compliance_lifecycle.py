@@ -11,6 +11,8 @@
 """
 
 import re
+import subprocess
+import sys
 
 import pytest
 
@@ -117,6 +119,48 @@ def test_serialized_state_survives_a_new_process(m, tmp_path, second_host):
     whole = cs.run_c_host(cs.nominal_script(m, n=n2)).check()
     expected = whole.values()[-len(cs.get_lines(m, 0)) * (n2 - n1):]
     assert second.values() == expected, "the deserialized state does not continue the run"
+
+
+def test_free_instance_releases_the_model_at_once(m):
+    """fmi2FreeInstance drops the Python model object that ran by reference counting, without
+    waiting for the garbage collector (disabled here): a reference cycle in an adapter (the
+    base's cached getters closing over the instance did) would keep it, and what it holds (the
+    plant's PyBullet client), alive after the host freed it."""
+    lines = "\n".join([*cs.init_lines(m, params=m.case.parameters), *cs.step_lines(m, 0, 0, 5)])
+    code = f"""
+import gc, sys
+gc.disable()
+sys.path.insert(0, {str(cs.ROOT / 'tests')!r})
+import compliance_support as cs
+from fmpy.fmi2 import FMU2Slave
+m = cs.Model({str(m.dir)!r})
+def alive():
+    return [o for o in gc.get_objects() if type(o).__name__ == m.ident and hasattr(o, "to_xml")]
+f = FMU2Slave(guid=m.guid, unzipDirectory=str(m.dir), modelIdentifier=m.ident, instanceName="x")
+f.instantiate()
+for line in {lines!r}.splitlines():
+    a = line.split()
+    if a[0] == "setup": f.setupExperiment(startTime=0.0)
+    elif a[0] == "enter": f.enterInitializationMode()
+    elif a[0] == "exit": f.exitInitializationMode()
+    elif a[0] == "step": f.doStep(float(a[2]), float(a[3]))
+    elif a[0] == "set_real": f.setReal([int(x) for x in a[2::2]], [float(x) for x in a[3::2]])
+    elif a[0] == "set_bool": f.setBoolean([int(x) for x in a[2::2]], [bool(int(x)) for x in a[3::2]])
+    elif a[0] == "get_real": f.getReal([int(x) for x in a[2:]])
+    elif a[0] == "get_bool": f.getBoolean([int(x) for x in a[2:]])
+import weakref
+(model,) = alive()
+ref = weakref.ref(model)
+del model
+f.terminate()
+f.freeInstance()
+print("released", ref() is None, "left", len(alive()))
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    # the model that ran is gone; a pooled FMU keeps one fresh (reset) object, another none
+    assert proc.stdout.split()[-4:] == ["released", "True", "left", "1" if m.case.pooled else "0"], \
+        proc.stdout + proc.stderr[-2000:]
 
 
 def test_corrupt_serialized_state_is_refused(m, tmp_path):
