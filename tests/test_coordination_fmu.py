@@ -433,3 +433,27 @@ def test_libcosim_and_ecos_run_it(fmu, vr, engine):
     assert {n for n, v in expected.items() if v != 0.0} == {"LF.omega_mod", "LF.chi_mod", "RF.chi_mod",
                                                             "RH.chi_mod"}
     assert rows == [[expected[n] for n in OUTPUTS]] * 5
+
+
+# ------------------------------------------------------------------ the scenario's section
+def test_scenario_coordination_keys_default_to_the_core_and_are_checked():
+    """[coordination]: the rules' parameters as keys, defaults the core's (not repeated in
+    default_scenario.toml), --set coordination.NAME=VALUE, every bad value reported at once,
+    beta from the hind legs' controller beta (one value)."""
+    from cosim.scenario import Scenario, ScenarioError
+
+    sc = Scenario.load(None, [])
+    assert sc.coordination.enabled is False
+    params = sc.coordination_params()
+    assert params == {**DEFAULTS, "enabled": False, "beta": sc.controller.beta}
+    sc = Scenario.load(None, ["coordination.enabled=true", "coordination.chi_swing=5", "beta=0.7"])
+    assert sc.coordination_params()["chi_swing"] == 5.0 and sc.coordination_params()["beta"] == 0.7
+    with pytest.raises(ScenarioError) as e:
+        Scenario.load(None, ["coordination.chi_swing=-1", "coordination.window_touchdown=7",
+                             "coordination.enabled=1", "coordination.nonsense=2"])
+    text = str(e.value)
+    for word in ("coordination.chi_swing", "coordination.window_touchdown", "coordination.enabled",
+                 "coordination.nonsense"):
+        assert word in text, word
+    with pytest.raises(ScenarioError, match="one beta for the hind legs"):
+        Scenario.load(None, ["controller.LH.beta=0.7"]).coordination_params()
