@@ -778,6 +778,12 @@ def test_transitions_are_reported_as_events():
     assert lc.stance and lc.n_transitions == 1
     (kind, msg), = lc.events
     assert kind == "events" and "touchdown (swing -> stance)" in msg and "f_n = 5 N" in msg
+    lc.events.clear()
+    run_until(lc, lambda c: c.phi > PHI_AEP + math.pi / 2.0, 1e-3)
+    lc.step(lc.t, 1e-3)                   # f_n = 5 N < chi_hat: lift-off
+    assert not lc.stance and lc.n_transitions == 2
+    (kind, msg), = lc.events
+    assert kind == "events" and "liftoff (stance -> swing)" in msg and "at phi = " in msg
 
 
 def test_restoring_a_clamped_state_repeats_no_warning():
