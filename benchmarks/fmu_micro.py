@@ -13,7 +13,7 @@ median and the interquartile range over all timed rounds, and the median of the 
 means.  The input schedule makes the leg cycle (load 0.7 s, unload 0.3 s), so
 transitions and both trajectories are part of the measurement.
 
-The FMU is built into fmus/ (build_fmu.build) if it is missing or older than its sources.
+The FMU is built into fmus/ (cosim.build) if it is missing or older than its sources.
 """
 
 import argparse
@@ -25,12 +25,9 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "fmu_src"))
-
-import build_fmu  # noqa: E402
-from lc_core.interface import LEG_INPUTS, TAU_NAMES  # noqa: E402
+from cosim import build as build_fmu
+from cosim import paths
+from lc_core.interface import LEG_INPUTS, TAU_NAMES
 
 H_STEP = 1e-3
 
@@ -158,7 +155,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=1000, help="rounds per block (default 1000)")
     ap.add_argument("--blocks", type=int, default=20, help="timed blocks (default 20)")
-    ap.add_argument("--out", type=Path, default=ROOT / "fmus", help="FMU folder (default fmus/)")
+    ap.add_argument("--out", type=Path, default=paths.fmu_dir(), help=f"FMU folder (default {paths.fmu_dir()})")
     ap.add_argument("--json", type=Path, help="write the figures to this JSON file")
     args = ap.parse_args(argv)
     if args.n < 1 or args.blocks < 1:

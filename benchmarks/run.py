@@ -52,9 +52,6 @@ from collections.abc import Mapping
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-for _p in (ROOT, ROOT / "fmu_src"):
-    if str(_p) not in sys.path:
-        sys.path.insert(0, str(_p))
 
 from cosim import plant as plant_mod  # noqa: E402
 from cosim.master import ensure_fmu, run_walk  # noqa: E402

@@ -1,7 +1,8 @@
-"""Command line: python -m cosim walk [...]
+"""Command line: cosim walk|sweep|tune|build|bench [...] (or python -m cosim ...)
 
-Exit codes: 0 the walk ran to the end without falling; 1 the robot fell; 2 a controller
-(FMU) failed during the run; 3 invalid scenario or arguments (nothing was run).
+Exit codes of walk: 0 the walk ran to the end without falling; 1 the robot fell; 2 a
+controller (FMU) failed during the run; 3 invalid scenario or arguments (nothing was run).
+sweep and tune say theirs in their help; build exits 0 when every FMU was written.
 """
 
 import argparse
@@ -61,8 +62,34 @@ def cmd_walk(args):
     return 0 if s["status"] == "ok" else 2
 
 
+def cmd_bench(args):
+    """benchmarks/run.py of the checkout, with the arguments after `bench`."""
+    import runpy
+
+    from . import paths
+
+    if paths.BENCHMARKS is None or not (paths.BENCHMARKS / "run.py").is_file():
+        raise ScenarioError("the benchmarks live in the source checkout (benchmarks/run.py); "
+                            "this installed package has none")
+    sys.argv = [str(paths.BENCHMARKS / "run.py"), *args.args]
+    try:
+        runpy.run_path(sys.argv[0], run_name="__main__")
+    except SystemExit as e:
+        return e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    return 0
+
+
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        return version("quadruped-lc-cosim")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def build_parser():
-    ap = argparse.ArgumentParser(prog="python -m cosim", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
+    ap.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = ap.add_subparsers(dest="command", required=True)
     w = sub.add_parser("walk", help="co-simulate the quadruped walking (four LegController FMUs + PyBullet)")
     w.add_argument("--duration", type=float, help="simulated time [s] (scenario sim.duration)")
@@ -88,6 +115,13 @@ def build_parser():
     # tune: an optuna study of walks on the same cluster; arguments and command in cosim/tune.py
     from .tune import add_parser as add_tune_parser
     add_tune_parser(sub)
+    # build: the FMUs and SSPs; arguments in cosim/build/__init__.py
+    from .build import add_parser as add_build_parser
+    add_build_parser(sub)
+    b = sub.add_parser("bench", help="run the benchmarks (benchmarks/run.py of a checkout; "
+                                     "`cosim bench -- --help` for theirs)")
+    b.add_argument("args", nargs=argparse.REMAINDER, help="arguments for benchmarks/run.py")
+    b.set_defaults(func=cmd_bench)
     return ap
 
 

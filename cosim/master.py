@@ -14,7 +14,6 @@ steps after the controllers.  The controllers are a bank: FMUBank (the shipped
 configuration, fmpy) or DirectBank (the cores in-process, for comparison).
 """
 
-import importlib.util
 import math
 import time
 from dataclasses import dataclass, field
@@ -32,63 +31,16 @@ from lc_core.interface import LEGS
 
 from .scenario import Scenario, ScenarioError
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_FMU = ROOT / "fmus" / "LegController.fmu"
-DEFAULT_COORDINATION_FMU = ROOT / "fmus" / "Coordination.fmu"
-
-
-def _build_module():
-    spec = importlib.util.spec_from_file_location("build_fmu", ROOT / "build_fmu.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def ensure_fmu(path=None, log=print):
-    """Return the FMU path, building it first when it is missing or older than its sources."""
-    path = Path(path) if path else DEFAULT_FMU
-    if path != DEFAULT_FMU:
-        if not path.is_file():
-            raise FileNotFoundError(f"FMU {path} does not exist")
-        return path
-    build = _build_module()
-    newest = max(f.stat().st_mtime for f in build.source_files())
-    if not path.is_file() or path.stat().st_mtime < newest:
-        log(f"building {path} ...")
-        build.build(path.parent)
-    return path
+    """LegController.fmu: the given path, or the default one built first if missing or stale."""
+    from .build import ensure
+    return ensure("controller", path, log)
 
 
 def ensure_coordination_fmu(path=None, log=print):
-    """Return Coordination.fmu's path, building the default one first when it is missing or
-    older than its sources: in a fresh interpreter (a process that has loaded a pythonfmu FMU
-    cannot build one) and under a lock (the workers of a sweep may all ask at once)."""
-    import fcntl
-    import subprocess
-    import sys
-
-    path = Path(path) if path else DEFAULT_COORDINATION_FMU
-    if path != DEFAULT_COORDINATION_FMU:
-        if not path.is_file():
-            raise FileNotFoundError(f"FMU {path} does not exist")
-        return path
-    sources = _build_module().coordination_source_files()
-    path.parent.mkdir(parents=True, exist_ok=True)
-
-    def stale():
-        return not path.is_file() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
-
-    if stale():
-        with open(path.parent / ".Coordination.fmu.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-            if stale():
-                log(f"building {path} ...")
-                proc = subprocess.run([sys.executable, "-c", "import build_fmu, sys; "
-                                       "build_fmu.build_coordination(sys.argv[1])", str(path.parent)],
-                                      cwd=str(ROOT), capture_output=True, text=True)
-                if proc.returncode != 0:
-                    raise RuntimeError(f"building {path} failed:\n{proc.stderr}")
-    return path
+    """Coordination.fmu: the given path, or the default one built first if missing or stale."""
+    from .build import ensure
+    return ensure("coordination", path, log)
 
 
 def record_dtype():

@@ -32,8 +32,10 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping
 
-DEFAULT_URDF = Path(__file__).resolve().parents[1] / "urdf" / "quadruped.urdf"
+from .paths import DEFAULT_URDF  # noqa: F401  (urdf/quadruped.urdf, or the installed copy)
 
+# The legs as in lc_core.interface, repeated here only because this module is also bundled
+# in QuadrupedPlant.fmu, where lc_core exists under a private name (checked by a test).
 LEGS = ("LF", "RF", "LH", "RH")
 JOINT_KINDS = ("hip", "knee", "ankle")
 SEGMENTS = ("femur", "tibia", "metatarsus")

@@ -3,7 +3,7 @@
     result = run_walk_ssp(scenario, master="fmpy-ssp")             # or "libcosim"
     result = run_walk_ssp(scenario, master="fmpy-ssp", coupling="gauss-seidel")
 
-Each run packs the scenario into an SSP (build_fmu.build_ssp: the four LegController FMUs,
+Each run packs the scenario into an SSP (cosim.build.build_ssp: the four LegController FMUs,
 the QuadrupedPlant FMU, their connections, one SSV parameter set per component, the
 communication step), runs it, and returns a cosim.master.WalkResult like run_walk's, from
 the same conversion: walk_result_from_series() turns the time series of the plant's and the
@@ -42,7 +42,6 @@ controllers' phase and stance at t_k, the torques the plant applies over [t_k, t
 and the coordination's outputs the controllers step from at t_k (0 without it).
 """
 
-import importlib.util
 import math
 import shutil
 import tempfile
@@ -56,8 +55,6 @@ from lc_core.interface import COORDINATION_LEG_OUTPUTS, LEGS
 
 from .scenario import ScenarioError
 
-ROOT = Path(__file__).resolve().parents[1]
-FMU_DIR = ROOT / "fmus"
 MASTERS = ("native", "fmpy-ssp", "libcosim")
 COUPLINGS = ("jacobi", "gauss-seidel")
 PLANT = "plant"
@@ -156,35 +153,10 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
 
 
 # ------------------------------------------------------------------ FMUs and the SSP
-def _build_module():
-    spec = importlib.util.spec_from_file_location("build_fmu", ROOT / "build_fmu.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def ensure_fmus(log=print):
-    """(LegController.fmu, QuadrupedPlant.fmu) in fmus/, built first when missing or stale.
-
-    The build runs in a fresh interpreter: once an FMU made with pythonfmu has been loaded,
-    `pythonfmu` in this process is that FMU's bundled copy, which cannot build."""
-    import subprocess
-    import sys
-
-    build = _build_module()
-    out = []
-    for name, sources, fn in (("LegController.fmu", build.source_files(), "build"),
-                              (f"{build.PLANT_IDENTIFIER}.fmu", build.plant_source_files(), "build_plant")):
-        path = FMU_DIR / name
-        newest = max(f.stat().st_mtime for f in sources)
-        if not path.is_file() or path.stat().st_mtime < newest:
-            log(f"building {path} ...")
-            proc = subprocess.run([sys.executable, "-c", f"import build_fmu; build_fmu.{fn}({str(FMU_DIR)!r})"],
-                                  cwd=str(ROOT), capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise RuntimeError(f"building {path} failed:\n{proc.stderr}")
-        out.append(path)
-    return tuple(out)
+    """(LegController.fmu, QuadrupedPlant.fmu) in the FMU folder, built first when missing or stale."""
+    from .build import ensure
+    return ensure("controller", None, log), ensure("plant", None, log)
 
 
 def _check_urdf(urdf):
@@ -205,14 +177,16 @@ def _check_robot(scenario):
 
 def write_ssp(scenario, out_dir, urdf=None, log=print):
     """Pack the scenario into out_dir/QuadrupedWalk.ssp, or QuadrupedWalkCoordinated.ssp with
-    coordination.enabled (FMUs from fmus/, rebuilt if stale)."""
+    coordination.enabled (FMUs from the FMU folder, cosim.paths.fmu_dir(), rebuilt if stale)."""
     _check_urdf(urdf)
     _check_robot(scenario)
+    from .build import build_ssp
+
     controller, plant = ensure_fmus(log)
     if scenario.coordination.enabled:
-        return _build_module().build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant,
-                                         coordinated=True, coordination_fmu=ensure_coordination_fmu(log=log))
-    return _build_module().build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant)
+        return build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant,
+                         coordinated=True, coordination_fmu=ensure_coordination_fmu(log=log))
+    return build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant)
 
 
 def run_walk_ssp(scenario, master="fmpy-ssp", coupling=None, urdf=None, ssp_path=None, progress=False,

@@ -18,7 +18,6 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(ROOT))
 
 from cosim.master import ensure_fmu, run_walk  # noqa: E402
 from cosim.scenario import Scenario  # noqa: E402

@@ -2,11 +2,11 @@
 
 The suite runs over every FMU of the project, as the Reference-FMUs run one test over every
 model: FMUS lists them (adding an FMU is one entry: its identifier, its builder in
-build_fmu.py, a deterministic input sequence and the parameters of the nominal run); a test
+cosim.build, a deterministic input sequence and the parameters of the nominal run); a test
 module parametrizes its fixture `m` over IDENTS, and uses LegController alone (`lc`) only
 where a check is about that model's own behaviour.
 
-- builds each FMU once per test session (build_fmu.<builder> in a fresh process, into a
+- builds each FMU once per test session (cosim.build.<builder> in a fresh process, into a
   temporary folder) and extracts it; compiles the C host tests/c_host/fmi2_host.c once;
 - writes host scripts (the small command language of fmi2_host, see its header comment) and
   runs them in a subprocess through the C host (under an empty environment, like `env -i`)
@@ -29,8 +29,6 @@ from pathlib import Path
 from typing import Callable
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 C_HOST_SRC = ROOT / "tests" / "c_host" / "fmi2_host.c"
 MODEL_IDENTIFIER = "LegController"   # the model of the checks that are about the controller's behaviour
@@ -56,7 +54,7 @@ def fmu_file(ident: str = MODEL_IDENTIFIER) -> Path:
     if key not in _cache:
         out = work_dir() / "fmu" / ident
         out.mkdir(parents=True, exist_ok=True)
-        code = f"import build_fmu, pathlib, sys; build_fmu.{CASES[ident].builder}(pathlib.Path(sys.argv[1]))"
+        code = f"import pathlib, sys; from cosim import build; build.{CASES[ident].builder}(pathlib.Path(sys.argv[1]))"
         proc = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True,
                               cwd=str(ROOT), timeout=300)
         if proc.returncode != 0:
@@ -186,7 +184,7 @@ def coordination_inputs_at(k: int) -> dict:
 class FmuCase:
     """One FMU of the project, as the compliance suite runs it."""
     ident: str                            # modelIdentifier
-    builder: str                          # the function of build_fmu.py that builds it into a folder
+    builder: str                          # the function of cosim.build that builds it into a folder
     inputs_at: Callable[[int], dict]      # the inputs at step k of the nominal run
     parameters: dict = field(default_factory=dict)   # the nominal run's parameter values
     step: float = STEP                    # its communication step [s]

@@ -6,10 +6,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+if str(ROOT / "tests") not in sys.path:      # the tests' helpers (compliance_support, ...)
+    sys.path.insert(0, str(ROOT / "tests"))
 
-import build_fmu  # noqa: E402  (repo root, after the sys.path insert)
+from cosim import build as build_fmu  # noqa: E402
 
 
 @pytest.fixture(scope="session")

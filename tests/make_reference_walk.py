@@ -12,11 +12,9 @@ scenario: speed-ups must leave the reference bit-identical
 """
 
 import json
-import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
 
 # A fixed scenario: every controller value pinned, so retuning the defaults does not move it.
 OVERRIDES = ["sim.duration=3", "sim.warmup=0.5", "beta=0.77", "T_sw=0.35", "L_str=0.064", "H=0.157",

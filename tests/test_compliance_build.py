@@ -34,7 +34,7 @@ def cli_build(tmp_path_factory):
 
 @pytest.fixture(scope="module", params=cs.IDENTS)
 def two_builds(request, cli_build):
-    """(the session's build through build_fmu.<builder>, the command line's) of one FMU."""
+    """(the session's build through cosim.build.<builder>, the command line's) of one FMU."""
     ident = request.param
     b = cli_build / f"{ident}.fmu"
     if not b.is_file():                      # an FMU the command line does not build

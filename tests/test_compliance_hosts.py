@@ -335,7 +335,7 @@ def test_plant_fmu_built_in_a_venv_runs_in_a_c_host_on_the_venvs_packages(tmp_pa
     site-packages) besides its base interpreter, and a host without Python under an empty
     environment runs it on the venv's pybullet (the base interpreter's site-packages are not
     used: before, the FMU recorded only the base interpreter, and failed where it has none)."""
-    import build_fmu
+    from cosim import build as build_fmu
 
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)

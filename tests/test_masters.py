@@ -35,7 +35,7 @@ POS_TOL_JACOBI = 1e-5        # [m] fmpy-ssp vs libcosim, each on its own time gr
 def built(tmp_path_factory):
     """LegController.fmu, QuadrupedPlant.fmu (built in a fresh interpreter: once a pythonfmu FMU
     is loaded, `pythonfmu` in a process is that FMU's bundled copy) and the 2 s walk's SSP."""
-    import build_fmu
+    from cosim import build as build_fmu
     from cosim.scenario import Scenario
 
     out = tmp_path_factory.mktemp("fmus")
@@ -243,7 +243,7 @@ def test_ssd_carries_omsimulators_fixed_step_annotation():
     oms:FixedStepMaster (Model::getSystemType, SystemWC::importFromSSD_SimulationInformation
     in OMSimulatorLib; its pugixml reader matches the prefixed names literally, so the
     prefixes are checked too), besides the OSP step annotation; schema-valid (SSP 1.0)."""
-    import build_fmu
+    from cosim import build as build_fmu
     from fmpy.ssp.ssd import validate_tree
     from lxml import etree
 
@@ -251,7 +251,7 @@ def test_ssd_carries_omsimulators_fixed_step_annotation():
 
     h = 0.002
     sc = Scenario.load(None, [f"sim.comm_step={h}", "sim.output_interval=0.01"])
-    root = etree.fromstring(build_fmu._ssd(sc, "QuadrupedWalk"))
+    root = etree.fromstring(build_fmu.ssp._ssd(sc, "QuadrupedWalk"))
     validate_tree(root, "SystemStructureDescription.xsd")
 
     def child(node, qname, **attrs):
@@ -347,7 +347,7 @@ COORDINATED = 1.0          # [s] the coordinated walk's duration
 @pytest.fixture(scope="module")
 def coordinated(built):
     """The coordinated 1 s walk with every master, and its SSP."""
-    import build_fmu
+    from cosim import build as build_fmu
     from cosim.master import run_walk
     from cosim.scenario import Scenario
     from cosim.ssp_masters import _fmpy_logger, run_walk_ssp

@@ -63,7 +63,8 @@ def hanging():
 # ------------------------------------------------------------------ geometry
 def test_robot_geometry_from_urdf():
     assert DEFAULT_URDF.is_file()
-    assert SPEC.legs == LEGS == ("LF", "RF", "LH", "RH")
+    from lc_core import interface
+    assert SPEC.legs == LEGS == interface.LEGS     # robot.py repeats the legs for the plant FMU's bundle
     assert SPEC.l == pytest.approx((0.07, 0.08, 0.05), abs=1e-12)
     assert SPEC.total_mass == pytest.approx(4.2, abs=0.05)
     # chi_hat = 10 N is "slightly less than one fourth of the weight"

@@ -34,8 +34,7 @@ def short_walk(fmu_path):
     return run_walk(scenario("sim.duration=5", "sim.warmup=1.5"), fmu_path=fmu_path)
 
 
-sys.path.insert(0, str(ROOT / "tests"))
-import make_reference_walk as ref  # noqa: E402
+import make_reference_walk as ref  # noqa: E402  (tests/ is on sys.path: conftest)
 
 REFERENCE = json.loads((ROOT / "tests" / "data" / "reference_walk.json").read_text())
 

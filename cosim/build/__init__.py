@@ -1,0 +1,115 @@
+"""Building the project's FMUs and SSPs: `cosim build [--plant] [--coordination] [--ssp]
+[--out DIR]` (or `python build_fmu.py ...` in a checkout).
+
+    cosim build [--out DIR]            # LegController.fmu
+    cosim build --plant [--out DIR]    # and QuadrupedPlant.fmu (the PyBullet plant)
+    cosim build --coordination         # and Coordination.fmu (the legs' ascending coordination)
+    cosim build --ssp [--out DIR]      # all three, QuadrupedWalk.ssp and QuadrupedWalkCoordinated.ssp
+
+The default folder is fmus/ of a checkout, else the user's cache folder (cosim.paths).
+fmus.py holds the FMU builders (and the loader's compilation), ssp.py the SSP writer.
+"""
+
+import argparse
+import sys
+from pathlib import Path
+
+from .. import paths
+from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, INNER_BINARY, LINUX_BINARY,  # noqa: F401
+                   MODEL_IDENTIFIER, PLANT_CORE, PLANT_IDENTIFIER, PLANT_PACKAGE, PYTHONFMU_VERSION, RUNTIME_FILE,
+                   base_resource, build, build_coordination, build_plant, compile_loader, coordination_source_files,
+                   plant_source_files, python_runtime, source_files)
+from .ssp import COORDINATED_SSP_NAME, SSP_NAME, build_ssp, ssp_parameter_sets  # noqa: F401
+
+
+_KINDS = {   # kind -> (file name, sources function, builder function)
+    "controller": (f"{MODEL_IDENTIFIER}.fmu", "source_files", "build"),
+    "plant": (f"{PLANT_IDENTIFIER}.fmu", "plant_source_files", "build_plant"),
+    "coordination": (f"{COORDINATION_IDENTIFIER}.fmu", "coordination_source_files", "build_coordination"),
+}
+
+
+def ensure(kind, path=None, log=print) -> Path:
+    """The path of a built FMU (kind: controller, plant or coordination).
+
+    A given path must exist.  Without one, the FMU in paths.fmu_dir() is built first when
+    it is missing or older than its sources: in a fresh interpreter (once an FMU made with
+    pythonfmu has been loaded, `pythonfmu` in this process is its bundled copy, which cannot
+    build) and under a file lock (the workers of a sweep may all ask at once)."""
+    import fcntl
+    import subprocess
+
+    from . import fmus
+
+    name, sources_fn, builder = _KINDS[kind]
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"FMU {path} does not exist (build it with: cosim build --out DIR)")
+        return path
+    path = paths.fmu_dir() / name
+    sources = getattr(fmus, sources_fn)()
+
+    def stale():
+        return not path.is_file() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
+
+    if stale():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path.parent / f".{name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if stale():
+                log(f"building {path} ...")
+                proc = subprocess.run([sys.executable, "-c", f"import sys; from cosim.build import fmus; "
+                                       f"fmus.{builder}(sys.argv[1])", str(path.parent)],
+                                      capture_output=True, text=True)
+                if proc.returncode != 0:
+                    raise RuntimeError(f"building {path} failed:\n{proc.stderr}")
+    return path
+
+
+def add_arguments(ap):
+    ap.add_argument("--out", type=Path, default=None, help=f"output folder (default: {paths.fmu_dir()})")
+    ap.add_argument("--plant", action="store_true", help="also build QuadrupedPlant.fmu (the PyBullet plant)")
+    ap.add_argument("--coordination", action="store_true",
+                    help="also build Coordination.fmu (the legs' ascending coordination)")
+    ap.add_argument("--ssp", action="store_true",
+                    help="build the FMUs, QuadrupedWalk.ssp (the default scenario's walk as an SSP) and "
+                         "QuadrupedWalkCoordinated.ssp (the same with the coordination)")
+    return ap
+
+
+def run(args) -> int:
+    out = Path(args.out) if args.out is not None else paths.fmu_dir()
+    path = build(out)
+    print(f"wrote {path}")
+    coordination = None
+    if args.coordination or args.ssp:
+        coordination = build_coordination(out)
+        print(f"wrote {coordination}")
+    if args.plant or args.ssp:
+        plant = build_plant(out)
+        print(f"wrote {plant}")
+        if args.ssp:
+            print(f"wrote {build_ssp(out, controller_fmu=path, plant_fmu=plant)}")
+            coordinated = build_ssp(out, controller_fmu=path, plant_fmu=plant, coordinated=True,
+                                    coordination_fmu=coordination)
+            print(f"wrote {coordinated}")
+    return 0
+
+
+def add_parser(sub):
+    """Register the `build` subcommand on the cli's subparsers."""
+    b = sub.add_parser("build", help="build the FMUs (and the SSPs) into a folder",
+                       description=__doc__.split("\n\n")[0])
+    add_arguments(b)
+    b.set_defaults(func=run)
+    return b
+
+
+def main(argv=None) -> int:
+    ap = add_arguments(argparse.ArgumentParser(prog="build_fmu.py", description=__doc__.split("\n\n")[0]))
+    return run(ap.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
