@@ -798,3 +798,33 @@ def test_restoring_a_clamped_state_repeats_no_warning():
     other.events.clear()
     other.from_state(s)
     assert other.clamped is True and other.events == []
+
+
+def test_error_messages_name_the_bad_value():
+    lc = make_leg()
+    with pytest.raises(InputError, match=r"unknown input f_x"):
+        lc.set_input("f_x", 1.0)
+    with pytest.raises(StepError, match=r"communication step size -0\.001 s is not > 0"):
+        lc.step(0.0, -1e-3)
+    with pytest.raises(StepError, match=r"communication point nan s is not finite"):
+        lc.step(math.nan, 1e-3)
+
+
+def test_swing_start_is_at_rest_at_the_measured_foot():
+    lc = make_leg(stance=False, f_n=0.0, r_foot=(-0.02, 0.158))
+    assert lc.v_LO == (0.0, 0.0) and lc.v_ref == (0.0, 0.0)
+    assert lc.r_ref == pytest.approx((-0.02, 0.158), abs=1e-12)
+
+
+def test_touchdown_behind_the_hip_plans_from_phase_zero_and_warns():
+    """A real touchdown starts its stance plan at phi~ = 0 (C.19); behind the hip C.28 has
+    no solution and the warning names r_TD,x."""
+    lc = make_leg(stance=False, f_n=0.0)
+    run_until(lc, lambda c: c.phi > PHI_AEP / 2.0, 1e-3)
+    lc.events.clear()
+    lc.set_inputs(f_n=5.0, theta=theta_at((-0.01, 0.16)))
+    lc.step(lc.t, 1e-3)
+    assert lc.stance and lc.plan.ph0 == 0.0 and lc.plan.clamped
+    warnings = [m for kind, m in lc.events if kind == "warning"]
+    assert len(warnings) == 1
+    assert "touchdown at r_TD,x = -0.01 m: C.28 has no admissible solution, phi~_n clamped to" in warnings[0]
