@@ -154,19 +154,15 @@ def declared(md, section):
     return {u.variable.name: {d.name for d in u.dependencies} for u in unknowns}
 
 
-def test_declared_feedthrough_is_the_union_of_the_rules():
+def test_declared_feedthrough_is_the_union_of_the_rules(md):
     """Stated from the rules (lc_core.coordination): ipsilateral hind -> fore (rules 1, 2, 3),
-    the contralateral partner (contralateral term)."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("_test_coordination_adapter", ROOT / "fmu_src" / "coordination_fmu.py")
-    adapter = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(adapter)
+    the contralateral partner (contralateral term); a hind leg's omega_mod depends on nothing."""
+    decl = declared(md, "Outputs")
     for fore, hind in HIND_OF.items():
-        assert set(adapter.feedthrough(f"{fore}.chi_mod")) == {f"{hind}.stance", f"{hind}.phi",
-                                                              f"{CONTRA_OF[fore]}.stance"}
-        assert set(adapter.feedthrough(f"{fore}.omega_mod")) == {f"{hind}.stance", f"{fore}.stance"}
-        assert set(adapter.feedthrough(f"{hind}.chi_mod")) == {f"{CONTRA_OF[hind]}.stance"}
-        assert adapter.feedthrough(f"{hind}.omega_mod") == ()
+        assert decl[f"{fore}.chi_mod"] == {f"{hind}.stance", f"{hind}.phi", f"{CONTRA_OF[fore]}.stance"}
+        assert decl[f"{fore}.omega_mod"] == {f"{hind}.stance", f"{fore}.stance"}
+        assert decl[f"{hind}.chi_mod"] == {f"{CONTRA_OF[hind]}.stance"}
+        assert decl[f"{hind}.omega_mod"] == set()
 
 
 def _observed(inst, inputs):
