@@ -828,3 +828,10 @@ def test_touchdown_behind_the_hip_plans_from_phase_zero_and_warns():
     warnings = [m for kind, m in lc.events if kind == "warning"]
     assert len(warnings) == 1
     assert "touchdown at r_TD,x = -0.01 m: C.28 has no admissible solution, phi~_n clamped to" in warnings[0]
+
+
+def test_reset_defaults_to_time_zero():
+    lc = LegController(SEED)
+    lc.t = 5.0
+    lc.reset()
+    assert lc.t == 0.0 and lc.initialized

@@ -329,6 +329,10 @@ def test_plant_mappings_array_forms_are_the_tuple_forms(rows, shape):
         assert np.array_equal(th2.reshape(-1, 3), [p[0] for p in pairs])
         assert np.array_equal(dth2.reshape(-1, 3), [p[1] for p in pairs])
         assert np.allclose(th2, th, rtol=0, atol=1e-14) and np.array_equal(dth2, dth)
+        assert dth2.dtype == float
+    # integer arrays come back as float arrays
+    th_i, dth_i = joint_to_controller(np.zeros(th.shape, int), np.ones(th.shape, int))
+    assert th_i.dtype == float and dth_i.dtype == float
     tq = torque_to_joint(dth)
     assert isinstance(tq, np.ndarray) and tq.shape == dth.shape
     assert np.array_equal(tq.reshape(-1, 3), [torque_to_joint(tuple(r)) for r in flat_dth])
