@@ -107,13 +107,15 @@ def test_unknown_grid_name_and_bad_base_scenario_are_rejected():
 
 def test_zip_varies_its_names_in_lockstep_as_one_dimension_after_the_grid():
     grid = [("dy_AEP", [0.0, 0.01])]
-    zipped = [("start.LF", [0.75, 0.1, 0.3]), ("start.RF", [0.25, 0.6, 0.8])]
+    zipped = [("start.LF", [0.75, 0.1, 0.3]), sweep.parse_grid("start.RF=0.25,0.6,0.25", "--zip")]
     pts = sweep.plan(grid, None, SHORT, 1, L, zipped)
     assert [p.values for p in pts[:3]] == [{"dy_AEP": 0.0, "start.LF": lf, "start.RF": rf}
-                                           for lf, rf in ((0.75, 0.25), (0.1, 0.6), (0.3, 0.8))]
+                                           for lf, rf in ((0.75, 0.25), (0.1, 0.6), (0.3, 0.25))]
     assert len(pts) == 6 and len({p.id for p in pts}) == 6
     f = pts[4].scenario.flat()
     assert (f["dy_AEP"], f["start.LF"], f["start.RF"]) == (0.01, 0.1, 0.6)
+    with pytest.raises(sweep.SweepError, match="repeated"):
+        sweep.parse_grid("start.RF=0.25,0.25")           # a --grid value twice is a mistake
     only = sweep.plan([], None, SHORT, 1, L, zipped)
     assert [p.values["start.LF"] for p in only] == [0.75, 0.1, 0.3]
     with pytest.raises(sweep.SweepError, match="same number"):

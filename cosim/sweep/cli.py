@@ -20,7 +20,7 @@ def _out_dir(arg):
 
 def cmd_sweep(args):
     grid = [parse_grid(g) for g in (args.grid or [])]
-    zipped = [parse_grid(z) for z in (args.zip or [])]
+    zipped = [parse_grid(z, "--zip") for z in (args.zip or [])]
     if not grid and not zipped:
         raise SweepError("give at least one --grid NAME=SPEC (or --zip NAME=LIST)")
     if args.workers is not None and args.workers < 1:

@@ -31,12 +31,13 @@ def _number(text, what):
     return v
 
 
-def parse_grid(spec):
-    """'NAME=SPEC' -> (name, [values]); SPEC is `a,b,c` or `start:stop:count`."""
+def parse_grid(spec, flag="--grid"):
+    """'NAME=SPEC' -> (name, [values]); SPEC is `a,b,c` or `start:stop:count`.  With
+    flag="--zip" values may repeat (a lockstep column, e.g. one leg's start phase per set)."""
     if "=" not in spec:
-        raise SweepError(f"--grid {spec!r}: expected NAME=SPEC (SPEC: 0,0.005,0.01 or start:stop:count)")
+        raise SweepError(f"{flag} {spec!r}: expected NAME=SPEC (SPEC: 0,0.005,0.01 or start:stop:count)")
     name, body = (s.strip() for s in spec.split("=", 1))
-    what = f"--grid {spec!r}"
+    what = f"{flag} {spec!r}"
     if not name:
         raise SweepError(f"{what}: missing NAME")
     if not body:
@@ -60,7 +61,7 @@ def parse_grid(spec):
             values = [float(f"{start + (stop - start) * i / (count - 1):.12g}") for i in range(count)]
     else:
         values = [_number(v, what) for v in body.split(",")]
-    if len(set(values)) != len(values):
+    if flag == "--grid" and len(set(values)) != len(values):
         raise SweepError(f"{what}: repeated values")
     return name, values
 
