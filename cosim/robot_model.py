@@ -110,6 +110,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from lc_core.interface import LEGS as _LEG_NAMES
+
 from .robot import DEFAULT_URDF
 
 
@@ -196,7 +198,8 @@ LEG_COLOURS = ("leg_blue", "leg_orange", "leg_blue")
 LEGACY_TRUNK_IYY = 0.0391723
 _TRUNK_SHAPE = ("trunk_mass", "trunk_lx", "trunk_ly", "trunk_lz", "trunk_pod_ly", "trunk_pod_mass_share",
                 "trunk_inertia_scale")
-LEGS = (("LF", 1, 1), ("RF", 1, -1), ("LH", -1, 1), ("RH", -1, -1))   # name, sign x, sign y
+# each leg with the signs of its hip position: x (fore +), y (left +), from its name
+LEGS = tuple((leg, 1 if leg[1] == "F" else -1, 1 if leg[0] == "L" else -1) for leg in _LEG_NAMES)
 
 
 def _as_dict(values):

@@ -26,6 +26,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lc_core.interface import LEGS
+
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 2.0
 POS_TOL_JACOBI = 1e-5        # [m] fmpy-ssp vs libcosim, each on its own time grid (measured 3.3e-7 m)
@@ -152,7 +154,7 @@ def test_initial_dependencies_and_no_feedthrough(plant_md, plant_dir):
                 assert p.name in declared[name], f"{name} changed with {p.name}, not declared"
         fmu.exitInitializationMode()
         for k in range(20):
-            fmu.setReal([vr[f"{leg}.tau[{j}]"] for leg in ("LF", "RF", "LH", "RH") for j in (1, 2, 3)],
+            fmu.setReal([vr[f"{leg}.tau[{j}]"] for leg in LEGS for j in (1, 2, 3)],
                         [0.3] * 12)
             fmu.doStep(k * 0.001, 0.001)
         out = [v.valueReference for v in md.modelVariables if v.causality == "output"]
@@ -385,9 +387,9 @@ def test_coordinated_ssp_structure(coordinated):
     links = {(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"))
              for c in etree.fromstring(ssd_text.encode()).iter("{*}Connection")
              if "coordination" in (c.get("startElement"), c.get("endElement"))}
-    assert links == {(f"leg_{leg}", v, "coordination", f"{leg}.{v}") for leg in ("LF", "RF", "LH", "RH")
+    assert links == {(f"leg_{leg}", v, "coordination", f"{leg}.{v}") for leg in LEGS
                      for v in ("stance", "phi")} | {("coordination", f"{leg}.{v}", f"leg_{leg}", v)
-                                                     for leg in ("LF", "RF", "LH", "RH") for v in ("omega_mod", "chi_mod")}
+                                                     for leg in LEGS for v in ("omega_mod", "chi_mod")}
     sc = coordinated["scenario"]
     values = {p.name: p.value for p in comps["coordination"].parameterBindings[0].parameterValues[0].parameters}
     assert values["enabled"] in ("true", True)

@@ -99,7 +99,7 @@ def test_outputs_are_written_with_the_required_keys(short_walk, tmp_path):
     s = json.loads((tmp_path / "summary.json").read_text())
     for key in SUMMARY_KEYS:
         assert key in s, key
-    for leg in ("LF", "RF", "LH", "RH"):
+    for leg in LEGS:
         for key in LEG_KEYS:
             assert key in s["legs"][leg], (leg, key)
     for name in ("beta", "T_sw", "L_str", "H", "dy_AEP", "chi_hat", "Kp[1]", "Kd[3]", "sim.comm_step",
