@@ -6,8 +6,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT / "tests") not in sys.path:      # the tests' helpers (compliance_support, ...)
-    sys.path.insert(0, str(ROOT / "tests"))
+# The tree these tests belong to comes first (a mutation run's copy of the tree must not
+# import the checkout's lc_core or cosim), then the tests' helpers (compliance_support, ...).
+for _p in (ROOT / "tests", ROOT):
+    if str(_p) in sys.path:
+        sys.path.remove(str(_p))
+    sys.path.insert(0, str(_p))
 
 from cosim import build as build_fmu  # noqa: E402
 
