@@ -1,5 +1,6 @@
 """Shared fixtures: the LegController FMU, built once per test session."""
 
+import importlib
 import sys
 from pathlib import Path
 
@@ -12,6 +13,16 @@ for _p in (ROOT / "tests", ROOT):
     if str(_p) in sys.path:
         sys.path.remove(str(_p))
     sys.path.insert(0, str(_p))
+# A path entry cached before its folder existed (mutmut's mutants/ copy, on PYTHONPATH before
+# mutmut writes it) would be skipped for good: forget it, and any module of ours imported
+# from elsewhere in the meantime.
+for _p in (ROOT / "tests", ROOT):
+    sys.path_importer_cache.pop(str(_p), None)
+importlib.invalidate_caches()
+for _name in [m for m in sys.modules if m.split(".")[0] in ("cosim", "lc_core")]:
+    _file = getattr(sys.modules[_name], "__file__", None)
+    if _file and not Path(_file).resolve().is_relative_to(ROOT):
+        del sys.modules[_name]
 
 from cosim import build as build_fmu  # noqa: E402
 
