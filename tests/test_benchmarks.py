@@ -112,11 +112,11 @@ def test_physics_floor_replays_the_walk_exactly():
     (("~", 0, "<built-in method pybullet.stepSimulation>"), "physics"),
     (("~", 0, "<built-in method pybullet.getJointStates>"), "sensor reads"),
     (("/x/site-packages/fmpy/fmi1.py", 356, "_call"), "FMI host side"),
-    (("/tmp/lc_fmu_1/resources/leg_controller_fmu.py", 200, "set_real"), "FMI slave side"),
-    (("/tmp/lc_fmu_1/resources/lc_core/controller.py", 161, "step"), "controller code"),
-    (("/work/cosim/master.py", 71, "run_walk"), "master loop + recording"),
-    (("/work/cosim/plant.py", 356, "step"), "physics"),
-    (("/work/cosim/plant.py", 386, "read_legs"), "sensor reads"),
+    (("/x/extracted/resources/leg_controller_fmu.py", 200, "set_real"), "FMI slave side"),
+    (("/x/extracted/resources/lc_core/controller.py", 161, "step"), "controller code"),
+    (("/x/checkout/cosim/master.py", 71, "run_walk"), "master loop + recording"),
+    (("/x/checkout/cosim/plant.py", 356, "step"), "physics"),
+    (("/x/checkout/cosim/plant.py", 386, "read_legs"), "sensor reads"),
 ])
 def test_profile_categories(func, expected):
     assert bench().classify(func) == expected
