@@ -19,7 +19,7 @@ import math
 from . import kinematics
 from .interface import INPUT_NAMES
 from .oscillator import TWO_PI, PHI_PEP, advance, omega_hat, phi_AEP, swing_rate
-from .params import DEFAULTS, ParameterError, validate
+from .params import DEFAULTS, validate, with_defaults
 from .trajectory import StancePlan, swing_p_increment, swing_reference
 
 
@@ -33,12 +33,7 @@ class StepError(ValueError):
 
 class LegController:
     def __init__(self, params=None):
-        values = dict(DEFAULTS)
-        if params:
-            unknown = set(params) - set(values)
-            if unknown:
-                raise ParameterError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
-            values.update(params)
+        values = with_defaults(DEFAULTS, params)
         self._apply_params(values)
         # inputs, in INPUT_NAMES order: f_n, theta[1..3], dtheta[1..3], omega_mod, chi_mod
         self.u = [0.0, math.pi / 6.0, 2.0 * math.pi / 3.0, 2.0 * math.pi / 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]

@@ -31,7 +31,7 @@ makes it easier; omega_mod adds to the swing phase speed (eq. 4.3).
 import math
 
 from .interface import LEGS
-from .params import Param, ParameterError, range_text
+from .params import Param, ParameterError, inside, range_text, with_defaults
 
 PARAMETERS = [
     Param("enabled", True, None, "Coordination on (false: every output is 0, the seed's uncoupled legs)",
@@ -68,7 +68,7 @@ def validate(values):
                 problems.append(f"parameter {p.name} = {v!r} is not a Boolean")
         elif isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             problems.append(f"parameter {p.name} = {v!r} is not a finite number")
-        elif (v < p.lo or v > p.hi or (p.lo_open and v == p.lo) or (p.hi_open and v == p.hi)):
+        elif not inside(v, p.lo, p.hi, p.lo_open, p.hi_open):
             problems.append(f"parameter {p.name} = {v!r} is outside its range "
                             f"{range_text(p.lo, p.hi, p.lo_open, p.hi_open)}")
     if problems:
@@ -85,12 +85,7 @@ class InputError(ValueError):
 
 class Coordination:
     def __init__(self, params=None):
-        values = dict(DEFAULTS)
-        if params:
-            unknown = set(params) - set(values)
-            if unknown:
-                raise ParameterError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
-            values.update(params)
+        values = with_defaults(DEFAULTS, params)
         validate(values)
         self.p = values
         self.phi_AEP = 2.0 * math.pi * (1.0 - values["beta"])

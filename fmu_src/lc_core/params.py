@@ -135,6 +135,17 @@ def bounds(name, values):
     return lo, hi, lo_open, hi_open
 
 
+def with_defaults(defaults, params=None):
+    """defaults updated by params (a dict by name); a name not in defaults is a ParameterError."""
+    values = dict(defaults)
+    if params:
+        unknown = set(params) - set(values)
+        if unknown:
+            raise ParameterError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
+        values.update(params)
+    return values
+
+
 def inside(value, lo, hi, lo_open, hi_open):
     return (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
 
