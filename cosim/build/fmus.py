@@ -68,10 +68,16 @@ COORDINATION_SCRIPT = SRC / "coordination_fmu.py"
 COORDINATION_IDENTIFIER = "Coordination"
 
 
-def source_files():
-    """The files the FMU is built from (used by the master to decide whether to rebuild)."""
-    return [SCRIPT, BASE, *BUILDER_SOURCES, *sorted(CORE.glob("*.py")),
+def _sources(script, *extra):
+    """The files an FMU is built from: its adapter, the base, the builder, lc_core, extra
+    files and the loader (the masters rebuild an FMU older than any of them)."""
+    return [script, BASE, *BUILDER_SOURCES, *sorted(CORE.glob("*.py")), *extra,
             *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
+
+
+def source_files():
+    """The files LegController.fmu is built from."""
+    return _sources(SCRIPT)
 
 
 # ------------------------------------------------------------------ the interpreter
@@ -121,8 +127,7 @@ def python_runtime() -> dict:
 
 def plant_source_files():
     """The files QuadrupedPlant.fmu is built from."""
-    return [PLANT_SCRIPT, BASE, *BUILDER_SOURCES, *sorted(CORE.glob("*.py")), *PLANT_MODULES, URDF,
-            *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
+    return _sources(PLANT_SCRIPT, *PLANT_MODULES, URDF)
 
 
 def _runtime_text(rt: dict, ident: str = MODEL_IDENTIFIER) -> bytes:
@@ -266,39 +271,39 @@ def _write_atomic(target: Path, data: bytes) -> Path:
     return target
 
 
-def build(out_dir: Path) -> Path:
-    """Build LegController.fmu into out_dir and return its path."""
+def _build(script, ident, out_dir, project_files=(), pool=True, resources=None) -> Path:
+    """Build one FMU with pythonfmu, put the loader in front of its binary, add `resources`
+    ({archive name: bytes}), rewrite it reproducibly into out_dir/<ident>.fmu."""
     from pythonfmu import FmuBuilder
 
     _check_pythonfmu()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="lc_build_") as tmp:
-        built = FmuBuilder.build_FMU(SCRIPT, dest=tmp, project_files=[CORE])
-        data = _normalise(Path(built).read_bytes(),
-                          edit=lambda entries: _add_loader(entries, Path(tmp) / "loader"))
-    return _write_atomic(out_dir / "LegController.fmu", data)
+        def edit(entries):
+            entries = _add_loader(entries, Path(tmp) / "loader", ident, pool=pool)
+            entries.update(resources or {})
+            return entries
+
+        built = FmuBuilder.build_FMU(script, dest=tmp, project_files=list(project_files))
+        data = _normalise(Path(built).read_bytes(), edit=edit)
+    return _write_atomic(out_dir / f"{ident}.fmu", data)
+
+
+def build(out_dir: Path) -> Path:
+    """Build LegController.fmu into out_dir and return its path."""
+    return _build(SCRIPT, MODEL_IDENTIFIER, out_dir, project_files=[CORE])
 
 
 def coordination_source_files():
     """The files Coordination.fmu is built from."""
-    return [COORDINATION_SCRIPT, BASE, *BUILDER_SOURCES, *sorted(CORE.glob("*.py")),
-            *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
+    return _sources(COORDINATION_SCRIPT)
 
 
 def build_coordination(out_dir: Path) -> Path:
     """Build Coordination.fmu into out_dir and return its path (lc_core bundled as
     resources/lc_core, which the adapter loads under the private name _Coordination_lc_core)."""
-    from pythonfmu import FmuBuilder
-
-    _check_pythonfmu()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="lc_build_") as tmp:
-        built = FmuBuilder.build_FMU(COORDINATION_SCRIPT, dest=tmp, project_files=[CORE])
-        data = _normalise(Path(built).read_bytes(),
-                          edit=lambda entries: _add_loader(entries, Path(tmp) / "loader", COORDINATION_IDENTIFIER))
-    return _write_atomic(out_dir / f"{COORDINATION_IDENTIFIER}.fmu", data)
+    return _build(COORDINATION_SCRIPT, COORDINATION_IDENTIFIER, out_dir, project_files=[CORE])
 
 
 def _plant_resources() -> dict:
@@ -316,19 +321,6 @@ def _plant_resources() -> dict:
 
 
 def build_plant(out_dir: Path) -> Path:
-    """Build QuadrupedPlant.fmu (the PyBullet plant) into out_dir and return its path."""
-    from pythonfmu import FmuBuilder
-
-    _check_pythonfmu()
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-
-    def edit(entries):
-        entries = _add_loader(entries, Path(tmp) / "loader", PLANT_IDENTIFIER, pool=False)
-        entries.update(_plant_resources())
-        return entries
-
-    with tempfile.TemporaryDirectory(prefix="lc_build_") as tmp:
-        built = FmuBuilder.build_FMU(PLANT_SCRIPT, dest=tmp)
-        data = _normalise(Path(built).read_bytes(), edit=edit)
-    return _write_atomic(out_dir / f"{PLANT_IDENTIFIER}.fmu", data)
+    """Build QuadrupedPlant.fmu (the PyBullet plant) into out_dir and return its path; its
+    loader does not pool instances (each holds a PyBullet client)."""
+    return _build(PLANT_SCRIPT, PLANT_IDENTIFIER, out_dir, pool=False, resources=_plant_resources())
