@@ -349,30 +349,27 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                     c.value = get_value(comp, c.name)
         for a, b in connections:
             b.value = a.value
+        def exchange(comps):
+            """Set each component's inputs, read its outputs (no step), pass them on."""
+            for comp in comps:
+                for c in comp.connectors:
+                    if c.kind == "input":
+                        set_value(comp, c.name, c.value)
+                for c in comp.connectors:
+                    if c.kind == "output":
+                        c.value = get_value(comp, c.name)
+            for a, b in connections:
+                b.value = a.value
+
         row = [0.0] * len(names)
         for k in range(n_steps + 1):
             t = times[k]
             if coupling == "gauss-seidel":
                 # the controllers get the plant's outputs at t_k; tau is feedthrough (no step)
-                for comp in legs:
-                    for c in comp.connectors:
-                        if c.kind == "input":
-                            set_value(comp, c.name, c.value)
-                    for c in comp.connectors:
-                        if c.kind == "output":
-                            c.value = get_value(comp, c.name)
-                for a, b in connections:
-                    b.value = a.value
+                exchange(legs)
                 if coord is not None:
                     # the stance and phase of t_k -> omega_mod, chi_mod of t_k, for the controllers' doStep
-                    for c in coord.connectors:
-                        if c.kind == "input":
-                            set_value(coord, c.name, c.value)
-                    for c in coord.connectors:
-                        if c.kind == "output":
-                            c.value = get_value(coord, c.name)
-                    for a, b in connections:
-                        b.value = a.value
+                    exchange([coord])
                     for comp, cs in zip(legs, leg_mod_cons):
                         for c in cs:
                             set_value(comp, c.name, c.value)
