@@ -276,16 +276,23 @@ def test_ssd_carries_omsimulators_fixed_step_annotation():
 @pytest.fixture(scope="module")
 def walks(built):
     from cosim.master import run_walk
-    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
 
     sc, ssp = built["scenario"], built["ssp"]
     out = {"native": run_walk(sc, fmu_path=built["controller"])}
-    _fmpy_logger()
-    out["fmpy-ssp gauss-seidel"] = run_walk_ssp(sc, "fmpy-ssp", coupling="gauss-seidel", ssp_path=ssp)
-    out["fmpy-ssp"] = run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp)
-    out["fmpy-ssp ns"] = run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp, time_grid="ns")
-    out["libcosim"] = run_walk_ssp(sc, "libcosim", ssp_path=ssp)
+    out.update(_ssp_walks(sc, ssp))
     return out
+
+
+def _ssp_walks(sc, ssp):
+    """The SSP masters on one SSP: fmpy-ssp in native's order and in Jacobi (its own time grid
+    and libcosim's), and libcosim."""
+    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
+
+    _fmpy_logger()
+    return {"fmpy-ssp gauss-seidel": run_walk_ssp(sc, "fmpy-ssp", coupling="gauss-seidel", ssp_path=ssp),
+            "fmpy-ssp": run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp),
+            "fmpy-ssp ns": run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp, time_grid="ns"),
+            "libcosim": run_walk_ssp(sc, "libcosim", ssp_path=ssp)}
 
 
 def _max_pos_diff(a, b):
@@ -352,7 +359,6 @@ def coordinated(built):
     from cosim import build as build_fmu
     from cosim.master import run_walk
     from cosim.scenario import Scenario
-    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
 
     sc = Scenario.load(None, [f"sim.duration={COORDINATED}", "coordination.enabled=true"])
     d = built["dir"]
@@ -361,11 +367,7 @@ def coordinated(built):
     out = {"ssp": ssp, "scenario": sc,
            "native": run_walk(sc, fmu_path=built["controller"], coordination_fmu=d / "Coordination.fmu"),
            "direct": run_walk(sc, backend="direct")}
-    _fmpy_logger()
-    out["fmpy-ssp gauss-seidel"] = run_walk_ssp(sc, "fmpy-ssp", coupling="gauss-seidel", ssp_path=ssp)
-    out["fmpy-ssp"] = run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp)
-    out["fmpy-ssp ns"] = run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp, time_grid="ns")
-    out["libcosim"] = run_walk_ssp(sc, "libcosim", ssp_path=ssp)
+    out.update(_ssp_walks(sc, ssp))
     return out
 
 
