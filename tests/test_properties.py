@@ -210,28 +210,6 @@ def test_stance_speed_is_the_derivative_of_the_position(c, u):
 
 # ------------------------------------------------------------------ FMU state round trip
 
-STEP = 1e-3
-FEEDBACK = ["phi", "theta_ref[1]", "theta_ref[2]", "theta_ref[3]", "dtheta_ref[1]", "dtheta_ref[2]",
-            "dtheta_ref[3]"]
-LEG_INPUTS = ["f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]"]
-
-
-def drive(inst, k):
-    """One step of a closed-loop-like driver: the load from the phase (loaded in stance
-    until phi = 5.6, then unloaded; loaded in swing from phi = 1.2), the joint state = the
-    references plus a k-dependent error.  Returns all the outputs after the step."""
-    out = inst.fmu.getReal([inst.vr[n] for n in FEEDBACK])
-    phi, th, dth = out[0], out[1:4], out[4:7]
-    if inst.stance():
-        f_n = 25.0 if phi < 5.6 else 2.0
-    else:
-        f_n = 18.0 if phi > 1.2 else 0.0
-    e = [0.002 * math.sin(0.013 * k + j) for j in range(3)]
-    values = [f_n] + [a + b for a, b in zip(th, e)] + [a - 5 * b for a, b in zip(dth, e)]
-    inst.fmu.setReal([inst.vr[n] for n in LEG_INPUTS], values)
-    inst.step(STEP)
-    return inst.outputs()
-
 
 @examples(60)
 @given(beta=finite(0.7, 0.8), n_transitions=st.integers(1, 4), extra=st.integers(0, 500),
@@ -239,7 +217,7 @@ def drive(inst, k):
        n_after=st.integers(1, 40))
 def test_fmu_state_round_trip_at_random_moments(fmu_dir, model_description, beta, n_transitions, extra,
                                                  omega_mod, chi_mod, mod_at, n_after):
-    from test_fmu import SEED, Instance, theta_at, thetas
+    from test_fmu import SEED, Instance, drive, theta_at, thetas
 
     params = {**SEED, "beta": beta}
     made = []
