@@ -650,7 +650,11 @@ static int load_inner(LC *c, const char *dir)
     return 0;
 }
 
-/* The GUID in modelDescription.xml next to the resources (if the host extracted it there). */
+/* The GUID in modelDescription.xml next to the resources (if the host extracted it there), in
+ * the attribute LC_GUID_ATTR (lc_fmi3.c, the FMI 3.0 interface: instantiationToken). */
+#ifndef LC_GUID_ATTR
+#define LC_GUID_ATTR " guid=\""
+#endif
 static int guid_mismatch(LC *c, const char *resources, const char *guid)
 {
     char path[PATH_MAX + 64];
@@ -659,9 +663,9 @@ static int guid_mismatch(LC *c, const char *resources, const char *guid)
     if (!xml) return 0;
     int bad = 0;
     const char *root = strstr(xml, "<fmiModelDescription");
-    const char *g = root ? strstr(root, " guid=\"") : NULL;
+    const char *g = root ? strstr(root, LC_GUID_ATTR) : NULL;
     if (g) {
-        g += 7;
+        g += sizeof LC_GUID_ATTR - 1;
         const char *e = strchr(g, '"');
         if (e && (!guid || strlen(guid) != (size_t)(e - g) || strncmp(g, guid, (size_t)(e - g)) != 0)) {
             lc_log(c, fmi2Error, "fmi2Instantiate: fmuGUID %s does not match the guid %.*s of %s", guid ? guid : "(NULL)",
