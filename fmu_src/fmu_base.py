@@ -248,6 +248,9 @@ class FmuModel(Fmi2Slave):
             if v.causality == "input":
                 self._in_index[vr] = self.input_index(v.name, vr)
         self._getters = None          # built on first use (the hooks may need the model's state)
+        self._fast = None
+        self._readers = {}            # tuple of value references: get_real's reader for them (or None)
+        self._setters = {}            # tuple of value references: where set_real puts them (or None)
 
     # ------------------------------------------------------------- hooks of a model
     def input_store(self):
@@ -271,6 +274,13 @@ class FmuModel(Fmi2Slave):
         """Per value reference, after initialization: a function of no argument for a Real
         output that get_real may call directly (None: the checked path)."""
         return [None] * len(self.VARIABLES)
+
+    def fast_reader(self, vrs):
+        """After initialization, for a tuple vrs of Real outputs that all have fast_getters():
+        a function of no argument returning the list get_real returns for them, computed in
+        one go (e.g. several outputs of one computation), or None: one call of each getter.
+        `self` is a weak proxy of the instance here (see getter)."""
+        return None
 
     def begin_get(self):
         """Called at the start of every get call."""
@@ -347,13 +357,40 @@ class FmuModel(Fmi2Slave):
                 self.error(f"set{typ}: {name} is {what} and cannot be set; ignored")
                 self.pending.append(f"set {name}")
 
+    def _setter(self, key):
+        """Where set_real puts the values of the inputs `key` (a tuple of value references):
+        a slice or a list of indices into input_store(), or None if one is not a Real input."""
+        idx, n = self._in_index, len(self._in_index)
+        where = [idx[vr] if 0 <= vr < n and self._types[vr] == "Real" else -1 for vr in key]
+        if not where or min(where) < 0:
+            return None
+        if where == list(range(where[0], where[0] + len(where))):
+            return slice(where[0], where[0] + len(where))
+        return where
+
     @never_raises(_NONE)
     def set_real(self, vrs, values):
         if self.initialized:
+            key = tuple(vrs)
+            try:
+                where = self._setters[key]
+            except KeyError:
+                where = self._setters[key] = self._setter(key)
+            s = sum(values)
+            if where is not None and s - s == 0.0 and len(values) == len(key):
+                # all finite inputs (the sum of finite values is finite, or overflows to the
+                # slow path below): the per-step case
+                u = self.input_store()
+                if type(where) is slice:
+                    u[where] = values
+                else:
+                    for i, v in zip(where, values):
+                        u[i] = v
+                return
             idx, u, n = self._in_index, self.input_store(), len(self._in_index)
             for vr, v in zip(vrs, values):
                 i = idx[vr] if 0 <= vr < n else -1
-                if i >= 0 and v - v == 0.0:        # a finite input: the per-step case
+                if i >= 0 and v - v == 0.0:        # a finite input
                     u[i] = v
                 else:
                     self._set((vr,), (v,), "Real")
@@ -392,20 +429,34 @@ class FmuModel(Fmi2Slave):
                 out.append(self._getters[vr]())
         return out
 
+    def _reader(self, key):
+        """get_real's function of no argument for the outputs `key` (a tuple of value
+        references) after initialization, or None (parameters, inputs, bad references)."""
+        fast = self._fast
+        if fast is None:
+            fast = self._fast = type(self).fast_getters(weakref.proxy(self))   # (see getter)
+        n = len(fast)
+        getters = [fast[vr] if 0 <= vr < n else None for vr in key]
+        if None in getters:
+            return None
+        read = type(self).fast_reader(weakref.proxy(self), key)
+        if read is not None:
+            return read
+        if len(getters) == 1:
+            g = getters[0]
+            return lambda: [g()]
+        return lambda: [g() for g in getters]
+
     @never_raises(lambda self, vrs: [float("nan")] * len(vrs))
     def get_real(self, vrs):
         if self.initialized:
-            fast = getattr(self, "_fast", None)
-            if fast is None:
-                fast = self._fast = type(self).fast_getters(weakref.proxy(self))   # (see getter)
-            n = len(fast)
-            out = []
-            for vr in vrs:
-                g = fast[vr] if 0 <= vr < n else None
-                if g is None:                      # parameters, inputs, bad references
-                    return [float(x) for x in self._get(vrs, "Real")]
-                out.append(g())
-            return out
+            key = tuple(vrs)
+            try:
+                read = self._readers[key]
+            except KeyError:
+                read = self._readers[key] = self._reader(key)
+            if read is not None:
+                return read()
         return [float(x) for x in self._get(vrs, "Real")]
 
     @never_raises(lambda self, vrs: [0] * len(vrs))
@@ -435,6 +486,7 @@ class FmuModel(Fmi2Slave):
         self.initialize()
         self.initialized = True
         self._fast = None
+        self._readers = {}
 
     @never_raises(_NONE)
     def terminate(self):
@@ -495,6 +547,7 @@ class FmuModel(Fmi2Slave):
         self.stop_time = None if state["stop_time"] is None else float(state["stop_time"])
         self.pending = list(state["pending"])
         self._fast = None
+        self._readers = {}
 
     # pythonfmu calls these two on the class: classmethods, whose failure is not logged (no
     # instance) but shows at the following fmi2SetFMUstate, which refuses the result.
