@@ -125,6 +125,19 @@ class LegController(base.FmuModel):
         return [(lambda g=_GET[v.name]: float(g(self.core))) if v.causality == "output" and v.type == "Real"
                 else None for v in VARIABLES]
 
+    def fast_reader(self, vrs):
+        # the torques of one get_action() (each tau getter alone computes all three)
+        names = [VARIABLES[vr].name for vr in vrs]
+        if not any(n.startswith("tau[") for n in names):
+            return None
+        plan = [(int(n[4]) - 1, None) if n.startswith("tau[") else (-1, _GET[n]) for n in names]
+
+        def read():
+            core = self.core
+            tau = core.get_action()
+            return [float(tau[j]) if j >= 0 else float(g(core)) for j, g in plan]
+        return read
+
     def begin_get(self):
         self._init_view = None
 
