@@ -26,6 +26,15 @@ failure, is the worst value, 7 (FALL_VALUE).
 the template analysis.GAIT_TEMPLATES[NAME], times 2 (so in [0, 1]; 1 if an offset is
 missing), plus fidelity; a fall is 1 + 7.  NAME is a template key, spaces or hyphens
 ("lateral-sequence-walk" or "lateral-sequence walk").
+
+Over several start phase sets (`cosim tune --starts N`, scenario.START_SETS): the mean of
+the objective over the N walks (a fall counts as its worst value), plus
+
+  same_pattern  the largest circular distance of an offset (RF, LH, RH vs LF) from the
+                first start set's, over the other starts: (d - 0.05) / 0.45, clipped
+                (1 if a walk failed or an offset is missing)
+
+so the tuner looks for one pattern that every start falls into.
 """
 
 import math
@@ -43,6 +52,7 @@ HEADING_SCALE_DEG = 90.0   # a quarter turn per minute beyond the limit = shortf
 TARGETS = ("coherence", "unloading", "stroke", "duty", "speed", "heading", "backwards")
 FALL_VALUE = float(len(TARGETS))
 FOLLOWERS = ("RF", "LH", "RH")   # the legs whose phase is taken vs LF
+SAME_PATTERN_TOL = 0.05    # cycle, the offsets' distance between start sets
 
 
 class ObjectiveError(ValueError):
@@ -137,6 +147,12 @@ def template_key(name):
     return key
 
 
+def circular_distance(a, b):
+    """Distance of two phases in cycles, in [0, 0.5]."""
+    e = abs(a - b) % 1.0
+    return min(e, 1.0 - e)
+
+
 def pattern_distance(summary, key):
     """2 x the mean circular distance of the RF, LH, RH phase offsets vs LF to the
     template's, in [0, 1]; 1 if an offset is missing."""
@@ -146,8 +162,7 @@ def pattern_distance(summary, key):
         x = _num((legs.get(leg) or {}).get("phase_offset"))
         if x is None:
             return 1.0
-        e = abs(x - target) % 1.0
-        d.append(2.0 * min(e, 1.0 - e))
+        d.append(2.0 * circular_distance(x, target))
     return _mean(d)
 
 
@@ -178,3 +193,37 @@ class Objective:
         if self.template:
             terms = {"pattern": pattern_distance(summary, self.template), **terms}
         return sum(terms.values()), terms, missing
+
+    def over_starts(self, summaries):
+        """(value, {term: mean shortfall, same_pattern}, [missing]) of the walks of one
+        trial from several start phase sets (the first is the reference pattern)."""
+        scored = [self(s) for s in summaries]
+        value = _mean([v for v, _, _ in scored])
+        names = []
+        for _, t, _ in scored:
+            names += [k for k in t if k not in names]
+        terms = {k: _mean([t.get(k, 1.0) if t else 1.0 for _, t, _ in scored]) for k in names}
+        terms["same_pattern"] = same_pattern_shortfall(summaries)
+        missing = [f"start {i}: {m}" for i, (_, _, ms) in enumerate(scored) for m in ms]
+        return value + terms["same_pattern"], terms, missing
+
+
+def offsets(summary):
+    """(RF, LH, RH) phase offsets vs LF of a walk, None where missing or the walk failed."""
+    if failed(summary):
+        return None
+    legs = summary.get("legs") or {}
+    out = tuple(_num((legs.get(leg) or {}).get("phase_offset")) for leg in FOLLOWERS)
+    return None if None in out else out
+
+
+def same_pattern_shortfall(summaries):
+    """(d - 0.05) / 0.45 clipped to [0, 1], d the largest distance of an offset from the
+    first walk's over the others; 1 if any walk has no offsets; 0 for a single walk."""
+    offs = [offsets(s) for s in summaries]
+    if len(offs) < 2:
+        return 0.0
+    if None in offs:
+        return 1.0
+    d = max(circular_distance(a, b) for o in offs[1:] for a, b in zip(o, offs[0]))
+    return _clip((d - SAME_PATTERN_TOL) / (0.5 - SAME_PATTERN_TOL))

@@ -160,6 +160,18 @@ class Fall:
 Start = dataclasses.make_dataclass(
     "Start", [(leg, float, check(0.0, 1.0)) for leg in LEGS], frozen=True)
 
+# The start phase sets of the basin checks (issue 16: "the same pattern from at least 4 of
+# 5 start phase sets"): the default's staggered stance first, then all four legs in phase
+# at the stance's end, then three spread sets.  `cosim tune --starts N` scores each
+# trial over the first N; `cosim sweep --start-sets N` walks from them.
+START_SETS = (
+    {"LF": 0.75, "RF": 0.25, "LH": 1.0, "RH": 0.5},
+    {"LF": 1.0, "RF": 1.0, "LH": 1.0, "RH": 1.0},
+    {"LF": 0.3, "RF": 0.8, "LH": 0.55, "RH": 0.05},
+    {"LF": 0.9, "RF": 0.4, "LH": 0.4, "RH": 0.9},
+    {"LF": 0.6, "RF": 0.1, "LH": 0.85, "RH": 0.35},
+)
+
 
 # coordination.enabled couples the legs through Coordination.fmu (the rules of
 # lc_core.coordination); the rules' parameters are its keys, defaults from the core

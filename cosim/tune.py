@@ -1,7 +1,8 @@
 """Tuning on Dask: python -m cosim tune --study DIR --param NAME=SPEC [...] [--objective NAME]
 
 An optuna study (TPE sampler, SQLite storage DIR/study.db) over named scenario values,
-each trial one walk: the same code path as `cosim sweep` (Scenario.load(scenario_file,
+each trial one walk (or, with --starts N, N walks from the first N start phase sets of
+scenario.START_SETS, scored together: the basin of the pattern): the same code path as `cosim sweep` (Scenario.load(scenario_file,
 overrides, robot.l) on the client, sweep.run_point on a worker with the worker's cached
 FMU extraction), on the same cluster (a LocalCluster of one single-threaded worker
 process per core by default, --workers N, or --scheduler tcp://HOST:PORT).
@@ -14,7 +15,9 @@ process per core by default, --workers N, or --scheduler tcp://HOST:PORT).
   the base scenario.
 - The objective (--objective, cosim/objectives.py): `fidelity` (default; 0 = every
   target of issue 16 met, 7 = a fall) or `pattern=NAME` (distance to a gait template +
-  fidelity).  Each trial's per-target shortfalls are its user attrs shortfall_<target>.
+  fidelity).  Each trial's per-target shortfalls are its user attrs shortfall_<target>;
+  with --starts N the objective is the mean over the N walks plus same_pattern, each
+  walk's value in trials.csv's start_values and its summary in trials/<n>/start-<k>/.
 - Parallelism: ask/tell on the client, one trial per worker in flight, each told as it
   finishes; the next trial is asked with the results told so far (TPE with the
   constant liar for the ones in flight).  The sampler is seeded with --seed + the number
@@ -59,8 +62,8 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .objectives import Objective, ObjectiveError
-from .scenario import LEGS, Scenario, ScenarioError
+from .objectives import Objective, ObjectiveError, offsets
+from .scenario import LEGS, START_SETS, Scenario, ScenarioError
 from .sweep import connect, fmu_payload, run_point
 
 N_STARTUP = 8         # random trials before TPE models the results
@@ -159,21 +162,33 @@ class Problem:
     scenario_file: Path = None
     overrides: list = field(default_factory=list)
     segment_lengths: tuple = None
+    starts: int = 1                  # walks per trial, from scenario.START_SETS[:starts]
 
     def definition(self):
         from optuna.distributions import distribution_to_json
 
         text = Path(self.scenario_file).read_text() if self.scenario_file is not None else None
-        return {"space": {n: json.loads(distribution_to_json(d)) for n, d in self.space.items()},
-                "objective": self.objective.spec,
-                "base": {"scenario_sha256": hashlib.sha256(text.encode()).hexdigest() if text else None,
-                         "overrides": list(self.overrides)}}
+        d = {"space": {n: json.loads(distribution_to_json(d)) for n, d in self.space.items()},
+             "objective": self.objective.spec,
+             "base": {"scenario_sha256": hashlib.sha256(text.encode()).hexdigest() if text else None,
+                      "overrides": list(self.overrides)}}
+        if self.starts > 1:
+            d["starts"] = self.starts
+        return d
 
-    def scenario(self, params):
-        return Scenario.load(self.scenario_file, list(self.overrides) + overrides_for(params), self.segment_lengths)
+    def scenario(self, params, start=0):
+        """The scenario of a trial's walk from START_SETS[start] (start 0 of a one-start
+        study: the base scenario's own start phases)."""
+        extra = [f"start.{leg}={v!r}" for leg, v in START_SETS[start].items()] if self.starts > 1 else []
+        return Scenario.load(self.scenario_file, list(self.overrides) + overrides_for(params) + extra,
+                             self.segment_lengths)
 
 
-def make_problem(params, objective="fidelity", scenario_file=None, overrides=(), segment_lengths=None):
+def make_problem(params, objective="fidelity", scenario_file=None, overrides=(), segment_lengths=None, starts=1):
+    if not 1 <= starts <= len(START_SETS):
+        raise TuneError(f"--starts {starts}: must be between 1 and {len(START_SETS)} (scenario.START_SETS)")
+    if starts > 1 and any(str(x).strip().startswith("start.") for x in list(params) + list(overrides)):
+        raise TuneError(f"--starts {starts} sets the start phases itself: no --param/--set start.*")
     if segment_lengths is None:
         from .robot import load_robot
         segment_lengths = load_robot().l
@@ -190,7 +205,8 @@ def make_problem(params, objective="fidelity", scenario_file=None, overrides=(),
         if name in space:
             raise TuneError(f"--param {name}: given twice")
         space[name] = dist
-    return Problem(space, obj, Path(scenario_file) if scenario_file else None, list(overrides), segment_lengths)
+    return Problem(space, obj, Path(scenario_file) if scenario_file else None, list(overrides), segment_lengths,
+                   starts)
 
 
 # ---------------------------------------------------------------------------- the study
@@ -277,6 +293,8 @@ def trial_rows(study):
         row.update(t.params)
         row.update({k: v for k, v in t.user_attrs.items() if k.startswith("shortfall_")})
         row.update(t.user_attrs.get("figures", {}))
+        if "start_values" in t.user_attrs:
+            row["start_values"] = " ".join(f"{v:.4g}" for v in t.user_attrs["start_values"])
         row["missing"] = " ".join(t.user_attrs.get("missing", []))
         row["status"] = t.user_attrs.get("status", "")
         row["worker"] = t.user_attrs.get("worker", "")
@@ -379,7 +397,7 @@ class TuneReport:
     trials: int = 0          # finished trials in the study at the end
     ran: int = 0             # trials evaluated now
     errors: int = 0          # trials failed now by an error
-    fell: int = 0            # among those run now
+    fell: int = 0            # walks that fell among those run now
     workers: int = 0
     best_value: float = None
     best_trial: int = None
@@ -400,7 +418,7 @@ def run_tune(problem, out, trials, seed=0, scheduler=None, workers=None, client=
     _recover(study)
     report = TuneReport(out=out)
     todo = trials - len(finished(study))
-    own, bar, in_flight = [], None, {}
+    own, bar, in_flight, pending = [], None, {}, {}
 
     def tell(trial, value=None, summary=None, status="", worker="", state=TrialState.COMPLETE, extra=None):
         trial.set_user_attr("status", status)
@@ -411,10 +429,10 @@ def run_tune(problem, out, trials, seed=0, scheduler=None, workers=None, client=
             study.tell(trial, value)
         else:
             study.tell(trial, state=state)
-        if summary is not None:
-            d = out / "trials" / str(trial.number)
+        for k, sm in enumerate(summary or []):        # one summary per start set
+            d = out / "trials" / str(trial.number) / (f"start-{k}" if k else "")
             d.mkdir(parents=True, exist_ok=True)
-            write_summary(d / "summary.json", summary)
+            write_summary(d / "summary.json", sm)
         write_trials_csv(study, out / "trials.csv")
         write_best(study, problem, out / "best.toml")
         if bar is not None:
@@ -444,7 +462,7 @@ def run_tune(problem, out, trials, seed=0, scheduler=None, workers=None, client=
                     trial = study.ask(problem.space)
                     asked += 1
                     try:
-                        sc = problem.scenario(trial.params)
+                        scs = [problem.scenario(trial.params, k) for k in range(problem.starts)]
                     except ScenarioError as e:
                         report.errors += 1
                         tell(trial, status=f"error: {e}", state=TrialState.FAIL)
@@ -453,14 +471,16 @@ def run_tune(problem, out, trials, seed=0, scheduler=None, workers=None, client=
                         # (again if a dead worker took the scattered bytes with it: the next
                         # trials would all be cancelled for lost dependencies)
                         data_f = client.scatter(data, broadcast=True, hash=False)
-                    f = client.submit(run_point, f"trial-{trial.number}", _tables(sc), sha, data_f,
-                                      key=f"trial-{trial.number}-{uuid.uuid4().hex[:8]}", retries=0)
-                    in_flight[f.key] = trial
-                    ac.add(f)
+                    pending[trial.number] = [None] * len(scs)
+                    for k, sc in enumerate(scs):
+                        f = client.submit(run_point, f"trial-{trial.number}-{k}", _tables(sc), sha, data_f,
+                                          key=f"trial-{trial.number}-{k}-{uuid.uuid4().hex[:8]}", retries=0)
+                        in_flight[f.key] = (trial, k)
+                        ac.add(f)
 
             submit()
             for f in ac:
-                trial = in_flight.pop(f.key)
+                trial, k = in_flight.pop(f.key)
                 try:
                     res = f.result()
                 except KeyboardInterrupt:
@@ -468,22 +488,35 @@ def run_tune(problem, out, trials, seed=0, scheduler=None, workers=None, client=
                 except BaseException as e:  # noqa: BLE001 -- KilledWorker, cancelled: an errored trial
                     res = {"summary": None, "status": f"error: {type(e).__name__}: {e}", "worker": ""}
                 f.release()
+                done = pending[trial.number]
+                done[k] = res
+                if any(r is None for r in done):
+                    continue
+                del pending[trial.number]
                 report.ran += 1
-                s = res["summary"]
-                if s is None:
+                worker = " ".join(sorted({r.get("worker", "") for r in done} - {""}))
+                bad = [r for r in done if r["summary"] is None]
+                if bad:
                     report.errors += 1
-                    tell(trial, status=res["status"], worker=res.get("worker", ""), state=TrialState.FAIL,
+                    tell(trial, status=bad[0]["status"], worker=worker, state=TrialState.FAIL,
                          extra={"rerun": True})
                 else:
-                    value, terms, missing = problem.objective(s)
-                    report.fell += bool(s.get("fell"))
-                    extra = {f"shortfall_{k}": v for k, v in terms.items()}
-                    extra.update(figures=figures(s), missing=missing)
-                    tell(trial, value, s, res["status"], res.get("worker", ""), extra=extra)
+                    sums = [r["summary"] for r in done]
+                    if len(sums) == 1:
+                        value, terms, missing = problem.objective(sums[0])
+                    else:
+                        value, terms, missing = problem.objective.over_starts(sums)
+                    report.fell += sum(bool(sm.get("fell")) for sm in sums)
+                    extra = {f"shortfall_{n}": v for n, v in terms.items()}
+                    extra.update(figures=figures(sums[0]), missing=missing)
+                    if len(sums) > 1:
+                        extra["start_values"] = [problem.objective(sm)[0] for sm in sums]
+                        extra["start_offsets"] = [offsets(sm) for sm in sums]
+                    tell(trial, value, sums, done[0]["status"], worker, extra=extra)
                 submit()
     except KeyboardInterrupt:
         report.interrupted = True
-        for trial in in_flight.values():
+        for trial in {t.number: t for t, _ in in_flight.values()}.values():
             trial.set_user_attr("status", "interrupted")
             trial.set_user_attr("rerun", True)
             study.tell(trial, state=TrialState.FAIL)
@@ -537,6 +570,8 @@ def _spec_text(args):
     lines.append(f"objective = {q(args.objective or 'fidelity')}")
     lines.append(f"trials = {int(args.trials or 20)}")
     lines.append(f"seed = {int(args.seed or 0)}")
+    if int(args.starts or 1) > 1:
+        lines.append(f"starts = {int(args.starts)}")
     if args.duration is not None:
         lines.append(f"duration = {float(args.duration)!r}")
     if args.scenario is not None:
@@ -555,7 +590,7 @@ def _apply_spec(args):
         spec = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as e:
         raise TuneError(f"{path} is not valid TOML: {e}") from None
-    unknown = set(spec) - {"param", "set", "objective", "trials", "seed", "duration", "scenario"}
+    unknown = set(spec) - {"param", "set", "objective", "trials", "seed", "duration", "scenario", "starts"}
     if unknown:
         raise TuneError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
     if not args.param:
@@ -567,6 +602,8 @@ def _apply_spec(args):
             args.duration = str(spec["duration"])
         if args.scenario is None and "scenario" in spec:
             args.scenario = Path(spec["scenario"])
+        if args.starts is None and "starts" in spec:
+            args.starts = str(spec["starts"])
     if args.trials is None and "trials" in spec:
         args.trials = str(spec["trials"])
     if args.seed is None and "seed" in spec:
@@ -583,6 +620,7 @@ def cmd_tune(args):
     args.seed = args.seed if args.seed is not None else "0"
     trials = _int(args.trials, "--trials", 1)
     seed = _int(args.seed, "--seed", 0)
+    starts = _int(args.starts, "--starts", 1) if args.starts is not None else 1
     workers = _int(args.workers, "--workers", 1) if args.workers is not None else None
     overrides = list(args.set or [])
     if args.duration is not None:
@@ -591,7 +629,7 @@ def cmd_tune(args):
         except ValueError:
             raise TuneError(f"--duration {args.duration!r}: not a number") from None
         overrides.append(f"sim.duration={d!r}")
-    problem = make_problem(args.param or [], args.objective, args.scenario, overrides)
+    problem = make_problem(args.param or [], args.objective, args.scenario, overrides, starts=starts)
     log = (lambda *a, **k: None) if args.quiet else print
     if not had_spec:
         Path(args.study).mkdir(parents=True, exist_ok=True)
@@ -627,6 +665,10 @@ def add_parser(sub):
     s.add_argument("--scenario", type=Path, help="TOML scenario file (defaults: cosim/default_scenario.toml)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed override, as in walk --set")
     s.add_argument("--duration", metavar="T", help="simulated time per walk [s] (scenario sim.duration)")
+    s.add_argument("--starts", metavar="N",
+                   help="walks per trial, from the first N start phase sets of scenario.START_SETS (1..5, "
+                        "default 1: the scenario's own start); the objective is their mean plus a same_pattern "
+                        "term (cosim/objectives.py)")
     s.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask scheduler (tcp://HOST:PORT) whose workers have the project installed")
     s.add_argument("--workers", metavar="N", help="local worker processes (default: one per core)")

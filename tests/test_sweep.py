@@ -124,6 +124,19 @@ def test_zip_varies_its_names_in_lockstep_as_one_dimension_after_the_grid():
         sweep.plan(grid, None, SHORT, 1, L, [("dy_AEP", [0.1])])
 
 
+def test_start_sets_are_lockstep_columns_of_the_scenarios_start_sets():
+    from cosim.scenario import START_SETS
+    from cosim.sweep.cli import start_set_columns
+
+    cols = start_set_columns(3, ["dy_AEP"])
+    pts = sweep.plan([], None, SHORT, 1, L, cols)
+    assert [{leg: p.scenario.flat()[f"start.{leg}"] for leg in LEGS} for p in pts] == list(START_SETS[:3])
+    with pytest.raises(sweep.SweepError, match="between 1 and 5"):
+        start_set_columns(6, [])
+    with pytest.raises(sweep.SweepError, match="start.LF"):
+        start_set_columns(2, ["start.LF"])
+
+
 def test_pair_offsets_are_circular_differences():
     row = {"LF_phase_offset": "0.0", "RF_phase_offset": "0.5", "LH_phase_offset": "0.75", "RH_phase_offset": "0.25"}
     assert sweep.pair_offsets(row) == {"LF-LH": 0.75, "RF-RH": 0.75, "LF-RF": 0.5, "LH-RH": 0.5}
@@ -241,6 +254,9 @@ def test_cli_sweep_writes_its_files(tmp_path):
     (["--zip", "start.LF=0.1,0.2", "--zip", "start.RF=0.3"], "same number"),
     (["--grid", "dy_AEP=0", "--set", "beta=3"], "beta"),
     (["--grid", "dy_AEP=0", "--workers", "0"], "--workers"),
+    (["--start-sets", "0"], "--start-sets"),
+    (["--start-sets", "2", "--zip", "start.RH=0.1,0.2"], "start.RH"),
+    (["--start-sets", "2", "--zip", "dy_AEP=0,0.01,0.02"], "same number"),
 ])
 def test_cli_bad_arguments_exit_3_and_run_nothing(tmp_path, capsys, args, word):
     out = tmp_path / "sw"

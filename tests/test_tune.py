@@ -140,6 +140,33 @@ def test_pattern_distance_to_a_template():
     assert v == pytest.approx(terms["duty"]) and v > 0
 
 
+def test_over_start_sets_the_mean_plus_how_far_the_patterns_differ():
+    obj = ob.Objective("fidelity")
+    a, b = good_summary(), good_summary()
+    b["legs"]["LF"]["duty_factor"] -= 0.2                 # a worse walk, the same pattern
+    value, terms, missing = obj.over_starts([a, b])
+    assert terms["same_pattern"] == 0.0 and missing == []
+    assert value == pytest.approx((obj(a)[0] + obj(b)[0]) / 2) and value > 0
+    # one offset 0.2 cycle away (circularly: 0.75 -> 0.95 and 0.25 -> 0.05 alike)
+    c = good_summary()
+    c["legs"]["LH"]["phase_offset"] = (c["legs"]["LH"]["phase_offset"] + 0.2) % 1.0
+    d = good_summary()
+    d["legs"]["RH"]["phase_offset"] = (d["legs"]["RH"]["phase_offset"] - 0.2) % 1.0
+    for other in (c, d):
+        v, t, _ = obj.over_starts([a, other])
+        assert t["same_pattern"] == pytest.approx((0.2 - 0.05) / 0.45)
+        assert v == pytest.approx(t["same_pattern"])
+    # within the tolerance it is the same pattern
+    e = good_summary()
+    e["legs"]["RF"]["phase_offset"] += 0.04
+    assert obj.over_starts([a, e])[1]["same_pattern"] == 0.0
+    # a fall: its worst value in the mean, and no pattern to compare
+    fell = dict(good_summary(), fell=True)
+    v, t, _ = obj.over_starts([a, fell])
+    assert t["same_pattern"] == 1.0 and v == pytest.approx(ob.FALL_VALUE / 2 + 1.0)
+    assert obj.over_starts([a])[1]["same_pattern"] == 0.0
+
+
 @pytest.mark.parametrize("spec", ["pattern=gallop", "speed", "", "pattern="])
 def test_unknown_objectives_are_clear_errors(spec):
     with pytest.raises(ob.ObjectiveError, match="unknown") as e:
@@ -275,6 +302,30 @@ def test_rejected_values_are_errored_trials_and_the_study_goes_on(client, fmu_pa
     assert not (out / "trials" / "0").exists()
 
 
+def test_a_study_over_start_sets_walks_each_trial_from_each_set(client, fmu_path, tmp_path):
+    from cosim.scenario import START_SETS
+
+    out = tmp_path / "starts"
+    problem = tune.make_problem(SPACE[:1], "fidelity", None, SHORT, L, starts=2)
+    assert problem.definition()["starts"] == 2
+    rep = tune.run_tune(problem, out, 1, seed=0, client=client, fmu_path=fmu_path, progress=False)
+    assert (rep.trials, rep.ran, rep.errors) == (1, 1, 0)
+    sums = [json.loads((out / "trials" / "0" / sub / "summary.json").read_text()) for sub in ("", "start-1")]
+    for k, sm in enumerate(sums):                # each walk from its own start set, the same tuned value
+        assert {leg: sm["parameters"][f"start.{leg}"] for leg in LEGS} == START_SETS[k]
+        assert sm["parameters"]["plant.filter_tau"] == sums[0]["parameters"]["plant.filter_tau"]
+    row = read_csv(out / "trials.csv")[0]
+    value, terms, _ = problem.objective.over_starts(sums)
+    assert float(row["value"]) == pytest.approx(value)
+    assert float(row["shortfall_same_pattern"]) == pytest.approx(terms["same_pattern"])
+    assert [float(x) for x in row["start_values"].split()] == pytest.approx(
+        [problem.objective(sm)[0] for sm in sums], rel=1e-3)
+    # a one-start study of the same space is another study
+    with pytest.raises(tune.TuneError, match="another"):
+        tune.run_tune(tune.make_problem(SPACE[:1], "fidelity", None, SHORT, L), out, 2, client=client,
+                      fmu_path=fmu_path, progress=False)
+
+
 # ---------------------------------------------------------------------------- the command
 @pytest.mark.parametrize("args, word", [
     ([], "--study"),
@@ -288,6 +339,10 @@ def test_rejected_values_are_errored_trials_and_the_study_goes_on(client, fmu_pa
     (["--param", "beta=0.6:0.9", "--set", "nosuch=1"], "nosuch"),
     (["--param", "beta=0.6:0.9", "--duration", "-1"], "sim.duration"),
     (["--param", "beta=0.6:0.9", "--scenario", "/nonexistent.toml"], "nonexistent"),
+    (["--param", "beta=0.6:0.9", "--starts", "6"], "--starts"),
+    (["--param", "beta=0.6:0.9", "--starts", "0"], "--starts"),
+    (["--param", "beta=0.6:0.9", "--starts", "2", "--set", "start.LF=0.5"], "start."),
+    (["--param", "start.LF=0.1:0.9", "--starts", "3"], "start."),
 ])
 def test_cli_bad_arguments_exit_3_and_run_nothing(tmp_path, capsys, args, word):
     study = [] if args == [] else ["--study", str(tmp_path / "s")]
@@ -311,13 +366,14 @@ def test_the_first_run_writes_study_toml_and_study_dir_alone_reruns_it(tmp_path)
     out = tmp_path / "s"
     first = build_parser().parse_args(["tune", "--study", str(out), "--param", "beta=0.6:0.9", "--param",
                                        "Kp[1]=10:20:log", "--set", "sim.warmup=0.5", "--trials", "3",
-                                       "--duration", "1.5", "--objective", "pattern=trot"])
+                                       "--duration", "1.5", "--objective", "pattern=trot", "--starts", "3"])
     out.mkdir()
     (out / tune.SPEC_FILE).write_text(tune._spec_text(first))
     again = build_parser().parse_args(["tune", "--study", str(out)])
     assert tune._apply_spec(again)
     assert again.param == ["beta=0.6:0.9", "Kp[1]=10:20:log"] and again.set == ["sim.warmup=0.5"]
     assert (again.trials, again.seed, again.duration, again.objective) == ("3", "0", "1.5", "pattern=trot")
+    assert again.starts == "3"
     grow = build_parser().parse_args(["tune", "--study", str(out), "--trials", "5"])
     tune._apply_spec(grow)
     assert grow.trials == "5" and grow.param == again.param

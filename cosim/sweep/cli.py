@@ -18,9 +18,24 @@ def _out_dir(arg):
     return new_run_dir("sweep", arg)
 
 
+def start_set_columns(n, names):
+    """--start-sets N: the lockstep columns start.LF ... start.RH of the first N sets of
+    scenario.START_SETS (the basin check's start phase sets)."""
+    from ..scenario import LEGS, START_SETS
+
+    if not 1 <= n <= len(START_SETS):
+        raise SweepError(f"--start-sets {n}: must be between 1 and {len(START_SETS)} (scenario.START_SETS)")
+    clash = [x for x in names if x.startswith("start.")]
+    if clash:
+        raise SweepError(f"--start-sets sets the start phases itself: no --grid/--zip {', '.join(clash)}")
+    return [(f"start.{leg}", [START_SETS[k][leg] for k in range(n)]) for leg in LEGS]
+
+
 def cmd_sweep(args):
     grid = [parse_grid(g) for g in (args.grid or [])]
     zipped = [parse_grid(z, "--zip") for z in (args.zip or [])]
+    if args.start_sets is not None:
+        zipped += start_set_columns(args.start_sets, [n for n, _ in grid + zipped])
     if not grid and not zipped:
         raise SweepError("give at least one --grid NAME=SPEC (or --zip NAME=LIST)")
     if args.workers is not None and args.workers < 1:
@@ -58,6 +73,9 @@ def add_parser(sub):
                    help="values varied in lockstep with every other --zip (one dimension: the k-th walk takes "
                         "the k-th value of each), e.g. start phase sets: --zip start.LF=0.75,0.1 "
                         "--zip start.RF=0.25,0.6; repeatable")
+    s.add_argument("--start-sets", type=int, metavar="N",
+                   help="walk from the first N start phase sets of scenario.START_SETS (the basin check), "
+                        "in lockstep with any --zip")
     s.add_argument("--scenario", type=Path, help="TOML scenario file (defaults: cosim/default_scenario.toml)")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed override, as in walk --set")
     s.add_argument("--duration", type=float, help="simulated time per walk [s] (scenario sim.duration)")
