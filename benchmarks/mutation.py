@@ -1,18 +1,24 @@
 """Mutation testing of the controller core, the force sensor and the plant's joint/force
 mappings with mutmut (configured in pyproject.toml, [tool.mutmut]).
 
-    nice -n 10 python benchmarks/mutation.py --json mutation.json [--keep DIR] [PATTERN ...]
+    nice -n 10 python benchmarks/mutation.py --json mutation.json [--keep DIR] [--max-children 2]
+                                             [--module lc_core.params ...] [PATTERN ...]
 
 The tree (git's tracked and untracked, not ignored, files) is copied to a temporary
 directory and mutmut runs there, so the working tree is never mutated.  Mutants run with
 HYPOTHESIS_PROFILE=mutation (more property cases, derandomized) and lc_core taken from
 mutmut's mutants/ copy (placed at the top of the tree, see pyproject's [tool.mutmut]).  Survivors listed in benchmarks/mutation_equivalents.toml (with a
 one-line reason each) count as equivalent; the score is killed / (killed + survived).
-Writes {"killed", "survived", "equivalent", "score", "survivors", "timeout", ...}.
-Not part of CI's test command (it takes minutes).
+Writes {"killed", "survived", "equivalent", "score", "survivors", "timeout", ...}, counted
+over the mutants the patterns select.  Not part of CI's test command (it takes minutes).
+
+In chunks: `--module M` runs M's mutants only (pattern M.*); with one --keep DIR for all the
+chunks, mutmut keeps each chunk's results there, and a last call without --module counts
+them all (running only what is left); wall_time_total_s sums the calls made in DIR.
 """
 
 import argparse
+import fnmatch
 import json
 import os
 import shutil
@@ -70,8 +76,13 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", required=True, type=Path, help="where to write the counts")
     ap.add_argument("--keep", type=Path, help="run in this directory and keep it (default: a temporary one)")
+    ap.add_argument("--max-children", type=int, default=2, help="mutants run at once (default 2)")
+    ap.add_argument("--module", action="append", default=[],
+                    help="run this module's mutants only (lc_core.params, cosim.sensor, ...); repeatable")
     ap.add_argument("patterns", nargs="*", help=f"mutant name patterns (default: {' '.join(PATTERNS)})")
     args = ap.parse_args(argv)
+    patterns = args.patterns + [f"{m}.*" for m in args.module] or PATTERNS
+    os.nice(10)         # the machine is shared: below everyone else, children included
 
     tree = args.keep or Path(tempfile.mkdtemp(prefix="lc_mutation_"))
     tree.mkdir(parents=True, exist_ok=True)
@@ -79,10 +90,15 @@ def main(argv=None):
     env = dict(os.environ, HYPOTHESIS_PROFILE="mutation",
                PYTHONPATH=str(tree / "mutants"))
     t0 = time.time()
-    run = subprocess.run([sys.executable, "-m", "mutmut", "run", *(args.patterns or PATTERNS)], cwd=tree,
-                         env=env, capture_output=True, text=True)
+    with open(tree / "mutmut.log", "w") as log:         # mutmut's progress, to follow a long run
+        run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children),
+                              *patterns], cwd=tree, env=env, stdout=log, stderr=subprocess.STDOUT)
     wall = time.time() - t0
-    status = results(tree)
+    walls = tree / "mutation_walls.json"
+    history = (json.loads(walls.read_text()) if walls.exists() else []) + [
+        {"patterns": patterns, "wall_time_s": round(wall, 1), "load_avg_1min": round(os.getloadavg()[0], 2)}]
+    walls.write_text(json.dumps(history, indent=1) + "\n")
+    status = {n: s for n, s in results(tree).items() if any(fnmatch.fnmatchcase(n, p) for p in patterns)}
     equivalents = load_equivalents()
     killed = sorted(n for n, s in status.items() if s in KILLED)
     survivors = sorted(n for n, s in status.items() if s in SURVIVED and n not in equivalents)
@@ -93,13 +109,16 @@ def main(argv=None):
            "score": n_k / (n_k + n_s) if n_k + n_s else None,
            "survivors": survivors, "equivalents": {n: equivalents[n] for n in equivalent},
            "no_tests": sorted(n for n, s in other.items() if s == "no tests"),
-           "other": {n: s for n, s in other.items() if s != "no tests"}, "stale_equivalents": sorted(set(equivalents) - set(equivalent)),
-           "wall_time_s": round(wall, 1), "mutmut_returncode": run.returncode, "patterns": args.patterns or PATTERNS}
+           "other": {n: s for n, s in other.items() if s != "no tests"}, "stale_equivalents": sorted(
+               n for n in set(equivalents) - set(equivalent) if any(fnmatch.fnmatchcase(n, p) for p in patterns)),
+           "wall_time_s": round(wall, 1), "wall_time_total_s": round(sum(h["wall_time_s"] for h in history), 1),
+           "runs": history, "cpus": os.cpu_count(), "max_children": args.max_children,
+           "mutmut_returncode": run.returncode, "patterns": patterns}
     args.json.write_text(json.dumps(out, indent=1) + "\n")
     print(f"killed {n_k}, survived {n_s}, equivalent {len(equivalent)}, score {out['score']}, "
           f"{wall:.0f} s ({args.json})")
     if run.returncode:
-        print(run.stdout[-3000:], run.stderr[-3000:], file=sys.stderr)
+        print((tree / "mutmut.log").read_text()[-3000:], file=sys.stderr)
     if not args.keep:
         shutil.rmtree(tree, ignore_errors=True)
     return 0 if run.returncode == 0 else 1

@@ -95,3 +95,55 @@ def test_several_bad_parameters_are_reported_together():
         Coordination({"chi_swing": -1.0, "beta": 2.0, "enabled": 1})
     msg = str(e.value)
     assert "chi_swing" in msg and "beta" in msg and "enabled" in msg
+
+
+def test_fresh_coordination_sees_every_leg_at_the_end_of_its_stance():
+    """Before any input the legs are in stance at phi = 2 pi (the controllers' default
+    start): rule 1 is off, and rule 2 sees s = 2 pi - phi_AEP, inside a full-cycle window."""
+    c = Coordination({"window_touchdown": 2 * math.pi, "chi_touchdown": 8.0})
+    omega, chi = c.outputs()
+    assert omega == dict.fromkeys(LEGS, 0.0)
+    s = 2 * math.pi - PHI_AEP
+    expected = 8.0 * (1.0 - s / (2 * math.pi))
+    assert chi == {"LF": expected, "RF": expected, "LH": 0.0, "RH": 0.0}
+    assert expected > 1.0
+
+
+def test_rule2_window_shorter_than_one_radian():
+    w = 0.5
+    _, chi = outputs((True,) * 4, (5.0, 5.0, PHI_AEP + 0.25 * w, PHI_AEP + 0.5 * w),
+                     chi_touchdown=4.0, window_touchdown=w)
+    assert chi["LF"] == pytest.approx(3.0, abs=1e-12) and chi["RF"] == pytest.approx(2.0, abs=1e-12)
+
+
+def test_inputs_by_leg_dicts_change_only_the_named_legs():
+    c = Coordination({"chi_swing": 3.0})
+    c.set_inputs(stance={"LH": False}, phi={"LH": 1.0})
+    assert c.stance == {"LF": True, "RF": True, "LH": False, "RH": True}
+    assert c.phi == {"LF": 2 * math.pi, "RF": 2 * math.pi, "LH": 1.0, "RH": 2 * math.pi}
+    assert c.outputs()[1] == {"LF": -3.0, "RF": 0.0, "LH": 0.0, "RH": 0.0}
+
+
+@pytest.mark.parametrize("kw", [{"stance": {"XX": False}}, {"phi": {"XX": 1.0}}], ids=["stance", "phi"])
+def test_unknown_leg_is_named(kw):
+    c = Coordination()
+    with pytest.raises(InputError, match=r"^unknown leg XX$"):
+        c.set_inputs(**kw)
+    assert c.stance == dict.fromkeys(LEGS, True) and c.phi == dict.fromkeys(LEGS, 2 * math.pi)
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), True, "4"], ids=repr)
+def test_a_gain_that_is_not_a_finite_number_is_named(value):
+    with pytest.raises(ParameterError, match=rf"^parameter chi_swing = {value!r} is not a finite number$"):
+        Coordination({"chi_swing": value})
+
+
+def test_every_problem_in_one_message_missing_ones_too():
+    from lc_core.coordination import validate
+
+    values = {k: v for k, v in DEFAULTS.items() if k != "enabled"}
+    values.update(beta=0.25, chi_contra=-1.0)
+    with pytest.raises(ParameterError) as e:
+        validate(values)
+    assert str(e.value) == ("parameter enabled is missing; parameter beta = 0.25 is outside its range (0.25, 1); "
+                            "parameter chi_contra = -1.0 is outside its range [0, 100]")

@@ -835,3 +835,57 @@ def test_reset_defaults_to_time_zero():
     lc.t = 5.0
     lc.reset()
     assert lc.t == 0.0 and lc.initialized
+
+
+def test_measured_foot_reads_theta1_and_the_knee_theta2():
+    """The FK of the pantograph leg (C.37) uses theta1 and theta2; theta3 (= theta2 by the
+    pantograph) is not read, so a different theta3 does not move the measured foot."""
+    lc = make_leg(stance=False, f_n=0.0)
+    t1, t2, _ = theta_at((0.01, 0.15))
+    lc.set_inputs(theta=(t1, t2, t2 - 0.3))
+    assert lc.measured_foot() == K.forward(t1, t2, *L)
+    assert lc.measured_foot() == pytest.approx((0.01, 0.15), abs=1e-12)
+
+
+@pytest.mark.parametrize("phi_start", [PHI_AEP + 1.0, TWO_PI])
+def test_stance_references_before_reset_are_those_of_reset(phi_start):
+    """A new controller starting in stance already has references (an FMU's outputs before
+    initialization): the ones reset() gives for the same inputs, planned from phi~ = phi - phi_AEP."""
+    lc = LegController({**SEED, "stance_start": True, "phi_start": phi_start})
+    before = (lc.r_ref, lc.v_ref, lc.theta_ref, lc.dtheta_ref)
+    assert lc.plan.ph0 == phi_start - PHI_AEP
+    lc.reset(0.0)
+    assert (lc.r_ref, lc.v_ref, lc.theta_ref, lc.dtheta_ref) == before
+
+
+def test_a_frozen_swing_phase_holds_the_foot_still():
+    """omega_mod = -omega_hat stops the swing phase (eq. 4.3 clipped at 0): early in the
+    swing, where the lift-off speed has not faded yet (phi < phi1), the reference stops too."""
+    lc, _, _ = lift_off()
+    lc.step(lc.t, 1e-3)
+    assert 0.0 < lc.phi < 0.25 * PHI_AEP and lc.v_ref != (0.0, 0.0)
+    lc.set_inputs(omega_mod=-W_HAT)
+    lc.step(lc.t, 1e-3)
+    r, phi = lc.r_ref, lc.phi
+    assert lc.omega_sw == 0.0 and lc.v_ref == (0.0, 0.0) and lc.dtheta_ref == (0.0, 0.0, 0.0)
+    lc.step(lc.t, 1e-3)
+    assert lc.phi == phi and lc.r_ref == r
+
+
+def test_swing_p_increment_at_a_slow_or_zero_rate():
+    """C.10/C.15's increment is v_LO times the fade's integral over the phase moved, divided
+    by the rate (any rate > 0, however slow); at rate 0 or with no phase moved it is 0."""
+    phi1 = 0.25 * PHI_AEP
+    g = (T.fade_integral(0.2, phi1) - T.fade_integral(0.1, phi1)) / 0.5
+    assert T.swing_p_increment(0.1, 0.2, 0.5, phi1, V_LO) == (V_LO[0] * g, V_LO[1] * g)
+    assert g > 0.1
+    assert T.swing_p_increment(0.1, 0.2, 0.0, phi1, V_LO) == (0.0, 0.0)
+    assert T.swing_p_increment(0.2, 0.2, W_HAT, phi1, V_LO) == (0.0, 0.0)
+
+
+def test_swing_reference_past_phi_AEP_holds_r_AEP():
+    """tau is clipped at 1 (C.2): past phi_AEP the swing target stays at r_AEP, at rest."""
+    p = T.swing_p_increment(0.0, PHI_AEP, W_HAT, 0.25 * PHI_AEP, V_LO)
+    for phi in (PHI_AEP, 1.5 * PHI_AEP):
+        r, v = T.swing_reference(phi, 0.0, p, R_LO, V_LO, R_AEP, PHI_AEP, 0.25, 0.02)
+        assert r == pytest.approx(R_AEP, abs=1e-15) and v == (0.0, 0.0)

@@ -10,7 +10,8 @@
   omega_mod and chi_mod, it gives the same outputs before the first step and over the
   following steps, in the same instance and in a fresh one.
 
-HYPOTHESIS_PROFILE=mutation (benchmarks/mutation.py) runs more cases, derandomized.
+HYPOTHESIS_PROFILE=mutation (benchmarks/mutation.py) runs a fifth of the cases, derandomized
+(each mutant reruns the tests that cover it: a wrong law fails within the first cases).
 """
 
 import math
@@ -33,11 +34,11 @@ settings.register_profile("mutation", deadline=None, database=None, derandomize=
                           suppress_health_check=HEALTH, phases=[Phase.explicit, Phase.generate])
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci")
 settings.load_profile(PROFILE)
-SCALE = 2 if PROFILE == "mutation" else 1
+SCALE = 0.2 if PROFILE == "mutation" else 1
 
 
 def examples(n):
-    return settings(max_examples=n * SCALE)
+    return settings(max_examples=max(10, round(n * SCALE)))
 
 
 def finite(lo, hi):
