@@ -374,9 +374,59 @@ def trunk_figures(rec, warmup):
     return out
 
 
+DIAGONAL = {"LF": "RH", "RH": "LF", "RF": "LH", "LH": "RF"}
+IPSILATERAL = {"LF": "LH", "LH": "LF", "RF": "RH", "RH": "RF"}
+CONTRALATERAL = {"LF": "RF", "RF": "LF", "LH": "RH", "RH": "LH"}
+PARTNERS = (("diagonal", DIAGONAL), ("ipsilateral", IPSILATERAL), ("contralateral", CONTRALATERAL))
+
+
+def _runs(flag):
+    """[(start, stop)] index ranges of the True runs of a boolean array, complete ones only
+    (a run touching either end is cut by the record and left out)."""
+    f = np.asarray(flag, bool)
+    edges = np.flatnonzero(np.diff(f.astype(np.int8)))
+    starts = [i + 1 for i in edges if not f[i]]
+    stops = [i + 1 for i in edges if f[i]]
+    return [(a, next(b for b in stops if b > a)) for a in starts if any(b > a for b in stops)]
+
+
+def support_figures(rec, warmup):
+    """What the other legs do while a leg swings, from the records after the warm-up:
+    per leg `during_swing` = the mean load (f_n, N) of its diagonal, ipsilateral and
+    contralateral legs over its swings, and the share of its swings during which its
+    diagonal leg lifted off too (in a tripod the diagonal carries almost nothing:
+    cosim/statics.py); and `support_shares`, the share of the time on 4, 3, 2 and fewer
+    feet (by the controllers' stance flags)."""
+    empty = {"support_shares": None, "during_swing": {leg: None for leg in LEGS}}
+    if len(rec) == 0:
+        return empty
+    sel = np.asarray(rec["time"], float) >= warmup
+    if sel.sum() < 2:
+        return empty
+    stance = {leg: np.asarray(rec[f"{leg}_stance"])[sel] > 0.5 for leg in LEGS}
+    f_n = {leg: np.asarray(rec[f"{leg}_f_n"], float)[sel] for leg in LEGS}
+    down = sum(stance[leg].astype(int) for leg in LEGS)
+    shares = {"4": float(np.mean(down == 4)), "3": float(np.mean(down == 3)),
+              "2": float(np.mean(down == 2)), "1_or_0": float(np.mean(down <= 1))}
+    during = {}
+    for leg in LEGS:
+        swings = _runs(~stance[leg])
+        if not swings:
+            during[leg] = None
+            continue
+        idx = np.concatenate([np.arange(a, b) for a, b in swings])
+        row = {f"{name}_load_N": float(np.mean(f_n[other[leg]][idx])) for name, other in PARTNERS}
+        diag = stance[DIAGONAL[leg]]
+        row["diagonal_lifts_share"] = float(np.mean([not diag[a:b].all() for a, b in swings]))
+        row["swings"] = len(swings)
+        during[leg] = row
+    return {"support_shares": shares, "during_swing": during}
+
+
 def mechanism_figures(rec, transitions, scenario, legs, robot):
     """The summary's figures of the gait mechanism beyond gait_figures': Hildebrand's
-    (hildebrand_figures), the trunk's (trunk_figures), the robot's weight W and the
+    (hildebrand_figures), the trunk's (trunk_figures), the other legs' loads while each leg
+    swings and the support shares (support_figures), the robot's weight W and the
     unloading threshold relative to a quarter of it (the seed sets chi_hat "slightly less
     than one fourth of the model weight", Section 4.4.3; mean over the legs)."""
     warmup = scenario.sim.warmup
@@ -385,6 +435,7 @@ def mechanism_figures(rec, transitions, scenario, legs, robot):
     return {
         **hildebrand_figures(transitions, warmup, legs),
         **trunk_figures(rec, warmup),
+        **support_figures(rec, warmup),
         "weight_N": weight,
         "chi_hat_over_quarter_weight": chi_hat / (weight / 4.0),
     }

@@ -41,13 +41,14 @@ def cmd_walk(args):
     if master != "native":
         # the walk as an SSP (QuadrupedWalk.ssp) run by fmpy's SSP support or libcosim
         from .ssp_masters import run_walk_ssp
-        for flag, used in (("--gif", args.gif), ("--gui", args.gui), ("--backend direct", args.backend != "fmu")):
+        for flag, used in (("--gif", args.gif), ("--gui", args.gui), ("--backend direct", args.backend != "fmu"),
+                           ("--fmi 3", getattr(args, "fmi", 2) == 3)):
             if used:
                 raise ScenarioError(f"{flag} needs --master native (the SSP masters run the plant as an FMU)")
         result = run_walk_ssp(scenario, master=master, urdf=args.urdf, progress=not args.quiet)
     else:
         result = run_walk(scenario, urdf=args.urdf, backend=args.backend, progress=not args.quiet,
-                          gui=args.gui, frame_every=frame_every, on_frame=frames.append)
+                          gui=args.gui, frame_every=frame_every, on_frame=frames.append, fmi=getattr(args, "fmi", 2))
     write_all(out, result)
     if frames:
         import imageio.v2 as imageio
@@ -103,6 +104,9 @@ def build_parser():
     w.add_argument("--urdf", type=Path, help="robot URDF (default: urdf/quadruped.urdf)")
     w.add_argument("--backend", choices=("fmu", "direct"), default="fmu",
                    help="fmu: the four FMUs through fmpy (default); direct: the cores in-process")
+    w.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the controller FMUs (backend fmu): 2 LegController.fmu (default), "
+                        "3 LegController3.fmu through fmpy's FMI 3 API")
     w.add_argument("--master", choices=("native", "fmpy-ssp", "libcosim"), default="native",
                    help="native: cosim.master with PyBullet in-process (default); fmpy-ssp / libcosim: "
                         "QuadrupedWalk.ssp (plant FMU + four controller FMUs) run by fmpy's SSP support or "
@@ -115,6 +119,9 @@ def build_parser():
     # tune: an optuna study of walks on the same cluster; arguments and command in cosim/tune.py
     from .tune import add_parser as add_tune_parser
     add_tune_parser(sub)
+    # statics: the static leg loads of the nominal patterns (cosim/statics.py)
+    from .statics import add_parser as add_statics_parser
+    add_statics_parser(sub)
     # build: the FMUs and SSPs; arguments in cosim/build/__init__.py
     from .build import add_parser as add_build_parser
     add_build_parser(sub)

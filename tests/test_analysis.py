@@ -197,6 +197,36 @@ def test_speed_moving_mean_and_heading_rate():
     assert moving_mean_min(t[:50], v[:50], 0.0) is None            # shorter than one window
 
 
+def test_support_figures_of_constructed_records():
+    """A 1 s cycle sampled at 10 ms: LF swings over [0.0, 0.2), RH (its diagonal) over
+    [0.1, 0.3) in every cycle, RF and LH never; loads 2 N on RH, 20 N on the rest."""
+    t = np.arange(0.0, 5.0, 0.01)
+    ph = t % 1.0
+    names = ["time"] + [f"{leg}_{n}" for leg in LEGS for n in ("stance", "f_n")]
+    rec = np.zeros(len(t), dtype=[(n, float) for n in names])
+    rec["time"] = t
+    for leg in LEGS:
+        rec[f"{leg}_stance"] = 1.0
+        rec[f"{leg}_f_n"] = 2.0 if leg == "RH" else 20.0
+    rec["LF_stance"][ph < 0.2 - 1e-9] = 0.0
+    rec["RH_stance"][(ph >= 0.1 - 1e-9) & (ph < 0.3 - 1e-9)] = 0.0
+    rec["LF_f_n"][rec["LF_stance"] == 0] = 0.0
+    f = analysis.support_figures(rec, 0.95)
+    # after the warm-up (t >= 0.95): complete LF swings start at 1, 2, 3, 4 s
+    lf = f["during_swing"]["LF"]
+    assert lf["swings"] == 4 and lf["diagonal_lifts_share"] == 1.0
+    assert lf["diagonal_load_N"] == pytest.approx(2.0)
+    assert lf["ipsilateral_load_N"] == pytest.approx(20.0) and lf["contralateral_load_N"] == pytest.approx(20.0)
+    rh = f["during_swing"]["RH"]
+    assert rh["swings"] == 4 and rh["diagonal_lifts_share"] == 1.0
+    assert rh["diagonal_load_N"] == pytest.approx(20.0 * 0.5)        # LF swings over half of RH's swing
+    assert f["during_swing"]["RF"] is None and f["during_swing"]["LH"] is None
+    sh = f["support_shares"]
+    assert sh["4"] == pytest.approx(0.7, abs=0.01) and sh["3"] == pytest.approx(0.2, abs=0.01)
+    assert sh["2"] == pytest.approx(0.1, abs=0.01) and sh["1_or_0"] == 0.0
+    assert analysis.support_figures(rec[:0], 0.95)["support_shares"] is None
+
+
 # ------------------------------------------------------------------ one real walk
 def run_recorded_walk(*overrides):
     """4 s at the default scenario, the cores in-process, recorded at every communication step."""
@@ -297,6 +327,11 @@ def test_walk_summary_has_the_mechanism_figures(walk, tmp_path):
     for leg in LEGS:
         L = s["legs"][leg]
         assert L["stride_length_m_min"] <= L["stride_length_m"] <= L["stride_length_m_max"]
+    assert s["support_shares"] == analysis.support_figures(rec, sc.sim.warmup)["support_shares"]
+    assert sum(s["support_shares"].values()) == pytest.approx(1.0)
+    for leg in LEGS:
+        d = s["during_swing"][leg]
+        assert d["swings"] >= 1 and 0.0 <= d["diagonal_lifts_share"] <= 1.0
     out = write_all(tmp_path / "w", res)
     assert (out / "loads.png").is_file()
     lines = (out / "transitions.csv").read_text().splitlines()
