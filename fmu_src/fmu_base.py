@@ -205,6 +205,24 @@ def _json_to_bytes(d):
     return base64.b64decode(d["__bytes__"]) if set(d) == {"__bytes__"} else d
 
 
+# ------------------------------------------------------------------ the loader's fast path
+_newest = None      # weak reference to the FmuModel instance created last in this interpreter
+
+
+def loader_fast_path(instance_name):
+    """[set_real, get_real, get_boolean, do_step, log queue] of the instance pythonfmu's binary
+    has just created under instance_name, or None.  The loader (fmu_src/loader/lc_loader.c)
+    asks right after fmi2Instantiate / fmi2Reset of the inner binary, and then calls these
+    bound methods itself, with the arguments pythonfmu passes, for fmi2SetReal, fmi2GetReal,
+    fmi2GetBoolean and fmi2DoStep; it sends the queued messages as pythonfmu does."""
+    global _newest
+    model = _newest() if _newest is not None else None
+    _newest = None
+    if model is None or model.instance_name != instance_name:
+        return None
+    return [model.set_real, model.get_real, model.get_boolean, model.do_step, model._get_log_queue()]
+
+
 # ------------------------------------------------------------------ the base class
 class FmuModel(Fmi2Slave):
     """A pythonfmu slave with the project's conventions.  A model sets the class attributes
@@ -251,6 +269,8 @@ class FmuModel(Fmi2Slave):
         self._fast = None
         self._readers = {}            # tuple of value references: get_real's reader for them (or None)
         self._setters = {}            # tuple of value references: where set_real puts them (or None)
+        global _newest
+        _newest = weakref.ref(self)   # for loader_fast_path
 
     # ------------------------------------------------------------- hooks of a model
     def input_store(self):

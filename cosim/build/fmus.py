@@ -190,6 +190,7 @@ def compile_loader(build_dir: Path, md_xml: bytes, ident: str = MODEL_IDENTIFIER
     (build_dir / "gen" / "lc_model.h").write_text(_model_header(md_xml, ident, pool), encoding="utf-8")
     cmd = [_compiler(), "-std=gnu11", "-O2", "-fPIC", "-shared", "-g0", "-fvisibility=hidden",
            "-Wall", "-Wextra", "-Wno-unused-parameter",
+           *(["-DLC_FAST_PATH=0"] if os.environ.get("LC_LOADER_FAST_PATH") == "0" else []),  # (lc_loader.c)
            f"-ffile-prefix-map={LOADER}=fmu_src/loader", f"-ffile-prefix-map={include}=python-include",
            f"-ffile-prefix-map={build_dir}=.",
            "-Igen", f"-I{include}", str(LOADER / "lc_loader.c"), "-o", f"{ident}.so",

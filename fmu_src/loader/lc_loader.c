@@ -142,6 +142,8 @@ typedef struct Slot {
     char *guid;
     fmi2CallbackFunctions callbacks; /* what the inner binary gets: our logger, calloc/free */
     struct Slot *next;              /* pool link */
+    char *inner_name;               /* the instance name the inner binary was given */
+    struct Fast *fast;              /* the fast path into its Python instance, NULL: none */
 } Slot;
 
 #ifndef LC_POOL_MAX /* lc_model.h sets 0 for a model whose instances must really be freed (QuadrupedPlant) */
@@ -276,6 +278,307 @@ static void inner_logger(fmi2ComponentEnvironment env, fmi2String instanceName, 
 }
 
 static void *alloc_zero(size_t n, size_t size) { return calloc(n ? n : 1, size ? size : 1); }
+
+/* ----------------------------------------------------------------------- the fast path
+ * fmi2SetReal, fmi2GetReal, fmi2GetBoolean and fmi2DoStep, the calls of every communication
+ * step, can skip pythonfmu's binary: the loader calls the Python instance's set_real, get_real,
+ * get_boolean and do_step itself, with the arguments pythonfmu passes (a list of the value
+ * references, a list of the values; the time and the step size), so the model does exactly
+ * what it does through pythonfmu.  What is saved is pythonfmu's per-call work around the call:
+ * the method looked up by name, the value-reference list built anew, the log queue's strings,
+ * the C++ layers.  The bound methods and the log queue are looked up once, after the inner
+ * binary created the Python instance (fmi2Instantiate, fmi2Reset, pooling): the adapters' base
+ * (fmu_base.py, loaded as _<modelIdentifier>_fmu_base) hands them over in loader_fast_path();
+ * the value-reference lists are kept per call site (the last FAST_KEYS vr arrays of each kind).
+ * The GIL is taken per call with PyGILState_Ensure, as pythonfmu does.  The model's log
+ * messages go to inner_logger as pythonfmu sends them, after the call.  Every other function
+ * goes through pythonfmu's binary.  Compiled out with -DLC_FAST_PATH=0 (the build's
+ * LC_LOADER_FAST_PATH=0); the Python C API is reached through dlsym, as libpython is not
+ * linked. */
+#ifndef LC_FAST_PATH
+#define LC_FAST_PATH 1
+#endif
+#define FAST_MAX_VR 64
+#define FAST_KEYS 4
+enum { FK_SET_REAL, FK_GET_REAL, FK_GET_BOOLEAN, FK_KINDS };
+
+typedef struct {
+    size_t n;
+    fmi2ValueReference vr[FAST_MAX_VR];
+    PyObject *list; /* the same value references as a Python list of int (as pythonfmu builds it) */
+} FastKey;
+
+typedef struct Fast {
+    PyObject *set_real, *get_real, *get_boolean, *do_step, *queue;
+    FastKey keys[FK_KINDS][FAST_KEYS];
+    int next[FK_KINDS];
+} Fast;
+
+#define PYFN(name) __typeof__(&name) name
+static struct {
+    int loaded; /* 0: not tried, 1: usable, -1: not available (the fast path is off) */
+    PYFN(PyGILState_Ensure);
+    PYFN(PyGILState_Release);
+    PYFN(PyImport_ImportModule);
+    PYFN(PyObject_GetAttrString);
+    PYFN(PyObject_Vectorcall);
+    PYFN(PyObject_IsTrue);
+    PYFN(PyUnicode_FromString);
+    PYFN(PyUnicode_AsUTF8);
+    PYFN(PyFloat_FromDouble);
+    PYFN(PyFloat_AsDouble);
+    PYFN(PyLong_FromLong);
+    PYFN(PyLong_AsLong);
+    PYFN(PyList_New);
+    PYFN(PyList_Size);
+    PYFN(PyList_GetItem);
+    PYFN(PyList_SetItem);
+    PYFN(PyList_SetSlice);
+    PYFN(PyErr_Occurred);
+    PYFN(PyErr_Clear);
+    PYFN(Py_IncRef);
+    PYFN(Py_DecRef);
+    PYFN(Py_GetVersion);
+    PyObject *none;
+} py;
+#undef PYFN
+static pthread_mutex_t g_fast_lock = PTHREAD_MUTEX_INITIALIZER; /* one inner instance created at a time */
+
+static int same_minor(const char *a, const char *b);
+
+/* The Python C API of the process's interpreter (called once a usable interpreter is there). */
+static void fast_load_api(void)
+{
+#if LC_FAST_PATH
+    if (py.loaded) return;
+    py.loaded = -1;
+#define PYGET(name)                                                                                         \
+    *(void **)(&py.name) = dlsym(RTLD_DEFAULT, #name);                                                     \
+    if (!py.name) return
+    PYGET(PyGILState_Ensure); PYGET(PyGILState_Release); PYGET(PyImport_ImportModule);
+    PYGET(PyObject_GetAttrString); PYGET(PyObject_Vectorcall); PYGET(PyObject_IsTrue);
+    PYGET(PyUnicode_FromString); PYGET(PyUnicode_AsUTF8); PYGET(PyFloat_FromDouble); PYGET(PyFloat_AsDouble);
+    PYGET(PyLong_FromLong); PYGET(PyLong_AsLong); PYGET(PyList_New); PYGET(PyList_Size); PYGET(PyList_GetItem);
+    PYGET(PyList_SetItem); PYGET(PyList_SetSlice); PYGET(PyErr_Occurred); PYGET(PyErr_Clear);
+    PYGET(Py_IncRef); PYGET(Py_DecRef); PYGET(Py_GetVersion);
+#undef PYGET
+    py.none = dlsym(RTLD_DEFAULT, "_Py_NoneStruct");
+    /* the struct layouts behind the C API this file was compiled against */
+    if (!py.none || !same_minor(py.Py_GetVersion(), PY_VERSION)) return;
+    py.loaded = 1;
+#endif
+}
+
+static void fast_xdecref(PyObject *o)
+{
+    if (o) py.Py_DecRef(o);
+}
+
+/* Forget the slot's fast path (with the GIL held). */
+static void fast_drop(Slot *s)
+{
+    Fast *f = s->fast;
+    if (!f) return;
+    s->fast = NULL;
+    fast_xdecref(f->set_real), fast_xdecref(f->get_real), fast_xdecref(f->get_boolean);
+    fast_xdecref(f->do_step), fast_xdecref(f->queue);
+    for (int k = 0; k < FK_KINDS; k++)
+        for (int i = 0; i < FAST_KEYS; i++) fast_xdecref(f->keys[k][i].list);
+    free(f);
+}
+
+static void fast_detach(Slot *s)
+{
+    if (!s->fast || python_gone()) return; /* after the interpreter: nothing to release */
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fast_drop(s);
+    py.PyGILState_Release(gil);
+}
+
+/* Just after the inner binary created the slot's Python instance (g_fast_lock held). */
+static void fast_attach(Slot *s)
+{
+#if LC_FAST_PATH
+    if (py.loaded != 1 || python_gone()) return;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    fast_drop(s);
+    PyObject *mod = py.PyImport_ImportModule("_" LC_MODEL_IDENTIFIER "_fmu_base");
+    PyObject *fn = mod ? py.PyObject_GetAttrString(mod, "loader_fast_path") : NULL;
+    PyObject *arg = fn ? py.PyUnicode_FromString(s->inner_name) : NULL;
+    PyObject *r = arg ? py.PyObject_Vectorcall(fn, &arg, 1, NULL) : NULL;
+    Fast *f = NULL;
+    if (r && r != py.none && py.PyList_Size(r) == 5 && (f = calloc(1, sizeof *f))) {
+        PyObject **dst[5] = {&f->set_real, &f->get_real, &f->get_boolean, &f->do_step, &f->queue};
+        for (int i = 0; i < 5; i++) {
+            *dst[i] = py.PyList_GetItem(r, i);
+            if (*dst[i]) py.Py_IncRef(*dst[i]);
+        }
+        if (f->set_real && f->get_real && f->get_boolean && f->do_step && f->queue) {
+            s->fast = f;
+        } else {
+            s->fast = f;
+            fast_drop(s);
+        }
+    }
+    if (py.PyErr_Occurred()) py.PyErr_Clear(); /* no fast path: everything goes through pythonfmu */
+    fast_xdecref(r), fast_xdecref(arg), fast_xdecref(fn), fast_xdecref(mod);
+    py.PyGILState_Release(gil);
+#else
+    (void)s;
+#endif
+}
+
+/* The model's queued log messages to inner_logger, as pythonfmu's binary sends them (GIL held). */
+static void fast_send_logs(Slot *s)
+{
+    PyObject *q = s->fast->queue;
+    Py_ssize_t n = py.PyList_Size(q);
+    if (n < 0) py.PyErr_Clear();
+    if (n <= 0) return;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *m = py.PyList_GetItem(q, i);
+        PyObject *st = m ? py.PyObject_GetAttrString(m, "status") : NULL;
+        PyObject *cat = m ? py.PyObject_GetAttrString(m, "category") : NULL;
+        PyObject *msg = m ? py.PyObject_GetAttrString(m, "msg") : NULL;
+        long status = st ? py.PyLong_AsLong(st) : (long)fmi2Error;
+        const char *ctext = cat && cat != py.none ? py.PyUnicode_AsUTF8(cat) : "";
+        const char *mtext = msg ? py.PyUnicode_AsUTF8(msg) : NULL;
+        if (py.PyErr_Occurred()) py.PyErr_Clear();
+        inner_logger(s, s->inner_name, (fmi2Status)status, ctext ? ctext : "",
+                     mtext ? mtext : "(a log message of the model that could not be read)");
+        fast_xdecref(st), fast_xdecref(cat), fast_xdecref(msg);
+    }
+    if (py.PyList_SetSlice(q, 0, n, NULL) < 0) py.PyErr_Clear();
+}
+
+/* After the Python call (GIL held): its messages, then, if it raised (the adapters never do),
+ * what pythonfmu's binary reports for an exception (a fatal message, an error here). */
+static void fast_after(Slot *s, int raised, const char *fn)
+{
+    if (raised && py.PyErr_Occurred()) py.PyErr_Clear();
+    fast_send_logs(s);
+    if (raised) {
+        char text[128];
+        snprintf(text, sizeof text, "%s raised (or returned what it must not) in the loader's fast path", fn);
+        inner_logger(s, s->inner_name, fmi2Fatal, "", text);
+    }
+}
+
+/* The Python list of the value references (kept per call site), borrowed; NULL: not available. */
+static PyObject *fast_key(Fast *f, int kind, const fmi2ValueReference vr[], size_t nvr)
+{
+    for (int k = 0; k < FAST_KEYS; k++) {
+        FastKey *e = &f->keys[kind][k];
+        if (e->list && e->n == nvr && memcmp(e->vr, vr, nvr * sizeof *vr) == 0) return e->list;
+    }
+    PyObject *list = py.PyList_New((Py_ssize_t)nvr);
+    if (!list) return NULL;
+    for (size_t i = 0; i < nvr; i++) {
+        PyObject *v = py.PyLong_FromLong((long)(int)vr[i]); /* Py_BuildValue("i", vr) as pythonfmu */
+        if (!v || py.PyList_SetItem(list, (Py_ssize_t)i, v) < 0) {
+            py.Py_DecRef(list);
+            return NULL;
+        }
+    }
+    FastKey *e = &f->keys[kind][f->next[kind]];
+    f->next[kind] = (f->next[kind] + 1) % FAST_KEYS;
+    fast_xdecref(e->list);
+    e->list = list;
+    e->n = nvr;
+    memcpy(e->vr, vr, nvr * sizeof *vr);
+    return list;
+}
+
+static Fast *fast_of(LC *c, size_t nvr)
+{
+#if LC_FAST_PATH
+    return c->slot && nvr <= FAST_MAX_VR ? c->slot->fast : NULL;
+#else
+    (void)c, (void)nvr;
+    return NULL;
+#endif
+}
+
+/* Each returns 1 with *st set when it served the call, 0 to leave it to pythonfmu's binary
+ * (no fast path, or nothing reached the model yet). */
+static int fast_set_real(LC *c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[], fmi2Status *st)
+{
+    Fast *f = fast_of(c, nvr);
+    if (!f) return 0;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    int done = 0;
+    PyObject *vrs = fast_key(f, FK_SET_REAL, vr, nvr);
+    PyObject *vals = vrs ? py.PyList_New((Py_ssize_t)nvr) : NULL;
+    if (vals) {
+        size_t i = 0;
+        for (; i < nvr; i++) {
+            PyObject *x = py.PyFloat_FromDouble(value[i]);
+            if (!x || py.PyList_SetItem(vals, (Py_ssize_t)i, x) < 0) break;
+        }
+        if (i == nvr) {
+            PyObject *args[2] = {vrs, vals};
+            PyObject *r = py.PyObject_Vectorcall(f->set_real, args, 2, NULL);
+            fast_after(c->slot, !r, "set_real");
+            fast_xdecref(r);
+            done = 1;
+        }
+        py.Py_DecRef(vals);
+    }
+    if (!done && py.PyErr_Occurred()) py.PyErr_Clear();
+    py.PyGILState_Release(gil);
+    *st = fmi2OK;
+    return done;
+}
+
+/* fmi2GetReal and fmi2GetBoolean: get_real / get_boolean(vrs) -> a list of nvr values */
+static int fast_get(LC *c, int kind, const fmi2ValueReference vr[], size_t nvr, fmi2Real *real, fmi2Boolean *boolean,
+                    fmi2Status *st)
+{
+    Fast *f = fast_of(c, nvr);
+    if (!f) return 0;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    int done = 0;
+    PyObject *vrs = fast_key(f, kind, vr, nvr);
+    if (vrs) {
+        PyObject *r = py.PyObject_Vectorcall(kind == FK_GET_REAL ? f->get_real : f->get_boolean, &vrs, 1, NULL);
+        int bad = !r || py.PyList_Size(r) < (Py_ssize_t)nvr;
+        for (size_t i = 0; !bad && i < nvr; i++) {
+            PyObject *x = py.PyList_GetItem(r, (Py_ssize_t)i);
+            if (real) real[i] = py.PyFloat_AsDouble(x);
+            else boolean[i] = py.PyObject_IsTrue(x) == 1 ? fmi2True : fmi2False;
+            bad = py.PyErr_Occurred() != NULL;
+        }
+        fast_after(c->slot, bad, kind == FK_GET_REAL ? "get_real" : "get_boolean");
+        fast_xdecref(r);
+        done = 1;
+    }
+    if (!done && py.PyErr_Occurred()) py.PyErr_Clear();
+    py.PyGILState_Release(gil);
+    *st = fmi2OK;
+    return done;
+}
+
+/* do_step(t, h) -> True: fmi2OK, False: fmi2Discard (pythonfmu's mapping) */
+static int fast_do_step(LC *c, fmi2Real t, fmi2Real h, fmi2Status *st)
+{
+    Fast *f = fast_of(c, 0);
+    if (!f) return 0;
+    PyGILState_STATE gil = py.PyGILState_Ensure();
+    int done = 0;
+    PyObject *args[2] = {py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)};
+    if (args[0] && args[1]) {
+        PyObject *r = py.PyObject_Vectorcall(f->do_step, args, 2, NULL);
+        int ok = r ? py.PyObject_IsTrue(r) : -1;
+        fast_after(c->slot, ok < 0, "do_step");
+        fast_xdecref(r);
+        *st = ok == 1 ? fmi2OK : ok == 0 ? fmi2Discard : fmi2Error;
+        done = 1;
+    }
+    fast_xdecref(args[0]), fast_xdecref(args[1]);
+    if (!done && py.PyErr_Occurred()) py.PyErr_Clear();
+    py.PyGILState_Release(gil);
+    return done;
+}
 
 static LC *as_lc(fmi2Component comp)
 {
@@ -723,6 +1026,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
 
     pthread_mutex_lock(&g_lock);
     int ok = ensure_python(c, resources) == 0 && load_inner(c, dir) == 0;
+    if (ok) fast_load_api();
     pthread_mutex_unlock(&g_lock);
     if (!ok) goto fail;
 
@@ -742,8 +1046,9 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         slot->owner = c;
     } else {
         slot = calloc(1, sizeof *slot);
-        if (!slot || !(slot->resources = strdup(resources)) || !(slot->guid = strdup(fmuGUID ? fmuGUID : ""))) {
-            if (slot) free(slot->resources);
+        if (!slot || !(slot->resources = strdup(resources)) || !(slot->guid = strdup(fmuGUID ? fmuGUID : "")) ||
+            !(slot->inner_name = strdup(instanceName))) {
+            if (slot) free(slot->resources), free(slot->guid);
             free(slot);
             lc_log(c, fmi2Error, "fmi2Instantiate: out of memory");
             goto fail;
@@ -757,12 +1062,17 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         slot->callbacks.stepFinished = NULL;
         slot->callbacks.componentEnvironment = slot;
         /* always loggingOn for the inner binary: it drops every message otherwise; we filter */
+        pthread_mutex_lock(&g_fast_lock);
         slot->inner = g_api.Instantiate(instanceName, fmi2CoSimulation, fmuGUID, uri, &slot->callbacks, visible,
                                         fmi2True);
+        if (slot->inner && c->logged < fmi2Error) fast_attach(slot);
+        pthread_mutex_unlock(&g_fast_lock);
         if (!slot->inner || c->logged >= fmi2Error) {
+            fast_detach(slot);
             if (slot->inner) g_api.FreeInstance(slot->inner);
             free(slot->resources);
             free(slot->guid);
+            free(slot->inner_name);
             free(slot);
             lc_log(c, fmi2Error, "fmi2Instantiate: the Python model could not be instantiated (see the messages "
                    "above)");
@@ -792,7 +1102,15 @@ EXPORT void fmi2FreeInstance(fmi2Component comp)
     if (slot) {
         slot->owner = NULL;
         int pooled = 0;
-        if (LC_POOL_MAX > 0 && g_api.Reset(slot->inner) == fmi2OK) {
+        fast_detach(slot);
+        if (LC_POOL_MAX > 0) {
+            pthread_mutex_lock(&g_fast_lock);
+            pooled = g_api.Reset(slot->inner) == fmi2OK;
+            if (pooled) fast_attach(slot); /* the Python instance the reset created */
+            pthread_mutex_unlock(&g_fast_lock);
+        }
+        if (pooled) {
+            pooled = 0;
             pthread_mutex_lock(&g_lock);
             if (g_pool_size < LC_POOL_MAX) {
                 slot->next = g_pool;
@@ -803,9 +1121,11 @@ EXPORT void fmi2FreeInstance(fmi2Component comp)
             pthread_mutex_unlock(&g_lock);
         }
         if (!pooled) {
+            fast_detach(slot);
             g_api.FreeInstance(slot->inner);
             free(slot->resources);
             free(slot->guid);
+            free(slot->inner_name);
             free(slot);
         }
     }
@@ -885,7 +1205,12 @@ EXPORT fmi2Status fmi2Terminate(fmi2Component comp)
 EXPORT fmi2Status fmi2Reset(fmi2Component comp)
 {
     BEGIN("fmi2Reset", M_RESET);
-    fmi2Status st = finish(c, g_api.Reset(c->inner));
+    fast_detach(c->slot);
+    pthread_mutex_lock(&g_fast_lock);
+    fmi2Status st = g_api.Reset(c->inner);
+    if (st == fmi2OK) fast_attach(c->slot); /* the Python instance the reset created */
+    pthread_mutex_unlock(&g_fast_lock);
+    st = finish(c, st);
     if (st < fmi2Error) {
         c->state = ST_INSTANTIATED;
         c->first_error[0] = 0;
@@ -911,6 +1236,8 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[],
 {
     BEGIN("fmi2GetReal", M_GET);
     CHECK_ARRAYS("fmi2GetReal");
+    fmi2Status st;
+    if (fast_get(c, FK_GET_REAL, vr, nvr, value, NULL, &st)) return finish(c, st);
     return finish(c, g_api.GetReal(c->inner, vr, nvr, value));
 }
 
@@ -918,6 +1245,8 @@ EXPORT fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr
 {
     BEGIN("fmi2GetBoolean", M_GET);
     CHECK_ARRAYS("fmi2GetBoolean");
+    fmi2Status st;
+    if (fast_get(c, FK_GET_BOOLEAN, vr, nvr, NULL, value, &st)) return finish(c, st);
     return finish(c, g_api.GetBoolean(c->inner, vr, nvr, value));
 }
 
@@ -941,6 +1270,8 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[],
 {
     BEGIN("fmi2SetReal", M_SET);
     CHECK_ARRAYS("fmi2SetReal");
+    fmi2Status st;
+    if (fast_set_real(c, vr, nvr, value, &st)) return finish(c, st);
     return finish(c, g_api.SetReal(c->inner, vr, nvr, value));
 }
 
@@ -1199,8 +1530,10 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPo
         c->state = ST_ERROR;
         return fmi2Error;
     }
-    fmi2Status st = finish(c, g_api.DoStep(c->inner, currentCommunicationPoint, communicationStepSize,
-                                           noSetFMUStatePriorToCurrentPoint));
+    fmi2Status st;
+    if (!fast_do_step(c, currentCommunicationPoint, communicationStepSize, &st))
+        st = g_api.DoStep(c->inner, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint);
+    st = finish(c, st);
     if (st <= fmi2Warning) {
         c->last_successful_time = currentCommunicationPoint + communicationStepSize;
     } else if (st == fmi2Discard) {
