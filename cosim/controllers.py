@@ -54,6 +54,18 @@ def logger_callbacks(messages):
     return cb
 
 
+def bare_function(fmu, name):
+    """fmu's FMI function `name` as a ctypes function without pointer argtypes (restype int):
+    called with ctypes objects (c_void_p, arrays, c_size_t) it skips ctypes' per-argument
+    conversion of fmpy's prototypes, which costs about as much as the loader's whole call.
+    fmi2DoStep keeps its scalar argtypes (Python floats to doubles)."""
+    address = ctypes.cast(fmu._functions[name], ctypes.c_void_p).value
+    if name == "fmi2DoStep":
+        return ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                ctypes.c_int)(address)
+    return ctypes.CFUNCTYPE(ctypes.c_int)(address)
+
+
 class FMUBank:
     """Four (or any number of) LegController instances loaded by fmpy from one extraction."""
 
@@ -138,20 +150,23 @@ class FMUBank:
     def _raw(self):
         """The FMUs' FMI functions as plain ctypes calls, status checked here (fmpy's own
         wrappers add a Python call layer per FMI call: this is the per-step hot path)."""
-        self._set_real = [f._functions["fmi2SetReal"] for f in self.fmus]
-        self._get_real = [f._functions["fmi2GetReal"] for f in self.fmus]
-        self._do_step = [f._functions["fmi2DoStep"] for f in self.fmus]
-        self._comp = [f.component for f in self.fmus]
+        self._set_real = [bare_function(f, "fmi2SetReal") for f in self.fmus]
+        self._get_real = [bare_function(f, "fmi2GetReal") for f in self.fmus]
+        self._get_boolean = [bare_function(f, "fmi2GetBoolean") for f in self.fmus]
+        self._do_step = [bare_function(f, "fmi2DoStep") for f in self.fmus]
+        self._comp = [ctypes.c_void_p(f.component) for f in self.fmus]
+        self._n_in, self._n_out = ctypes.c_size_t(len(LEG_INPUTS)), ctypes.c_size_t(len(STEP_OUTPUTS))
+        self._n1, self._n2 = ctypes.c_size_t(1), ctypes.c_size_t(2)
 
     def exchange(self, i, inputs):
         val = self._in_val
         val[0], val[1], val[2], val[3], val[4], val[5], val[6] = inputs
         c = self._comp[i]
-        st = self._set_real[i](c, self._in_vr, 7, val)
+        st = self._set_real[i](c, self._in_vr, self._n_in, val)
         if st > 1:
             self._fail(i, self.t, "fmi2SetReal", RuntimeError(f"fmi2SetReal returned status {st}"))
         out = self._out_val
-        st = self._get_real[i](c, self._out_vr, 4, out)
+        st = self._get_real[i](c, self._out_vr, self._n_out, out)
         if st > 1:
             self._fail(i, self.t, "fmi2GetReal", RuntimeError(f"fmi2GetReal returned status {st}"))
         phi = out[3]
@@ -168,14 +183,14 @@ class FMUBank:
         val = self._cm_val
         for i in range(len(self.fmus)):
             val[0], val[1] = omega_mod[i], chi_mod[i]
-            st = self._set_real[i](self._comp[i], self._cm_vr, 2, val)
+            st = self._set_real[i](self._comp[i], self._cm_vr, self._n2, val)
             if st > 1:
                 self._fail(i, self.t, "fmi2SetReal", RuntimeError(f"fmi2SetReal returned status {st}"))
 
     def check_stance(self):
         """Read each FMU's `stance` output and check it against the phase-derived value."""
-        for i, fmu in enumerate(self.fmus):
-            st = fmu._functions["fmi2GetBoolean"](self._comp[i], self._st_vr, 1, self._st_val)
+        for i in range(len(self.fmus)):
+            st = self._get_boolean[i](self._comp[i], self._st_vr, self._n1, self._st_val)
             if st > 1:
                 self._fail(i, self.t, "fmi2GetBoolean", RuntimeError(f"fmi2GetBoolean returned status {st}"))
             if bool(self._st_val[0]) != self.stance[i]:
@@ -318,10 +333,10 @@ class FMUCoordination:
             fmu.exitInitializationMode()
         except FMICallException as e:
             self._fail(t0, "initialization", e)
-        f = fmu._functions
-        self._set_bool, self._set_real = f["fmi2SetBoolean"], f["fmi2SetReal"]
-        self._get_real, self._do_step = f["fmi2GetReal"], f["fmi2DoStep"]
-        self._comp = fmu.component
+        self._set_bool, self._set_real = bare_function(fmu, "fmi2SetBoolean"), bare_function(fmu, "fmi2SetReal")
+        self._get_real, self._do_step = bare_function(fmu, "fmi2GetReal"), bare_function(fmu, "fmi2DoStep")
+        self._comp = ctypes.c_void_p(fmu.component)
+        self._n, self._n2 = ctypes.c_size_t(len(self.legs)), ctypes.c_size_t(2 * len(self.legs))
         return self.exchange(stance, phi)
 
     def exchange(self, stance, phi):
@@ -332,12 +347,12 @@ class FMUCoordination:
             sv[i] = 1 if stance[i] else 0
             pv[i] = phi[i]
         c = self._comp
-        for what, st in (("fmi2SetBoolean", self._set_bool(c, self._st_vr, n, sv)),
-                         ("fmi2SetReal", self._set_real(c, self._phi_vr, n, pv))):
+        for what, st in (("fmi2SetBoolean", self._set_bool(c, self._st_vr, self._n, sv)),
+                         ("fmi2SetReal", self._set_real(c, self._phi_vr, self._n, pv))):
             if st > 1:
                 self._fail(self.t, what, RuntimeError(f"{what} returned status {st}"))
         out = self._out_val
-        st = self._get_real(c, self._out_vr, 2 * n, out)
+        st = self._get_real(c, self._out_vr, self._n2, out)
         if st > 1:
             self._fail(self.t, "fmi2GetReal", RuntimeError(f"fmi2GetReal returned status {st}"))
         self.omega_mod[:] = out[0::2]
