@@ -65,7 +65,7 @@ class WalkResult:
 
 def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progress=False,
              gui=False, frame_every=None, frame_size=(320, 240), on_frame=None, input_hook=None,
-             unzipdir=None, plant_type=None, coordination_fmu=None):
+             unzipdir=None, plant_type=None, coordination_fmu=None, fmi=2):
     """Run one walk; never raises for a fall or a controller failure: the summary's
     `status` and `fell` say what happened and the records hold what was recorded.
 
@@ -76,6 +76,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     one recording its calls, as benchmarks/run.py does); default cosim.plant.Plant.
     coordination_fmu: Coordination.fmu to run with scenario coordination.enabled and backend
     "fmu" (default fmus/Coordination.fmu, built when missing or stale).
+    fmi: 2 (LegController.fmu) or 3 (LegController3.fmu, FMI 3.0: cosim/controllers3.py).
     """
     from .plant import Plant
     from .sensor import SensorParams
@@ -113,7 +114,11 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     x0 = y0 = yaw0 = 0.0
     try:
         plant.reset(theta0)
-        if backend == "fmu":
+        if backend == "fmu" and fmi == 3:
+            from .build import ensure
+            from .controllers3 import FMU3Bank
+            bank = FMU3Bank(ensure("controller3", fmu_path), LEGS, params, unzipdir=unzipdir)
+        elif backend == "fmu":
             bank = FMUBank(ensure_fmu(fmu_path), LEGS, params, unzipdir=unzipdir)
         elif backend == "direct":
             bank = DirectBank(LEGS, params)

@@ -19,11 +19,12 @@ With pythonfmu's binary alone (win64) the calls return fmi2OK with the error log
 next doStep fmi2Discard.
 """
 
+import importlib
 import os
 import sys
 
 
-def _load_base(alias="_LegController_fmu_base"):
+def _load_base(alias):
     """fmu_base.py as the module {alias}: in the FMU resources/{alias}.py (build_fmu.py), in
     the sources fmu_src/fmu_base.py."""
     if alias not in sys.modules:
@@ -37,17 +38,21 @@ def _load_base(alias="_LegController_fmu_base"):
     return sys.modules[alias]
 
 
-base = _load_base()
+# The modelIdentifier of the FMU this file runs in, which names its private modules:
+# LegController, or LegController3 when the FMI 3.0 FMU's script (leg_controller3_fmu.py)
+# loads this file as _LegController3_leg_controller_fmu.
+MODEL_NAME = (__name__[1:-len("_leg_controller_fmu")]
+              if __name__.startswith("_") and __name__.endswith("_leg_controller_fmu") else "LegController")
+base = _load_base(f"_{MODEL_NAME}_fmu_base")
 _here = os.path.dirname(os.path.abspath(__file__))
-base.load_private("_LegController_lc_core", os.path.join(_here, "lc_core"))
-from _LegController_lc_core import controller as _controller  # noqa: E402
-from _LegController_lc_core import interface as _interface  # noqa: E402
-from _LegController_lc_core import params as _params  # noqa: E402
+base.load_private(f"_{MODEL_NAME}_lc_core", os.path.join(_here, "lc_core"))
+_controller = importlib.import_module(f"_{MODEL_NAME}_lc_core.controller")
+_interface = importlib.import_module(f"_{MODEL_NAME}_lc_core.interface")
+_params = importlib.import_module(f"_{MODEL_NAME}_lc_core.params")
 
 LegControllerCore = _controller.LegController
 StepError = _controller.StepError
 ParameterError = _params.ParameterError
-MODEL_NAME = "LegController"
 _U0 = LegControllerCore(_params.DEFAULTS).u         # the core's initial inputs: the inputs' start values
 
 _INPUT_TEXT = {

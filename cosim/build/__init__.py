@@ -1,7 +1,8 @@
-"""Building the project's FMUs and SSPs: `cosim build [--plant] [--coordination] [--ssp]
+"""Building the project's FMUs and SSPs: `cosim build [--fmi 2|3] [--plant] [--coordination] [--ssp]
 [--out DIR]` (or `python build_fmu.py ...` in a checkout).
 
     cosim build [--out DIR]            # LegController.fmu
+    cosim build --fmi 3                # LegController3.fmu instead (FMI 3.0; cosim/build/fmi3.py)
     cosim build --plant [--out DIR]    # and QuadrupedPlant.fmu (the PyBullet plant)
     cosim build --coordination         # and Coordination.fmu (the legs' ascending coordination)
     cosim build --ssp [--out DIR]      # all three, QuadrupedWalk.ssp and QuadrupedWalkCoordinated.ssp
@@ -17,8 +18,10 @@ from pathlib import Path
 from .. import paths
 from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, INNER_BINARY, LINUX_BINARY,  # noqa: F401
                    MODEL_IDENTIFIER, PLANT_CORE, PLANT_IDENTIFIER, PLANT_PACKAGE, PYTHONFMU_VERSION, RUNTIME_FILE,
-                   base_resource, build, build_coordination, build_plant, compile_loader, coordination_source_files,
-                   plant_source_files, python_runtime, source_files)
+                   base_resource, build, build_controller3, build_coordination, build_plant, compile_loader,
+                   controller3_source_files, coordination_source_files, plant_source_files, python_runtime,
+                   source_files)
+from .fmi3 import IDENTIFIER as MODEL_IDENTIFIER3  # noqa: F401
 from .ssp import COORDINATED_SSP_NAME, SSP_NAME, build_ssp, ssp_parameter_sets  # noqa: F401
 
 
@@ -26,11 +29,12 @@ _KINDS = {   # kind -> (file name, sources function, builder function)
     "controller": (f"{MODEL_IDENTIFIER}.fmu", "source_files", "build"),
     "plant": (f"{PLANT_IDENTIFIER}.fmu", "plant_source_files", "build_plant"),
     "coordination": (f"{COORDINATION_IDENTIFIER}.fmu", "coordination_source_files", "build_coordination"),
+    "controller3": (f"{MODEL_IDENTIFIER3}.fmu", "controller3_source_files", "build_controller3"),
 }
 
 
 def ensure(kind, path=None, log=print) -> Path:
-    """The path of a built FMU (kind: controller, plant or coordination).
+    """The path of a built FMU (kind: controller, plant, coordination or controller3, the FMI 3.0 one).
 
     A given path must exist.  Without one, the FMU in paths.fmu_dir() is built first when
     it is missing or older than its sources: in a fresh interpreter (once an FMU made with
@@ -69,6 +73,8 @@ def ensure(kind, path=None, log=print) -> Path:
 
 def add_arguments(ap):
     ap.add_argument("--out", type=Path, default=None, help=f"output folder (default: {paths.fmu_dir()})")
+    ap.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                    help="FMI version of the leg controller: 2 (default) LegController.fmu, 3 LegController3.fmu")
     ap.add_argument("--plant", action="store_true", help="also build QuadrupedPlant.fmu (the PyBullet plant)")
     ap.add_argument("--coordination", action="store_true",
                     help="also build Coordination.fmu (the legs' ascending coordination)")
@@ -80,7 +86,10 @@ def add_arguments(ap):
 
 def run(args) -> int:
     out = Path(args.out) if args.out is not None else paths.fmu_dir()
-    path = build(out)
+    if getattr(args, "fmi", 2) == 3 and args.ssp:
+        print("cosim build: --ssp holds the FMI 2.0 FMUs; build them without --fmi 3", file=sys.stderr)
+        return 3
+    path = (build_controller3 if getattr(args, "fmi", 2) == 3 else build)(out)
     print(f"wrote {path}")
     coordination = None
     if args.coordination or args.ssp:

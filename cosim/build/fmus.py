@@ -179,8 +179,13 @@ def _compiler() -> str:
     return cc
 
 
-def compile_loader(build_dir: Path, md_xml: bytes, ident: str = MODEL_IDENTIFIER, pool: bool = True) -> bytes:
-    """Compile fmu_src/loader/ into <ident>.so (LegController.so), deterministically, and return its bytes."""
+def compile_loader(build_dir: Path, md_xml: bytes, ident: str = MODEL_IDENTIFIER, pool: bool = True,
+                   source: str = "lc_loader.c", headers=None, include_dirs=(), link_flags=()) -> bytes:
+    """Compile fmu_src/loader/ into <ident>.so (LegController.so), deterministically, and return its bytes.
+
+    source, headers ({name: text} generated next to lc_model.h), include_dirs (mapped to
+    their names in the binary) and link_flags: for another entry point over the loader
+    (lc_fmi3.c, the FMI 3.0 interface: cosim/build/fmi3.py)."""
     include = sysconfig.get_paths()["include"]
     if not os.path.isfile(os.path.join(include, "Python.h")):
         raise RuntimeError(f"Python.h not found in {include}: the loader is compiled against this "
@@ -188,13 +193,17 @@ def compile_loader(build_dir: Path, md_xml: bytes, ident: str = MODEL_IDENTIFIER
     build_dir = Path(build_dir)
     (build_dir / "gen").mkdir(parents=True, exist_ok=True)
     (build_dir / "gen" / "lc_model.h").write_text(_model_header(md_xml, ident, pool), encoding="utf-8")
+    for name, text in (headers or {}).items():
+        (build_dir / "gen" / name).write_text(text, encoding="utf-8")
     cmd = [_compiler(), "-std=gnu11", "-O2", "-fPIC", "-shared", "-g0", "-fvisibility=hidden",
            "-Wall", "-Wextra", "-Wno-unused-parameter",
            *(["-DLC_FAST_PATH=0"] if os.environ.get("LC_LOADER_FAST_PATH") == "0" else []),  # (lc_loader.c)
            f"-ffile-prefix-map={LOADER}=fmu_src/loader", f"-ffile-prefix-map={include}=python-include",
            f"-ffile-prefix-map={build_dir}=.",
-           "-Igen", f"-I{include}", str(LOADER / "lc_loader.c"), "-o", f"{ident}.so",
-           "-Wl,-s", "-Wl,-Bsymbolic", "-Wl,-z,nodelete", "-Wl,--hash-style=gnu", "-Wl,--as-needed", "-ldl", "-lpthread"]
+           *(f"-ffile-prefix-map={d}={Path(d).name}" for d in include_dirs),
+           "-Igen", f"-I{include}", *(f"-I{d}" for d in include_dirs), str(LOADER / source), "-o", f"{ident}.so",
+           "-Wl,-s", "-Wl,-Bsymbolic", "-Wl,-z,nodelete", "-Wl,--hash-style=gnu", "-Wl,--as-needed", *link_flags,
+           "-ldl", "-lpthread"]
     env = {**os.environ, "LC_ALL": "C", "SOURCE_DATE_EPOCH": "315532800"}
     proc = subprocess.run(cmd, cwd=build_dir, env=env, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -272,9 +281,12 @@ def _write_atomic(target: Path, data: bytes) -> Path:
     return target
 
 
-def _build(script, ident, out_dir, project_files=(), pool=True, resources=None) -> Path:
+def _build(script, ident, out_dir, project_files=(), pool=True, resources=None, add_loader=None) -> Path:
     """Build one FMU with pythonfmu, put the loader in front of its binary, add `resources`
-    ({archive name: bytes}), rewrite it reproducibly into out_dir/<ident>.fmu."""
+    ({archive name: bytes}), rewrite it reproducibly into out_dir/<ident>.fmu.
+
+    add_loader(entries, build_dir, ident, pool) -> entries: how the loader goes in
+    (default _add_loader; the FMI 3.0 FMU: cosim/build/fmi3.py)."""
     from pythonfmu import FmuBuilder
 
     _check_pythonfmu()
@@ -282,7 +294,7 @@ def _build(script, ident, out_dir, project_files=(), pool=True, resources=None) 
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="lc_build_") as tmp:
         def edit(entries):
-            entries = _add_loader(entries, Path(tmp) / "loader", ident, pool=pool)
+            entries = (add_loader or _add_loader)(entries, Path(tmp) / "loader", ident, pool=pool)
             entries.update(resources or {})
             return entries
 
@@ -294,6 +306,18 @@ def _build(script, ident, out_dir, project_files=(), pool=True, resources=None) 
 def build(out_dir: Path) -> Path:
     """Build LegController.fmu into out_dir and return its path."""
     return _build(SCRIPT, MODEL_IDENTIFIER, out_dir, project_files=[CORE])
+
+
+def controller3_source_files():
+    """The files LegController3.fmu (FMI 3.0, cosim/build/fmi3.py) is built from."""
+    from . import fmi3
+    return fmi3.source_files()
+
+
+def build_controller3(out_dir: Path) -> Path:
+    """Build LegController3.fmu, the FMI 3.0 FMU (cosim/build/fmi3.py), into out_dir."""
+    from . import fmi3
+    return fmi3.build(out_dir)
 
 
 def coordination_source_files():
