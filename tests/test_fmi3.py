@@ -323,6 +323,10 @@ def test_build_is_reproducible(fmu3, tmp_path):
     names = zipfile.ZipFile(fmu3).namelist()
     assert "binaries/x86_64-linux/LegController3.so" in names and not any("linux64" in n for n in names)
     assert f"resources/_{IDENT}_leg_controller_fmu.py" in names and f"resources/_{IDENT}_fmu_base.py" in names
+    with zipfile.ZipFile(fmu3) as z:        # no path of the build machine but the runtime record's
+        leaks = [n for n in names if n != "resources/python_runtime.txt"
+                 and any(p in z.read(n) for p in (str(cs.ROOT).encode(), b"lc_build_", b"lc_fmi3_stage_"))]
+    assert not leaks
 
 
 def test_build_fmi3_with_ssp_is_refused(tmp_path):
