@@ -62,14 +62,15 @@ def run_until(lc, cond, h, max_steps=10 ** 6):
     return n
 
 
-def lift_off(h=1e-4, phi_lo=4.0):
-    """A leg that touched down at the AEP, stanced to phi_lo and just lifted off.
+def lift_off(h=1e-4, phi_lo=4.0, h_stance=1e-3):
+    """A leg that touched down at the AEP, stanced to phi_lo (steps h_stance) and just
+    lifted off (a step h).
 
     Returns (lc, r_before, v_before): the desired position and speed just before the
     lift-off step.  At phi_lo = 4.0 rad the stance foot moves at (v_st,x, v_y > 0).
     """
     lc = make_leg()
-    run_until(lc, lambda c: c.phi >= phi_lo, h)
+    run_until(lc, lambda c: c.phi >= phi_lo, h_stance)
     r_before, v_before = lc.r_ref, lc.v_ref
     lc.set_inputs(f_n=0.0)
     lc.step(lc.t, h)
@@ -284,7 +285,8 @@ def test_stance_through_controller_ends_at_r_PEP_y_with_eq_4_11_speed():
 
 
 def test_stance_speed_equals_finite_difference_of_position():
-    h = 2e-5
+    # central differences err O(h^2) on the smooth parts (6e-9 m/s at this h), O(h) at the corners
+    h = 1e-4
     lc = make_leg(r_foot=(0.034, 0.148))
     rs, vs, phis = [lc.r_ref], [lc.v_ref], [0.0]
     while lc.phi < TWO_PI:
@@ -295,7 +297,7 @@ def test_stance_speed_equals_finite_difference_of_position():
     pl = lc.plan
     assert 0 < pl.ph_td < pl.ph_m < pl.ph_d < PH_ST
     check_speed_against_fd(rs[:-1], vs[:-1], phis[:-1], corners=[pl.ph_td, pl.ph_m, pl.ph_d], h=h,
-                           dphi=W_HAT * h, smooth_tol=5e-9, corner_tol=1e-5)
+                           dphi=W_HAT * h, smooth_tol=1.25e-7, corner_tol=5e-5)
 
 
 def test_C32_denominator_with_the_seeds_k():
@@ -502,7 +504,7 @@ def test_r_TD_is_the_measured_foot_position():
 def test_r_LO_v_LO_are_the_desired_values_and_references_are_continuous():
     h = 1e-5
     lc = make_leg()
-    run_until(lc, lambda c: c.phi >= 4.0, h)
+    run_until(lc, lambda c: c.phi >= 4.0, 1e-3)
     r_d, v_d = lc.r_ref, lc.v_ref
     # the measured foot lags 5 mm behind: it must not be used
     lc.set_inputs(f_n=0.0, theta=theta_at((r_d[0] + 0.005, r_d[1] - 0.002), lc.l))
@@ -630,17 +632,29 @@ def test_unreachable_target_is_clamped():
     # a swing whose toe clearance lifts the foot into the hip: warning event, finite output
     lc = make_leg(stance=False, phi_start=0.0, f_n=0.0, r_foot=(-0.027, 0.16), h_tc=0.15)
     lc.events.clear()
-    n_clamped = 0
+    n_clamped, first = 0, None
     while lc.phi < PHI_AEP:
         lc.step(lc.t, 2e-3)
         assert all(math.isfinite(x) for x in (*lc.theta_ref, *lc.dtheta_ref, *lc.get_action()))
         if lc.clamped:
             n_clamped += 1
+            first = first or (lc.t, lc.r_ref)
             fk = K.forward(lc.theta_ref[0], lc.theta_ref[1], *lc.l)
             assert math.hypot(*fk) == pytest.approx(L_min, rel=1e-12)
     assert n_clamped > 5
     warnings = [m for kind, m in lc.events if kind == "warning"]
-    assert len(warnings) == 1 and "out of the leg's reach" in warnings[0]
+    t, r = first
+    assert abs(r[0] - r[1]) > 1e-3
+    assert warnings == [f"t = {t:.6f} s: foot target ({r[0]:.6g}, {r[1]:.6g}) m is out of the leg's reach; "
+                        "clamped to the workspace"]
+
+
+def test_clamp_leaves_the_annulus_edges_and_moves_the_hip_straight_down():
+    L_min, L_max = K.workspace(*L)
+    for r in ((0.0, L_min), (0.0, L_max)):
+        assert K.clamp_to_annulus(r, (0.1, 0.2), L_min, L_max) == (r, (0.1, 0.2), False)
+    # a target at the hip: straight down to L_min, the vertical (now radial) speed removed
+    assert K.clamp_to_annulus((0.0, 0.0), (0.1, 0.2), L_min, L_max) == ((0.0, L_min), (0.1, 0.0), True)
 
 
 # ------------------------------------------------------------------ parameters, inputs, steps
@@ -889,3 +903,26 @@ def test_swing_reference_past_phi_AEP_holds_r_AEP():
     for phi in (PHI_AEP, 1.5 * PHI_AEP):
         r, v = T.swing_reference(phi, 0.0, p, R_LO, V_LO, R_AEP, PHI_AEP, 0.25, 0.02)
         assert r == pytest.approx(R_AEP, abs=1e-15) and v == (0.0, 0.0)
+
+
+def test_initial_inputs_are_a_leg_at_rest_unloaded_and_unmodulated():
+    """The inputs before any is set (the FMU's start values): no load, the pantograph pose
+    theta = (pi/6, 2 pi/3, 2 pi/3) at rest, omega_mod = chi_mod = 0; its foot is reachable."""
+    lc = LegController(SEED)
+    assert lc.u == [0.0, math.pi / 6.0, 2.0 * math.pi / 3.0, 2.0 * math.pi / 3.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    assert (lc.f_n, lc.dtheta, lc.omega_mod, lc.chi_mod) == (0.0, (0.0, 0.0, 0.0), 0.0, 0.0)
+    L_min, L_max = K.workspace(*L)
+    assert L_min < math.hypot(*lc.measured_foot()) < L_max
+
+
+def test_state_before_initialization():
+    """A new controller's state (an FMU state may be taken right after instantiation): at
+    t = 0, in its start phase, nothing integrated, no lift-off yet, not initialized; a
+    stance start has its plan from the measured foot, unclamped."""
+    lc = LegController({**SEED, "phi_start": PHI_AEP + 1.0})
+    s = lc.to_state()
+    assert s == {"params": {**DEFAULTS, **SEED, "phi_start": PHI_AEP + 1.0}, "t": 0.0, "stance": True,
+                 "phi": PHI_AEP + 1.0, "p_sw": [0.0, 0.0], "r_LO": [0.0, 0.0], "v_LO": [0.0, 0.0],
+                 "omega_sw": W_HAT, "plan": {"r_TD": list(lc.measured_foot()), "ph0": 1.0},
+                 "clamped": False, "initialized": False, "n_transitions": 0, "inputs": lc.u}
+    assert lc.events == []
