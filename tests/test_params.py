@@ -41,10 +41,16 @@ def ends(name, values):
     return out
 
 
-CASES = [(p.name, stance, which, bad, good)
-         for p in REAL
-         for stance in ((True, False) if p.name == "phi_start" else (True,))
-         for which, bad, good in ends(p.name, {**P.DEFAULTS, **CONTEXT.get(p.name, {}), "stance_start": stance})]
+# Other contexts where a relation binds differently: a positive dy_AEP (the AEP above the
+# PEP: H's lower end and L_str's upper end then follow the PEP), and a shallow stance on a
+# long leg (dy_AEP's lower end is then -H, not the reach).
+OTHER = [("H", "dy+", {"dy_AEP": 0.005}), ("L_str", "dy+", {"dy_AEP": 0.005}), ("dy_AEP", "shallow", {"H": 0.07})]
+CONTEXTS = ([(p.name, "", {**CONTEXT.get(p.name, {}), "stance_start": True}) for p in REAL if p.name != "phi_start"]
+            + [("phi_start", "stance", {"stance_start": True}), ("phi_start", "swing", {"stance_start": False})]
+            + OTHER)
+CASES = [(name, label, ctx, which, bad, good)
+         for name, label, ctx in CONTEXTS
+         for which, bad, good in ends(name, {**P.DEFAULTS, **ctx})]
 
 
 def test_every_real_parameter_has_a_finite_end_probed():
@@ -52,14 +58,18 @@ def test_every_real_parameter_has_a_finite_end_probed():
     # both ends of every bounded range (a range open to infinity has one end)
     for p in REAL:
         lo, hi, _, _ = P.bounds(p.name, P.DEFAULTS)
-        n = sum(1 for c in CASES if c[0] == p.name and c[1])
+        n = sum(1 for c in CASES if c[0] == p.name and c[1] in ("", "stance"))
         assert n == math.isfinite(lo) + math.isfinite(hi), p.name
+    # the other contexts do move the ends
+    for name, _, ctx in OTHER:
+        assert P.bounds(name, {**P.DEFAULTS, **ctx}) != P.bounds(name, P.DEFAULTS), name
+    assert P.bounds("dy_AEP", {**P.DEFAULTS, "H": 0.07})[0] == -0.07
 
 
-@pytest.mark.parametrize("name, stance, which, bad, good", CASES,
-                         ids=[f"{c[0]}-{'stance' if c[1] else 'swing'}-{c[2]}" for c in CASES])
-def test_range_end(name, stance, which, bad, good):
-    base = {**P.DEFAULTS, **CONTEXT.get(name, {}), "stance_start": stance}
+@pytest.mark.parametrize("name, label, ctx, which, bad, good", CASES,
+                         ids=[f"{c[0]}-{c[1] or 'default'}-{c[3]}" for c in CASES])
+def test_range_end(name, label, ctx, which, bad, good):
+    base = {**P.DEFAULTS, **ctx}
     if name in REACH_LIMITED and which == "lo":
         with pytest.raises(ParameterError, match=r"out of the leg's reach: with l = \(0\.07, 1e-12, 0\.05\)"):
             P.validate({**base, name: good})
@@ -131,3 +141,63 @@ def test_fmu_boundary_kappa_range(fmu_dir, model_description, value, ok):
                                      f"range (0, 1): {P.BY_NAME['kappa'].why}"]
     finally:
         inst.close()
+
+
+def refused(**values):
+    with pytest.raises(ParameterError) as e:
+        P.validate({**P.DEFAULTS, **values})
+    return str(e.value)
+
+
+@pytest.mark.parametrize("name, value, rng", [("kappa", 0.0, "(0, 1)"), ("a1", 1.5, "(0, 1]"),
+                                              ("h_tc", -0.001, "[0, inf)"), ("Kp[1]", -1.0, "[0, inf)"),
+                                              ("beta", 0.25, "(0.25, 1)"), ("L_str", 0.0, "(0, inf)")])
+def test_static_range_message_names_value_range_and_reason(name, value, rng):
+    why = P.BY_NAME[name].why
+    assert refused(**{name: value}) == (f"parameter {name} = {value!r} is outside its range {rng}"
+                                        + (f": {why}" if why else ""))
+    assert bool(why) == (name != "L_str")
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, True, "0.3"], ids=repr)
+def test_not_a_finite_number_is_named(value):
+    assert refused(T_sw=value) == f"parameter T_sw = {value!r} is not a finite number"
+
+
+def test_missing_and_unknown_parameters_are_named():
+    with pytest.raises(ParameterError, match=r"^parameter H is missing$"):
+        P.validate({k: v for k, v in P.DEFAULTS.items() if k != "H"})
+    with pytest.raises(ParameterError, match=r"^unknown parameter\(s\): Zeta, alpha$"):
+        P.with_defaults(P.DEFAULTS, {"alpha": 1.0, "Zeta": 2.0, "beta": 0.7})
+    assert P.with_defaults(P.DEFAULTS, {"beta": 0.7}) == {**P.DEFAULTS, "beta": 0.7}
+    assert P.with_defaults(P.DEFAULTS) == P.DEFAULTS
+
+
+def test_reach_messages_give_the_range_in_force():
+    lo, hi, _, _ = P.bounds("H", {**P.DEFAULTS, "H": 0.3})
+    d = P.DEFAULTS
+    assert refused(H=0.3) == (f"parameter H = 0.3 m is out of the leg's reach: with l = ({d['l[1]']}, {d['l[2]']}, "
+                              f"{d['l[3]']}) m, L_str = {d['L_str']} m and dy_AEP = {d['dy_AEP']} m it must lie in "
+                              f"({lo:.4f}, {hi:.4f}) m (the nominal AEP and PEP, eqs. 4.5-4.10)")
+    # a shallow stance on a long leg: the reach allows dy_AEP = -H, the AEP's depth 2 H does not
+    assert refused(H=0.07, dy_AEP=-0.07) == "parameter dy_AEP = -0.07 m is outside its range (-H, H)"
+
+
+def test_a_stride_beyond_the_reach_leaves_no_H():
+    """L_str > 2 L_max: no foot depth puts the AEP and PEP in reach (S = 0), and a foot
+    deeper than L_max leaves no stride (L_str's upper end 0)."""
+    _, L_max, S = P._reach({**P.DEFAULTS, "L_str": 2.5 * 0.2})
+    assert S == 0.0 and L_max < 0.2
+    assert "parameter H = 0.157 m is out of the leg's reach" in refused(L_str=0.5)
+    assert P.bounds("L_str", {**P.DEFAULTS, "H": 0.25}) == (0.0, 0.0, True, True)
+
+
+PHI_AEP = P.phi_AEP(P.DEFAULTS["beta"])
+
+
+@pytest.mark.parametrize("stance, phi, text", [
+    (True, 1.0, f"stance range [phi_AEP, 2 pi] = [{PHI_AEP:.4f}, 6.2832] rad"),
+    (False, 2.0, f"swing range [0, phi_AEP) = [0.0000, {PHI_AEP:.4f}) rad")])
+def test_phi_start_message_names_the_phase_range(stance, phi, text):
+    assert 1.0 < PHI_AEP < 2.0
+    assert refused(stance_start=stance, phi_start=phi) == f"parameter phi_start = {phi!r} rad is outside the {text}"
