@@ -221,6 +221,17 @@ def test_same_parameters_and_capabilities(md2, md3):
     assert not cs3.hasEventMode and not cs3.providesIntermediateUpdate
 
 
+def test_fmpy_simulates_it(fmu3):
+    import numpy as np
+    from fmpy import simulate_fmu
+
+    r = simulate_fmu(str(fmu3), stop_time=0.3, output_interval=1e-3, output=["tau", "phi", "stance", "r_ref"])
+    assert len(r) == 301 and r["time"][-1] == pytest.approx(0.3)
+    assert np.isfinite(r["tau"]).all() and r["tau"].shape == (301, 3) and r["r_ref"].shape == (301, 2)
+    assert r["phi"][0] == pytest.approx(2 * math.pi) and len(set(r["phi"])) > 200      # the oscillator runs
+    assert r["stance"][0] and not r["stance"][-1]      # a lift-off at t = 0 (stance_start, no load)
+
+
 # ------------------------------------------------------------------ hosts
 def test_c_host_without_python_bit_identical_to_fmpy(dir3, md3, host3):
     v = Vars(md3)
@@ -254,6 +265,30 @@ def test_fmu_state_round_trip(dir3, md3, host3):
     assert steps_out[50:120] == steps_out[120:190] == steps_out[190:260], "lastSuccessfulTime restored"
     f, _ = run_fmpy(dir3, lines)
     assert f == out
+
+
+def test_state_serialized_in_the_c_host_restores_in_fmpy(dir3, md3, host3, tmp_path):
+    """A state serialized where the loader started Python itself (env -i) is set in fmpy's
+    process: the futures are the same bits."""
+    v = Vars(md3)
+    state = tmp_path / "state.bin"
+    future = sum((set_lines(v, cs.inputs_at(k)) + [f"step {k * 1e-3!r} 0.001"] + get_lines(v)
+                  for k in range(60, 100)), [])
+    head = [f"instantiate leg {v.token} 0", "enter 0"] + set_lines(v, params_at_full(v)) + ["exit"]
+    c_lines = head + sum((set_lines(v, cs.inputs_at(k)) + [f"step {k * 1e-3!r} 0.001"] for k in range(60)), [])
+    c, c_log = run_c(host3, dir3, c_lines + ["get_state 0", f"serialize 0 {state}"] + future)
+    f, f_log = run_fmpy(dir3, head + [f"deserialize 0 {state}", "set_state 0"] + future)
+    assert set(statuses(c)) == {"OK"} and set(statuses(f)) == {"OK"}, c_log + f_log
+    assert c[-len(future):] == f[-len(future):]
+
+
+def test_c_host_in_a_hostile_environment_gives_the_same_bits(dir3, md3, host3):
+    v = Vars(md3)
+    script = nominal_script(v, n=50)
+    clean, _ = run_c(host3, dir3, script)
+    hostile, log = run_c(host3, dir3, script, env={"PYTHONHOME": "/nonexistent", "PYTHONPATH": "/nonexistent/lib",
+                                                   "PYTHONSTARTUP": "/nonexistent/x.py", "LC_ALL": "de_DE.UTF-8"})
+    assert hostile == clean, log
 
 
 def bad_cases(v: Vars):
@@ -427,6 +462,14 @@ def fmpy_interpret(directory: str, script):
             if st == "OK":
                 st, states[int(w[2])] = call(fmu.deserializeFMUState, data)
             print(f"reserialize {st} {len(data) if data else 0}")
+        elif cmd == "serialize":
+            st, data = call(fmu.serializeFMUState, states[int(w[1])])
+            Path(w[2]).write_bytes(data or b"")
+            print(f"serialize {st} {len(data) if data else 0}")
+        elif cmd == "deserialize":
+            data = Path(w[2]).read_bytes()
+            st, states[int(w[1])] = call(fmu.deserializeFMUState, data)
+            print(f"deserialize {st} {len(data)}")
         else:
             raise ValueError(f"bad command {line!r}")
         sys.stdout.flush()

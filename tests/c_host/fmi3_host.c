@@ -15,6 +15,7 @@
  *     step T H                        -> step STATUS lastSuccessfulTime
  *     get_state S | set_state S | free_state S      (S: state slot 0..7)
  *     reserialize S D                 serialize state S, deserialize it into slot D
+ *     serialize S FILE | deserialize S FILE         (the serialized state in a file)
  *     cycles N WARMUP TOKEN           N x (instantiate, enter, exit, 10 steps, free) ->
  *                                     cycles N worst STATUS rss_kb_after_warmup A rss_kb_end B
  *
@@ -196,6 +197,24 @@ int main(int argc, char **argv)
             if (st <= fmi3Warning) st = F.DeserializeFMUState(inst, buf, size, &states[atoi(w[2]) & 7]);
             free(buf);
             printf("reserialize %s %zu\n", status_name(st), size);
+        } else if (!strcmp(cmd, "serialize") && n == 3) {
+            size_t size = 0;
+            fmi3FMUState s = states[atoi(w[1]) & 7];
+            st = F.SerializedFMUStateSize(inst, s, &size);
+            fmi3Byte *buf = malloc(size ? size : 1);
+            if (st <= fmi3Warning) st = F.SerializeFMUState(inst, s, buf, size);
+            FILE *f = fopen(w[2], "wb");
+            if (!f || fwrite(buf, 1, size, f) != size) st = fmi3Fatal;
+            if (f) fclose(f);
+            free(buf);
+            printf("serialize %s %zu\n", status_name(st), size);
+        } else if (!strcmp(cmd, "deserialize") && n == 3) {
+            static fmi3Byte buf[1 << 20];
+            FILE *f = fopen(w[2], "rb");
+            size_t size = f ? fread(buf, 1, sizeof buf, f) : 0;
+            if (f) fclose(f);
+            st = F.DeserializeFMUState(inst, buf, size, &states[atoi(w[1]) & 7]);
+            printf("deserialize %s %zu\n", status_name(st), size);
         } else if (!strcmp(cmd, "cycles") && n == 4) {
             cycles(atoi(w[1]), atoi(w[2]), w[3]);
         } else {
