@@ -372,7 +372,10 @@ def test_build_fmi3_with_ssp_is_refused(tmp_path):
 
 
 # ------------------------------------------------------------------ the walk
-def test_fmi3_walk_equals_fmi2_walk_bit_for_bit(fmu3):
+@pytest.mark.parametrize("coordinated", [False, True], ids=["plain", "coordinated"])
+def test_fmi3_walk_equals_fmi2_walk_bit_for_bit(fmu3, coordinated):
+    """The default walk (1 s), and with the coordination (0.5 s; Coordination.fmu, FMI 2.0,
+    sets the controllers' omega_mod and chi_mod at every step)."""
     import numpy as np
 
     from cosim.master import run_walk
@@ -380,16 +383,20 @@ def test_fmi3_walk_equals_fmi2_walk_bit_for_bit(fmu3):
     from cosim.scenario import Scenario
 
     robot = load_robot(None)
+    overrides = ["sim.duration=0.5", "coordination.enabled=true"] if coordinated else ["sim.duration=1.0"]
+    coordination = cs.fmu_file("Coordination") if coordinated else None
     walks = {}
     for fmi, path in ((2, cs.fmu_file("LegController")), (3, fmu3)):
-        scenario = Scenario.load(None, ["sim.duration=1.0"], robot.l)
-        walks[fmi] = run_walk(scenario, fmu_path=path, fmi=fmi)
+        scenario = Scenario.load(None, overrides, robot.l)
+        walks[fmi] = run_walk(scenario, fmu_path=path, fmi=fmi, coordination_fmu=coordination)
     a, b = walks[2], walks[3]
     assert a.summary["status"] == b.summary["status"] == "ok"
     assert a.records.dtype == b.records.dtype and len(a.records) == len(b.records)
     for name in a.records.dtype.names:
         assert np.array_equal(a.records[name], b.records[name]), name        # tolerance 0
     assert a.transitions == b.transitions and len(a.transitions) > 0
+    if coordinated:      # the coordination acted on the controllers' inputs (chi_mod)
+        assert any((a.records[f"{leg}_chi"] != a.records[f"{leg}_chi"][0]).any() for leg in ("LF", "RF", "LH", "RH"))
     timing = {"wall_time_s", "realtime_factor"}
     assert {k: v for k, v in a.summary.items() if k not in timing} == \
         {k: v for k, v in b.summary.items() if k not in timing}
