@@ -21,6 +21,7 @@ FMUCoordination (Coordination.fmu via fmpy, raw ctypes calls) and DirectCoordina
 import ctypes
 import math
 import shutil
+import struct
 import tempfile
 from pathlib import Path
 
@@ -58,12 +59,14 @@ def bare_function(fmu, name):
     """fmu's FMI function `name` as a ctypes function without pointer argtypes (restype int):
     called with ctypes objects (c_void_p, arrays, c_size_t) it skips ctypes' per-argument
     conversion of fmpy's prototypes, which costs about as much as the loader's whole call.
-    fmi2DoStep keeps its scalar argtypes (Python floats to doubles)."""
+    fmi2DoStep keeps its scalar argtypes (Python floats to doubles).  The call keeps the GIL
+    (PYFUNCTYPE): the FMU runs its Python model in this interpreter and takes the GIL at
+    once (PyGILState_Ensure) instead of after a hand-over in each direction."""
     address = ctypes.cast(fmu._functions[name], ctypes.c_void_p).value
     if name == "fmi2DoStep":
-        return ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
-                                ctypes.c_int)(address)
-    return ctypes.CFUNCTYPE(ctypes.c_int)(address)
+        return ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                                 ctypes.c_int)(address)
+    return ctypes.PYFUNCTYPE(ctypes.c_int)(address)
 
 
 class FMUBank:
@@ -97,8 +100,10 @@ class FMUBank:
         # preallocated ctypes buffers: one set per call kind
         self._in_vr = (ctypes.c_uint * len(LEG_INPUTS))(*[self.vr[k] for k in LEG_INPUTS])
         self._in_val = (ctypes.c_double * len(LEG_INPUTS))()
+        self._pack_in = struct.Struct(f"{len(LEG_INPUTS)}d").pack_into
         self._out_vr = (ctypes.c_uint * len(STEP_OUTPUTS))(*[self.vr[k] for k in STEP_OUTPUTS])
         self._out_val = (ctypes.c_double * len(STEP_OUTPUTS))()
+        self._unpack_out = struct.Struct(f"{len(STEP_OUTPUTS)}d").unpack_from
         self._st_vr = (ctypes.c_uint * 1)(self.vr["stance"])
         self._st_val = (ctypes.c_int * 1)()
         self._cm_vr = (ctypes.c_uint * 2)(*[self.vr[k] for k in COORDINATION_INPUTS])
@@ -160,7 +165,7 @@ class FMUBank:
 
     def exchange(self, i, inputs):
         val = self._in_val
-        val[0], val[1], val[2], val[3], val[4], val[5], val[6] = inputs
+        self._pack_in(val, 0, *inputs)
         c = self._comp[i]
         st = self._set_real[i](c, self._in_vr, self._n_in, val)
         if st > 1:
@@ -169,14 +174,14 @@ class FMUBank:
         st = self._get_real[i](c, self._out_vr, self._n_out, out)
         if st > 1:
             self._fail(i, self.t, "fmi2GetReal", RuntimeError(f"fmi2GetReal returned status {st}"))
-        phi = out[3]
+        tau1, tau2, tau3, phi = self._unpack_out(out)
         self.phi[i] = phi
         # stance from the phase: after any doStep the phase lies in [0, phi_AEP] in swing
         # and in (phi_AEP, 2 pi] in stance (eqs. 4.3, 4.7); check_stance() verifies this
         # against the FMU's `stance` output at every recorded sample
         if self._stepped:
             self.stance[i] = phi > self._phi_AEP[i]
-        return out[0], out[1], out[2]
+        return tau1, tau2, tau3
 
     def set_coordination(self, omega_mod, chi_mod):
         """Set every leg's omega_mod and chi_mod inputs (per-leg sequences in self.legs order)."""

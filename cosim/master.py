@@ -55,6 +55,12 @@ def record_dtype():
     return np.dtype(fields)
 
 
+def _seen(now, i):
+    """Leg i's (f_n, phi, chi) of a step's (inputs, phases, chi) (run_walk's `now`)."""
+    inputs, phi, chi = now
+    return (inputs[i][0], phi[i], chi[i])
+
+
 @dataclass
 class WalkResult:
     records: np.ndarray
@@ -142,7 +148,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         # the unloading threshold chi_hat + chi_mod per leg (chi_mod unconnected: 0)
         chi = [params[leg]["chi_hat"] + 0.0 for leg in LEGS]
         omega_mod = [0.0] * len(LEGS)
-        seen = seen_before = None     # per leg (f_n, phi, chi) at t_{k-1} and t_{k-2}
+        # (inputs, phases, chi) at t_{k-1} and t_{k-2}: per leg (f_n, phi, chi) (_seen)
+        seen = seen_before = None
         bar = None
         if progress:
             from tqdm import tqdm
@@ -163,7 +170,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                 bank.set_coordination(omega_mod, chi_mod)
                 chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
             stance = tuple(bank.stance)
-            now = [(inputs[i][0], bank.phi[i], chi[i]) for i in range(4)]
+            now = (inputs, tuple(bank.phi), chi)
             if prev_stance is not None and stance != prev_stance:
                 feet = plant.foot_positions_world()
                 hip = plant.foot_positions_hip_frame()
@@ -173,7 +180,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                         # decided in doStep(t - h) from f_n and phi at t - h; with the
                         # values of t - 2h: what ended the phase (analysis.transition_trigger)
                         transitions.append((t - h, leg, kind, tuple(feet[leg][:2]), hip[leg][0],
-                                            seen[i], seen_before[i] if seen_before else None))
+                                            _seen(seen, i), _seen(seen_before, i) if seen_before else None))
             prev_stance = stance
             seen_before, seen = seen, now
             if k % rec_every == 0:

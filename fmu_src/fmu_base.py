@@ -162,26 +162,39 @@ def add_build_site_packages(resources):
 
 
 # ------------------------------------------------------------------ never raise
+def _raised(self, name, fallback, e, args):
+    """What an FMI entry point that raised e returns (see never_raises)."""
+    what = str(e) if isinstance(e, ModelError) else f"{type(e).__name__}: {e}"
+    try:
+        if isinstance(self, type):     # a classmethod (pythonfmu calls it on the class)
+            return fallback(self, *args)
+        self.error(f"{_FMI_NAMES.get(name, name)}: {what}")
+        return fallback(self, *args)
+    except Exception:  # noqa: BLE001
+        return None
+
+
 def never_raises(fallback):
     """Wrap an FMI entry point so that it never raises into pythonfmu: an exception is logged
-    as an error (the loader then returns fmi2Error) and the call returns fallback(self, *args)."""
+    as an error (the loader then returns fmi2Error) and the call returns fallback(self, *args).
+    (The per-step entry points set_real, get_real and do_step have the same try/except inline,
+    without the wrapper's extra call, and are marked with guarded_inline.)"""
     def wrap(method):
         @functools.wraps(method)
         def guarded(self, *args):
             try:
                 return method(self, *args)
             except Exception as e:  # noqa: BLE001  (see the module docstring)
-                what = str(e) if isinstance(e, ModelError) else f"{type(e).__name__}: {e}"
-                try:
-                    if isinstance(self, type):     # a classmethod (pythonfmu calls it on the class)
-                        return fallback(self, *args)
-                    self.error(f"{_FMI_NAMES.get(method.__name__, method.__name__)}: {what}")
-                    return fallback(self, *args)
-                except Exception:  # noqa: BLE001
-                    return None
+                return _raised(self, method.__name__, fallback, e, args)
         guarded.never_raises = True
         return guarded
     return wrap
+
+
+def guarded_inline(method):
+    """Mark an entry point whose body is try: ... except Exception as e: return _raised(...)."""
+    method.never_raises = True
+    return method
 
 
 _FMI_NAMES = {"setup_experiment": "setupExperiment", "enter_initialization_mode": "enterInitializationMode",
@@ -192,6 +205,8 @@ _FMI_NAMES = {"setup_experiment": "setupExperiment", "enter_initialization_mode"
               "_set_fmu_state": "setFMUstate", "_fmu_state_to_bytes": "serializeFMUstate",
               "_fmu_state_from_bytes": "deSerializeFMUstate"}
 _NONE = (lambda self, *a: None)
+_NAN_LIST = (lambda self, vrs: [float("nan")] * len(vrs))
+_FALSE = (lambda self, t, h: False)
 _NAN = {"Real": float("nan"), "Integer": 0, "Boolean": False, "String": ""}
 
 
@@ -388,34 +403,36 @@ class FmuModel(Fmi2Slave):
             return slice(where[0], where[0] + len(where))
         return where
 
-    @never_raises(_NONE)
+    @guarded_inline
     def set_real(self, vrs, values):
-        if self.initialized:
-            key = tuple(vrs)
-            try:
-                where = self._setters[key]
-            except KeyError:
-                where = self._setters[key] = self._setter(key)
-            s = sum(values)
-            if where is not None and s - s == 0.0 and len(values) == len(key):
-                # all finite inputs (the sum of finite values is finite, or overflows to the
-                # slow path below): the per-step case
-                u = self.input_store()
-                if type(where) is slice:
-                    u[where] = values
-                else:
-                    for i, v in zip(where, values):
+        try:
+            if self.initialized:
+                try:
+                    where = self._setters[tuple(vrs)]
+                except KeyError:
+                    where = self._setters[tuple(vrs)] = self._setter(tuple(vrs))
+                s = sum(values)
+                if where is not None and s - s == 0.0 and len(values) == len(vrs):
+                    # all finite inputs (the sum of finite values is finite, or overflows to
+                    # the slow path below): the per-step case
+                    u = self.input_store()
+                    if type(where) is slice:
+                        u[where] = values
+                    else:
+                        for i, v in zip(where, values):
+                            u[i] = v
+                    return
+                idx, u, n = self._in_index, self.input_store(), len(self._in_index)
+                for vr, v in zip(vrs, values):
+                    i = idx[vr] if 0 <= vr < n else -1
+                    if i >= 0 and v - v == 0.0:        # a finite input
                         u[i] = v
+                    else:
+                        self._set((vr,), (v,), "Real")
                 return
-            idx, u, n = self._in_index, self.input_store(), len(self._in_index)
-            for vr, v in zip(vrs, values):
-                i = idx[vr] if 0 <= vr < n else -1
-                if i >= 0 and v - v == 0.0:        # a finite input
-                    u[i] = v
-                else:
-                    self._set((vr,), (v,), "Real")
-            return
-        self._set(vrs, values, "Real")
+            self._set(vrs, values, "Real")
+        except Exception as e:  # noqa: BLE001  (see never_raises)
+            return _raised(self, "set_real", _NONE, e, (vrs, values))
 
     @never_raises(_NONE)
     def set_integer(self, vrs, values):
@@ -467,17 +484,19 @@ class FmuModel(Fmi2Slave):
             return lambda: [g()]
         return lambda: [g() for g in getters]
 
-    @never_raises(lambda self, vrs: [float("nan")] * len(vrs))
+    @guarded_inline
     def get_real(self, vrs):
-        if self.initialized:
-            key = tuple(vrs)
-            try:
-                read = self._readers[key]
-            except KeyError:
-                read = self._readers[key] = self._reader(key)
-            if read is not None:
-                return read()
-        return [float(x) for x in self._get(vrs, "Real")]
+        try:
+            if self.initialized:
+                try:
+                    read = self._readers[tuple(vrs)]
+                except KeyError:
+                    read = self._readers[tuple(vrs)] = self._reader(tuple(vrs))
+                if read is not None:
+                    return read()
+            return [float(x) for x in self._get(vrs, "Real")]
+        except Exception as e:  # noqa: BLE001  (see never_raises)
+            return _raised(self, "get_real", _NAN_LIST, e, (vrs,))
 
     @never_raises(lambda self, vrs: [0] * len(vrs))
     def get_integer(self, vrs):
@@ -512,34 +531,37 @@ class FmuModel(Fmi2Slave):
     def terminate(self):
         pass
 
-    @never_raises(lambda self, t, h: False)
+    @guarded_inline
     def do_step(self, current_time, step_size):
-        if self.pending:
-            self.error(f"doStep at t = {current_time!r} s discarded: " + "; ".join(self.pending))
-            self.pending = []
-            return False
-        if not self.initialized:
-            self.error("doStep called before initialization (exitInitializationMode); discarded")
-            return False
-        h = self.fixed_step()
-        if h is not None and abs(step_size - h) > STEP_RTOL * h:
-            if (step_size < SLIVER_RTOL * h and self.stop_time is not None
-                    and abs(current_time + step_size - self.stop_time) <= STEP_RTOL * h):
-                self.event(f"doStep at t = {current_time!r} s: a sliver step of {step_size!r} s onto the stop "
-                           f"time {self.stop_time!r} s (below {SLIVER_RTOL:g} of the fixed step {h!r} s): "
-                           "taken without a physics step")
-                self.sliver_step(current_time, step_size)
-                return True
-            self.log(f"doStep at t = {current_time!r} s: communicationStepSize = {step_size!r} s differs from "
-                     f"the fixed communication step {h!r} s (the parameter comm_step); the step is refused, "
-                     "the state is intact", Fmi2Status.discard, "logStatusDiscard")
-            return False
         try:
-            self.step(current_time, step_size)
-        except ModelError as e:
-            self.error(f"doStep at t = {current_time!r} s: {e}; discarded")
-            return False
-        return True
+            if self.pending:
+                self.error(f"doStep at t = {current_time!r} s discarded: " + "; ".join(self.pending))
+                self.pending = []
+                return False
+            if not self.initialized:
+                self.error("doStep called before initialization (exitInitializationMode); discarded")
+                return False
+            h = self.fixed_step()
+            if h is not None and abs(step_size - h) > STEP_RTOL * h:
+                if (step_size < SLIVER_RTOL * h and self.stop_time is not None
+                        and abs(current_time + step_size - self.stop_time) <= STEP_RTOL * h):
+                    self.event(f"doStep at t = {current_time!r} s: a sliver step of {step_size!r} s onto the stop "
+                               f"time {self.stop_time!r} s (below {SLIVER_RTOL:g} of the fixed step {h!r} s): "
+                               "taken without a physics step")
+                    self.sliver_step(current_time, step_size)
+                    return True
+                self.log(f"doStep at t = {current_time!r} s: communicationStepSize = {step_size!r} s differs from "
+                         f"the fixed communication step {h!r} s (the parameter comm_step); the step is refused, "
+                         "the state is intact", Fmi2Status.discard, "logStatusDiscard")
+                return False
+            try:
+                self.step(current_time, step_size)
+            except ModelError as e:
+                self.error(f"doStep at t = {current_time!r} s: {e}; discarded")
+                return False
+            return True
+        except Exception as e:  # noqa: BLE001  (see never_raises)
+            return _raised(self, "do_step", _FALSE, e, (current_time, step_size))
 
     # ------------------------------------------------------------- FMU state
     @never_raises(lambda self: {"model": None, "error": "getFMUstate failed"})
