@@ -353,8 +353,14 @@ def test_500_instantiate_free_cycles_bounded_memory(dir3, md3, host3):
 
 # ------------------------------------------------------------------ the build
 def test_build_is_reproducible(fmu3, tmp_path):
-    again = build_fmu3(tmp_path / "again")
-    assert again.read_bytes() == fmu3.read_bytes()
+    """Two builds at the same time (two processes, so two hash seeds) give the same bytes."""
+    code = "import pathlib, sys; from cosim import build; build.build_controller3(pathlib.Path(sys.argv[1]))"
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(tmp_path / d)], cwd=str(cs.ROOT), text=True,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE) for d in "ab"]
+    for proc in procs:
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err
+    assert (tmp_path / "a" / f"{IDENT}.fmu").read_bytes() == (tmp_path / "b" / f"{IDENT}.fmu").read_bytes()
     names = zipfile.ZipFile(fmu3).namelist()
     assert "binaries/x86_64-linux/LegController3.so" in names and not any("linux64" in n for n in names)
     assert f"resources/_{IDENT}_leg_controller_fmu.py" in names and f"resources/_{IDENT}_fmu_base.py" in names
