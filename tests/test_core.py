@@ -9,6 +9,7 @@ l = (70, 80, 50) mm.
 
 import json
 import math
+import re
 
 import pytest
 
@@ -926,3 +927,22 @@ def test_state_before_initialization():
                  "omega_sw": W_HAT, "plan": {"r_TD": list(lc.measured_foot()), "ph0": 1.0},
                  "clamped": False, "initialized": False, "n_transitions": 0, "inputs": lc.u}
     assert lc.events == []
+
+
+def test_set_leg_inputs_sets_the_seven_leg_inputs_all_or_nothing():
+    """f_n, theta[1..3], dtheta[1..3] in INPUT_NAMES order (the native bank's fast path);
+    omega_mod and chi_mod are left as they are; one non-finite value sets none."""
+    lc = make_leg()
+    lc.set_inputs(omega_mod=0.5, chi_mod=-1.0)
+    values = (12.0, 0.4, 2.1, 2.2, 0.1, -0.2, 0.3)
+    lc.set_leg_inputs(values + (99.0,))
+    assert lc.u == [12.0, 0.4, 2.1, 2.2, 0.1, -0.2, 0.3, 0.5, -1.0]
+    assert all(type(x) is float for x in lc.u)
+    lc.set_leg_inputs([1, 1, 2, 2, 0, 0, 0])
+    assert lc.u[:7] == [1.0, 1.0, 2.0, 2.0, 0.0, 0.0, 0.0] and type(lc.u[0]) is float
+    for i, name in enumerate(("f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]")):
+        bad = list(values)
+        bad[i] = math.inf
+        with pytest.raises(InputError, match=rf"^input {re.escape(name)} = inf is not finite; the previous value is kept$"):
+            lc.set_leg_inputs(bad)
+        assert lc.u == [1.0, 1.0, 2.0, 2.0, 0.0, 0.0, 0.0, 0.5, -1.0]
