@@ -64,15 +64,19 @@ C_HOST_SRC = ROOT / "tests" / "c_host" / "fmi2_host.c"
 # run sizes: the full run is for the note, --quick for CI (a few seconds)
 FULL = dict(duration=20.0, reps=5, sweep_duration=10.0, sweep_reps=3, profile_duration=10.0,
             micro_n=1000, micro_blocks=20, chost_rounds=(1000, 11000), chost_reps=3,
-            memory=(10.0, 60.0, 300.0))
+            memory=(10.0, 60.0, 300.0), masters_duration=10.0, masters_reps=2)
 QUICK = dict(duration=1.0, reps=2, sweep_duration=0.3, sweep_reps=1, profile_duration=0.5,
-             micro_n=200, micro_blocks=3, chost_rounds=(100, 600), chost_reps=1, memory=())
+             micro_n=200, micro_blocks=3, chost_rounds=(100, 600), chost_reps=1, memory=(),
+             masters_duration=0.0, masters_reps=1)     # masters: --masters S
 COMM_STEPS = (0.0005, 0.001, 0.002)
 
-TARGETS = {  # key: (comparison, bound)
-    "fmu_over_direct": ("<=", 1.3),
-    "fmu_over_physics": ("<=", 2.0),
+TARGETS = {  # key: (comparison, bound); issue 11's
+    "fmu_over_direct": ("<=", 1.15),
+    "fmu_over_physics": ("<=", 1.6),
+    "physics_floor_over_bare_step": ("<=", 1.25),
     "realtime_factor_fmu": (">=", 15.0),
+    "realtime_factor_libcosim": (">=", 4.0),
+    "realtime_factor_fmpy_ssp": (">=", 4.0),
     "peak_rss_mb_60s": ("<=", 400.0),
 }
 
@@ -209,7 +213,7 @@ def floor_run(sc, rec, mode):
         plant.trunk()
         plant.trunk()
         for i in range(n_settle):
-            plant.read_legs()
+            plant.read_inputs()
             plant.set_torques(T[i])
             plant.step()
         plant.trunk()
@@ -222,7 +226,8 @@ def floor_run(sc, rec, mode):
             seq = [((0.0, 0.0, 0.0),) * 4] * n
         else:
             raise ValueError(mode)
-        read_legs, trunk, set_torques, step = plant.read_legs, plant.trunk, plant.set_torques, plant.step
+        # the master's reads: read_inputs every step, trunk() every output interval
+        read_legs, trunk, set_torques, step = plant.read_inputs, plant.trunk, plant.set_torques, plant.step
         traj = []
         read_legs()
         w0, c0 = time.perf_counter(), time.process_time()
@@ -236,12 +241,54 @@ def floor_run(sc, rec, mode):
             set_torques(seq[kk])
             step()
         w1, c1 = time.perf_counter(), time.process_time()
-        import pybullet as p
-        cps = p.getContactPoints(bodyA=plant.robot, bodyB=plant.ground, physicsClientId=plant.client)
-        feet = set(plant._foot_links)
-        contacts = {"total": len(cps), "non_foot": sum(1 for c in cps if c[3] not in feet)}
         return {"loop_s": w1 - w0, "loop_cpu_s": c1 - c0, "sim_s": n * h, "steps": n,
-                "final_height_m": float(traj[-1][2]), "contacts_at_end": contacts}, traj
+                "final_height_m": float(traj[-1][2]), "contacts_at_end": contacts_of(plant)}, traj
+    finally:
+        plant.close()
+
+
+def contacts_of(plant):
+    import pybullet as p
+    cps = p.getContactPoints(bodyA=plant.robot, bodyB=plant.ground, physicsClientId=plant.client)
+    feet = set(plant._foot_links)
+    return {"total": len(cps), "non_foot": sum(1 for c in cps if c[3] not in feet)}
+
+
+def bare_run(sc, rec):
+    """The physics engine's own cost: the Plant built and settled as in floor_run, then the
+    n steps of the walk with nothing but PyBullet's torque application and stepSimulation
+    (at every sub-step), the walk's torques mapped to joint torques beforehand (with
+    Plant.set_torques's mapping and clipping).  No reads: the robot walks as in the walk
+    (checked: the trunk's final position equals the replay floor's, bit for bit)."""
+    import pybullet as p
+
+    h, n_settle, n, rec_every = loop_shape(sc)
+    T = rec.torques
+    a, k = rec.init
+    plant = plant_mod.Plant(*a, **k)
+    try:
+        theta, ra, rk = rec.reset
+        plant.reset(theta, *ra, **rk)
+        for i in range(n_settle):
+            plant.read_inputs()
+            plant.set_torques(T[i])
+            plant.step()
+        joint = []
+        for row in T[n_settle:n_settle + n]:
+            plant.set_torques(row)
+            joint.append(list(plant._tau))
+        cid, robot, ids, sub = plant.client, plant.robot, plant._joint_ids, plant.substeps
+        setj, stepsim, TORQUE = p.setJointMotorControlArray, p.stepSimulation, p.TORQUE_CONTROL
+        w0, c0 = time.perf_counter(), time.process_time()
+        for tau in joint:
+            for _ in range(sub):
+                setj(robot, ids, TORQUE, forces=tau, physicsClientId=cid)
+                stepsim(physicsClientId=cid)
+        w1, c1 = time.perf_counter(), time.process_time()
+        end = plant.trunk()[0]
+        return {"loop_s": w1 - w0, "loop_cpu_s": c1 - c0, "sim_s": n * h, "steps": n,
+                "final_height_m": float(end[2]), "final_position": tuple(end),
+                "contacts_at_end": contacts_of(plant)}
     finally:
         plant.close()
 
@@ -594,6 +641,50 @@ def run_child(duration, fmu):
     return out
 
 
+# ------------------------------------------------------------------ the SSP masters
+SSP_MASTERS = {"fmpy_ssp": ("fmpy-ssp", None), "fmpy_ssp_gauss_seidel": ("fmpy-ssp", "gauss-seidel"),
+               "libcosim": ("libcosim", None)}
+
+
+def bench_masters(duration, reps, work):
+    """The real-time factor of each SSP master (cosim.ssp_masters) on a walk of `duration`
+    simulated seconds: the whole run_walk_ssp call on a prebuilt SSP (instantiation, the
+    settle at initialization, the walk; the SSP packing is left out), wall and CPU time,
+    medians over reps interleaved runs; a master that cannot run is reported as skipped."""
+    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp, write_ssp
+
+    sc = scenario(walk_overrides(duration))
+    try:
+        ssp = write_ssp(sc, work / "ssp", log=log)
+    except Exception as e:  # noqa: BLE001  (report, do not fail the benchmark)
+        return {"skipped": f"building the SSP failed: {type(e).__name__}: {e}"}
+    _fmpy_logger()
+
+    def one(master, coupling):
+        def f():
+            w, c = time.perf_counter(), time.process_time()
+            r = run_walk_ssp(sc, master, coupling=coupling, ssp_path=ssp, log=log)
+            return {"wall_s": time.perf_counter() - w, "cpu_s": time.process_time() - c,
+                    "status": r.summary["status"], "distance_m": r.summary["distance_m"]}
+        return f
+
+    out = {}
+    variants = {}
+    for key, (master, coupling) in SSP_MASTERS.items():
+        try:
+            one(master, coupling)()     # warm-up, and whether it runs here at all
+            variants[key] = one(master, coupling)
+        except Exception as e:  # noqa: BLE001
+            out[key] = {"skipped": f"{type(e).__name__}: {e}"}
+    for key, rr in interleaved(variants, reps).items():
+        out[key] = {"realtime_factor": statistics.median(duration / r["wall_s"] for r in rr),
+                    "realtime_factor_cpu": statistics.median(duration / r["cpu_s"] for r in rr),
+                    "wall_s_all": [r["wall_s"] for r in rr], "status": rr[-1]["status"],
+                    "distance_m": rr[-1]["distance_m"], "duration_s": duration, "reps": reps,
+                    "method": "whole run_walk_ssp call on a prebuilt SSP (instantiation, settle, walk)"}
+    return out
+
+
 # ------------------------------------------------------------------ helpers
 def med(runs, key="loop_s"):
     return statistics.median(r[key] for r in runs)
@@ -678,6 +769,7 @@ def _run(cfg, fmu, quick, work):
         return f
 
     variants = {
+        "physics bare step": lambda: bare_run(sc, rec),
         "physics floor (replay)": floor("replay"),
         "physics floor (hold)": floor("hold"),
         "physics floor (zero)": floor("zero"),
@@ -703,6 +795,10 @@ def _run(cfg, fmu, quick, work):
             row["contacts_at_end"] = rr[-1]["contacts_at_end"]
         table[name] = row
     table["physics floor (replay)"]["identical_to_walk"] = replay_matches(traj["replay"], ref.records)
+    bare = table["physics bare step"]
+    bare["identical_to_walk"] = runs["physics bare step"][-1].pop("final_position") == tuple(traj["replay"][-1])
+    for r_ in runs["physics bare step"]:
+        r_.pop("final_position", None)
     res["variants"] = table
 
     u = {k: v["us_per_step"] for k, v in table.items()}
@@ -712,9 +808,12 @@ def _run(cfg, fmu, quick, work):
     res["fmu_over_physics_hold"] = u["fmu"] / u["physics floor (hold)"]
     res["fmu_over_physics_zero"] = u["fmu"] / u["physics floor (zero)"]
     res["direct_over_physics"] = u["direct"] / fl
+    res["physics_floor_over_bare_step"] = fl / u["physics bare step"]
+    res["realtime_factor_bare_step"] = table["physics bare step"]["realtime_factor"]
     uc = {k: v["us_per_step_cpu"] for k, v in table.items()}
     res["fmu_over_direct_cpu"] = uc["fmu"] / uc["direct"]          # the same ratios in CPU time
     res["fmu_over_physics_cpu"] = uc["fmu"] / uc["physics floor (replay)"]
+    res["physics_floor_over_bare_step_cpu"] = uc["physics floor (replay)"] / uc["physics bare step"]
     res["realtime_factor_fmu"] = table["fmu"]["realtime_factor"]
     res["realtime_factor_fmu_total"] = table["fmu"]["realtime_factor_total"]
     res["realtime_factor_fmu_cpu"] = table["fmu"]["realtime_factor"] / table["fmu"]["cpu_over_wall"]
@@ -751,6 +850,7 @@ def _run(cfg, fmu, quick, work):
     res["fmu_micro_us"] = micro["fmpy_api"]["median_us"]
     res["fmu_micro_bank_us"] = micro["fmu_bank"]["median_us"]
     res["core_micro_us"] = micro["direct_bank"]["median_us"]
+    res["core_us_per_step"] = micro["direct_bank"]["median_us"]     # one leg's core, exchange + step
     if "round_us" in micro["c_host"]:
         res["fmu_micro_c_host_us"] = micro["c_host"]["round_us"]
 
@@ -771,6 +871,15 @@ def _run(cfg, fmu, quick, work):
             "fmu_over_direct": per_step_us(f) / per_step_us(d),
             "status": f[-1]["status"], "distance_m": f[-1]["distance_m"]}
     res["comm_steps"] = sweep
+
+    # --- the SSP masters (full run; --quick with --masters S)
+    if cfg["masters_duration"]:
+        log(f"SSP masters ({cfg['masters_duration']:g} s walk, {cfg['masters_reps']} reps) ...")
+        ms = bench_masters(cfg["masters_duration"], cfg["masters_reps"], work)
+        res["masters"] = ms
+        for key in SSP_MASTERS:
+            if "realtime_factor" in ms.get(key, {}):
+                res[f"realtime_factor_{key}"] = ms[key]["realtime_factor"]
 
     # --- memory and scaling (full run only)
     if cfg["memory"]:
@@ -836,14 +945,16 @@ def print_report(r):
         else:
             c = v["contacts_at_end"]
             note = (f"end height {v['final_height_m']:.3f} m, {c['total']} contacts ({c['non_foot']} not feet)")
-            if "identical_to_walk" in v:
+            if "identical_to_walk" in v and name == "physics bare step":
+                note += f"; final trunk position identical to the replay floor's: {v['identical_to_walk']}"
+            elif "identical_to_walk" in v:
                 note += f"; trunk trajectory identical to the walk: {v['identical_to_walk']}"
         print(f"{name:28s} {v['us_per_step']:9.1f} {v['realtime_factor']:7.1f} {v['us_per_step'] / fl:8.2f} "
               f"{v['cpu_over_wall']:9.2f}  {note}")
     print()
     print(f"fmu / direct {r['fmu_over_direct']:.3f};  fmu / physics floor {r['fmu_over_physics']:.3f} "
           f"(hold {r['fmu_over_physics_hold']:.3f}, zero {r['fmu_over_physics_zero']:.3f});  "
-          f"direct / floor {r['direct_over_physics']:.3f}")
+          f"direct / floor {r['direct_over_physics']:.3f};  floor / bare step {r['physics_floor_over_bare_step']:.3f}")
     print(f"the same in CPU time: fmu / direct {r['fmu_over_direct_cpu']:.3f};  fmu / physics floor "
           f"{r['fmu_over_physics_cpu']:.3f}   (cpu/wall < 1: the machine is shared)")
     print(f"real-time factor of the fmu walk: {r['realtime_factor_fmu']:.1f} (loop), "
@@ -876,6 +987,16 @@ def print_report(r):
         print(f"  C host set_real + step + get_real          {ch['round_us']:8.2f}  (script-driven, incl. parsing/output)")
     else:
         print(f"  C host: skipped ({ch['skipped']})")
+    print(f"  core alone, one leg, exchange + step (core_us_per_step) {r['core_us_per_step']:8.2f}")
+    if "masters" in r:
+        print()
+        print("SSP masters, whole run_walk_ssp call (median real-time factor, wall / CPU):")
+        for k, v in r["masters"].items():
+            if "realtime_factor" in v:
+                print(f"  {k:24s} {v['realtime_factor']:6.2f} / {v['realtime_factor_cpu']:6.2f}  "
+                      f"({v['duration_s']:g} s walk, {v['status']}, {v['distance_m']:.3f} m)")
+            else:
+                print(f"  {k:24s} skipped: {v.get('skipped')}")
     print()
     print("communication steps (medians):")
     print(f"  {'h':>7s} {'fmu us/step':>12s} {'direct us/step':>15s} {'RTF fmu':>8s} {'RTF direct':>11s} "
@@ -914,6 +1035,8 @@ def main(argv=None):
     ap.add_argument("--fmu", type=Path, help="LegController.fmu to use (default: fmus/, built if stale)")
     ap.add_argument("--reps", type=int, help="interleaved repetitions of the main comparison")
     ap.add_argument("--duration", type=float, help="simulated seconds of the main comparison")
+    ap.add_argument("--masters", type=float, help="simulated seconds of the SSP masters' walks (0: skip; "
+                    "default 10 in the full run, 0 with --quick)")
     ap.add_argument("--child-walk", type=float, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     fmu = args.fmu.resolve() if args.fmu else ensure_fmu(log=log)
@@ -925,6 +1048,8 @@ def main(argv=None):
         cfg["reps"] = args.reps
     if args.duration:
         cfg["duration"] = args.duration
+    if args.masters is not None:
+        cfg["masters_duration"] = args.masters
     r = run(cfg, fmu, args.quick)
     print_report(r)
     if args.json:

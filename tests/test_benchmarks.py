@@ -21,7 +21,8 @@ from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
 RUN = ROOT / "benchmarks" / "run.py"
-REQUIRED = ("fmu_over_direct", "fmu_over_physics", "realtime_factor_fmu", "fmu_micro_us")
+REQUIRED = ("fmu_over_direct", "fmu_over_physics", "realtime_factor_fmu", "fmu_micro_us",
+            "physics_floor_over_bare_step", "core_us_per_step")
 
 
 def bench():
@@ -56,6 +57,8 @@ def test_quick_benchmark_writes_the_required_figures(fmu_path, tmp_path):
     assert "peak_rss_mb_60s" not in r          # full run only
     assert r["mode"] == "quick"
     assert r["variants"]["physics floor (replay)"]["identical_to_walk"] is True
+    assert r["variants"]["physics bare step"]["identical_to_walk"] is True
+    assert "masters" not in r and "realtime_factor_libcosim" not in r   # full run (or --masters S) only
     assert set(r["comm_steps"]) == {"0.5 ms", "1 ms", "2 ms"}
     assert "fmu / direct" in proc.stdout and "targets:" in proc.stdout
 
@@ -106,6 +109,8 @@ def test_physics_floor_replays_the_walk_exactly():
     assert b.replay_matches(traj, ref.records)
     _, hold = b.floor_run(sc, rec, "hold")
     assert not b.replay_matches(hold, ref.records)   # the check can fail
+    bare = b.bare_run(sc, rec)     # the torques and stepSimulation alone: the same motion
+    assert bare["steps"] == 500 and bare["final_position"] == tuple(traj[-1]) != tuple(hold[-1])
 
 
 @pytest.mark.parametrize("func, expected", [
