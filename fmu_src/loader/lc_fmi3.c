@@ -278,18 +278,20 @@ static int map_vrs(LC *c, const char *fn, char type, int time_ok, const fmi3Valu
     return (int)n;
 }
 
-#define CHECK_ARRAYS3(fn)                                                                                   \
+/* The start of a get/set: the state machine, the arrays, and vr2[0..n), the FMI 2.0 value
+ * references of the call's values */
+#define BEGIN_VALUES(fn, mask, type, time_ok)                                                               \
+    BEGIN3(fn, mask);                                                                                       \
     if (nvr > 0 && !vr) return (fmi3Status)null_arg(c, fn, "valueReferences[]");                            \
-    if (nValues > 0 && !values) return (fmi3Status)null_arg(c, fn, "values[]")
+    if (nValues > 0 && !values) return (fmi3Status)null_arg(c, fn, "values[]");                             \
+    fmi2ValueReference vr2[LC3_MAX_VALUES];                                                                 \
+    int n = map_vrs(c, fn, type, time_ok, vr, nvr, nValues, vr2);                                           \
+    if (n < 0) return fmi3Error
 
 EXPORT fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                                  fmi3Float64 values[], size_t nValues)
 {
-    BEGIN3("fmi3GetFloat64", M_GET);
-    CHECK_ARRAYS3("fmi3GetFloat64");
-    fmi2ValueReference vr2[LC3_MAX_VALUES];
-    int n = map_vrs(c, "fmi3GetFloat64", 'R', 1, vr, nvr, nValues, vr2);
-    if (n < 0) return fmi3Error;
+    BEGIN_VALUES("fmi3GetFloat64", M_GET, 'R', 1);
     /* the elements of `time` (the independent variable) are read here, the others from the model */
     fmi2ValueReference model_vr[LC3_MAX_VALUES];
     double model_val[LC3_MAX_VALUES];
@@ -310,22 +312,14 @@ EXPORT fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference
 EXPORT fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                                  const fmi3Float64 values[], size_t nValues)
 {
-    BEGIN3("fmi3SetFloat64", M_SET);
-    CHECK_ARRAYS3("fmi3SetFloat64");
-    fmi2ValueReference vr2[LC3_MAX_VALUES];
-    int n = map_vrs(c, "fmi3SetFloat64", 'R', 0, vr, nvr, nValues, vr2);
-    if (n < 0) return fmi3Error;
+    BEGIN_VALUES("fmi3SetFloat64", M_SET, 'R', 0);
     return (fmi3Status)fmi2SetReal(c, vr2, (size_t)n, values);
 }
 
 EXPORT fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                                  fmi3Boolean values[], size_t nValues)
 {
-    BEGIN3("fmi3GetBoolean", M_GET);
-    CHECK_ARRAYS3("fmi3GetBoolean");
-    fmi2ValueReference vr2[LC3_MAX_VALUES];
-    int n = map_vrs(c, "fmi3GetBoolean", 'B', 0, vr, nvr, nValues, vr2);
-    if (n < 0) return fmi3Error;
+    BEGIN_VALUES("fmi3GetBoolean", M_GET, 'B', 0);
     fmi2Boolean b[LC3_MAX_VALUES];
     fmi2Status st = fmi2GetBoolean(c, vr2, (size_t)n, b);
     if (st < fmi2Error)
@@ -336,11 +330,7 @@ EXPORT fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference
 EXPORT fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                                  const fmi3Boolean values[], size_t nValues)
 {
-    BEGIN3("fmi3SetBoolean", M_SET);
-    CHECK_ARRAYS3("fmi3SetBoolean");
-    fmi2ValueReference vr2[LC3_MAX_VALUES];
-    int n = map_vrs(c, "fmi3SetBoolean", 'B', 0, vr, nvr, nValues, vr2);
-    if (n < 0) return fmi3Error;
+    BEGIN_VALUES("fmi3SetBoolean", M_SET, 'B', 0);
     fmi2Boolean b[LC3_MAX_VALUES];
     for (int i = 0; i < n; i++) b[i] = values[i] ? fmi2True : fmi2False;
     return (fmi3Status)fmi2SetBoolean(c, vr2, (size_t)n, b);

@@ -81,6 +81,20 @@ static int step(double t, double h, double *last)
     return F.DoStep(inst, t, h, fmi3True, &event, &terminate, &early, last);
 }
 
+/* The serialized bytes of state slot S (malloc'ed, *size long), NULL after a status > Warning in *st */
+static fmi3Byte *serialize(int slot, size_t *size, int *st)
+{
+    *size = 0;
+    *st = F.SerializedFMUStateSize(inst, states[slot & 7], size);
+    fmi3Byte *buf = malloc(*size ? *size : 1);
+    if (*st <= fmi3Warning) *st = F.SerializeFMUState(inst, states[slot & 7], buf, *size);
+    if (*st > fmi3Warning) {
+        free(buf);
+        return NULL;
+    }
+    return buf;
+}
+
 static void cycles(int n, int warm, const char *token)
 {
     int worst = fmi3OK;
@@ -189,22 +203,16 @@ int main(int argc, char **argv)
         } else if (!strcmp(cmd, "free_state") && n == 2) {
             printf("free_state %s\n", status_name(F.FreeFMUState(inst, &states[atoi(w[1]) & 7])));
         } else if (!strcmp(cmd, "reserialize") && n == 3) {
-            size_t size = 0;
-            fmi3FMUState s = states[atoi(w[1]) & 7];
-            st = F.SerializedFMUStateSize(inst, s, &size);
-            fmi3Byte *buf = malloc(size ? size : 1);
-            if (st <= fmi3Warning) st = F.SerializeFMUState(inst, s, buf, size);
-            if (st <= fmi3Warning) st = F.DeserializeFMUState(inst, buf, size, &states[atoi(w[2]) & 7]);
+            size_t size;
+            fmi3Byte *buf = serialize(atoi(w[1]), &size, &st);
+            if (buf) st = F.DeserializeFMUState(inst, buf, size, &states[atoi(w[2]) & 7]);
             free(buf);
             printf("reserialize %s %zu\n", status_name(st), size);
         } else if (!strcmp(cmd, "serialize") && n == 3) {
-            size_t size = 0;
-            fmi3FMUState s = states[atoi(w[1]) & 7];
-            st = F.SerializedFMUStateSize(inst, s, &size);
-            fmi3Byte *buf = malloc(size ? size : 1);
-            if (st <= fmi3Warning) st = F.SerializeFMUState(inst, s, buf, size);
-            FILE *f = fopen(w[2], "wb");
-            if (!f || fwrite(buf, 1, size, f) != size) st = fmi3Fatal;
+            size_t size;
+            fmi3Byte *buf = serialize(atoi(w[1]), &size, &st);
+            FILE *f = buf ? fopen(w[2], "wb") : NULL;
+            if (buf && (!f || fwrite(buf, 1, size, f) != size)) st = fmi3Fatal;
             if (f) fclose(f);
             free(buf);
             printf("serialize %s %zu\n", status_name(st), size);
