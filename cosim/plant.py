@@ -76,12 +76,13 @@ import numpy as np
 import pybullet as p
 
 from .robot import DEFAULT_URDF, JOINT_KINDS, LEGS, RobotSpec, load_robot
-from .sensor import ForceSensor, SensorParams
+from .sensor import ForceSensor, SensorParams, update_all
 
 GRAVITY = 9.81          # [m/s^2]
 GROUND_FRICTION = 1.0   # lateral friction of the floor (multiplied with the foot's)
 
 PI = math.pi
+_FLOATS_12 = (float,) * 12      # the types of twelve joint torques that need no conversion
 
 __all__ = ["Plant", "LEGS", "TrunkState", "SensorParams", "controller_to_joint",
            "joint_to_controller", "torque_to_joint", "joint_torque_to_controller", "general_fk"]
@@ -227,6 +228,7 @@ class Plant:
         self._femur_links = [by_link[spec.link_names[leg][0]] for leg in LEGS]
         self._foot_index = {link: k for k, link in enumerate(self._foot_links)}
         self._effort = [spec.limits[k].effort for _ in LEGS for k in JOINT_KINDS]
+        self._effort_legs = [tuple(float(spec.limits[k].effort) for k in JOINT_KINDS) for _ in LEGS]
         self._lower = [spec.limits[k].lower for _ in LEGS for k in JOINT_KINDS]
         self._upper = [spec.limits[k].upper for _ in LEGS for k in JOINT_KINDS]
         self._hips = [spec.hip_positions[leg] for leg in LEGS]
@@ -339,17 +341,15 @@ class Plant:
             if len(rows) != 4:
                 raise ValueError(f"set_torques: expected 4 rows of torques, got {len(rows)}")
         out = []
-        eff = self._effort
-        for k, row in enumerate(rows):
+        for row, (e1, e2, e3) in zip(rows, self._effort_legs):
             t1, t2, t3 = row
             t3 = -t3
             if t1 - t1 != 0.0 or t2 - t2 != 0.0 or t3 - t3 != 0.0:     # NaN or +-inf
-                raise ValueError(f"set_torques: leg {LEGS[k]}: non-finite torque in {tuple(row)!r}")
-            e1, e2, e3 = eff[3 * k], eff[3 * k + 1], eff[3 * k + 2]
-            out.append(float(e1 if t1 > e1 else (-e1 if t1 < -e1 else t1)))
-            out.append(float(e2 if t2 > e2 else (-e2 if t2 < -e2 else t2)))
-            out.append(float(e3 if t3 > e3 else (-e3 if t3 < -e3 else t3)))
-        self._tau = out
+                raise ValueError(f"set_torques: leg {LEGS[len(out) // 3]}: non-finite torque in {tuple(row)!r}")
+            out += (e1 if t1 > e1 else (-e1 if t1 < -e1 else t1), e2 if t2 > e2 else (-e2 if t2 < -e2 else t2),
+                    e3 if t3 > e3 else (-e3 if t3 < -e3 else t3))
+        # floats for PyBullet and applied_torques (the master's torques already are)
+        self._tau = out if tuple(map(type, out)) == _FLOATS_12 else [float(x) for x in out]
 
     def applied_torques(self):
         """The torques applied at the moment (after clipping), {leg: (tau1, tau2, tau3)}."""
@@ -361,9 +361,8 @@ class Plant:
         """Advance one communication step (= substeps physics steps) and update f_n."""
         cid, robot, ground = self.client, self.robot, self.ground
         ids, tau, foot = self._joint_ids, self._tau, self._foot_index
-        acc = [0.0, 0.0, 0.0, 0.0]
-        contact = [False, False, False, False]
-        for _ in range(self.substeps):
+        n = self.substeps
+        if n == 1:      # the default: the sums themselves (what the loop below gives for n = 1)
             p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
             p.stepSimulation(physicsClientId=cid)
             s = [0.0, 0.0, 0.0, 0.0]
@@ -371,14 +370,29 @@ class Plant:
                 k = foot.get(c[3])
                 if k is not None:
                     s[k] += c[9]
-            for k in range(4):
-                if s[k] > 0.0:
-                    acc[k] += s[k]
-                    contact[k] = True
-        n = self.substeps
-        self._raw = [a / n for a in acc]
+            s0, s1, s2, s3 = s
+            contact = [s0 > 0.0, s1 > 0.0, s2 > 0.0, s3 > 0.0]
+            raw = [s0 if s0 > 0.0 else 0.0, s1 if s1 > 0.0 else 0.0, s2 if s2 > 0.0 else 0.0,
+                   s3 if s3 > 0.0 else 0.0]
+        else:
+            acc = [0.0, 0.0, 0.0, 0.0]
+            contact = [False, False, False, False]
+            for _ in range(n):
+                p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
+                p.stepSimulation(physicsClientId=cid)
+                s = [0.0, 0.0, 0.0, 0.0]
+                for c in p.getContactPoints(bodyA=robot, bodyB=ground, physicsClientId=cid):
+                    k = foot.get(c[3])
+                    if k is not None:
+                        s[k] += c[9]
+                for k in range(4):
+                    if s[k] > 0.0:
+                        acc[k] += s[k]
+                        contact[k] = True
+            raw = [a / n for a in acc]
+        self._raw = raw
         self._contact = contact
-        self._f = [sen.update(r, c) for sen, r, c in zip(self._sensors, self._raw, contact)]
+        self._f = update_all(self._sensors, raw, contact)
         self.time += self.comm_step
 
     # ------------------------------------------------------------ state
@@ -423,13 +437,13 @@ class Plant:
     def read_inputs(self):
         """Per leg (LEGS order) the leg controller's inputs (f_n, theta1..3, dtheta1..3):
         read_legs() flattened for the master's hot loop."""
-        js = p.getJointStates(self.robot, self._joint_ids, physicsClientId=self.client)
-        f = self._f
-        out = []
-        for k in range(4):
-            h, kn, a = js[3 * k], js[3 * k + 1], js[3 * k + 2]
-            out.append((f[k], h[0], kn[0] + PI, PI - a[0], h[1], kn[1], -a[1]))
-        return out
+        h0, k0, a0, h1, k1, a1, h2, k2, a2, h3, k3, a3 = p.getJointStates(self.robot, self._joint_ids,
+                                                                          physicsClientId=self.client)
+        f0, f1, f2, f3 = self._f
+        return [(f0, h0[0], k0[0] + PI, PI - a0[0], h0[1], k0[1], -a0[1]),
+                (f1, h1[0], k1[0] + PI, PI - a1[0], h1[1], k1[1], -a1[1]),
+                (f2, h2[0], k2[0] + PI, PI - a2[0], h2[1], k2[1], -a2[1]),
+                (f3, h3[0], k3[0] + PI, PI - a3[0], h3[1], k3[1], -a3[1])]
 
     def read_legs_array(self):
         """(theta (4, 3), dtheta (4, 3), f_n (4,)) numpy arrays, LEGS order, controller convention."""

@@ -56,7 +56,7 @@ class SensorParams:
 class ForceSensor:
     """One foot's force sensor: update(mean_force, had_contact) once per step of length dt [s]."""
 
-    __slots__ = ("params", "dt", "_a", "value")
+    __slots__ = ("params", "dt", "_a", "_floor", "value")
 
     def __init__(self, filter_tau=SensorParams.filter_tau, release_floor=SensorParams.release_floor,
                  dt=1e-3):
@@ -66,6 +66,7 @@ class ForceSensor:
         self.dt = float(dt)
         tau = self.params.filter_tau
         self._a = 1.0 if tau == 0 else -math.expm1(-self.dt / tau)   # 1 - exp(-dt/tau)
+        self._floor = self.params.release_floor
         self.value = 0.0
 
     @classmethod
@@ -86,12 +87,25 @@ class ForceSensor:
 
     def update(self, mean_force, had_contact):
         """Advance one step with the step's mean raw normal force [N]; return f_n [N]."""
+        return update_all((self,), (mean_force,), (had_contact,))[0]
+
+
+_TINY = math.ulp(0.0)
+
+
+def update_all(sensors, mean_forces, had_contacts):
+    """ForceSensor.update of each sensor with its mean force and contact flag, in one call
+    (the plant's per-step path); the list of the new f_n [N]."""
+    out = []
+    for s, mean_force, had_contact in zip(sensors, mean_forces, had_contacts):
         x = max(float(mean_force), 0.0)
-        y = self.value + self._a * (x - self.value)
+        v = s.value
+        y = v + s._a * (x - v)
         if had_contact:
             if not y > 0.0:                 # only with a zero mean force reported as contact
-                y = max(x, math.ulp(0.0))
-        elif y < self.params.release_floor:
+                y = max(x, _TINY)
+        elif y < s._floor:
             y = 0.0
-        self.value = y
-        return y
+        s.value = y
+        out.append(y)
+    return out
