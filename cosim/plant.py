@@ -359,18 +359,13 @@ class Plant:
     # ------------------------------------------------------------ stepping
     def step(self):
         """Advance one communication step (= substeps physics steps) and update f_n."""
-        cid, robot, ground = self.client, self.robot, self.ground
-        ids, tau, foot = self._joint_ids, self._tau, self._foot_index
+        cid, robot = self.client, self.robot
+        ids, tau = self._joint_ids, self._tau
         n = self.substeps
         if n == 1:      # the default: the sums themselves (what the loop below gives for n = 1)
             p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
             p.stepSimulation(physicsClientId=cid)
-            s = [0.0, 0.0, 0.0, 0.0]
-            for c in p.getContactPoints(bodyA=robot, bodyB=ground, physicsClientId=cid):
-                k = foot.get(c[3])
-                if k is not None:
-                    s[k] += c[9]
-            s0, s1, s2, s3 = s
+            s0, s1, s2, s3 = self._foot_force_sums()
             contact = [s0 > 0.0, s1 > 0.0, s2 > 0.0, s3 > 0.0]
             raw = [s0 if s0 > 0.0 else 0.0, s1 if s1 > 0.0 else 0.0, s2 if s2 > 0.0 else 0.0,
                    s3 if s3 > 0.0 else 0.0]
@@ -380,11 +375,7 @@ class Plant:
             for _ in range(n):
                 p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
                 p.stepSimulation(physicsClientId=cid)
-                s = [0.0, 0.0, 0.0, 0.0]
-                for c in p.getContactPoints(bodyA=robot, bodyB=ground, physicsClientId=cid):
-                    k = foot.get(c[3])
-                    if k is not None:
-                        s[k] += c[9]
+                s = self._foot_force_sums()
                 for k in range(4):
                     if s[k] > 0.0:
                         acc[k] += s[k]
@@ -394,6 +385,16 @@ class Plant:
         self._contact = contact
         self._f = update_all(self._sensors, raw, contact)
         self.time += self.comm_step
+
+    def _foot_force_sums(self):
+        """Per leg the sum of the normal forces of the foot's contact points with the ground."""
+        foot = self._foot_index
+        s = [0.0, 0.0, 0.0, 0.0]
+        for c in p.getContactPoints(bodyA=self.robot, bodyB=self.ground, physicsClientId=self.client):
+            k = foot.get(c[3])
+            if k is not None:
+                s[k] += c[9]
+        return s
 
     # ------------------------------------------------------------ state
     def to_state(self) -> dict:
