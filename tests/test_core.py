@@ -370,6 +370,12 @@ def test_C28_fallback_clamps_phi_n():
     # just inside: not clamped
     ph_n, clamped = T.phi_n(0.056, 0.0, b_x, ph_td, PH_ST)
     assert not clamped and ph_n < PH_ST
+    # at the edge, r_TD,x = X(phi_st) = L_str (1 - a_td / 2): the crossing is the stance end itself,
+    # a solution (not clamped); a nanometre further it is clamped
+    r_edge = b_x * (PH_ST - 0.5 * ph_td)
+    assert r_edge == pytest.approx(0.95 * L_STR, rel=1e-15)
+    assert T.phi_n(r_edge, 0.0, b_x, ph_td, PH_ST) == (PH_ST, False)
+    assert T.phi_n(r_edge + 1e-9, 0.0, b_x, ph_td, PH_ST) == (PH_ST, True)
     # a clamped plan still satisfies C.22 (r_y(end) = H) and has 0 < phi_m < phi_d < phi_st
     for r_TD in ((-0.015, 0.15), (0.09, 0.15)):
         plan = plan_at(r_TD)
@@ -946,3 +952,15 @@ def test_set_leg_inputs_sets_the_seven_leg_inputs_all_or_nothing():
         with pytest.raises(InputError, match=rf"^input {re.escape(name)} = inf is not finite; the previous value is kept$"):
             lc.set_leg_inputs(bad)
         assert lc.u == [1.0, 1.0, 2.0, 2.0, 0.0, 0.0, 0.0, 0.5, -1.0]
+
+
+def test_solve_nu_x_integral_inverts_the_x_displacement():
+    """C.28 as the inverse of C.30's X(ph) <= 0 on both branches; no displacement (X >= 0)
+    is phase 0."""
+    b_x, ph_td = L_STR / PH_ST, 0.1 * PH_ST
+    for ph in (0.3 * ph_td, ph_td, 1.7 * ph_td, 0.5 * PH_ST, PH_ST):
+        X = T.nu_x_integral(ph, b_x, ph_td)
+        assert X < 0.0
+        assert T.solve_nu_x_integral(X, b_x, ph_td) == pytest.approx(ph, rel=1e-13)
+    assert T.solve_nu_x_integral(0.0, b_x, ph_td) == 0.0
+    assert T.solve_nu_x_integral(0.01, b_x, ph_td) == 0.0

@@ -48,9 +48,10 @@ OTHER = [("H", "dy+", {"dy_AEP": 0.005}), ("L_str", "dy+", {"dy_AEP": 0.005}), (
 CONTEXTS = ([(p.name, "", {**CONTEXT.get(p.name, {}), "stance_start": True}) for p in REAL if p.name != "phi_start"]
             + [("phi_start", "stance", {"stance_start": True}), ("phi_start", "swing", {"stance_start": False})]
             + OTHER)
-CASES = [(name, label, ctx, which, bad, good)
+# which ends exist is decided here; the probes themselves are taken from bounds() in the test
+CASES = [(name, label, ctx, which)
          for name, label, ctx in CONTEXTS
-         for which, bad, good in ends(name, {**P.DEFAULTS, **ctx})]
+         for which, _, _ in ends(name, {**P.DEFAULTS, **ctx})]
 
 
 def test_every_real_parameter_has_a_finite_end_probed():
@@ -66,10 +67,11 @@ def test_every_real_parameter_has_a_finite_end_probed():
     assert P.bounds("dy_AEP", {**P.DEFAULTS, "H": 0.07})[0] == -0.07
 
 
-@pytest.mark.parametrize("name, label, ctx, which, bad, good", CASES,
+@pytest.mark.parametrize("name, label, ctx, which", CASES,
                          ids=[f"{c[0]}-{c[1] or 'default'}-{c[3]}" for c in CASES])
-def test_range_end(name, label, ctx, which, bad, good):
+def test_range_end(name, label, ctx, which):
     base = {**P.DEFAULTS, **ctx}
+    bad, good = {w: (b, g) for w, b, g in ends(name, base)}[which]
     if name in REACH_LIMITED and which == "lo":
         with pytest.raises(ParameterError, match=r"out of the leg's reach: with l = \(0\.07, 1e-12, 0\.05\)"):
             P.validate({**base, name: good})
@@ -99,7 +101,8 @@ def test_static_ranges_are_the_seeds():
 
 def test_relations_narrow_the_ranges():
     d = P.DEFAULTS
-    assert P.bounds("a_m", d)[1] == d["a_d"] and P.bounds("a_d", d)[0] == d["a_m"]
+    assert P.bounds("a_m", d) == (0.0, d["a_d"], True, True)
+    assert P.bounds("a_d", d) == (d["a_m"], 1.0, True, True)
     L_min, L_max = P.kinematics.workspace(d["l[1]"], d["l[2]"], d["l[3]"])
     lo, hi, _, _ = P.bounds("H", d)
     # the nominal AEP (L_str/2, H - dy_AEP) and PEP (-L_str/2, H) at the workspace's edges
@@ -112,8 +115,10 @@ def test_relations_narrow_the_ranges():
 
 
 def test_a_m_equal_to_a_d_names_both():
-    with pytest.raises(ParameterError, match=r"parameters a_m = 0\.5, a_d = 0\.5 must satisfy"):
+    with pytest.raises(ParameterError) as e:
         P.validate({**P.DEFAULTS, "a_m": 0.5, "a_d": 0.5})
+    assert str(e.value) == ("parameters a_m = 0.5, a_d = 0.5 must satisfy 0 < a_m < a_d < 1: the y speed ramps "
+                            "up over phi_m, then stays until phi_d (C.25, C.26, C.33)")
 
 
 @pytest.mark.parametrize("value, ok", [(0.0, False), (1e-12, True), (1.0 - 1e-12, True), (1.0, False)])
