@@ -296,10 +296,74 @@ def _time_grid(h, n_steps, kind):
     raise ValueError(f"unknown time grid {kind!r} (known: float, ns)")
 
 
+class _Batch:
+    """Connectors of one component set or read together: one fmi2SetReal / fmi2SetBoolean (or
+    fmi2GetReal / fmi2GetBoolean) for all of them on prebuilt arrays, through the bare FMI
+    functions (cosim.controllers.bare_function), instead of fmpy.ssp.simulation's set_value /
+    get_value per connector (two array builds and a wrapper per call).  The same values:
+    Reals as float(value), Booleans as value != 0 (set) and != 0 (read); a failing call raises
+    fmpy's FMICallException, as fmpy's wrappers do."""
+
+    def __init__(self, comp, connectors):
+        import ctypes
+
+        from .controllers import bare_function
+
+        types = {c.name: comp.variables[c.name].type for c in connectors}
+        bad = sorted({t for t in types.values() if t not in ("Real", "Boolean")})
+        if bad:
+            raise ValueError(f"{comp.name}: connectors of type {', '.join(bad)} (only Real and Boolean are batched)")
+        self.real = [c for c in connectors if types[c.name] == "Real"]
+        self.bool = [c for c in connectors if types[c.name] == "Boolean"]
+        vr = {c.name: comp.variables[c.name].valueReference for c in connectors}
+        self._comp = ctypes.c_void_p(comp.fmu.component)
+        self._fn = {name: bare_function(comp.fmu, name) for name in
+                    ("fmi2SetReal", "fmi2GetReal", "fmi2SetBoolean", "fmi2GetBoolean", "fmi2DoStep")}
+        self._real_vr = (ctypes.c_uint * len(self.real))(*[vr[c.name] for c in self.real])
+        self._real_val = (ctypes.c_double * len(self.real))()
+        self._bool_vr = (ctypes.c_uint * len(self.bool))(*[vr[c.name] for c in self.bool])
+        self._bool_val = (ctypes.c_int * len(self.bool))()
+        self._n_real, self._n_bool = ctypes.c_size_t(len(self.real)), ctypes.c_size_t(len(self.bool))
+
+    def _check(self, name, st):
+        if st > 1:
+            from fmpy.fmi1 import FMICallException
+            raise FMICallException(function=name, status=st)
+
+    def set(self):
+        """Set the connectors' values (inputs)."""
+        if self.real:
+            val = self._real_val
+            for i, c in enumerate(self.real):
+                val[i] = float(c.value)
+            self._check("fmi2SetReal", self._fn["fmi2SetReal"](self._comp, self._real_vr, self._n_real, val))
+        if self.bool:
+            val = self._bool_val
+            for i, c in enumerate(self.bool):
+                val[i] = 1 if c.value != 0.0 else 0
+            self._check("fmi2SetBoolean", self._fn["fmi2SetBoolean"](self._comp, self._bool_vr, self._n_bool, val))
+
+    def get(self):
+        """Read the connectors' values (outputs) into connector.value."""
+        if self.real:
+            val = self._real_val
+            self._check("fmi2GetReal", self._fn["fmi2GetReal"](self._comp, self._real_vr, self._n_real, val))
+            for c, v in zip(self.real, val):
+                c.value = v
+        if self.bool:
+            val = self._bool_val
+            self._check("fmi2GetBoolean", self._fn["fmi2GetBoolean"](self._comp, self._bool_vr, self._n_bool, val))
+            for c, v in zip(self.bool, val):
+                c.value = v != 0
+
+    def do_step(self, t, h):
+        self._check("fmi2DoStep", self._fn["fmi2DoStep"](self._comp, t, h, 1))
+
+
 def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
     from fmpy import extract
     from fmpy.fmi1 import FMICallException
-    from fmpy.ssp.simulation import add_path, do_step, free_fmu, get_value, instantiate_fmu, set_value
+    from fmpy.ssp.simulation import add_path, free_fmu, instantiate_fmu
     from fmpy.ssp.ssd import find_components, get_connections, read_ssd
 
     if coupling not in COUPLINGS:
@@ -342,24 +406,28 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
         for comp in components:
             instantiate_fmu(comp, unzipdir, 0.0, scenario.duration, _fmpy_parameter_set(comp))
             instantiated.append(comp)
+        inputs = {comp.name: _Batch(comp, [c for c in comp.connectors if c.kind == "input"]) for comp in components}
+        outputs = {comp.name: _Batch(comp, [c for c in comp.connectors if c.kind == "output"]) for comp in components}
+        leg_mods = [_Batch(comp, cs) for comp, cs in zip(legs, leg_mod_cons)]
         # the exchange after initialization (fmpy's simulate_ssp would start from zeros)
         for comp in components:
-            for c in comp.connectors:
-                if c.kind == "output":
-                    c.value = get_value(comp, c.name)
+            outputs[comp.name].get()
         for a, b in connections:
             b.value = a.value
+
         def exchange(comps):
             """Set each component's inputs, read its outputs (no step), pass them on."""
             for comp in comps:
-                for c in comp.connectors:
-                    if c.kind == "input":
-                        set_value(comp, c.name, c.value)
-                for c in comp.connectors:
-                    if c.kind == "output":
-                        c.value = get_value(comp, c.name)
+                inputs[comp.name].set()
+                outputs[comp.name].get()
             for a, b in connections:
                 b.value = a.value
+
+        def do_step(comp, t, dt):
+            """fmpy.ssp.simulation.do_step: set the inputs, step, read the outputs."""
+            inputs[comp.name].set()
+            outputs[comp.name].do_step(t, dt)
+            outputs[comp.name].get()
 
         row = [0.0] * len(names)
         for k in range(n_steps + 1):
@@ -370,9 +438,8 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                 if coord is not None:
                     # the stance and phase of t_k -> omega_mod, chi_mod of t_k, for the controllers' doStep
                     exchange([coord])
-                    for comp, cs in zip(legs, leg_mod_cons):
-                        for c in cs:
-                            set_value(comp, c.name, c.value)
+                    for batch in leg_mods:
+                        batch.set()
             row[0] = k * h
             for i, c in zip(plant_idx, plant_cons):
                 row[i] = c.value
@@ -396,7 +463,7 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
             else:
                 do_step(plant, t, dt)
                 for comp in legs + ([coord] if coord is not None else []):
-                    comp.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+                    outputs[comp.name].do_step(t, dt)
                 for a, b in connections:
                     b.value = a.value
             if bar is not None and k % 500 == 0:

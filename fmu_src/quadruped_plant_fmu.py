@@ -361,6 +361,18 @@ class QuadrupedPlant(base.FmuModel):
     def fast_getters(self):
         return [None] * FIRST_OUTPUT + [lambda k=k: self._output_values()[k] for k in range(len(OUTPUTS))]
 
+    def fast_reader(self, vrs):
+        # the outputs asked together, from one _output_values() (a slice when consecutive)
+        idx = [vr - FIRST_OUTPUT for vr in vrs]
+        if idx == list(range(idx[0], idx[0] + len(idx))):
+            a, b = idx[0], idx[0] + len(idx)
+            return lambda: self._output_values()[a:b]
+
+        def read():
+            values = self._output_values()
+            return [values[k] for k in idx]
+        return read
+
     # ------------------------------------------------------------- lifecycle
     def initialize(self):
         if self.plant is None:
