@@ -284,6 +284,9 @@ class FmuModel(Fmi2Slave):
         self._fast = None
         self._readers = {}            # tuple of value references: get_real's reader for them (or None)
         self._setters = {}            # tuple of value references: where set_real puts them (or None)
+        # the vr list of the last call and its setter / reader (a list is never changed once
+        # passed: pythonfmu makes one per call, the loader keeps its own)
+        self._last_set = self._last_get = (None, None)
         global _newest
         _newest = weakref.ref(self)   # for loader_fast_path
 
@@ -407,10 +410,14 @@ class FmuModel(Fmi2Slave):
     def set_real(self, vrs, values):
         try:
             if self.initialized:
-                try:
-                    where = self._setters[tuple(vrs)]
-                except KeyError:
-                    where = self._setters[tuple(vrs)] = self._setter(tuple(vrs))
+                if vrs is self._last_set[0]:       # the loader's fast path passes its own list again
+                    where = self._last_set[1]
+                else:
+                    try:
+                        where = self._setters[tuple(vrs)]
+                    except KeyError:
+                        where = self._setters[tuple(vrs)] = self._setter(tuple(vrs))
+                    self._last_set = (vrs, where)
                 s = sum(values)
                 if where is not None and s - s == 0.0 and len(values) == len(vrs):
                     # all finite inputs (the sum of finite values is finite, or overflows to
@@ -488,10 +495,14 @@ class FmuModel(Fmi2Slave):
     def get_real(self, vrs):
         try:
             if self.initialized:
-                try:
-                    read = self._readers[tuple(vrs)]
-                except KeyError:
-                    read = self._readers[tuple(vrs)] = self._reader(tuple(vrs))
+                if vrs is self._last_get[0]:       # (as in set_real)
+                    read = self._last_get[1]
+                else:
+                    try:
+                        read = self._readers[tuple(vrs)]
+                    except KeyError:
+                        read = self._readers[tuple(vrs)] = self._reader(tuple(vrs))
+                    self._last_get = (vrs, read)
                 if read is not None:
                     return read()
             return [float(x) for x in self._get(vrs, "Real")]
@@ -526,6 +537,7 @@ class FmuModel(Fmi2Slave):
         self.initialized = True
         self._fast = None
         self._readers = {}
+        self._last_get = (None, None)
 
     @never_raises(_NONE)
     def terminate(self):
@@ -590,6 +602,7 @@ class FmuModel(Fmi2Slave):
         self.pending = list(state["pending"])
         self._fast = None
         self._readers = {}
+        self._last_get = (None, None)
 
     # pythonfmu calls these two on the class: classmethods, whose failure is not logged (no
     # instance) but shows at the following fmi2SetFMUstate, which refuses the result.

@@ -184,7 +184,8 @@ class LegController(base.FmuModel):
             self.core.step(t, h)
         except StepError as e:
             raise base.ModelError(str(e)) from None
-        self._flush_events()
+        if self.core.events:
+            self._flush_events()
 
     def _flush_events(self):
         # The core's "warning" events are the seed's documented readings (the C.28 fallback, foot
