@@ -400,6 +400,38 @@ def test_stance_started_mid_phase_still_ends_at_H():
     assert lc.r_ref[0] == pytest.approx(0.015 - L_STR / PH_ST * (PH_ST - ph0), abs=1e-15)
 
 
+@pytest.mark.parametrize("left", [0.0, 1e-13])
+def test_stance_started_at_its_end_has_no_y_motion_left(left):
+    """Started (or frozen) with no stance phase left to speak of, C.32's denominator is ~0:
+    b_y = 0, the foot stays at r_TD with no y speed (not dy / denominator)."""
+    lc = make_leg(r_foot=(0.015, 0.152), phi_start=TWO_PI - left)
+    assert lc.plan.b_y == 0.0
+    assert lc.r_ref == pytest.approx((0.015, 0.152), abs=1e-15) and lc.v_ref[1] == 0.0
+    if left:
+        assert lc.v_ref[0] == pytest.approx(V_ST_X, rel=1e-12)    # still moving in x
+
+
+def test_plan_r_PEP_is_C23_and_the_stance_ends_there_in_y():
+    """C.23: r_PEP = (r_TD,x - L_str, H); the stance reaches its y exactly and its x to
+    within a_td L_str / 2 (the b_x reading, module docstring of trajectory.py)."""
+    for r_TD in ((0.03, 0.152), (0.012, 0.17)):
+        plan = plan_at(r_TD)
+        assert plan.r_PEP == (r_TD[0] - L_STR, H)
+        r_end, _ = plan.reference(PH_ST, W_HAT)
+        assert r_end[1] == pytest.approx(plan.r_PEP[1], abs=1e-15)
+        assert r_end[0] == pytest.approx(plan.r_PEP[0] + 0.5 * P["a_td"] * L_STR, abs=1e-15)
+
+
+def test_nu_y_shape_computes_ln_kappa_when_not_given():
+    kappa, ph_m, ph_d = 0.01, 0.4, 2.5
+    lk = math.log(kappa)
+    for ph in (0.2, 1.0, 3.0, PH_ST):
+        assert T.nu_y_shape(ph, ph_m, ph_d, PH_ST, kappa) == T.nu_y_shape(ph, ph_m, ph_d, PH_ST, kappa, lk)
+        assert (T.nu_y_shape_integral(ph, ph_m, ph_d, PH_ST, kappa)
+                == T.nu_y_shape_integral(ph, ph_m, ph_d, PH_ST, kappa, lk))
+    assert T.nu_y_shape(PH_ST, ph_m, ph_d, PH_ST, kappa) == pytest.approx(kappa, rel=1e-14)
+
+
 # ------------------------------------------------------------------ transitions (4.4.3)
 
 def test_touchdown_needs_load():
