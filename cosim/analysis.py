@@ -65,7 +65,8 @@ def _coherence(fracs):
     return float(math.hypot(np.sin(a).mean(), np.cos(a).mean()))
 
 
-def _circ_dist(a, b):
+def circular_distance(a, b):
+    """Distance of two phases given as fractions of a cycle, in [0, 0.5]."""
     d = abs(a - b) % 1.0
     return min(d, 1.0 - d)
 
@@ -81,6 +82,36 @@ def relative_phases(ref, times):
     return fr
 
 
+def window_offsets(transitions, t0, t1):
+    """({leg: phase offset vs LF}, {leg: coherence}) from the touchdowns in [t0, t1)
+    (transitions as gait_figures takes them); None where a leg has no cycle there."""
+    td = {leg: [tr[0] for tr in transitions if tr[1] == leg and tr[2] == "touchdown" and t0 <= tr[0] < t1]
+          for leg in LEGS}
+    offsets, coherence = {}, {}
+    for leg in LEGS:
+        fr = relative_phases(td["LF"], td[leg])
+        offsets[leg] = (0.0 if len(td["LF"]) > 1 else None) if leg == "LF" else _circ_mean(fr)
+        coherence[leg] = (1.0 if len(td["LF"]) > 1 else None) if leg == "LF" else _coherence(fr)
+    return offsets, coherence
+
+
+DRIFT_WINDOW_S = 60.0   # issue 16: the mean offsets of a 600 s walk's last 60 s vs its first 60 s
+
+
+def drift_figures(transitions, warmup, t_end, window=DRIFT_WINDOW_S):
+    """For a walk of at least two windows after the warm-up: the phase offsets vs LF over
+    the first `window` s after the warm-up and over the last `window` s, and the largest
+    circular change of an offset between them (`offset_drift`); {} for shorter walks."""
+    if t_end - warmup < 2.0 * window:
+        return {}
+    first, _ = window_offsets(transitions, warmup, warmup + window)
+    last, _ = window_offsets(transitions, t_end - window, t_end + 1e-9)
+    changes = [circular_distance(first[leg], last[leg]) for leg in LEGS
+               if first[leg] is not None and last[leg] is not None]
+    return {"offsets_first_window": first, "offsets_last_window": last, "drift_window_s": window,
+            "offset_drift": max(changes) if len(changes) == len(LEGS) else None}
+
+
 COHERENCE_MIN = 0.8   # below this a leg's phase offset drifts: no pattern is claimed
 
 
@@ -94,7 +125,7 @@ def classify(offsets, coherence=None):
     obs = (offsets["RF"], offsets["LH"], offsets["RH"])
     best, dist = None, None
     for name, tpl in GAIT_TEMPLATES.items():
-        d = max(_circ_dist(o, t) for o, t in zip(obs, tpl))
+        d = max(circular_distance(o, t) for o, t in zip(obs, tpl))
         if dist is None or d < dist:
             best, dist = name, d
     if dist > 0.125:
@@ -282,9 +313,9 @@ def hildebrand_region(limb_phase, duty_factor):
     if limb_phase is None or duty_factor is None:
         return None
     lp = limb_phase % 1.0
-    if _circ_dist(lp, 0.5) <= TROT_PACE_BAND:
+    if circular_distance(lp, 0.5) <= TROT_PACE_BAND:
         return "trot"
-    if _circ_dist(lp, 0.0) <= TROT_PACE_BAND:
+    if circular_distance(lp, 0.0) <= TROT_PACE_BAND:
         return "pace"
     seq = "lateral-sequence" if lp < 0.5 else "diagonal-sequence"
     return f"{seq} {'walk' if duty_factor >= 0.5 else 'run'}"
@@ -296,7 +327,7 @@ def hildebrand_couplets(limb_phase):
     land close together), "singlefoot" midway (0.25, 0.75: evenly spaced footfalls)."""
     if limb_phase is None:
         return None
-    d = _circ_dist(limb_phase % 1.0, 0.5)
+    d = circular_distance(limb_phase % 1.0, 0.5)
     return "diagonal" if d < 0.25 else "lateral" if d > 0.25 else "singlefoot"
 
 
@@ -426,7 +457,8 @@ def support_figures(rec, warmup):
 def mechanism_figures(rec, transitions, scenario, legs, robot):
     """The summary's figures of the gait mechanism beyond gait_figures': Hildebrand's
     (hildebrand_figures), the trunk's (trunk_figures), the other legs' loads while each leg
-    swings and the support shares (support_figures), the robot's weight W and the
+    swings and the support shares (support_figures), for long walks the offsets' drift
+    from the first to the last minute (drift_figures), the robot's weight W and the
     unloading threshold relative to a quarter of it (the seed sets chi_hat "slightly less
     than one fourth of the model weight", Section 4.4.3; mean over the legs)."""
     warmup = scenario.sim.warmup
@@ -436,6 +468,7 @@ def mechanism_figures(rec, transitions, scenario, legs, robot):
         **hildebrand_figures(transitions, warmup, legs),
         **trunk_figures(rec, warmup),
         **support_figures(rec, warmup),
+        **drift_figures(transitions, warmup, float(rec["time"][-1]) if len(rec) else 0.0),
         "weight_N": weight,
         "chi_hat_over_quarter_weight": chi_hat / (weight / 4.0),
     }

@@ -39,7 +39,7 @@ so the tuner looks for one pattern that every start falls into.
 
 import math
 
-from .analysis import GAIT_TEMPLATES
+from .analysis import GAIT_TEMPLATES, circular_distance
 from .scenario import LEGS
 
 COHERENCE_MIN = 0.95
@@ -145,12 +145,6 @@ def template_key(name):
         raise ObjectiveError(f"pattern={name}: unknown gait template (known: "
                              f"{', '.join(sorted(by_slug))})")
     return key
-
-
-def circular_distance(a, b):
-    """Distance of two phases in cycles, in [0, 0.5]."""
-    e = abs(a - b) % 1.0
-    return min(e, 1.0 - e)
 
 
 def pattern_distance(summary, key):

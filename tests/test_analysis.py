@@ -227,6 +227,25 @@ def test_support_figures_of_constructed_records():
     assert analysis.support_figures(rec[:0], 0.95)["support_shares"] is None
 
 
+def test_drift_figures_compare_the_first_and_the_last_minute():
+    """Touchdowns every 1 s for 300 s: RF half a cycle after LF throughout, LH at 0.25
+    for the first 150 s and at 0.40 after; the walk's first and last minutes say so."""
+    def walk(lh_late):
+        tr = []
+        for k in range(300):
+            for leg, off in (("LF", 0.0), ("RF", 0.5), ("RH", 0.75), ("LH", 0.25 if k < 150 else lh_late)):
+                tr.append((k + off, leg, "touchdown"))
+        return sorted(tr)
+    d = analysis.drift_figures(walk(0.40), 3.0, 300.0)
+    assert d["offsets_first_window"]["LH"] == pytest.approx(0.25)
+    assert d["offsets_last_window"]["LH"] == pytest.approx(0.40)
+    assert d["offsets_last_window"]["RF"] == pytest.approx(0.5)
+    assert d["offset_drift"] == pytest.approx(0.15) and d["drift_window_s"] == 60.0
+    assert analysis.drift_figures(walk(0.25), 3.0, 300.0)["offset_drift"] == pytest.approx(0.0, abs=1e-9)
+    assert analysis.drift_figures(walk(0.40), 3.0, 100.0) == {}       # shorter than two windows
+    assert analysis.circular_distance(0.95, 0.05) == pytest.approx(0.1)
+
+
 # ------------------------------------------------------------------ one real walk
 def run_recorded_walk(*overrides):
     """4 s at the default scenario, the cores in-process, recorded at every communication step."""
