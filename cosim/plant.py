@@ -70,7 +70,8 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Mapping, NamedTuple
+from collections.abc import Mapping   # (isinstance on typing.Mapping costs three times as much)
+from typing import NamedTuple
 
 import numpy as np
 import pybullet as p

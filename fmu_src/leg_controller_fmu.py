@@ -135,6 +135,12 @@ class LegController(base.FmuModel):
         names = [VARIABLES[vr].name for vr in vrs]
         if not any(n.startswith("tau[") for n in names):
             return None
+        if tuple(names) == _interface.TAU_NAMES + ("phi",):     # the master's exchange (STEP_OUTPUTS)
+            def read_step_outputs():
+                core = self.core
+                t1, t2, t3 = core.get_action()
+                return [float(t1), float(t2), float(t3), float(core.phi)]
+            return read_step_outputs
         plan = [(int(n[4]) - 1, None) if n.startswith("tau[") else (-1, _GET[n]) for n in names]
 
         def read():
