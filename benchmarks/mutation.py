@@ -18,7 +18,10 @@ them all (running only what is left); wall_time_total_s sums the calls made in D
 """
 
 import argparse
+import ast
+import difflib
 import fnmatch
+import functools
 import json
 import os
 import shutil
@@ -54,10 +57,35 @@ def copy_tree(dest):
 
 
 def load_equivalents():
+    """{mutant name: entry}; an entry has its reason and the mutated line(s) ("mutated")."""
     if not EQUIVALENTS.exists():
         return {}
     data = tomllib.loads(EQUIVALENTS.read_text())
-    return {e["mutant"]: e["reason"] for e in data.get("equivalent", [])}
+    return {e["mutant"]: e for e in data.get("equivalent", [])}
+
+
+@functools.cache
+def _function_sources(path):
+    """{function name: source} of the functions (and methods) in a Python file."""
+    if not path.exists():
+        return {}
+    src = path.read_text()
+    lines = src.splitlines()
+    return {n.name: "\n".join(lines[n.lineno - 1:n.end_lineno]) for n in ast.walk(ast.parse(src))
+            if isinstance(n, ast.FunctionDef)}
+
+
+def mutated_lines(tree, name):
+    """The lines mutant `name` changes, as they read in the mutant (stripped, joined by ' | '),
+    from mutmut's mutants/ copy: the mutant's function against its __mutmut_orig."""
+    module, _, func = name.rpartition(".")
+    defs = _function_sources(tree / "mutants" / (module.replace(".", "/") + ".py"))
+    orig = defs.get(func.rsplit("__mutmut_", 1)[0] + "__mutmut_orig")
+    mutant = defs.get(func)
+    if orig is None or mutant is None:
+        return None
+    a, b = orig.splitlines()[1:], mutant.splitlines()[1:]        # past the def line (the name)
+    return " | ".join(line[2:].strip() for line in difflib.ndiff(a, b) if line.startswith("+ "))
 
 
 def results(tree):
@@ -72,11 +100,25 @@ def results(tree):
     return status
 
 
+def selected(status, patterns):
+    return {n: s for n, s in status.items() if any(fnmatch.fnmatchcase(n, p) for p in patterns)}
+
+
+def mutmut(tree, max_children, names, log_name="mutmut.log"):
+    """`mutmut run` in tree on these mutant names/patterns (its progress in tree/log_name)."""
+    env = dict(os.environ, HYPOTHESIS_PROFILE="mutation", PYTHONPATH=str(tree / "mutants"))
+    with open(tree / log_name, "w") as log:
+        return subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(max_children), *names],
+                              cwd=tree, env=env, stdout=log, stderr=subprocess.STDOUT)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", required=True, type=Path, help="where to write the counts")
     ap.add_argument("--keep", type=Path, help="run in this directory and keep it (default: a temporary one)")
     ap.add_argument("--max-children", type=int, default=2, help="mutants run at once (default 2)")
+    ap.add_argument("--check-equivalents", action="store_true",
+                    help="test the listed equivalents too (by default skipped while their mutation is unchanged)")
     ap.add_argument("--module", action="append", default=[],
                     help="run this module's mutants only (lc_core.params, cosim.sensor, ...); repeatable")
     ap.add_argument("patterns", nargs="*", help=f"mutant name patterns (default: {' '.join(PATTERNS)})")
@@ -87,19 +129,28 @@ def main(argv=None):
     tree = args.keep or Path(tempfile.mkdtemp(prefix="lc_mutation_"))
     tree.mkdir(parents=True, exist_ok=True)
     copy_tree(tree)
-    env = dict(os.environ, HYPOTHESIS_PROFILE="mutation",
-               PYTHONPATH=str(tree / "mutants"))
+    equivalents = load_equivalents()
     t0 = time.time()
-    with open(tree / "mutmut.log", "w") as log:         # mutmut's progress, to follow a long run
-        run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children),
-                              *patterns], cwd=tree, env=env, stdout=log, stderr=subprocess.STDOUT)
+    skipped = {}
+    if args.check_equivalents or not equivalents:
+        run = mutmut(tree, args.max_children, patterns)
+    else:
+        # mutants and test stats first (mutmut then stops: the pattern matches no mutant), then
+        # every selected mutant not yet checked, except the listed equivalents that are still the
+        # same mutation
+        mutmut(tree, args.max_children, ["no-such-mutant"], log_name="mutmut-generate.log")
+        status = selected(results(tree), patterns)
+        skipped = {n: e for n, e in equivalents.items()
+                   if status.get(n) == "not checked" and mutated_lines(tree, n) == e.get("mutated")}
+        todo = [n for n, s in status.items() if s == "not checked" and n not in skipped]
+        run = mutmut(tree, args.max_children, todo) if todo else subprocess.CompletedProcess([], 0)
     wall = time.time() - t0
     walls = tree / "mutation_walls.json"
     history = (json.loads(walls.read_text()) if walls.exists() else []) + [
         {"patterns": patterns, "wall_time_s": round(wall, 1), "load_avg_1min": round(os.getloadavg()[0], 2)}]
     walls.write_text(json.dumps(history, indent=1) + "\n")
-    status = {n: s for n, s in results(tree).items() if any(fnmatch.fnmatchcase(n, p) for p in patterns)}
-    equivalents = load_equivalents()
+    status = selected(results(tree), patterns)
+    status.update((n, "survived") for n in skipped if status.get(n) == "not checked")
     killed = sorted(n for n, s in status.items() if s in KILLED)
     survivors = sorted(n for n, s in status.items() if s in SURVIVED and n not in equivalents)
     equivalent = sorted(n for n, s in status.items() if s in SURVIVED and n in equivalents)
@@ -107,7 +158,8 @@ def main(argv=None):
     n_k, n_s = len(killed), len(survivors)
     out = {"killed": n_k, "survived": n_s, "equivalent": len(equivalent),
            "score": n_k / (n_k + n_s) if n_k + n_s else None,
-           "survivors": survivors, "equivalents": {n: equivalents[n] for n in equivalent},
+           "survivors": survivors, "equivalents": {n: equivalents[n]["reason"] for n in equivalent},
+           "equivalents_not_rerun": sorted(skipped),
            "no_tests": sorted(n for n, s in other.items() if s == "no tests"),
            "other": {n: s for n, s in other.items() if s != "no tests"}, "stale_equivalents": sorted(
                n for n in set(equivalents) - set(equivalent) if any(fnmatch.fnmatchcase(n, p) for p in patterns)),
