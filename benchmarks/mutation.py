@@ -5,10 +5,14 @@ mappings with mutmut (configured in pyproject.toml, [tool.mutmut]).
                                              [--module lc_core.params ...] [PATTERN ...]
 
 The tree (git's tracked and untracked, not ignored, files) is copied to a temporary
-directory and mutmut runs there, so the working tree is never mutated.  Mutants run with
-HYPOTHESIS_PROFILE=mutation (more property cases, derandomized) and lc_core taken from
-mutmut's mutants/ copy (placed at the top of the tree, see pyproject's [tool.mutmut]).  Survivors listed in benchmarks/mutation_equivalents.toml (with a
-one-line reason each) count as equivalent; the score is killed / (killed + survived).
+directory and mutmut runs there, so the working tree is never mutated.  Each mutant runs
+the selected tests (pyproject's [tool.mutmut]: the core, parameter, property, coordination
+and plant tests, no walk, no FMU) that call its function, fastest first, up to the first
+failure, with HYPOTHESIS_PROFILE=mutation (a fifth of the property cases, derandomized) and
+lc_core taken from mutmut's mutants/ copy (placed at the top of the tree).  Survivors listed
+in benchmarks/mutation_equivalents.toml (with a one-line reason each) count as equivalent,
+and are not run again while their mutant is the same mutation; the score is
+killed / (killed + survived).
 Writes {"killed", "survived", "equivalent", "score", "survivors", "timeout", ...}, counted
 over the mutants the patterns select.  Not part of CI's test command (it takes minutes).
 
