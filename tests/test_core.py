@@ -652,6 +652,18 @@ def test_pd_law_eq_4_12():
     assert lc.get_action()[0] == pytest.approx(6.0 * 0.05 + 0.08 * (lc.dtheta_ref[0] - 0.3), abs=1e-15)
 
 
+def test_inverse_refuses_a_target_the_leg_cannot_take_by_name():
+    """At |r| = l2 + A (stretched) or |l2 - A| (folded) C.42 divides by sin(theta2) = 0:
+    the IK says which target it was given, beyond and at both edges; just inside works."""
+    reach_max, reach_min = 0.08 + A, abs(0.08 - A)
+    for rad in (reach_max, reach_max * 1.01, reach_min, reach_min * 0.99):
+        with pytest.raises(ValueError, match=r"out of the leg's reach: \|r\| = "):
+            K.inverse((0.0, rad), (0.01, 0.0), *L)
+    for rad in (reach_max * (1 - 1e-9), reach_min * (1 + 1e-6)):
+        (_, t2, _), dth = K.inverse((0.0, rad), (0.01, 0.0), *L)
+        assert 0.0 < t2 < math.pi and all(math.isfinite(d) for d in dth)
+
+
 def test_unreachable_target_is_clamped():
     L_min, L_max = K.workspace(*L)
     for r, v, bound in [((0.0, 0.5), (0.1, 0.2), L_max), ((0.3, 0.3), (0.0, 1.0), L_max),

@@ -84,8 +84,9 @@ def inverse(r, v, l1, l2, l3):
     """Joint angles and speeds for a reachable foot position r and speed v (C.35-C.44).
 
     Returns ((theta1, theta2, theta3), (dtheta1, dtheta2, dtheta3)) with theta3 = theta2.
-    The caller clamps r to the workspace first (clamp_to_workspace); values outside it
-    are still guarded here so that no math domain error can occur.
+    The caller clamps r to the workspace first (clamp_to_workspace).  A target where the
+    leg would be fully stretched or folded, or beyond (|cos theta2| >= 1, where C.42
+    divides by sin theta2 = 0), raises ValueError naming it.
     """
     rx, ry = r
     vx, vy = v
@@ -93,7 +94,9 @@ def inverse(r, v, l1, l2, l3):
     L2 = rx * rx + ry * ry
     alpha = math.atan2(rx, ry)                                                  # C.35 (atan2)
     c2 = (l1 * l1 + l2 * l2 + l3 * l3 + 2.0 * l1 * l3 - L2) / (2.0 * l2 * A)   # C.37
-    c2 = -1.0 if c2 < -1.0 else (1.0 if c2 > 1.0 else c2)
+    if not -1.0 < c2 < 1.0:
+        raise ValueError(f"foot target ({rx:.6g}, {ry:.6g}) m is out of the leg's reach: |r| = "
+                         f"{math.sqrt(L2):.6g} m, the leg reaches {abs(l2 - A):.6g} < |r| < {l2 + A:.6g} m")
     theta2 = math.acos(c2)
     s2 = math.sqrt(1.0 - c2 * c2)                                              # sin(theta2) >= 0
     rho = math.atan2(A * s2, l2 - A * c2)                                      # C.38 (atan2)
