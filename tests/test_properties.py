@@ -212,7 +212,7 @@ def test_stance_speed_is_the_derivative_of_the_position(c, u):
 # ------------------------------------------------------------------ FMU state round trip
 
 
-@examples(60)
+@examples(250)     # issue 15: "a few hundred random cases in CI"
 @given(beta=finite(0.7, 0.8), n_transitions=st.integers(1, 4), extra=st.integers(0, 500),
        omega_mod=finite(-4.0, 6.0), chi_mod=finite(-6.0, 20.0), mod_at=finite(0.0, 1.0),
        n_after=st.integers(1, 40))
