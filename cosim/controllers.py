@@ -70,34 +70,52 @@ def bare_function(fmu, name):
 
 
 class FMUBank:
-    """Four (or any number of) LegController instances loaded by fmpy from one extraction."""
+    """Four (or any number of) LegController instances loaded by fmpy from one extraction.
+
+    The FMI version's own parts are hooks (cosim/controllers3.py's FMU3Bank overrides
+    them): BUILD_HINT and TMP_PREFIX, _check_model, _instantiate and _make_buffers."""
+
+    BUILD_HINT = "python build_fmu.py"
+    TMP_PREFIX = "lc_fmu_"
 
     def __init__(self, fmu_path, legs, params, unzipdir=None):
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
 
         self.legs = tuple(legs)
         fmu_path = Path(fmu_path)
         if not fmu_path.is_file():
-            raise FileNotFoundError(f"FMU {fmu_path} does not exist (build it with: python build_fmu.py)")
+            raise FileNotFoundError(f"FMU {fmu_path} does not exist (build it with: {self.BUILD_HINT})")
         self.md = read_model_description(str(fmu_path))
+        self._check_model(fmu_path)
         self._own_dir = unzipdir is None
-        self.unzipdir = unzipdir or extract(str(fmu_path), tempfile.mkdtemp(prefix="lc_fmu_"))
+        self.unzipdir = unzipdir or extract(str(fmu_path), tempfile.mkdtemp(prefix=self.TMP_PREFIX))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.messages = {leg: [] for leg in self.legs}
         self._callbacks = {}
         self.fmus = []
         for leg in self.legs:
-            fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
-                            modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=leg)
-            fmu.instantiate(loggingOn=True, callbacks=self._make_callbacks(leg))
-            self.fmus.append(fmu)
+            self.fmus.append(self._instantiate(leg))
         self._params = params
         n = len(self.legs)
         self.phi = [0.0] * n
         self.stance = [False] * n
-        # preallocated ctypes buffers: one set per call kind
+        self._make_buffers()
+        self.t = 0.0
+
+    def _check_model(self, fmu_path):
+        """Reject a model description this bank cannot drive (none for FMI 2.0)."""
+
+    def _instantiate(self, leg):
+        from fmpy.fmi2 import FMU2Slave
+
+        fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                        modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=leg)
+        fmu.instantiate(loggingOn=True, callbacks=self._make_callbacks(leg))
+        return fmu
+
+    def _make_buffers(self):
+        """Preallocated ctypes buffers: one set per call kind."""
         self._in_vr = (ctypes.c_uint * len(LEG_INPUTS))(*[self.vr[k] for k in LEG_INPUTS])
         self._in_val = (ctypes.c_double * len(LEG_INPUTS))()
         self._pack_in = struct.Struct(f"{len(LEG_INPUTS)}d").pack_into
@@ -108,7 +126,6 @@ class FMUBank:
         self._st_val = (ctypes.c_int * 1)()
         self._cm_vr = (ctypes.c_uint * 2)(*[self.vr[k] for k in COORDINATION_INPUTS])
         self._cm_val = (ctypes.c_double * 2)()
-        self.t = 0.0
 
     def _make_callbacks(self, leg):
         """Callbacks whose logger files each message under the instance that sent it.

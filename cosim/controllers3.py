@@ -11,8 +11,6 @@ the FMI 2.0 walk's (tests/test_fmi3.py).
 import ctypes
 import math
 import re
-import tempfile
-from pathlib import Path
 
 from lc_core.interface import COORDINATION_INPUTS, LEG_INPUTS, STEP_OUTPUTS
 
@@ -32,34 +30,23 @@ def _variables(names):
 class FMU3Bank(FMUBank):
     """Four (or any number of) LegController3 instances loaded by fmpy from one extraction."""
 
-    def __init__(self, fmu_path, legs, params, unzipdir=None):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi3 import FMU3Slave
+    BUILD_HINT = "python build_fmu.py --fmi 3"
+    TMP_PREFIX = "lc_fmu3_"
 
-        self.legs = tuple(legs)
-        fmu_path = Path(fmu_path)
-        if not fmu_path.is_file():
-            raise FileNotFoundError(f"FMU {fmu_path} does not exist (build it with: python build_fmu.py --fmi 3)")
-        self.md = read_model_description(str(fmu_path))
+    def _check_model(self, fmu_path):
         if self.md.fmiVersion != "3.0":
             raise ValueError(f"{fmu_path} is an FMI {self.md.fmiVersion} FMU, not FMI 3.0")
-        self._own_dir = unzipdir is None
-        self.unzipdir = unzipdir or extract(str(fmu_path), tempfile.mkdtemp(prefix="lc_fmu3_"))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.types = {v.name: v.type for v in self.md.modelVariables}
         self.size = {v.name: (int(v.dimensions[0].start) if v.dimensions else 1) for v in self.md.modelVariables}
-        self.messages = {leg: [] for leg in self.legs}
-        self._callbacks = {}
-        self.fmus = []
-        for leg in self.legs:
-            fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
-                            modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=leg)
-            fmu.instantiate(loggingOn=True, logMessage=self._make_logger(leg))
-            self.fmus.append(fmu)
-        self._params = params
-        n = len(self.legs)
-        self.phi = [0.0] * n
-        self.stance = [False] * n
+
+    def _instantiate(self, leg):
+        from fmpy.fmi3 import FMU3Slave
+
+        fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                        modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=leg)
+        fmu.instantiate(loggingOn=True, logMessage=self._make_logger(leg))
+        return fmu
+
+    def _make_buffers(self):
         self._in = self._buffers(LEG_INPUTS)
         self._out = self._buffers(STEP_OUTPUTS)
         self._cm = self._buffers(COORDINATION_INPUTS)
@@ -67,7 +54,6 @@ class FMU3Bank(FMUBank):
         self._st_val = (ctypes.c_bool * 1)()
         self._flags = [ctypes.c_bool() for _ in range(3)]
         self._last = ctypes.c_double()
-        self.t = 0.0
 
     def _buffers(self, names):
         """(value references, their count, values buffer, value count) for FMI 2.0 scalar names
