@@ -198,6 +198,30 @@ def record_walk(sc):
     return rec, res
 
 
+def settled_plant(rec, n_settle, trunk_reads=False):
+    """The walk's Plant, built and reset as recorded, settled with the recorded settle
+    torques (reading the legs each step as the master does); trunk_reads: also the
+    master's two trunk reads before and after the settling.  The caller closes it."""
+    a, k = rec.init
+    plant = plant_mod.Plant(*a, **k)
+    try:
+        theta, ra, rk = rec.reset
+        plant.reset(theta, *ra, **rk)
+        reads = 2 if trunk_reads else 0
+        for _ in range(reads):
+            plant.trunk()
+        for i in range(n_settle):
+            plant.read_inputs()
+            plant.set_torques(rec.torques[i])
+            plant.step()
+        for _ in range(reads):
+            plant.trunk()
+    except BaseException:
+        plant.close()
+        raise
+    return plant
+
+
 def floor_run(sc, rec, mode):
     """The plant alone, the master's loop structure without controller: settle with the
     recorded settle torques, then n steps of the torque programme `mode` (replay, hold,
@@ -205,19 +229,8 @@ def floor_run(sc, rec, mode):
     spans the same n iterations as LoopClock's."""
     h, n_settle, n, rec_every = loop_shape(sc)
     T = rec.torques
-    a, k = rec.init
-    plant = plant_mod.Plant(*a, **k)
+    plant = settled_plant(rec, n_settle, trunk_reads=True)
     try:
-        theta, ra, rk = rec.reset
-        plant.reset(theta, *ra, **rk)
-        plant.trunk()
-        plant.trunk()
-        for i in range(n_settle):
-            plant.read_inputs()
-            plant.set_torques(T[i])
-            plant.step()
-        plant.trunk()
-        plant.trunk()
         if mode == "replay":
             seq = T[n_settle:]
         elif mode == "hold":
@@ -264,15 +277,8 @@ def bare_run(sc, rec):
 
     h, n_settle, n, rec_every = loop_shape(sc)
     T = rec.torques
-    a, k = rec.init
-    plant = plant_mod.Plant(*a, **k)
+    plant = settled_plant(rec, n_settle)
     try:
-        theta, ra, rk = rec.reset
-        plant.reset(theta, *ra, **rk)
-        for i in range(n_settle):
-            plant.read_inputs()
-            plant.set_torques(T[i])
-            plant.step()
         joint = []
         for row in T[n_settle:n_settle + n]:
             plant.set_torques(row)
