@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from lc_core.coordination import CONTRA_OF
 from lc_core.interface import LEGS
 from lc_core.oscillator import TWO_PI, phi_AEP as phase_at_AEP
 
@@ -82,17 +83,24 @@ def relative_phases(ref, times):
     return fr
 
 
-def window_offsets(transitions, t0, t1):
-    """({leg: phase offset vs LF}, {leg: coherence}) from the touchdowns in [t0, t1)
-    (transitions as gait_figures takes them); None where a leg has no cycle there."""
-    td = {leg: [tr[0] for tr in transitions if tr[1] == leg and tr[2] == "touchdown" and t0 <= tr[0] < t1]
-          for leg in LEGS}
+def touchdown_offsets(td):
+    """({leg: phase offset vs LF}, {leg: coherence}) of the touchdown times {leg: [t]}
+    (each leg's touchdowns as fractions of LF's cycles); None where a leg has no cycle."""
+    ref = td["LF"]
     offsets, coherence = {}, {}
     for leg in LEGS:
-        fr = relative_phases(td["LF"], td[leg])
-        offsets[leg] = (0.0 if len(td["LF"]) > 1 else None) if leg == "LF" else _circ_mean(fr)
-        coherence[leg] = (1.0 if len(td["LF"]) > 1 else None) if leg == "LF" else _coherence(fr)
+        fr = relative_phases(ref, td[leg])
+        offsets[leg] = (0.0 if len(ref) > 1 else None) if leg == "LF" else _circ_mean(fr)
+        coherence[leg] = (1.0 if len(ref) > 1 else None) if leg == "LF" else _coherence(fr)
     return offsets, coherence
+
+
+def window_offsets(transitions, t0, t1):
+    """touchdown_offsets of the touchdowns in [t0, t1) (transitions as gait_figures takes
+    them)."""
+    return touchdown_offsets({leg: [tr[0] for tr in transitions
+                                    if tr[1] == leg and tr[2] == "touchdown" and t0 <= tr[0] < t1]
+                              for leg in LEGS})
 
 
 DRIFT_WINDOW_S = 60.0   # issue 16: the mean offsets of a 600 s walk's last 60 s vs its first 60 s
@@ -288,12 +296,7 @@ def gait_figures(transitions, warmup, t_end, beta=None):
             for kind, events in (("liftoff", lo[leg]), ("touchdown", td[leg])):
                 pairs = [(e[3], e[4]) for e in events if e[3] is not None]
                 legs[leg][f"{kind}_trigger"] = trigger_shares(pairs, kind, aep)
-    ref = [e[0] for e in td["LF"]]
-    offsets, coherence = {}, {}
-    for leg in LEGS:
-        fr = relative_phases(ref, [e[0] for e in td[leg]])
-        offsets[leg] = 0.0 if leg == "LF" and len(ref) > 1 else _circ_mean(fr)
-        coherence[leg] = (1.0 if len(ref) > 1 else None) if leg == "LF" else _coherence(fr)
+    offsets, coherence = touchdown_offsets({leg: [e[0] for e in td[leg]] for leg in LEGS})
     for leg in LEGS:
         legs[leg]["phase_offset"] = None if offsets[leg] is None else float(offsets[leg])
         legs[leg]["phase_coherence"] = coherence[leg]
@@ -407,7 +410,7 @@ def trunk_figures(rec, warmup):
 
 DIAGONAL = {"LF": "RH", "RH": "LF", "RF": "LH", "LH": "RF"}
 IPSILATERAL = {"LF": "LH", "LH": "LF", "RF": "RH", "RH": "RF"}
-CONTRALATERAL = {"LF": "RF", "RF": "LF", "LH": "RH", "RH": "LH"}
+CONTRALATERAL = CONTRA_OF
 PARTNERS = (("diagonal", DIAGONAL), ("ipsilateral", IPSILATERAL), ("contralateral", CONTRALATERAL))
 
 
@@ -416,9 +419,10 @@ def _runs(flag):
     (a run touching either end is cut by the record and left out)."""
     f = np.asarray(flag, bool)
     edges = np.flatnonzero(np.diff(f.astype(np.int8)))
-    starts = [i + 1 for i in edges if not f[i]]
-    stops = [i + 1 for i in edges if f[i]]
-    return [(a, next(b for b in stops if b > a)) for a in starts if any(b > a for b in stops)]
+    starts, stops = edges[~f[edges]] + 1, edges[f[edges]] + 1
+    if len(starts):
+        stops = stops[stops > starts[0]]     # a run open at the record's start is left out
+    return list(zip(starts, stops))          # zip leaves out a run open at its end
 
 
 def support_figures(rec, warmup):
