@@ -33,9 +33,12 @@ walks lose their diagonal leg early at chi_hat ~ W/4.
 
 from pathlib import Path
 
+import numpy as np
+
 from lc_core.interface import LEGS
 
 from .analysis import GAIT_TEMPLATES
+from .objectives import ObjectiveError, template_key
 from .scenario import ScenarioError
 
 PATTERNS = tuple(GAIT_TEMPLATES)
@@ -48,22 +51,6 @@ class StaticsError(ScenarioError):
     unknown pattern; the command exits 3 with the message."""
 
 
-def _solve3(m, r):
-    """Solve the 3 x 3 system m x = r (Cramer's rule); None if singular."""
-    def det(a):
-        return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-                - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-                + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
-    d = det(m)
-    if abs(d) < 1e-12:
-        return None
-    out = []
-    for j in range(3):
-        mj = [row[:j] + [r[i]] + row[j + 1:] for i, row in enumerate(m)]
-        out.append(det(mj) / d)
-    return out
-
-
 def support_loads(feet, com, weight):
     """Vertical loads [N] of the feet {leg: (x, y)} holding `weight` [N] with its CoM at
     com = (x, y): equal vertical springs under a rigid body, F_i = a + b x_i + c y_i.
@@ -72,18 +59,13 @@ def support_loads(feet, com, weight):
         return _lever(feet, com, weight)
     if len(feet) < 2:
         raise StaticsError(f"{len(feet)} foot on the ground: no static support")
-    xs = [p[0] for p in feet.values()]
-    ys = [p[1] for p in feet.values()]
-    n = len(xs)
-    sx, sy = sum(xs), sum(ys)
-    sxx, syy, sxy = sum(x * x for x in xs), sum(y * y for y in ys), sum(x * y for x, y in zip(xs, ys))
-    # sum F = W, sum F x = W cx, sum F y = W cy with F affine in (x, y)
-    abc = _solve3([[n, sx, sy], [sx, sxx, sxy], [sy, sxy, syy]],
-                  [weight, weight * com[0], weight * com[1]])
-    if abc is None:
+    P = np.array([(1.0, x, y) for x, y in feet.values()])
+    # sum F = W, sum F x = W cx, sum F y = W cy with F = P (a, b, c)
+    m = P.T @ P
+    if abs(np.linalg.det(m)) < 1e-12:
         raise StaticsError(f"feet {sorted(feet)} are on one line: no static support")
-    a, b, c = abc
-    return {leg: a + b * x + c * y for leg, (x, y) in feet.items()}
+    abc = np.linalg.solve(m, [weight, weight * com[0], weight * com[1]])
+    return {leg: float(f) for leg, f in zip(feet, P @ abc)}
 
 
 def _lever(feet, com, weight):
@@ -124,25 +106,27 @@ def leg_state(s, beta):
 
 
 def pattern_loads(pattern, beta, L_str, robot, samples=SAMPLES):
-    """[(t, {leg: load N or None (swing)}, dynamic)] over one nominal cycle of `pattern`
-    (t in cycles from LF's lift-off); dynamic: fewer than three feet down (two: the lever
-    rule's loads; one or none: every load None)."""
+    """[(t, {leg: load N or None (swing)}, dynamic, {leg in stance: fraction of its
+    stance done})] over one nominal cycle of `pattern` (t in cycles from LF's lift-off);
+    dynamic: fewer than three feet down (two: the lever rule's loads; one or none: every
+    load None)."""
     offs = liftoff_offsets(pattern)
     com, weight = robot_com(robot), robot.weight
     out = []
     for k in range(samples):
         t = k / samples
-        feet = {}
+        feet, done = {}, {}
         for leg in LEGS:
             down, u = leg_state(t - offs[leg], beta)
             if down:
                 hx, hy, _ = robot.hip_positions[leg]
                 feet[leg] = (hx + L_str * (0.5 - u), hy)
+                done[leg] = u
         try:
             loads = support_loads(feet, com, weight)
         except StaticsError:
             loads = {}
-        out.append((t, {leg: loads.get(leg) for leg in LEGS}, len(feet) < 3))
+        out.append((t, {leg: loads.get(leg) for leg in LEGS}, len(feet) < 3, done))
     return out
 
 
@@ -153,16 +137,10 @@ def stance_report(pattern, beta, L_str, robot, chi, samples=SAMPLES):
     touchdown), and `cut`: the fraction of its stance at which its load first falls below
     chi once the gate is open (1.0 = it carries >= chi to the stance's end)."""
     rows = pattern_loads(pattern, beta, L_str, robot, samples)
-    offs = liftoff_offsets(pattern)
     gate_u = GATE_CYCLES / beta
     legs = {}
     for leg in LEGS:
-        seq = []
-        for t, loads, dynamic in rows:
-            down, u = leg_state(t - offs[leg], beta)
-            if down:
-                seq.append((u, loads[leg]))
-        seq.sort()
+        seq = sorted((done[leg], loads[leg]) for _, loads, _, done in rows if leg in done)
         known = [f for _, f in seq if f is not None]
         gated = [(u, f) for u, f in seq if u >= gate_u]
         cut = next((u for u, f in gated if f is None or f < chi), 1.0)
@@ -172,7 +150,7 @@ def stance_report(pattern, beta, L_str, robot, chi, samples=SAMPLES):
             "min_load_gate_open_N": min((f for _, f in gated if f is not None), default=None),
             "cut": cut,
         }
-    dynamic = sum(1 for _, _, d in rows if d) / len(rows)
+    dynamic = sum(1 for _, _, d, _ in rows if d) / len(rows)
     return legs, dynamic
 
 
@@ -181,9 +159,12 @@ def cmd_statics(args):
     from .robot_model import urdf_for
     from .scenario import Scenario
 
-    slug = {k.replace(" ", "-"): k for k in PATTERNS}
-    patterns = [x if x in GAIT_TEMPLATES else slug.get(x.strip(), x) for x in (args.pattern or PATTERNS)]
-    unknown = [x for x in patterns if x not in GAIT_TEMPLATES]
+    patterns, unknown = [], []
+    for x in args.pattern or PATTERNS:
+        try:
+            patterns.append(template_key(x))
+        except ObjectiveError:
+            unknown.append(x)
     if unknown:
         raise StaticsError(f"--pattern {', '.join(unknown)}: unknown (known: "
                            f"{', '.join(x.replace(' ', '-') for x in PATTERNS)})")
