@@ -171,6 +171,13 @@ START_SETS = (
     {"LF": 0.9, "RF": 0.4, "LH": 0.4, "RH": 0.9},
     {"LF": 0.6, "RF": 0.1, "LH": 0.85, "RH": 0.35},
 )
+# The order in which `cosim tune --starts N` takes them.  From START_SETS[1] (all legs in
+# phase) the left and right legs of this left-right symmetric robot stay in step for ever
+# in a deterministic simulation (measured: RF's offset 0.000 and LH = RH in every walk):
+# it can fail a basin check but cannot tell two trials apart, so a tuner walks it last.
+# Studies whose study.toml has no start_order were made with LEGACY_START_ORDER.
+TUNE_START_ORDER = (0, 2, 3, 4, 1)
+LEGACY_START_ORDER = (0, 1, 2, 3, 4)
 
 
 # coordination.enabled couples the legs through Coordination.fmu (the rules of

@@ -2,7 +2,8 @@
 
 An optuna study (TPE sampler, SQLite storage DIR/study.db) over named scenario values,
 each trial one walk (or, with --starts N, N walks from the first N start phase sets of
-scenario.START_SETS, scored together: the basin of the pattern): the same code path as `cosim sweep` (Scenario.load(scenario_file,
+scenario.START_SETS in the order scenario.TUNE_START_ORDER, recorded in study.toml as
+start_order, scored together: the basin of the pattern): the same code path as `cosim sweep` (Scenario.load(scenario_file,
 overrides, robot.l) on the client, sweep.run_point on a worker with the worker's cached
 FMU extraction), on the same cluster (a LocalCluster of one single-threaded worker
 process per core by default, --workers N, or --scheduler tcp://HOST:PORT).
@@ -63,7 +64,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .objectives import Objective, ObjectiveError, offsets
-from .scenario import LEGS, START_SETS, Scenario, ScenarioError
+from .scenario import LEGACY_START_ORDER, LEGS, START_SETS, TUNE_START_ORDER, Scenario, ScenarioError
 from .sweep import connect, fmu_payload, run_point
 
 N_STARTUP = 8         # random trials before TPE models the results
@@ -162,7 +163,8 @@ class Problem:
     scenario_file: Path = None
     overrides: list = field(default_factory=list)
     segment_lengths: tuple = None
-    starts: int = 1                  # walks per trial, from scenario.START_SETS[:starts]
+    starts: int = 1                  # walks per trial, from the first `starts` sets of start_order
+    start_order: tuple = TUNE_START_ORDER   # indices into scenario.START_SETS
 
     def definition(self):
         from optuna.distributions import distribution_to_json
@@ -174,17 +176,28 @@ class Problem:
                       "overrides": list(self.overrides)}}
         if self.starts > 1:
             d["starts"] = self.starts
+            if tuple(self.start_order) != LEGACY_START_ORDER:    # (studies made before start_order)
+                d["start_order"] = list(self.start_order)
         return d
 
+    @property
+    def start_sets(self):
+        """The start phase sets a trial walks from (with starts > 1)."""
+        return [START_SETS[k] for k in self.start_order[:self.starts]]
+
     def scenario(self, params, start=0):
-        """The scenario of a trial's walk from START_SETS[start] (start 0 of a one-start
+        """The scenario of a trial's walk from its start-th start set (start 0 of a one-start
         study: the base scenario's own start phases)."""
-        extra = [f"start.{leg}={v!r}" for leg, v in START_SETS[start].items()] if self.starts > 1 else []
+        extra = [f"start.{leg}={v!r}" for leg, v in self.start_sets[start].items()] if self.starts > 1 else []
         return Scenario.load(self.scenario_file, list(self.overrides) + overrides_for(params) + extra,
                              self.segment_lengths)
 
 
-def make_problem(params, objective="fidelity", scenario_file=None, overrides=(), segment_lengths=None, starts=1):
+def make_problem(params, objective="fidelity", scenario_file=None, overrides=(), segment_lengths=None, starts=1,
+                 start_order=TUNE_START_ORDER):
+    if sorted(start_order) != list(range(len(START_SETS))):
+        raise TuneError(f"start_order {list(start_order)}: must order all of 0..{len(START_SETS) - 1} "
+                        f"(indices into scenario.START_SETS)")
     if not 1 <= starts <= len(START_SETS):
         raise TuneError(f"--starts {starts}: must be between 1 and {len(START_SETS)} (scenario.START_SETS)")
     if starts > 1 and any(str(x).strip().startswith("start.") for x in list(params) + list(overrides)):
@@ -206,7 +219,7 @@ def make_problem(params, objective="fidelity", scenario_file=None, overrides=(),
             raise TuneError(f"--param {name}: given twice")
         space[name] = dist
     return Problem(space, obj, Path(scenario_file) if scenario_file else None, list(overrides), segment_lengths,
-                   starts)
+                   starts, tuple(start_order))
 
 
 # ---------------------------------------------------------------------------- the study
@@ -572,6 +585,7 @@ def _spec_text(args):
     lines.append(f"seed = {int(args.seed or 0)}")
     if int(args.starts or 1) > 1:
         lines.append(f"starts = {int(args.starts)}")
+        lines.append(f"start_order = {list(TUNE_START_ORDER)}   # indices into cosim.scenario.START_SETS")
     if args.duration is not None:
         lines.append(f"duration = {float(args.duration)!r}")
     if args.scenario is not None:
@@ -590,7 +604,8 @@ def _apply_spec(args):
         spec = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as e:
         raise TuneError(f"{path} is not valid TOML: {e}") from None
-    unknown = set(spec) - {"param", "set", "objective", "trials", "seed", "duration", "scenario", "starts"}
+    unknown = set(spec) - {"param", "set", "objective", "trials", "seed", "duration", "scenario", "starts",
+                           "start_order"}
     if unknown:
         raise TuneError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
     if not args.param:
@@ -604,6 +619,8 @@ def _apply_spec(args):
             args.scenario = Path(spec["scenario"])
         if args.starts is None and "starts" in spec:
             args.starts = str(spec["starts"])
+    if "starts" in spec:        # a study.toml without start_order predates it: the legacy order
+        args.start_order = tuple(spec.get("start_order", LEGACY_START_ORDER))
     if args.trials is None and "trials" in spec:
         args.trials = str(spec["trials"])
     if args.seed is None and "seed" in spec:
@@ -629,7 +646,13 @@ def cmd_tune(args):
         except ValueError:
             raise TuneError(f"--duration {args.duration!r}: not a number") from None
         overrides.append(f"sim.duration={d!r}")
-    problem = make_problem(args.param or [], args.objective, args.scenario, overrides, starts=starts)
+    order = getattr(args, "start_order", None) or TUNE_START_ORDER
+    try:
+        order = tuple(int(k) for k in order)
+    except (TypeError, ValueError):
+        raise TuneError(f"start_order {order!r}: expected a list of integers") from None
+    problem = make_problem(args.param or [], args.objective, args.scenario, overrides, starts=starts,
+                           start_order=order)
     log = (lambda *a, **k: None) if args.quiet else print
     if not had_spec:
         Path(args.study).mkdir(parents=True, exist_ok=True)
@@ -666,7 +689,8 @@ def add_parser(sub):
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="a fixed override, as in walk --set")
     s.add_argument("--duration", metavar="T", help="simulated time per walk [s] (scenario sim.duration)")
     s.add_argument("--starts", metavar="N",
-                   help="walks per trial, from the first N start phase sets of scenario.START_SETS (1..5, "
+                   help="walks per trial, from the first N start phase sets of scenario.START_SETS in the order "
+                        "scenario.TUNE_START_ORDER (the all-in-phase set last) (1..5, "
                         "default 1: the scenario's own start); the objective is their mean plus a same_pattern "
                         "term (cosim/objectives.py)")
     s.add_argument("--scheduler", metavar="ADDRESS",

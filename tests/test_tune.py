@@ -303,16 +303,19 @@ def test_rejected_values_are_errored_trials_and_the_study_goes_on(client, fmu_pa
 
 
 def test_a_study_over_start_sets_walks_each_trial_from_each_set(client, fmu_path, tmp_path):
-    from cosim.scenario import START_SETS
+    from cosim.scenario import START_SETS, TUNE_START_ORDER
 
     out = tmp_path / "starts"
     problem = tune.make_problem(SPACE[:1], "fidelity", None, SHORT, L, starts=2)
     assert problem.definition()["starts"] == 2
+    assert problem.definition()["start_order"] == list(TUNE_START_ORDER)
+    # the all-in-phase set, which a symmetric robot never leaves, is walked last
+    assert problem.start_sets == [START_SETS[0], START_SETS[2]]
     rep = tune.run_tune(problem, out, 1, seed=0, client=client, fmu_path=fmu_path, progress=False)
     assert (rep.trials, rep.ran, rep.errors) == (1, 1, 0)
     sums = [json.loads((out / "trials" / "0" / sub / "summary.json").read_text()) for sub in ("", "start-1")]
     for k, sm in enumerate(sums):                # each walk from its own start set, the same tuned value
-        assert {leg: sm["parameters"][f"start.{leg}"] for leg in LEGS} == START_SETS[k]
+        assert {leg: sm["parameters"][f"start.{leg}"] for leg in LEGS} == problem.start_sets[k]
         assert sm["parameters"]["plant.filter_tau"] == sums[0]["parameters"]["plant.filter_tau"]
     row = read_csv(out / "trials.csv")[0]
     value, terms, _ = problem.objective.over_starts(sums)
@@ -373,7 +376,18 @@ def test_the_first_run_writes_study_toml_and_study_dir_alone_reruns_it(tmp_path)
     assert tune._apply_spec(again)
     assert again.param == ["beta=0.6:0.9", "Kp[1]=10:20:log"] and again.set == ["sim.warmup=0.5"]
     assert (again.trials, again.seed, again.duration, again.objective) == ("3", "0", "1.5", "pattern=trot")
-    assert again.starts == "3"
+    assert again.starts == "3" and again.start_order == tune.TUNE_START_ORDER
+    # a study.toml written before start_order existed resumes in the order it was made with
+    legacy = tmp_path / "legacy"
+    legacy.mkdir()
+    (legacy / tune.SPEC_FILE).write_text('param = ["beta=0.6:0.9"]\nstarts = 2\n')
+    old = build_parser().parse_args(["tune", "--study", str(legacy)])
+    tune._apply_spec(old)
+    assert old.start_order == tune.LEGACY_START_ORDER
+    problem = tune.make_problem(old.param, "fidelity", None, [], L, starts=2, start_order=old.start_order)
+    assert "start_order" not in problem.definition()        # the definition such a study stored
+    with pytest.raises(tune.TuneError, match="start_order"):
+        tune.make_problem(old.param, "fidelity", None, [], L, starts=2, start_order=(0, 1, 1, 3, 4))
     grow = build_parser().parse_args(["tune", "--study", str(out), "--trials", "5"])
     tune._apply_spec(grow)
     assert grow.trials == "5" and grow.param == again.param
