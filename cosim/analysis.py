@@ -430,9 +430,11 @@ def support_figures(rec, warmup):
     per leg `during_swing` = the mean load (f_n, N) of its diagonal, ipsilateral and
     contralateral legs over its swings, and the share of its swings during which its
     diagonal leg lifted off too (in a tripod the diagonal carries almost nothing:
-    cosim/statics.py); and `support_shares`, the share of the time on 4, 3, 2 and fewer
-    feet (by the controllers' stance flags)."""
-    empty = {"support_shares": None, "during_swing": {leg: None for leg in LEGS}}
+    cosim/statics.py); `support_shares`, the share of the time on 4, 3, 2 and fewer
+    feet (by the controllers' stance flags); and `speed_by_support`, the trunk's mean
+    forward speed [m/s] over the samples on 4, 3, 2 and fewer feet (None where there are
+    none; a body that stalls in four-foot support and surges on two shows it here)."""
+    empty = {"support_shares": None, "speed_by_support": None, "during_swing": {leg: None for leg in LEGS}}
     if len(rec) == 0:
         return empty
     sel = np.asarray(rec["time"], float) >= warmup
@@ -441,8 +443,11 @@ def support_figures(rec, warmup):
     stance = {leg: np.asarray(rec[f"{leg}_stance"])[sel] > 0.5 for leg in LEGS}
     f_n = {leg: np.asarray(rec[f"{leg}_f_n"], float)[sel] for leg in LEGS}
     down = sum(stance[leg].astype(int) for leg in LEGS)
-    shares = {"4": float(np.mean(down == 4)), "3": float(np.mean(down == 3)),
-              "2": float(np.mean(down == 2)), "1_or_0": float(np.mean(down <= 1))}
+    masks = {"4": down == 4, "3": down == 3, "2": down == 2, "1_or_0": down <= 1}
+    shares = {k: float(np.mean(m)) for k, m in masks.items()}
+    speed = np.asarray(rec["speed"], float)[sel] if "speed" in rec.dtype.names else None
+    by_support = None if speed is None else {
+        k: (float(np.mean(speed[m])) if m.any() else None) for k, m in masks.items()}
     during = {}
     for leg in LEGS:
         swings = _runs(~stance[leg])
@@ -455,7 +460,7 @@ def support_figures(rec, warmup):
         row["diagonal_lifts_share"] = float(np.mean([not diag[a:b].all() for a, b in swings]))
         row["swings"] = len(swings)
         during[leg] = row
-    return {"support_shares": shares, "during_swing": during}
+    return {"support_shares": shares, "speed_by_support": by_support, "during_swing": during}
 
 
 def mechanism_figures(rec, transitions, scenario, legs, robot):

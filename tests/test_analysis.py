@@ -202,9 +202,10 @@ def test_support_figures_of_constructed_records():
     [0.1, 0.3) in every cycle, RF and LH never; loads 2 N on RH, 20 N on the rest."""
     t = np.arange(0.0, 5.0, 0.01)
     ph = t % 1.0
-    names = ["time"] + [f"{leg}_{n}" for leg in LEGS for n in ("stance", "f_n")]
+    names = ["time", "speed"] + [f"{leg}_{n}" for leg in LEGS for n in ("stance", "f_n")]
     rec = np.zeros(len(t), dtype=[(n, float) for n in names])
     rec["time"] = t
+    rec["speed"] = 0.3 * (ph < 0.2 - 1e-9)       # 0.3 m/s while LF swings, at rest otherwise
     for leg in LEGS:
         rec[f"{leg}_stance"] = 1.0
         rec[f"{leg}_f_n"] = 2.0 if leg == "RH" else 20.0
@@ -224,6 +225,10 @@ def test_support_figures_of_constructed_records():
     sh = f["support_shares"]
     assert sh["4"] == pytest.approx(0.7, abs=0.01) and sh["3"] == pytest.approx(0.2, abs=0.01)
     assert sh["2"] == pytest.approx(0.1, abs=0.01) and sh["1_or_0"] == 0.0
+    # [0, 0.1): LF alone up (3 feet, moving), [0.1, 0.2): LF and RH up (2 feet, moving)
+    v = f["speed_by_support"]
+    assert v["4"] == 0.0 and v["3"] == pytest.approx(0.3 * 0.5, abs=0.02) and v["2"] == pytest.approx(0.3)
+    assert v["1_or_0"] is None
     assert analysis.support_figures(rec[:0], 0.95)["support_shares"] is None
 
 
