@@ -40,8 +40,18 @@ ROOT = Path(__file__).resolve().parents[1]
 EQUIVALENTS = ROOT / "benchmarks" / "mutation_equivalents.toml"
 # What is mutated (mutmut's mutant names: module.x_function__mutmut_N): all of lc_core and
 # the sensor, and of the plant only its joint/force mappings.
+# Of the FMU adapters (run in-process by tests/test_fmu_adapter.py) their set/get, doStep,
+# initialization, never-raise and FMU state code: all but EXCLUDE.
 PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.plant.x_controller_to_joint*",
-            "cosim.plant.x_joint_to_controller*", "cosim.plant.x_torque_to_joint*"]
+            "cosim.plant.x_joint_to_controller*", "cosim.plant.x_torque_to_joint*",
+            "fmu_src.fmu_base.*", "fmu_src.leg_controller_fmu.*"]
+# The modelDescription writers (checked on the built FMU, by fmpy's validation and
+# tests/test_fmu.py) and the loader's runtime record (tests/test_compliance_build.py).
+EXCLUDE = ["fmu_src.*ǁto_xml__mutmut_*", "fmu_src.*ǁoutput_dependencies__mutmut_*",
+           "fmu_src.*ǁinitial_dependencies__mutmut_*", "fmu_src.leg_controller_fmu.x_initial_dependencies__mutmut_*",
+           "fmu_src.fmu_base.x__xml_value__mutmut_*", "fmu_src.fmu_base.x_read_runtime__mutmut_*",
+           "fmu_src.fmu_base.x_add_build_site_packages__mutmut_*"]
+UNDECORATE = ["fmu_src/fmu_base.py"]       # see undecorate()
 KILLED = {"killed", "timeout"}          # a mutant that hangs the tests is caught by them
 SURVIVED = {"survived"}
 # "no tests": no selected test calls the function; for module-level code (the Param table)
@@ -58,6 +68,33 @@ def copy_tree(dest):
             (dest / f).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dest / f)
     shutil.copytree(dest / "fmu_src" / "lc_core", dest / "lc_core", dirs_exist_ok=True)   # see [tool.mutmut]
+    for f in UNDECORATE:
+        (dest / f).write_text(undecorate((dest / f).read_text()))
+
+
+def undecorate(src):
+    """The source with each decorated method's decorators applied after it instead
+    (`@d1 @d2 def f` becomes `def f` ... `f = d1(d2(f))`, which Python defines as the same):
+    mutmut leaves a decorated function (other than a bare @classmethod) unmutated, and the FMU
+    entry points of fmu_base.py are all decorated (never_raises, guarded_inline)."""
+    lines = src.splitlines(keepends=True)
+    edits = []
+    methods = [f for c in ast.walk(ast.parse(src)) if isinstance(c, ast.ClassDef) for f in c.body
+               if isinstance(f, ast.FunctionDef) and f.decorator_list]
+    for f in methods:
+        decs = [ast.get_source_segment(src, d) for d in f.decorator_list]
+        if decs in (["classmethod"], ["staticmethod"]):
+            continue
+        applied = f.name
+        for d in reversed(decs):
+            applied = f"{d}({applied})"
+        # (the line of the first '@', the def line, the last line, the assignment after it)
+        edits.append((f.decorator_list[0].lineno - 1, f.lineno - 1, f.end_lineno,
+                      " " * f.col_offset + f"{f.name} = {applied}\n"))
+    for first, def_line, end, assign in sorted(edits, reverse=True):
+        lines[end:end] = [assign]
+        del lines[first:def_line]
+    return "".join(lines)
 
 
 def load_equivalents():
@@ -105,7 +142,8 @@ def results(tree):
 
 
 def selected(status, patterns):
-    return {n: s for n, s in status.items() if any(fnmatch.fnmatchcase(n, p) for p in patterns)}
+    return {n: s for n, s in status.items() if any(fnmatch.fnmatchcase(n, p) for p in patterns)
+            and not any(fnmatch.fnmatchcase(n, p) for p in EXCLUDE)}
 
 
 def mutmut(tree, max_children, names, log_name="mutmut.log"):

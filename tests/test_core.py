@@ -662,6 +662,14 @@ def test_inverse_refuses_a_target_the_leg_cannot_take_by_name():
     for rad in (reach_max * (1 - 1e-9), reach_min * (1 + 1e-6)):
         (_, t2, _), dth = K.inverse((0.0, rad), (0.01, 0.0), *L)
         assert 0.0 < t2 < math.pi and all(math.isfinite(d) for d in dth)
+    # lengths where the edges are exact in floating point (cos theta2 = -1 and +1 exactly)
+    l1, l2, l3 = 0.125, 0.5, 0.125
+    for r in ((0.0, 0.75), (0.45, 0.6), (0.0, 0.25), (0.25 * 0.6, 0.25 * 0.8), (0.0, 0.9)):
+        rad = math.hypot(*r)
+        with pytest.raises(ValueError) as e:
+            K.inverse(r, (0.01, 0.02), l1, l2, l3)
+        assert str(e.value) == (f"foot target ({r[0]:.6g}, {r[1]:.6g}) m is out of the leg's reach: |r| = "
+                                f"{rad:.6g} m, the leg reaches {abs(l2 - l1 - l3):.6g} < |r| < {l2 + l1 + l3:.6g} m")
 
 
 def test_unreachable_target_is_clamped():
@@ -849,6 +857,21 @@ def test_transitions_are_reported_as_events():
     assert not lc.stance and lc.n_transitions == 2
     (kind, msg), = lc.events
     assert kind == "events" and "liftoff (stance -> swing)" in msg and "at phi = " in msg
+
+
+@pytest.mark.parametrize("phi_start", [0.5, 0.9, 1.1])
+def test_a_start_out_of_reach_is_reported_at_reset_and_nothing_before(phi_start):
+    """Before reset() the references come from no measured foot (a swing from r_LO = (0, 0),
+    out of reach at some phases): nothing is reported; reset() at a swing start whose target
+    is out of reach reports it, whatever the construction computed."""
+    lc = LegController({**SEED, "stance_start": False, "phi_start": phi_start, "h_tc": 0.15})
+    assert lc.events == []
+    lc.set_inputs(f_n=0.0, theta=theta_at((-0.027, 0.16), lc.l), dtheta=(0.0, 0.0, 0.0))
+    lc.reset(0.0)
+    r = lc.r_ref
+    assert lc.clamped and math.hypot(*r) < lc.L_min
+    assert lc.events == [("warning", f"t = 0.000000 s: foot target ({r[0]:.6g}, {r[1]:.6g}) m is out of the "
+                                     "leg's reach; clamped to the workspace")]
 
 
 def test_restoring_a_clamped_state_repeats_no_warning():

@@ -51,6 +51,7 @@ class LegController:
         self.events = []          # (kind, message) records for the host's logger, drained by it
         self.n_transitions = 0
         self._refresh()
+        self.events.clear()       # references before reset() are no start: nothing to report
 
     def _apply_params(self, values):
         validate(values)
@@ -144,6 +145,7 @@ class LegController:
         else:
             self._start_swing(r, (0.0, 0.0))
         self.initialized = True
+        self.clamped = False      # a new start: a target out of reach is reported, whatever came before
         self._refresh()
 
     def update(self, t):
