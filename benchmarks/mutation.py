@@ -1,13 +1,18 @@
-"""Mutation testing of the controller core, the force sensor and the plant's joint/force
-mappings with mutmut (configured in pyproject.toml, [tool.mutmut]).
+"""Mutation testing of the controller core, the force sensor, the plant's joint/force
+mappings and the FMU adapters' set/get, doStep and state code with mutmut (configured in
+pyproject.toml, [tool.mutmut]).
 
     nice -n 10 python benchmarks/mutation.py --json mutation.json [--keep DIR] [--max-children 2]
                                              [--module lc_core.params ...] [PATTERN ...]
 
 The tree (git's tracked and untracked, not ignored, files) is copied to a temporary
-directory and mutmut runs there, so the working tree is never mutated.  Each mutant runs
+directory and mutmut runs there, so the working tree is never mutated (in the copy the
+decorated methods of fmu_base.py are written with their decorators applied after the def,
+which Python defines as the same, see undecorate(): mutmut leaves decorated functions
+unmutated).  Each mutant runs
 the selected tests (pyproject's [tool.mutmut]: the core, parameter, property, coordination
-and plant tests, no walk, no FMU) that call its function, fastest first, up to the first
+and plant tests and tests/test_fmu_adapter.py, which runs the adapters in-process; no walk,
+no built FMU) that call its function, fastest first, up to the first
 failure, with HYPOTHESIS_PROFILE=mutation (a fifth of the property cases, derandomized) and
 lc_core taken from mutmut's mutants/ copy (placed at the top of the tree).  Survivors listed
 in benchmarks/mutation_equivalents.toml (with a one-line reason each) count as equivalent,
@@ -45,12 +50,13 @@ EQUIVALENTS = ROOT / "benchmarks" / "mutation_equivalents.toml"
 PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.plant.x_controller_to_joint*",
             "cosim.plant.x_joint_to_controller*", "cosim.plant.x_torque_to_joint*",
             "fmu_src.fmu_base.*", "fmu_src.leg_controller_fmu.*"]
-# The modelDescription writers (checked on the built FMU, by fmpy's validation and
-# tests/test_fmu.py) and the loader's runtime record (tests/test_compliance_build.py).
+# Not: the modelDescription writers (checked on the built FMU, by fmpy's validation and
+# tests/test_fmu.py), the loader's runtime record (tests/test_compliance_build.py), and the
+# lookup of the copy of fmu_base.py bundled in a built FMU (there is none in the sources).
 EXCLUDE = ["fmu_src.*ǁto_xml__mutmut_*", "fmu_src.*ǁoutput_dependencies__mutmut_*",
            "fmu_src.*ǁinitial_dependencies__mutmut_*", "fmu_src.leg_controller_fmu.x_initial_dependencies__mutmut_*",
            "fmu_src.fmu_base.x__xml_value__mutmut_*", "fmu_src.fmu_base.x_read_runtime__mutmut_*",
-           "fmu_src.fmu_base.x_add_build_site_packages__mutmut_*"]
+           "fmu_src.fmu_base.x_add_build_site_packages__mutmut_*", "fmu_src.leg_controller_fmu.x__load_base__mutmut_*"]
 UNDECORATE = ["fmu_src/fmu_base.py"]       # see undecorate()
 KILLED = {"killed", "timeout"}          # a mutant that hangs the tests is caught by them
 SURVIVED = {"survived"}

@@ -289,9 +289,18 @@ def test_set_real_after_initialization_every_path(fmu):
     # fewer values than references: the ones given, nothing else moves
     s.m.set_real([s.vr["dtheta[1]"], s.vr["dtheta[2]"], s.vr["dtheta[3]"]], [9.0, 8.0])
     assert u[4:7] == [9.0, 8.0, 0.0] and len(u) == n
+    s.m.set_real([], [])
     assert not s.errors() and not s.m.pending
     assert s.get("f_n", "dtheta[2]", "omega_mod") == [1e308, 8.0, 0.25]
     assert s.step()
+    # references beyond the last one, alone and after an input: named, the input set
+    n_vars = len(fmu.VARIABLES)
+    for vrs in ([999], [n_vars], [s.vr["f_n"], 999], [s.vr["f_n"], n_vars]):
+        n0 = len(s.messages())
+        s.m.set_real(vrs, [2.0] * len(vrs))
+        assert s.errors(n0) == [f"setReal: value reference {vrs[-1]} is not a Real variable; ignored"]
+        assert s.step() is False and s.step()
+    assert u[0] == 2.0
 
 
 @pytest.mark.parametrize("initialized", [False, True])
@@ -320,7 +329,9 @@ def test_bad_set_calls_are_logged_and_discard_the_next_step(fmu):
     s.set(**SEED)
     s.m.set_real([s.vr["T_sw"]], [NAN])
     s.m.set_real([s.vr["tau[1]"]], [1.0])
-    s.m.set_real([999], [1.0])
+    s.m.set_real([999, s.vr["L_str"]], [1.0, 0.05])
+    assert s.get("L_str") == [0.05]
+    s.m.set_real([s.vr["L_str"]], [SEED["L_str"]])
     s.m.set_real([s.vr["stance_start"]], [1.0])
     s.m.set_integer([s.vr["beta"]], [1])
     s.m.set_boolean([s.vr["beta"]], [True])
@@ -365,10 +376,17 @@ def test_bad_get_calls_are_logged(fmu):
         s = Slave(fmu, params=SEED, inputs=START, init=init)
         out = s.m.get_real([s.vr["phi"], 999, s.vr["stance"]])
         assert out[0] == s.get("phi")[0] and math.isnan(out[1]) and math.isnan(out[2])
+        past = s.m.get_real([len(fmu.VARIABLES)])
+        assert len(past) == 1 and math.isnan(past[0])
+        assert s.errors()[-1] == f"getReal: value reference {len(fmu.VARIABLES)} is not a Real variable"
+        del s.m.log_queue[-1]
+        alone = s.m.get_real([s.vr["stance"]])                          # (the per-step reader's path)
+        assert len(alone) == 1 and math.isnan(alone[0])
         assert s.m.get_integer([s.vr["beta"]]) == [0]
         assert s.m.get_boolean([s.vr["phi"], s.vr["stance"]]) == [False, s.stance()]
         assert s.m.get_string([0]) == [""]
         assert s.errors() == ["getReal: value reference 999 is not a Real variable",
+                              f"getReal: value reference {s.vr['stance']} is not a Real variable",
                               f"getReal: value reference {s.vr['stance']} is not a Real variable",
                               f"getInteger: value reference {s.vr['beta']} is not an Integer variable",
                               f"getBoolean: value reference {s.vr['phi']} is not a Boolean variable",
@@ -445,7 +463,7 @@ def test_do_step_errors(fmu):
     for h in (0.0, -1e-3, NAN):
         assert not s.m.do_step(s.t, h)
         assert s.errors()[-1] == f"doStep at t = {s.t!r} s: communication step size {h!r} s is not > 0; discarded"
-    assert not s.m.do_step("x", 1e-3)                    # an exception is logged, not raised
+    assert s.m.do_step("x", 1e-3) is False               # an exception is logged, not raised
     assert s.errors()[-1].startswith("doStep: TypeError: ")
     assert s.outputs() == out and s.step()
 
@@ -460,11 +478,20 @@ def test_never_raises_wraps_a_method(fmu):
         def error(self, msg):
             self.logged.append(msg)
 
-        @base.never_raises(lambda self, x: ("fallback", x))
+        @base.never_raises(lambda self, x: (self, x))
         def do_step(self, x):
             if x < 0:
                 raise base.ModelError(f"x = {x} < 0")
             return 1.0 / x
+
+        @base.never_raises(lambda self: self)
+        def helper(self):
+            raise KeyError("k")
+
+        @classmethod
+        @base.never_raises(lambda cls, x: (cls, x))
+        def on_class(cls, x):
+            raise ValueError(x)
 
         @base.guarded_inline
         def inline(self):
@@ -472,8 +499,10 @@ def test_never_raises_wraps_a_method(fmu):
 
     h = Host()
     assert h.do_step(4.0) == 0.25 and not h.logged
-    assert h.do_step(-1.0) == ("fallback", -1.0) and h.logged == ["doStep: x = -1.0 < 0"]
-    assert h.do_step(0.0) == ("fallback", 0.0) and h.logged[1] == "doStep: ZeroDivisionError: float division by zero"
+    assert h.do_step(-1.0) == (h, -1.0) and h.logged == ["doStep: x = -1.0 < 0"]
+    assert h.do_step(0.0) == (h, 0.0) and h.logged[1] == "doStep: ZeroDivisionError: float division by zero"
+    assert h.helper() is h and h.logged[2] == "helper: KeyError: 'k'"      # a name of no FMI call: as it is
+    assert Host.on_class(3) == (Host, 3) and len(h.logged) == 3             # on the class: nothing logged
     assert Host.do_step.__name__ == "do_step" and Host.do_step.never_raises is True
     assert Host.inline.never_raises is True and h.inline() == "inline"
     # a fallback that fails too, or an error() that fails: None, nothing raised
@@ -509,7 +538,8 @@ def test_lifecycle_calls(fmu):
 
 
 def test_subclass_overriding_an_entry_point_is_refused(fmu):
-    with pytest.raises(TypeError, match="Bad.do_step overrides an FMI entry point of FmuModel"):
+    with pytest.raises(TypeError, match="^Bad.do_step overrides an FMI entry point of FmuModel; implement the hook "
+                                        "instead$"):
         class Bad(fmu.base.FmuModel):       # noqa: F841
             def do_step(self, current_time, step_size):
                 return True
@@ -533,14 +563,17 @@ class Fixed:
         base = fmu.base
 
         class Counter(base.FmuModel):
-            MODEL_NAME = "Counter"
+            MODEL_NAME = "CounterModel"      # pythonfmu's builder names the FMU by modelName
+            EVENTS = "Slivers taken"
+            READINGS = "None so far"
             VARIABLES = [base.parameter("h", "Real", "s", h, "step"), base.input_var("x", "Real", None, 0.0, "x"),
                          base.output("y", "Real", None, "steps taken"),
-                         base.calculated_parameter("rate", "Real", "1/s", "steps per second, 1 / h")]
+                         base.calculated_parameter("rate", "Real", "1/s", "steps per second, 1 / h"),
+                         base.parameter("n0", "Integer", None, 0, "the first count")]
 
             def __init__(self, **kwargs):
                 super().__init__(**kwargs)
-                self.n = 0
+                self.n = None
                 self.slivers = []
 
             def getter(self, vr, var):
@@ -550,6 +583,9 @@ class Fixed:
 
             def fixed_step(self):
                 return self.value("h")
+
+            def initialize(self):
+                self.n = self.value("n0")
 
             def step(self, t, h):
                 if self.input_store()[1] < 0:
@@ -570,7 +606,19 @@ class Fixed:
 
 
 def test_fixed_step_model(fmu):
+    # without fmi2SetupExperiment: start time 0, no stop time (a sliver is refused)
     m = Fixed(fmu)
+    assert m.modelName == "CounterModel"
+    m.exit_initialization_mode()
+    assert (m.start_time, m.stop_time, m.n) == (0.0, None, 0)
+    assert not m.do_step(0.0, 1e-10) and m.log_queue[-1].status == Fmi2Status.discard
+    m = Fixed(fmu)
+    m.set_integer([4], [2])
+    assert m.get_integer([4]) == [2] and type(m.value("n0")) is int
+    cats = fmu.base.LOG_CATEGORIES
+    assert list(m.log_categories) == list(cats)
+    assert m.log_categories == {**cats, "logEvents": "Slivers taken", "logReadings": "None so far"}
+    m.set_integer([4], [0])
     m.setup_experiment(0.0, 0.0300000001, None)
     m.exit_initialization_mode()
     errors = lambda: [x.msg for x in m.log_queue if x.status == Fmi2Status.error]  # noqa: E731
@@ -585,8 +633,13 @@ def test_fixed_step_model(fmu):
     assert m.do_step(0.02, 0.01) and m.get_real([2]) == [3.0]
     # a rounding sliver onto the stop time: taken without a step
     assert m.do_step(0.03, 1e-10) and m.slivers == [(0.03, 1e-10)] and m.get_real([2]) == [3.0]
-    assert [x.category for x in m.log_queue if x.status == Fmi2Status.ok][-1] == "logEvents"
+    event = [x for x in m.log_queue if x.status == Fmi2Status.ok][-1]
+    assert (event.category, event.msg) == ("logEvents", (
+        "doStep at t = 0.03 s: a sliver step of 1e-10 s onto the stop time 0.0300000001 s (below 1e-06 of the "
+        "fixed step 0.01 s): taken without a physics step"))
     assert not m.do_step(0.03, 1e-8)                      # too big for a sliver
+    m.setup_experiment(0.0, 0.03 + 5e-8, None)
+    assert not m.do_step(0.03, 5e-8)                      # onto the stop time, but too big for a sliver
     assert not m.do_step(0.03, 2e-10)                     # not onto the stop time
     m.setup_experiment(0.0, None, None)
     assert not m.do_step(0.0300000001 - 1e-10, 1e-10)     # no stop time: no sliver
@@ -600,10 +653,13 @@ def test_fixed_step_model(fmu):
     assert m.pending == ["set rate"] and m.get_real([3]) == [100.0]
     assert not m.do_step(0.03, 0.01)
     # bytes in the model's state survive the state and its serialization
-    data = type(m)._fmu_state_to_bytes(m._get_fmu_state())
+    state = m._get_fmu_state()
+    data = type(m)._fmu_state_to_bytes(state)
+    assert type(m)._fmu_state_from_bytes(data) == state
     m2 = Fixed(fmu)
     m2._set_fmu_state(type(m)._fmu_state_from_bytes(data))
     assert m2.n == 3 and m2.get_real([1, 2]) == [-1.0, 3.0] and m2.initialized
+    assert m2.get_integer([4]) == [0] and type(m2.value("n0")) is int
 
 
 # ------------------------------------------------------------------ FMU state
@@ -633,6 +689,8 @@ def test_fmu_state_round_trip_same_and_fresh_instance(fmu, n_transitions, extra)
     state = a.m._get_fmu_state()
     data = fmu.LegController._fmu_state_to_bytes(state)
     assert isinstance(data, bytes) and fmu.LegController._fmu_state_to_bytes(state) == data
+    # equal states, equal bytes, whatever the order their keys were written in
+    assert fmu.LegController._fmu_state_to_bytes(dict(reversed(list(state.items())))) == data
     before = a.outputs()
     after = [drive(a, k0 + i) for i in range(60)]
     for restore in (state, state, fmu.LegController._fmu_state_from_bytes(data)):
@@ -701,6 +759,10 @@ def test_foreign_states_are_refused_and_leave_the_instance_unchanged(fmu):
         assert s.errors(n0) == [msg]
         assert fmu.LegController._fmu_state_to_bytes(s.m._get_fmu_state()) == before
     assert fmu.LegController._fmu_state_from_bytes(data) == json.loads(data)
+    n0 = len(s.messages())
+    s.m._set_fmu_state({**good, "extra": object()})
+    assert s.errors(n0) == ["setFMUstate: TypeError: object is not serializable"]
+    assert fmu.LegController._fmu_state_to_bytes(s.m._get_fmu_state()) == before
     # a failed getFMUstate gives a state that setFMUstate refuses, with the reason
     core, s.m.core = s.m.core, None
     failed = s.m._get_fmu_state()
@@ -745,7 +807,18 @@ def test_variable_rows_are_valid_fmi2_combinations(fmu):
             assert (v.unit, v.description) == fmu._INPUT_TEXT[v.name]
         else:
             assert (v.type, v.unit, v.description) == next(tuple(o[1:4]) for o in fmu.OUTPUTS if o[0] == v.name)
-    assert fmu.base.parameter("k", "Integer", None, 3, "d", 1).min == 1
+    base = fmu.base
+    made = [base.parameter("k", "Integer", "s", 3, "a count", 1), base.calculated_parameter("c", "Real", "m", "calc"),
+            base.input_var("u", "Real", "N", 0.5, "an input"), base.output("y", "Real", "rad", "an output"),
+            base.output("b", "Boolean", None, "a flag")]
+    for v in made:
+        variabilities, initials = FMI2_COMBINATIONS[v.causality]
+        assert v.variability in variabilities and v.initial in initials, v
+    assert [(v.name, v.type, v.unit, v.description) for v in made] == [
+        ("k", "Integer", "s", "a count"), ("c", "Real", "m", "calc"), ("u", "Real", "N", "an input"),
+        ("y", "Real", "rad", "an output"), ("b", "Boolean", None, "a flag")]
+    assert [(v.start, v.min) for v in made] == [(3, 1), (None, None), (0.5, None), (None, None), (None, None)]
+    assert [v.variability for v in made[3:]] == ["continuous", "discrete"]
 
 
 def test_load_private_imports_a_module_or_package_once(fmu, tmp_path):
@@ -760,6 +833,7 @@ def test_load_private_imports_a_module_or_package_once(fmu, tmp_path):
     try:
         one = load(names[0], str(tmp_path / "one.py"))
         assert sys.modules[names[0]] is one and one.__name__ == names[0] and one.N == 1
+        assert not hasattr(one, "__path__")                                 # a module, no package
         assert load(names[0], str(tmp_path / "other.py")) is one          # once per interpreter
         pkg_mod = load(names[1], str(pkg))
         assert pkg_mod.sub.X == 42 and sys.modules[names[2]] is pkg_mod.sub
