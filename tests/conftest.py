@@ -29,8 +29,9 @@ from cosim import build as build_fmu  # noqa: E402
 
 @pytest.fixture(scope="session")
 def fmu_path(tmp_path_factory):
-    """Path of LegController.fmu, built once from fmu_src/ into a session tmp dir."""
-    return build_fmu.build(tmp_path_factory.mktemp("fmu"))
+    """Path of LegController.fmu, built once from fmu_src/ into a session tmp dir (in a fresh
+    interpreter: a test that loaded an FMU first leaves pythonfmu's bundled copy imported)."""
+    return build_fmu.build_in_fresh_process("controller", tmp_path_factory.mktemp("fmu"))
 
 
 @pytest.fixture(scope="session")

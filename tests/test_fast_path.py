@@ -20,7 +20,7 @@ def slow_fmu(tmp_path_factory):
     mp = pytest.MonkeyPatch()
     mp.setenv("LC_LOADER_FAST_PATH", "0")
     try:
-        return build_fmu.build(tmp_path_factory.mktemp("fmu_no_fast_path"))
+        return build_fmu.build_in_fresh_process("controller", tmp_path_factory.mktemp("fmu_no_fast_path"))
     finally:
         mp.undo()
 

@@ -42,12 +42,10 @@ C_HOST_SRC = cs.ROOT / "tests" / "c_host" / "fmi3_host.c"
 # ------------------------------------------------------------------ building and hosts
 def build_fmu3(out: Path) -> Path:
     """LegController3.fmu built from the working tree in a fresh interpreter."""
+    from cosim import build
+
     out.mkdir(parents=True, exist_ok=True)
-    code = "import pathlib, sys; from cosim import build; build.build_controller3(pathlib.Path(sys.argv[1]))"
-    proc = subprocess.run([sys.executable, "-c", code, str(out)], capture_output=True, text=True,
-                          cwd=str(cs.ROOT), timeout=300)
-    assert proc.returncode == 0, f"building {IDENT}.fmu failed:\n{proc.stdout}{proc.stderr}"
-    return out / f"{IDENT}.fmu"
+    return build.build_in_fresh_process("controller3", out)
 
 
 @pytest.fixture(scope="module")

@@ -41,7 +41,6 @@ def ensure(kind, path=None, log=print) -> Path:
     pythonfmu has been loaded, `pythonfmu` in this process is its bundled copy, which cannot
     build) and under a file lock (the workers of a sweep may all ask at once)."""
     import fcntl
-    import subprocess
 
     from . import fmus
 
@@ -63,12 +62,26 @@ def ensure(kind, path=None, log=print) -> Path:
             fcntl.flock(lock, fcntl.LOCK_EX)
             if stale():
                 log(f"building {path} ...")
-                proc = subprocess.run([sys.executable, "-c", f"import sys; from cosim.build import fmus; "
-                                       f"fmus.{builder}(sys.argv[1])", str(path.parent)],
-                                      capture_output=True, text=True)
-                if proc.returncode != 0:
-                    raise RuntimeError(f"building {path} failed:\n{proc.stderr}")
+                build_in_fresh_process(kind, path.parent)
     return path
+
+
+def build_in_fresh_process(kind, out_dir) -> Path:
+    """Build one FMU (kind as for ensure) into out_dir in a fresh interpreter and return its
+    path: once an FMU made with pythonfmu has been loaded in a process, `pythonfmu` there is
+    the FMU's bundled copy, which cannot build.  The child imports this same cosim (it runs
+    in the folder that holds it) and inherits os.environ (e.g. LC_LOADER_FAST_PATH).
+    RuntimeError with the child's stderr if the build fails."""
+    import subprocess
+
+    name, _, builder = _KINDS[kind]
+    out_dir = Path(out_dir)
+    proc = subprocess.run([sys.executable, "-c", f"import sys; from cosim.build import fmus; "
+                           f"fmus.{builder}(sys.argv[1])", str(out_dir.resolve())], capture_output=True,
+                          text=True, cwd=str(Path(__file__).resolve().parents[2]))
+    if proc.returncode != 0:
+        raise RuntimeError(f"building {out_dir / name} failed:\n{proc.stderr}")
+    return out_dir / name
 
 
 def add_arguments(ap):
