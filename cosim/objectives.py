@@ -11,6 +11,7 @@ summary (summary.json) and, where a figure is not in the summary, its records.
   stroke      stance stroke (per-leg stride_length_m) within +-15 % of L_str (eqs. 4.5,
               4.9): |s / L_str - 1| - 0.15
   duty        duty factor within +-0.05 of beta (eq. 4.1): (|d - beta| - 0.05) / beta
+              (stroke and duty against the leg's own L_str and beta where it has them)
   speed       mean speed within +-10 % of the nominal L_str / T_st
               (nominal_speed_mps): |v / v_nom - 1| - 0.1
   heading     heading change <= 5 deg per 60 s (heading_change_deg_per_60s, after the
@@ -89,16 +90,20 @@ def fidelity_terms(summary, records=None):
                 missing.append(f"{leg}.{field}" + (f"[{sub}]" if sub else ""))
                 out.append(1.0)
             else:
-                out.append(_clip(shortfall(x)))
+                out.append(_clip(shortfall(x, leg)))
         return _mean(out)
 
-    L_str, beta = _num(p.get("L_str")), _num(p.get("beta"))
+    def own(leg, name):           # the leg's value (controller.LF.beta) where it has its own
+        return _num(p.get(f"controller.{leg}.{name}", p.get(name)))
+
     v_nom = _num(summary.get("nominal_speed_mps"))
     terms = {
-        "coherence": per_leg(FOLLOWERS, "phase_coherence", lambda r: (COHERENCE_MIN - r) / COHERENCE_MIN),
-        "unloading": per_leg(LEGS, "liftoff_trigger", lambda s: (UNLOADING_MIN - s) / UNLOADING_MIN, sub="load"),
-        "stroke": per_leg(LEGS, "stride_length_m", lambda s: abs(s / L_str - 1.0) - STROKE_TOL),
-        "duty": per_leg(LEGS, "duty_factor", lambda d: (abs(d - beta) - DUTY_TOL) / beta),
+        "coherence": per_leg(FOLLOWERS, "phase_coherence", lambda r, leg: (COHERENCE_MIN - r) / COHERENCE_MIN),
+        "unloading": per_leg(LEGS, "liftoff_trigger", lambda s, leg: (UNLOADING_MIN - s) / UNLOADING_MIN,
+                             sub="load"),
+        "stroke": per_leg(LEGS, "stride_length_m", lambda s, leg: abs(s / own(leg, "L_str") - 1.0) - STROKE_TOL),
+        "duty": per_leg(LEGS, "duty_factor",
+                        lambda d, leg: (abs(d - own(leg, "beta")) - DUTY_TOL) / own(leg, "beta")),
     }
     v = _num(summary.get("mean_speed_mps"))
     if v is None or not v_nom:

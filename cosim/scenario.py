@@ -389,14 +389,28 @@ def _merge(base, extra, where, problems):
             base[key] = value
 
 
+# controller.fore.NAME / controller.hind.NAME set NAME for both legs of the pair (a value
+# a study tunes for the fore legs together, e.g. `--param controller.fore.dy_AEP=...`)
+LEG_GROUPS = {"fore": ("LF", "RF"), "hind": ("LH", "RH")}
+
+
 def _known_names():
-    return ", ".join(CONTROLLER_KEYS) + ", or a dotted path such as sim.duration or controller.LF.beta"
+    return (", ".join(CONTROLLER_KEYS) + ", or a dotted path such as sim.duration, controller.LF.beta or "
+            "controller.fore.beta (LF and RF)")
 
 
 def _set(tables, name, raw, problems):
     """Apply one NAME=VALUE override to the tables; a bad name goes to problems."""
     value = _parse_value(raw) if isinstance(raw, str) else raw
     path = name.split(".")
+    if len(path) >= 3 and path[0] == "controller" and path[1] in LEG_GROUPS:
+        for leg in LEG_GROUPS[path[1]]:
+            own = []
+            _set(tables, ".".join(["controller", leg, *path[2:]]), value, own)
+            if own:                                 # reported once, by the name given
+                problems.append(own[0].replace(f"controller.{leg}.", f"controller.{path[1]}.", 1))
+                return
+        return
     if len(path) == 1:
         path = ["controller", name]
     *parents, last = path

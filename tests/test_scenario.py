@@ -87,6 +87,17 @@ def test_sections_are_frozen_attributes():
         sc.sim = None
 
 
+def test_a_leg_group_sets_both_legs_of_the_pair():
+    sc = Scenario.load(None, ["controller.fore.dy_AEP=-0.008", "controller.hind.Kp[2]=16.5"], L)
+    assert sc.controllers["LF"].dy_AEP == sc.controllers["RF"].dy_AEP == -0.008
+    assert sc.controllers["LH"].dy_AEP == sc.controllers["RH"].dy_AEP == sc.controller.dy_AEP != -0.008
+    assert sc.controllers["LH"].Kp[1] == sc.controllers["RH"].Kp[1] == 16.5 != sc.controllers["LF"].Kp[1]
+    assert sc.knows("controller.fore.beta") and not sc.knows("controller.fore.nope")
+    with pytest.raises(ScenarioError) as e:
+        Scenario.load(None, ["controller.hind.nope=1"], L)
+    assert "controller.hind.nope" in str(e.value) and "controller.LH" not in str(e.value)
+
+
 def test_per_leg_controller_overrides(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text("[controller]\nh_tc = 0.03\n[controller.RH]\nbeta = 0.7\n")

@@ -83,6 +83,19 @@ def test_shortfalls_are_normalized_distances_to_the_thresholds():
     assert ob.fidelity(s) == 0.0
 
 
+def test_stroke_and_duty_are_judged_against_the_legs_own_values():
+    """A leg with its own L_str and beta (controller.LF.*, as summary parameters flatten
+    them) is held to those, the others to the common ones."""
+    s = good_summary()
+    s["parameters"].update({"controller.LF.L_str": 0.05, "controller.LF.beta": 0.70})
+    s["legs"]["LF"].update(stride_length_m=0.05, duty_factor=0.70)
+    assert ob.fidelity(s) == 0.0
+    s["legs"]["LF"].update(stride_length_m=0.064, duty_factor=0.76)      # the common values: now off
+    terms, _ = ob.fidelity_terms(s)
+    assert terms["stroke"] == pytest.approx((0.064 / 0.05 - 1 - ob.STROKE_TOL) / 4)
+    assert terms["duty"] == pytest.approx((0.06 - ob.DUTY_TOL) / 0.70 / 4)
+
+
 def test_missing_figures_count_as_not_met_and_are_named():
     s = good_summary()
     del s["legs"]["LH"]["liftoff_trigger"]
