@@ -23,7 +23,6 @@ from pythonfmu.enums import Fmi2Status
 
 import lc_core
 from lc_core import LegController as Core
-from lc_core import kinematics as K
 from lc_core import params as P
 from lc_core.interface import INPUT_NAMES, REAL_OUTPUTS, STEP_OUTPUTS, TAU_NAMES
 
