@@ -466,34 +466,46 @@ class Plant:
     def trunk(self) -> TrunkState:
         """Trunk frame origin (3), roll/pitch/yaw (3), linear velocity (3) and angular
         velocity (3), in the world frame."""
-        cid = self.client
-        com, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=cid)
-        pos, orn_f = p.multiplyTransforms(com, orn, *self._base_inertial_inv)
-        v, w = p.getBaseVelocity(self.robot, physicsClientId=cid)
+        com, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
+        return self._trunk(com, orn)[0]
+
+    def _trunk(self, com, orn):
+        """(TrunkState, trunk frame (position, orientation)) from PyBullet's base pose."""
+        frame = p.multiplyTransforms(com, orn, *self._base_inertial_inv)
+        pos, orn_f = frame
+        v, w = p.getBaseVelocity(self.robot, physicsClientId=self.client)
         r = (pos[0] - com[0], pos[1] - com[1], pos[2] - com[2])     # v_origin = v_com + w x r
         v = (v[0] + w[1] * r[2] - w[2] * r[1], v[1] + w[2] * r[0] - w[0] * r[2],
              v[2] + w[0] * r[1] - w[1] * r[0])
-        return TrunkState(tuple(pos), tuple(p.getEulerFromQuaternion(orn_f)), tuple(v), tuple(w))
+        return TrunkState(tuple(pos), tuple(p.getEulerFromQuaternion(orn_f)), tuple(v), tuple(w)), frame
+
+    def _foot_states(self):
+        return p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
+                               physicsClientId=self.client)
 
     def foot_positions_world(self):
         """{leg: (x, y, z)} [m] of the foot spheres' centres in the world frame."""
-        states = p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
-                                 physicsClientId=self.client)
-        return {leg: tuple(s[4]) for leg, s in zip(LEGS, states)}
+        return {leg: tuple(s[4]) for leg, s in zip(LEGS, self._foot_states())}
 
     def foot_positions_hip_frame(self):
         """{leg: (x, y)} [m]: each foot's centre in its hip's controller frame (x forward,
         y down, in the trunk's sagittal plane), from PyBullet's forward kinematics."""
-        cid = self.client
-        states = p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
-                                 physicsClientId=cid)
-        tpos, torn = self._trunk_frame()
-        inv_pos, inv_orn = p.invertTransform(tpos, torn)
+        return self._hip_frame(self._foot_states(), self._trunk_frame())
+
+    def _hip_frame(self, states, trunk_frame):
+        inv_pos, inv_orn = p.invertTransform(*trunk_frame)
         out = {}
         for leg, s, hip in zip(LEGS, states, self._hips):
             x, y, z = p.multiplyTransforms(inv_pos, inv_orn, s[4], (0, 0, 0, 1))[0]
             out[leg] = (x - hip[0], -(z - hip[2]))
         return out
+
+    def feet_and_trunk(self):
+        """(foot_positions_world(), foot_positions_hip_frame(), trunk()), the same values from
+        one read of the feet's link states and of the base pose (the plant FMU's outputs)."""
+        states = self._foot_states()
+        trunk, frame = self._trunk(*p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client))
+        return {leg: tuple(s[4]) for leg, s in zip(LEGS, states)}, self._hip_frame(states, frame), trunk
 
     # ------------------------------------------------------------ pictures
     def camera_image(self, width=320, height=240, distance=0.8, yaw=35.0, pitch=-20.0, fov=45.0,

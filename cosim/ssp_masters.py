@@ -39,7 +39,11 @@ chi_mod a controller steps from at t_k come from the stance and phase of t_{k-1}
 
 The series of one communication point k holds: the plant's outputs at t_k, the
 controllers' phase and stance at t_k, the torques the plant applies over [t_k, t_k + h],
-and the coordination's outputs the controllers step from at t_k (0 without it).
+and the coordination's outputs the controllers step from at t_k (0 without it).  fmpy-ssp
+reads the plant's trunk and feet (outputs no FMU takes) only where the result uses them, as
+native does: at the records (every sim.output_interval) and where a leg's stance changed;
+its series holds NaN for them at the other points.  libcosim's observer has them at every
+point (libcosim reads every observed variable at every step).
 """
 
 import math
@@ -296,68 +300,123 @@ def _time_grid(h, n_steps, kind):
     raise ValueError(f"unknown time grid {kind!r} (known: float, ns)")
 
 
-class _Batch:
-    """Connectors of one component set or read together: one fmi2SetReal / fmi2SetBoolean (or
-    fmi2GetReal / fmi2GetBoolean) for all of them on prebuilt arrays, through the bare FMI
-    functions (cosim.controllers.bare_function), instead of fmpy.ssp.simulation's set_value /
-    get_value per connector (two array builds and a wrapper per call).  The same values:
-    Reals as float(value), Booleans as value != 0 (set) and != 0 (read); a failing call raises
-    fmpy's FMICallException, as fmpy's wrappers do."""
+class _Values:
+    """The values the master passes, in NumPy arrays: y the Real outputs of every component,
+    yb the Boolean ones, u and ub the inputs, one contiguous block per component (and group);
+    pass_on() is every connection's b.value = a.value at once (np.take from y into u; a
+    Boolean as value != 0).  A component reads and writes its block through ctypes arrays
+    that are views of these arrays (_Port)."""
 
-    def __init__(self, comp, connectors):
+    def __init__(self, components, connections, read):
+        """read(component, connector): 0 read at every exchange, 1 read on demand
+        (_Port.get_on_demand), None never read (a Real output), for the outputs."""
+        self.slot = {}            # id(connector) -> (kind "y", "yb", "u" or "ub", index)
+        self.blocks = {}          # (component name, block) -> (kind, start, stop)
+        sizes = {"y": 0, "yb": 0, "u": 0, "ub": 0}
+
+        def block(comp, name, kind, connectors):
+            start = sizes[kind]
+            for c in connectors:
+                self.slot[id(c)] = (kind, sizes[kind])
+                sizes[kind] += 1
+            self.blocks[(comp.name, name)] = (kind, start, sizes[kind])
+
+        for comp in components:
+            typ = {c.name: comp.variables[c.name].type for c in comp.connectors}
+            bad = sorted({t for t in typ.values() if t not in ("Real", "Boolean")})
+            if bad:
+                raise ValueError(f"{comp.name}: connectors of type {', '.join(bad)} (only Real and Boolean are passed)")
+            outs = [c for c in comp.connectors if c.kind == "output"]
+            ins = [c for c in comp.connectors if c.kind == "input"]
+            block(comp, "real", "y", [c for c in outs if typ[c.name] == "Real" and read(comp, c) == 0])
+            block(comp, "real on demand", "y", [c for c in outs if typ[c.name] == "Real" and read(comp, c) == 1])
+            block(comp, "bool", "yb", [c for c in outs if typ[c.name] == "Boolean"])
+            block(comp, "real in", "u", [c for c in ins if typ[c.name] == "Real"])
+            block(comp, "bool in", "ub", [c for c in ins if typ[c.name] == "Boolean"])
+        self.y = np.full(sizes["y"], np.nan)
+        self.yb = np.zeros(sizes["yb"], dtype=np.int32)
+        self.u = np.zeros(sizes["u"])
+        self.ub = np.zeros(sizes["ub"], dtype=np.int32)
+        src = {"u": [0] * sizes["u"], "ub": [0] * sizes["ub"]}
+        for a, b in connections:
+            kind, i = self.slot[id(b)]
+            akind, j = self.slot.get(id(a), (None, None))
+            if akind != {"u": "y", "ub": "yb"}[kind]:
+                raise ValueError(f"connection to {b.name}: its source {a.name} is not a read output of its type")
+            src[kind][i] = j
+        if len({id(b) for _, b in connections}) != sizes["u"] + sizes["ub"]:
+            raise ValueError("every input of the system must be connected once")
+        self._src, self._src_b = np.array(src["u"], dtype=np.intp), np.array(src["ub"], dtype=np.intp)
+
+    def pass_on(self):
+        np.take(self.y, self._src, out=self.u)
+        if len(self.ub):
+            self.ub[:] = self.yb[self._src_b] != 0
+
+    def index(self, connector):
+        return self.slot[id(connector)][1]
+
+
+class _Port:
+    """One component's FMI calls on its blocks of _Values: one fmi2SetReal / fmi2SetBoolean
+    for all its inputs, one fmi2GetReal / fmi2GetBoolean for its outputs read at every
+    exchange (another fmi2GetReal for those read on demand), through the bare FMI functions
+    (cosim.controllers.bare_function), straight from and into the master's arrays, instead of
+    fmpy.ssp.simulation's set_value / get_value per connector (two array builds and a wrapper
+    per call, and a Python value per connector).  The same values: Reals as doubles, Booleans
+    as value != 0 (set); a failing call raises fmpy's FMICallException, as fmpy's wrappers do."""
+
+    def __init__(self, comp, values):
         import ctypes
 
         from .controllers import bare_function
 
-        types = {c.name: comp.variables[c.name].type for c in connectors}
-        bad = sorted({t for t in types.values() if t not in ("Real", "Boolean")})
-        if bad:
-            raise ValueError(f"{comp.name}: connectors of type {', '.join(bad)} (only Real and Boolean are batched)")
-        self.real = [c for c in connectors if types[c.name] == "Real"]
-        self.bool = [c for c in connectors if types[c.name] == "Boolean"]
-        vr = {c.name: comp.variables[c.name].valueReference for c in connectors}
+        fn = {name: bare_function(comp.fmu, name) for name in
+              ("fmi2SetReal", "fmi2GetReal", "fmi2SetBoolean", "fmi2GetBoolean", "fmi2DoStep")}
         self._comp = ctypes.c_void_p(comp.fmu.component)
-        self._fn = {name: bare_function(comp.fmu, name) for name in
-                    ("fmi2SetReal", "fmi2GetReal", "fmi2SetBoolean", "fmi2GetBoolean", "fmi2DoStep")}
-        self._real_vr = (ctypes.c_uint * len(self.real))(*[vr[c.name] for c in self.real])
-        self._real_val = (ctypes.c_double * len(self.real))()
-        self._bool_vr = (ctypes.c_uint * len(self.bool))(*[vr[c.name] for c in self.bool])
-        self._bool_val = (ctypes.c_int * len(self.bool))()
-        self._n_real, self._n_bool = ctypes.c_size_t(len(self.real)), ctypes.c_size_t(len(self.bool))
+        self._do_step = fn["fmi2DoStep"]
+        vr = {c.name: comp.variables[c.name].valueReference for c in comp.connectors}
+        by_slot = {values.slot[id(c)]: c.name for c in comp.connectors if id(c) in values.slot}
+        ctype = {"y": ctypes.c_double, "u": ctypes.c_double, "yb": ctypes.c_int, "ub": ctypes.c_int}
 
-    def _check(self, name, st):
-        if st > 1:
-            from fmpy.fmi1 import FMICallException
-            raise FMICallException(function=name, status=st)
+        def call(block, name):
+            """(FMI function, name, component, vr array, count, value view) of a block, or None if empty."""
+            kind, a, b = values.blocks[(comp.name, block)]
+            if a == b:
+                return None
+            array = getattr(values, kind)
+            refs = (ctypes.c_uint * (b - a))(*[vr[by_slot[(kind, i)]] for i in range(a, b)])
+            view = (ctype[kind] * (b - a)).from_buffer(array, a * array.itemsize)
+            return (fn[name], name, self._comp, refs, ctypes.c_size_t(b - a), view)
+
+        self._set = [c for c in (call("real in", "fmi2SetReal"), call("bool in", "fmi2SetBoolean")) if c]
+        self._get = [c for c in (call("real", "fmi2GetReal"), call("bool", "fmi2GetBoolean")) if c]
+        self._get_on_demand = [c for c in (call("real on demand", "fmi2GetReal"),) if c]
+
+    @staticmethod
+    def _calls(calls):
+        for f, name, comp, refs, n, view in calls:
+            st = f(comp, refs, n, view)
+            if st > 1:
+                from fmpy.fmi1 import FMICallException
+                raise FMICallException(function=name, status=st)
 
     def set(self):
-        """Set the connectors' values (inputs)."""
-        if self.real:
-            val = self._real_val
-            for i, c in enumerate(self.real):
-                val[i] = float(c.value)
-            self._check("fmi2SetReal", self._fn["fmi2SetReal"](self._comp, self._real_vr, self._n_real, val))
-        if self.bool:
-            val = self._bool_val
-            for i, c in enumerate(self.bool):
-                val[i] = 1 if c.value != 0.0 else 0
-            self._check("fmi2SetBoolean", self._fn["fmi2SetBoolean"](self._comp, self._bool_vr, self._n_bool, val))
+        """Set the inputs (from the master's u, ub)."""
+        self._calls(self._set)
 
     def get(self):
-        """Read the connectors' values (outputs) into connector.value."""
-        if self.real:
-            val = self._real_val
-            self._check("fmi2GetReal", self._fn["fmi2GetReal"](self._comp, self._real_vr, self._n_real, val))
-            for c, v in zip(self.real, val):
-                c.value = v
-        if self.bool:
-            val = self._bool_val
-            self._check("fmi2GetBoolean", self._fn["fmi2GetBoolean"](self._comp, self._bool_vr, self._n_bool, val))
-            for c, v in zip(self.bool, val):
-                c.value = v != 0
+        """Read the outputs read at every exchange into the master's y, yb."""
+        self._calls(self._get)
+
+    def get_on_demand(self):
+        self._calls(self._get_on_demand)
 
     def do_step(self, t, h):
-        self._check("fmi2DoStep", self._fn["fmi2DoStep"](self._comp, t, h, 1))
+        st = self._do_step(self._comp, t, h, 1)
+        if st > 1:
+            from fmpy.fmi1 import FMICallException
+            raise FMICallException(function="fmi2DoStep", status=st)
 
 
 def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
@@ -382,90 +441,111 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
     connections = get_connections(ssd.system)
     by_name = {c.name: c for c in components}
     con = {c.name: {x.name: x for x in c.connectors} for c in components}
-    plant = by_name[PLANT]
     legs = [by_name[leg_component(leg)] for leg in LEGS]
     coord = by_name.get(COORDINATION)
     unzipdir = extract(str(ssp_path))
-    series = np.zeros(n_steps + 1, dtype=series_dtype())
-    names = series.dtype.names
-    plant_cons = [con[PLANT][v] for v, _ in PLANT_FIELDS]
-    plant_idx = [names.index(f) for _, f in PLANT_FIELDS]
-    leg_cons = [[con[c.name][v] for v, _ in CONTROLLER_REAL] + [con[c.name]["stance"]] for c in legs]
-    leg_idx = [[names.index(f"{leg}_{f}") for _, f in CONTROLLER_REAL] + [names.index(f"{leg}_stance")]
-               for leg in LEGS]
-    coord_cons = [con[COORDINATION][v] for v, _ in COORDINATION_FIELDS] if coord is not None else []
-    coord_idx = [names.index(f) for _, f in COORDINATION_FIELDS]
-    # the controllers' connectors the coordination drives (gauss-seidel sets them again after it)
-    leg_mod_cons = [[c for c in comp.connectors if c.name in COORDINATION_LEG_OUTPUTS] for comp in legs]
+    # which output is read when: connected ones and the controllers' at every exchange, the
+    # plant's trunk and feet where the result needs them (records, transitions), as native does
+    connected = {id(a) for a, _ in connections}
+    recorded = {id(con[PLANT][v]) for v, _ in PLANT_FIELDS}
+
+    def read(comp, c):
+        if id(c) in connected or comp.name != PLANT:
+            return 0
+        return 1 if id(c) in recorded else None
+
+    # the series' fields: (field, index into y) and (field, index into yb)
+    fields = [(f, con[PLANT][v]) for v, f in PLANT_FIELDS]
+    fields += [(f"{leg}_{f}", con[c.name][v]) for leg, c in zip(LEGS, legs) for v, f in CONTROLLER_REAL]
+    if coord is not None:
+        fields += [(f, con[COORDINATION][v]) for v, f in COORDINATION_FIELDS]
+    stance_fields = [(f"{leg}_stance", con[c.name]["stance"]) for leg, c in zip(LEGS, legs)]
     status = "ok"
     k_done = -1
     instantiated = []
     bar = _progress(progress, n_steps)
     t = 0.0
+    rec = recb = None
     try:
         for comp in components:
             instantiate_fmu(comp, unzipdir, 0.0, scenario.duration, _fmpy_parameter_set(comp))
             instantiated.append(comp)
-        inputs = {comp.name: _Batch(comp, [c for c in comp.connectors if c.kind == "input"]) for comp in components}
-        outputs = {comp.name: _Batch(comp, [c for c in comp.connectors if c.kind == "output"]) for comp in components}
-        leg_mods = [_Batch(comp, cs) for comp, cs in zip(legs, leg_mod_cons)]
+        values = _Values(components, connections, read)
+        ports = {comp.name: _Port(comp, values) for comp in components}
+        order = [ports[comp.name] for comp in components]         # fmpy's order of the components
+        plant, leg_ports = ports[PLANT], [ports[c.name] for c in legs]
+        stepped_after_plant = leg_ports + ([ports[COORDINATION]] if coord is not None else [])
+        y, yb = values.y, values.yb
+        y_at = memoryview(y)                  # y's values as Python floats (the fall test)
+        iz, iroll, ipitch = (values.index(con[PLANT][v]) for v in ("trunk.r[3]", "trunk.rpy[1]", "trunk.rpy[2]"))
+        _, od0, od1 = values.blocks[(PLANT, "real on demand")]
+        # the controllers' omega_mod, chi_mod (gauss-seidel sets them again after the coordination)
+        mods = []
+        if coord is not None:
+            import ctypes
+            from .controllers import bare_function
+            for comp in legs:
+                cs = [c for c in comp.connectors if c.name in COORDINATION_LEG_OUTPUTS]
+                idx = np.array([values.index(c) for c in cs], dtype=np.intp)
+                buf = np.zeros(len(cs))
+                refs = (ctypes.c_uint * len(cs))(*[comp.variables[c.name].valueReference for c in cs])
+                view = (ctypes.c_double * len(cs)).from_buffer(buf)
+                mods.append((idx, buf, (bare_function(comp.fmu, "fmi2SetReal"), "fmi2SetReal",
+                                        ctypes.c_void_p(comp.fmu.component), refs, ctypes.c_size_t(len(cs)), view)))
+        rec = np.empty((n_steps + 1, len(y)))
+        recb = np.empty((n_steps + 1, len(yb)), dtype=np.int32)
         # the exchange after initialization (fmpy's simulate_ssp would start from zeros)
-        for comp in components:
-            outputs[comp.name].get()
-        for a, b in connections:
-            b.value = a.value
+        for port in order:
+            port.get()
+        values.pass_on()
 
-        def exchange(comps):
+        def exchange(port_list):
             """Set each component's inputs, read its outputs (no step), pass them on."""
-            for comp in comps:
-                inputs[comp.name].set()
-                outputs[comp.name].get()
-            for a, b in connections:
-                b.value = a.value
+            for port in port_list:
+                port.set()
+                port.get()
+            values.pass_on()
 
-        def do_step(comp, t, dt):
-            """fmpy.ssp.simulation.do_step: set the inputs, step, read the outputs."""
-            inputs[comp.name].set()
-            outputs[comp.name].do_step(t, dt)
-            outputs[comp.name].get()
-
-        row = [0.0] * len(names)
+        prev_stance = None
         for k in range(n_steps + 1):
             t = times[k]
             if coupling == "gauss-seidel":
                 # the controllers get the plant's outputs at t_k; tau is feedthrough (no step)
-                exchange(legs)
+                exchange(leg_ports)
                 if coord is not None:
                     # the stance and phase of t_k -> omega_mod, chi_mod of t_k, for the controllers' doStep
-                    exchange([coord])
-                    for batch in leg_mods:
-                        batch.set()
-            row[0] = k * h
-            for i, c in zip(plant_idx, plant_cons):
-                row[i] = c.value
-            for idx, cs in zip(leg_idx, leg_cons):
-                for i, c in zip(idx, cs):
-                    row[i] = c.value
-            for i, c in zip(coord_idx, coord_cons):
-                row[i] = c.value
-            series[k] = tuple(row)
+                    exchange([ports[COORDINATION]])
+                    for idx, buf, call in mods:
+                        np.take(values.u, idx, out=buf)
+                        _Port._calls((call,))
+            stance = yb.tobytes()
+            if k % rec_every == 0 or stance != prev_stance:
+                # a record, or a leg's transition: the plant's trunk and feet at t_k too
+                plant.get_on_demand()
+                rec[k] = y
+                fell = k % rec_every == 0 and fall_status(k * h, y_at[iz], y_at[iroll], y_at[ipitch])
+                y[od0:od1] = np.nan
+            else:
+                rec[k] = y
+                fell = False
+            recb[k] = yb
+            prev_stance = stance
             k_done = k
-            if k % rec_every == 0 and fall_status(row[0], row[3], row[4], row[5]):
-                break
-            if k == n_steps:
+            if fell or k == n_steps:
                 break
             dt = steps[k]
             if coupling == "jacobi":
-                for comp in components:          # fmpy.ssp.simulation.simulate_ssp's loop body
-                    do_step(comp, t, dt)
-                for a, b in connections:
-                    b.value = a.value
+                for port in order:          # fmpy.ssp.simulation.simulate_ssp's loop body
+                    port.set()
+                    port.do_step(t, dt)
+                    port.get()
             else:
-                do_step(plant, t, dt)
-                for comp in legs + ([coord] if coord is not None else []):
-                    outputs[comp.name].do_step(t, dt)
-                for a, b in connections:
-                    b.value = a.value
+                plant.set()
+                plant.do_step(t, dt)
+                plant.get()
+                for port in stepped_after_plant:
+                    port.do_step(t, dt)
+            values.pass_on()
             if bar is not None and k % 500 == 0:
                 bar.update(500 if k else 0)
     except FMICallException as e:
@@ -484,8 +564,16 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                     pass
         shutil.rmtree(unzipdir, ignore_errors=True)
         _release_freed_instances()
+    n = k_done + 1
+    series = np.zeros(n, dtype=series_dtype())
+    if n:
+        series["time"] = np.arange(n) * h
+        for f, c in fields:
+            series[f] = rec[:n, values.index(c)]
+        for f, c in stance_fields:
+            series[f] = recb[:n, values.index(c)] != 0
     wall = time.perf_counter() - wall0
-    return walk_result_from_series(series[:k_done + 1], scenario, wall, status,
+    return walk_result_from_series(series, scenario, wall, status,
                                    {"master": "fmpy-ssp", "coupling": coupling, "time_grid": time_grid})
 
 

@@ -47,6 +47,7 @@ fmi2Instantiate fails with a message saying so.
 import math
 import os
 import sys
+import threading
 import weakref
 
 
@@ -156,6 +157,11 @@ VR = {row.name: i for i, row in enumerate(VARIABLES)}
 N_PARAM, N_INPUT = len(PARAMETERS), len(INPUTS)
 FIRST_INPUT, FIRST_OUTPUT = N_PARAM, N_PARAM + N_INPUT
 PLACEMENT = [f"{leg}.theta_start[{j + 1}]" for leg in LEGS for j in range(3)] + ["base_height"]
+# the outputs read with the joint states (f_n, theta, dtheta: Plant.read_inputs), by index into
+# OUTPUTS; the others (feet and trunk: Plant.feet_and_trunk) are read only when asked for
+LEG_PART = [k for k, row in enumerate(OUTPUTS) if row.name.partition(".")[2].startswith(("f_n", "theta[", "dtheta["))]
+BODY_PART = [k for k in range(len(OUTPUTS)) if k not in LEG_PART]
+_PER_LEG = len(OUTPUTS) // (len(LEGS) + 1)          # 12 outputs per leg, then 12 of the trunk
 
 
 def initial_dependencies(name):
@@ -169,6 +175,31 @@ def initial_dependencies(name):
     if var.startswith(("p_foot[", "r_foot[")) or name.startswith("trunk.r["):
         return tuple(PLACEMENT)      # the height depends on every foot, the frames on the height
     return ()                        # f_n, dtheta, trunk.rpy, trunk.v, trunk.omega: zero or constant
+
+
+# ------------------------------------------------------------------ the host's threads
+_THREAD = threading.local()      # .kept: this thread's Python thread state is kept
+
+
+def _keep_thread_state():
+    """Keep the Python thread state of the calling host thread for the thread's life.
+
+    The loader and pythonfmu take the GIL per FMI call with PyGILState_Ensure.  In a thread
+    the host did not start from Python (libcosim's worker threads) there is no thread state
+    between calls: each call creates one and PyGILState_Release deletes it again, with a
+    fresh frame stack each time (mmap, page faults, munmap), which cost libcosim's walk more
+    than the FMUs' Python work.  One more PyGILState_Ensure, never released, keeps the state:
+    the calls then only take and release the GIL, for every FMU of this interpreter on that
+    thread.  (In a Python thread, the host's main thread for fmpy, it only raises a counter.)
+    The state of a host thread that ends stays allocated (a few kB per thread, e.g. per
+    libcosim execution).  The thread-local mark goes with the state, so a thread whose
+    state was deleted anyway is kept again at its next doStep."""
+    _THREAD.kept = True
+    try:
+        import ctypes
+        ctypes.pythonapi.PyGILState_Ensure()
+    except Exception:  # noqa: BLE001  (no Python C API in the process' symbols: calls stay as they are)
+        pass
 
 
 # ------------------------------------------------------------------ the bundled plant
@@ -219,7 +250,8 @@ class QuadrupedPlant(base.FmuModel):
         self._built_with = None           # (comm_step, substeps, filter_tau, release_floor) of the Plant
         self._placed = None               # placement key of the last reset
         self._height = float("nan")       # trunk height of the last reset [m]
-        self._outputs = None              # cached output values, None after a change
+        self._out = [0.0] * len(OUTPUTS)  # the output values, in OUTPUTS order
+        self._fresh = 0                   # the parts of _out read since the last change: 1 legs, 2 body
         self._call_outputs = None         # the outputs of the current get call
         resources = self.resources or os.path.dirname(os.path.abspath(__file__))
         if not os.path.isdir(os.path.join(resources, PACKAGE)):
@@ -252,7 +284,7 @@ class QuadrupedPlant(base.FmuModel):
                                                 sensor=sensor)
         self._built_with = config
         self._placed = None
-        self._outputs = None
+        self._fresh = 0
 
     def _placement(self):
         theta = {leg: tuple(self.value(f"{leg}.theta_start[{j + 1}]") for j in range(3)) for leg in LEGS}
@@ -266,7 +298,7 @@ class QuadrupedPlant(base.FmuModel):
         if self._placed != key:
             self._height = self.plant.reset(theta, base_height=h)
             self._placed = key
-            self._outputs = None
+            self._fresh = 0
 
     def _check_parameters(self):
         """Raise ModelError naming the first invalid parameter."""
@@ -304,30 +336,29 @@ class QuadrupedPlant(base.FmuModel):
                              kp[2] * (tr[2] - th[2]) + kd[2] * (dr[2] - dth[2]))
             plant.set_torques(taus)
             plant.step()
-        self._outputs = None
+        self._fresh = 0
         return n
 
-    def _output_values(self):
-        if self._outputs is None:
-            plant = self.plant
-            legs = plant.read_legs()
-            feet = plant.foot_positions_world()
-            hips = plant.foot_positions_hip_frame()
-            trunk = plant.trunk()
-            out = []
-            for leg in LEGS:
-                th, dth, fn = legs[leg]
-                out.append(float(fn))
-                out.extend(th)
-                out.extend(dth)
-                out.extend(feet[leg])
-                out.extend(hips[leg])
-            out.extend(trunk.position)
-            out.extend(trunk.rpy)
-            out.extend(trunk.velocity)
-            out.extend(trunk.angular_velocity)
-            self._outputs = [float(x) for x in out]
-        return self._outputs
+    def _output_values(self, body=True):
+        """The output values, the list held by the instance (OUTPUTS order): the legs' part
+        read after each change, the feet and trunk too if body; what was read is kept until
+        the next change (step, placement, state restored)."""
+        fresh = self._fresh
+        if not fresh & 1:
+            out, n = self._out, _PER_LEG
+            for k, row in enumerate(self.plant.read_inputs()):     # (f_n, theta[1..3], dtheta[1..3])
+                out[n * k:n * k + 7] = row
+            fresh |= 1
+        if body and not fresh & 2:
+            world, hip, trunk = self.plant.feet_and_trunk()
+            out, n = self._out, _PER_LEG
+            for k, leg in enumerate(LEGS):
+                out[n * k + 7:n * k + 10] = world[leg]
+                out[n * k + 10:n * k + 12] = hip[leg]
+            out[4 * n:] = (*trunk.position, *trunk.rpy, *trunk.velocity, *trunk.angular_velocity)
+            fresh |= 2
+        self._fresh = fresh
+        return self._out
 
     # ------------------------------------------------------------- get
     def begin_get(self):
@@ -359,17 +390,21 @@ class QuadrupedPlant(base.FmuModel):
         return lambda k=vr - FIRST_OUTPUT: self._current_outputs()[k]
 
     def fast_getters(self):
-        return [None] * FIRST_OUTPUT + [lambda k=k: self._output_values()[k] for k in range(len(OUTPUTS))]
+        body = set(BODY_PART)
+        return [None] * FIRST_OUTPUT + [lambda k=k, b=(k in body): self._output_values(b)[k]
+                                        for k in range(len(OUTPUTS))]
 
     def fast_reader(self, vrs):
-        # the outputs asked together, from one _output_values() (a slice when consecutive)
+        # the outputs asked together, from one _output_values() (a slice when consecutive);
+        # the feet and trunk are read only if one of them is asked
         idx = [vr - FIRST_OUTPUT for vr in vrs]
+        body = not set(idx) <= set(LEG_PART)
         if idx == list(range(idx[0], idx[0] + len(idx))):
             a, b = idx[0], idx[0] + len(idx)
-            return lambda: self._output_values()[a:b]
+            return lambda: self._output_values(body)[a:b]
 
         def read():
-            values = self._output_values()
+            values = self._output_values(body)
             return [values[k] for k in idx]
         return read
 
@@ -398,6 +433,8 @@ class QuadrupedPlant(base.FmuModel):
         return self.value("comm_step")
 
     def step(self, t, h):
+        if not getattr(_THREAD, "kept", False):
+            _keep_thread_state()
         vals = self.values
         tau = [(vals[FIRST_INPUT + 3 * k], vals[FIRST_INPUT + 3 * k + 1], vals[FIRST_INPUT + 3 * k + 2])
                for k in range(len(LEGS))]
@@ -407,7 +444,7 @@ class QuadrupedPlant(base.FmuModel):
         except Exception as e:   # noqa: BLE001  (a PyBullet failure: lost connection, ...)
             raise base.ModelError(f"the physics failed: {type(e).__name__}: {e}") from None
         finally:
-            self._outputs = None
+            self._fresh = 0
         self.time = t + h
 
     def sliver_step(self, t, h):
@@ -431,7 +468,7 @@ class QuadrupedPlant(base.FmuModel):
         placed = state["placed"]
         self._placed = None if placed is None else (tuple(tuple(t) for t in placed[0]), placed[1])
         self._height = float(state["height"])
-        self._outputs = None
+        self._fresh = 0
 
     # ------------------------------------------------------------- modelDescription
     def initial_dependencies(self, name):
