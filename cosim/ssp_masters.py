@@ -40,10 +40,13 @@ chi_mod a controller steps from at t_k come from the stance and phase of t_{k-1}
 The series of one communication point k holds: the plant's outputs at t_k, the
 controllers' phase and stance at t_k, the torques the plant applies over [t_k, t_k + h],
 and the coordination's outputs the controllers step from at t_k (0 without it).  fmpy-ssp
-reads the plant's trunk and feet (outputs no FMU takes) only where the result uses them, as
-native does: at the records (every sim.output_interval) and where a leg's stance changed;
-its series holds NaN for them at the other points.  libcosim's observer has them at every
-point (libcosim reads every observed variable at every step).
+reads what no FMU takes only where the result uses it, as native does: the plant's trunk and
+feet at the records (every sim.output_interval) and where a leg's stance changed (its
+series holds NaN for them at the other points), the controllers' stance (unless the
+coordination takes it) at the records, where it is checked against the phase rule the
+stance is taken from in between (cosim.controllers.FMUBank's; a disagreement ends the walk
+with a controller error).  libcosim's observer has the plant's outputs at every point
+(libcosim reads every observed variable at every step).
 """
 
 import math
@@ -301,72 +304,58 @@ def _time_grid(h, n_steps, kind):
 
 
 class _Values:
-    """The values the master passes, in NumPy arrays: y the Real outputs of every component,
-    yb the Boolean ones, u and ub the inputs, one contiguous block per component (and group);
-    pass_on() is every connection's b.value = a.value at once (np.take from y into u; a
-    Boolean as value != 0).  A component reads and writes its block through ctypes arrays
-    that are views of these arrays (_Port)."""
+    """The outputs the master passes on, in NumPy arrays: y the Real outputs of every
+    component, yb the Boolean ones, one contiguous block per component and group (read at
+    every exchange, or on demand).  A component reads its outputs straight into its blocks
+    and takes its inputs from them (_Port): a connection is no copy of its own."""
 
     def __init__(self, components, connections, read):
-        """read(component, connector): 0 read at every exchange, 1 read on demand
-        (_Port.get_on_demand), None never read (a Real output), for the outputs."""
-        self.slot = {}            # id(connector) -> (kind "y", "yb", "u" or "ub", index)
-        self.blocks = {}          # (component name, block) -> (kind, start, stop)
-        sizes = {"y": 0, "yb": 0, "u": 0, "ub": 0}
-
-        def block(comp, name, kind, connectors):
-            start = sizes[kind]
-            for c in connectors:
-                self.slot[id(c)] = (kind, sizes[kind])
-                sizes[kind] += 1
-            self.blocks[(comp.name, name)] = (kind, start, sizes[kind])
-
+        """read(component, connector) for an output: 0 read at every exchange, 1 on demand
+        (_Port.get_on_demand), None never read."""
+        self.slot = {}            # id(output connector) -> index in y or yb
+        self.blocks = {}          # (component name, group) -> (array name, start, stop)
+        self.source = {id(b): a for a, b in connections}       # input -> its output
+        sizes = {"y": 0, "yb": 0}
         for comp in components:
             typ = {c.name: comp.variables[c.name].type for c in comp.connectors}
             bad = sorted({t for t in typ.values() if t not in ("Real", "Boolean")})
             if bad:
                 raise ValueError(f"{comp.name}: connectors of type {', '.join(bad)} (only Real and Boolean are passed)")
+            for c in comp.connectors:
+                if c.kind == "input" and id(c) not in self.source:
+                    raise ValueError(f"{comp.name}: input {c.name} is not connected")
             outs = [c for c in comp.connectors if c.kind == "output"]
-            ins = [c for c in comp.connectors if c.kind == "input"]
-            block(comp, "real", "y", [c for c in outs if typ[c.name] == "Real" and read(comp, c) == 0])
-            block(comp, "real on demand", "y", [c for c in outs if typ[c.name] == "Real" and read(comp, c) == 1])
-            block(comp, "bool", "yb", [c for c in outs if typ[c.name] == "Boolean"])
-            block(comp, "real in", "u", [c for c in ins if typ[c.name] == "Real"])
-            block(comp, "bool in", "ub", [c for c in ins if typ[c.name] == "Boolean"])
+            for group, kind, when in (("real", "y", 0), ("real on demand", "y", 1),
+                                      ("bool", "yb", 0), ("bool on demand", "yb", 1)):
+                start = sizes[kind]
+                for c in outs:
+                    if (typ[c.name] == "Real") == (kind == "y") and read(comp, c) == when:
+                        self.slot[id(c)] = sizes[kind]
+                        sizes[kind] += 1
+                self.blocks[(comp.name, group)] = (kind, start, sizes[kind])
+        for a, b in connections:
+            if id(a) not in self.slot:
+                raise ValueError(f"connection {a.name} -> {b.name}: its source is not read at every exchange")
         self.y = np.full(sizes["y"], np.nan)
         self.yb = np.zeros(sizes["yb"], dtype=np.int32)
-        self.u = np.zeros(sizes["u"])
-        self.ub = np.zeros(sizes["ub"], dtype=np.int32)
-        src = {"u": [0] * sizes["u"], "ub": [0] * sizes["ub"]}
-        for a, b in connections:
-            kind, i = self.slot[id(b)]
-            akind, j = self.slot.get(id(a), (None, None))
-            if akind != {"u": "y", "ub": "yb"}[kind]:
-                raise ValueError(f"connection to {b.name}: its source {a.name} is not a read output of its type")
-            src[kind][i] = j
-        if len({id(b) for _, b in connections}) != sizes["u"] + sizes["ub"]:
-            raise ValueError("every input of the system must be connected once")
-        self._src, self._src_b = np.array(src["u"], dtype=np.intp), np.array(src["ub"], dtype=np.intp)
-
-    def pass_on(self):
-        np.take(self.y, self._src, out=self.u)
-        if len(self.ub):
-            self.ub[:] = self.yb[self._src_b] != 0
 
     def index(self, connector):
-        return self.slot[id(connector)][1]
+        return self.slot[id(connector)]
 
 
 class _Port:
-    """One component's FMI calls on its blocks of _Values: one fmi2SetReal / fmi2SetBoolean
-    for all its inputs, one fmi2GetReal / fmi2GetBoolean for its outputs read at every
-    exchange (another fmi2GetReal for those read on demand), through the bare FMI functions
-    (cosim.controllers.bare_function), straight from and into the master's arrays, instead of
-    fmpy.ssp.simulation's set_value / get_value per connector (two array builds and a wrapper
-    per call, and a Python value per connector).  The same values: Reals as doubles, Booleans
-    as value != 0 (set); a failing call raises fmpy's FMICallException, as fmpy's wrappers do."""
+    """One component's FMI calls on the master's arrays: one fmi2SetReal / fmi2SetBoolean for
+    all its inputs, one fmi2GetReal / fmi2GetBoolean for the outputs read at every exchange
+    (another for those read on demand), through the bare FMI functions
+    (cosim.controllers.bare_function) on ctypes views of _Values' arrays, instead of
+    fmpy.ssp.simulation's set_value / get_value per connector (two array builds and a
+    wrapper per call, a Python value per connector, and a pass over the connections).  The
+    Real inputs whose outputs lie in one run of y are set straight from y; others are
+    gathered from y at set(); Booleans are set as value != 0.  The values are the same as
+    fmpy's: the inputs hold the outputs of the last read.  A failing call raises fmpy's
+    FMICallException, as fmpy's wrappers do."""
 
-    def __init__(self, comp, values):
+    def __init__(self, comp, values, inputs=None):
         import ctypes
 
         from .controllers import bare_function
@@ -376,22 +365,44 @@ class _Port:
         self._comp = ctypes.c_void_p(comp.fmu.component)
         self._do_step = fn["fmi2DoStep"]
         vr = {c.name: comp.variables[c.name].valueReference for c in comp.connectors}
-        by_slot = {values.slot[id(c)]: c.name for c in comp.connectors if id(c) in values.slot}
-        ctype = {"y": ctypes.c_double, "u": ctypes.c_double, "yb": ctypes.c_int, "ub": ctypes.c_int}
+        name_at = {}              # (array name, index) -> output
+        for c in comp.connectors:
+            if id(c) in values.slot:
+                name_at[("y" if comp.variables[c.name].type == "Real" else "yb", values.slot[id(c)])] = c.name
 
-        def call(block, name):
-            """(FMI function, name, component, vr array, count, value view) of a block, or None if empty."""
-            kind, a, b = values.blocks[(comp.name, block)]
+        def call(f, refs, view):
+            return (fn[f], f, self._comp, (ctypes.c_uint * len(refs))(*refs), ctypes.c_size_t(len(refs)), view)
+
+        def get(group):
+            kind, a, b = values.blocks[(comp.name, group)]
             if a == b:
-                return None
+                return []
             array = getattr(values, kind)
-            refs = (ctypes.c_uint * (b - a))(*[vr[by_slot[(kind, i)]] for i in range(a, b)])
-            view = (ctype[kind] * (b - a)).from_buffer(array, a * array.itemsize)
-            return (fn[name], name, self._comp, refs, ctypes.c_size_t(b - a), view)
+            ctype = ctypes.c_double if kind == "y" else ctypes.c_int
+            view = (ctype * (b - a)).from_buffer(array, a * array.itemsize)
+            return [call("fmi2GetReal" if kind == "y" else "fmi2GetBoolean",
+                         [vr[name_at[(kind, i)]] for i in range(a, b)], view)]
 
-        self._set = [c for c in (call("real in", "fmi2SetReal"), call("bool in", "fmi2SetBoolean")) if c]
-        self._get = [c for c in (call("real", "fmi2GetReal"), call("bool", "fmi2GetBoolean")) if c]
-        self._get_on_demand = [c for c in (call("real on demand", "fmi2GetReal"),) if c]
+        self._get = get("real") + get("bool")
+        self._get_on_demand = get("real on demand") + get("bool on demand")
+        if inputs is None:
+            inputs = [c for c in comp.connectors if c.kind == "input"]
+        self._set, self._gather = [], []
+        for typ, f in (("Real", "fmi2SetReal"), ("Boolean", "fmi2SetBoolean")):
+            cs = [c for c in inputs if comp.variables[c.name].type == typ]
+            if not cs:
+                continue
+            src = [values.index(values.source[id(c)]) for c in cs]
+            refs = [vr[c.name] for c in cs]
+            if typ == "Real" and src == list(range(src[0], src[0] + len(src))):
+                view = (ctypes.c_double * len(cs)).from_buffer(values.y, src[0] * values.y.itemsize)
+            else:
+                buf = np.zeros(len(cs), dtype=np.float64 if typ == "Real" else np.int32)
+                view = (ctypes.c_double if typ == "Real" else ctypes.c_int) * len(cs)
+                view = view.from_buffer(buf)
+                self._gather.append((values.y if typ == "Real" else values.yb, np.array(src, dtype=np.intp),
+                                     buf, typ == "Boolean"))
+            self._set.append(call(f, refs, view))
 
     @staticmethod
     def _calls(calls):
@@ -402,7 +413,12 @@ class _Port:
                 raise FMICallException(function=name, status=st)
 
     def set(self):
-        """Set the inputs (from the master's u, ub)."""
+        """Set the inputs: the connected outputs as last read."""
+        for src, idx, buf, boolean in self._gather:
+            if boolean:
+                np.not_equal(src.take(idx), 0, out=buf, casting="unsafe")
+            else:
+                src.take(idx, out=buf)
         self._calls(self._set)
 
     def get(self):
@@ -444,67 +460,64 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
     legs = [by_name[leg_component(leg)] for leg in LEGS]
     coord = by_name.get(COORDINATION)
     unzipdir = extract(str(ssp_path))
-    # which output is read when: connected ones and the controllers' at every exchange, the
-    # plant's trunk and feet where the result needs them (records, transitions), as native does
+    # what is read when, as native reads it: the connected outputs and the controllers' torques
+    # and phase at every exchange; the plant's trunk and feet where the result needs them (the
+    # records, a leg's transition); the controllers' stance, unless connected, at the records
+    # only, to check the phase rule the master takes it from in between (cosim.controllers.FMUBank)
     connected = {id(a) for a, _ in connections}
     recorded = {id(con[PLANT][v]) for v, _ in PLANT_FIELDS}
+    stance_cons = [con[c.name]["stance"] for c in legs]
+    stance_read = all(id(c) in connected for c in stance_cons)
 
     def read(comp, c):
-        if id(c) in connected or comp.name != PLANT:
+        if id(c) in connected or (comp.name != PLANT and c.name != "stance"):
             return 0
-        return 1 if id(c) in recorded else None
-
-    # the series' fields: (field, index into y) and (field, index into yb)
+        if comp.name == PLANT:
+            return 1 if id(c) in recorded else None
+        return 1
     fields = [(f, con[PLANT][v]) for v, f in PLANT_FIELDS]
     fields += [(f"{leg}_{f}", con[c.name][v]) for leg, c in zip(LEGS, legs) for v, f in CONTROLLER_REAL]
     if coord is not None:
         fields += [(f, con[COORDINATION][v]) for v, f in COORDINATION_FIELDS]
-    stance_fields = [(f"{leg}_stance", con[c.name]["stance"]) for leg, c in zip(LEGS, legs)]
     status = "ok"
     k_done = -1
     instantiated = []
     bar = _progress(progress, n_steps)
     t = 0.0
-    rec = recb = None
+    rec = recb = values = None
     try:
+        params = {}
         for comp in components:
-            instantiate_fmu(comp, unzipdir, 0.0, scenario.duration, _fmpy_parameter_set(comp))
+            params[comp.name] = _fmpy_parameter_set(comp)
+            instantiate_fmu(comp, unzipdir, 0.0, scenario.duration, params[comp.name])
             instantiated.append(comp)
+        phi_aep = [2.0 * math.pi * (1.0 - next(float(p.value) for p in params[c.name].parameters
+                                                if p.name == f"{c.name}.beta")) for c in legs]
         values = _Values(components, connections, read)
         ports = {comp.name: _Port(comp, values) for comp in components}
         order = [ports[comp.name] for comp in components]         # fmpy's order of the components
         plant, leg_ports = ports[PLANT], [ports[c.name] for c in legs]
         stepped_after_plant = leg_ports + ([ports[COORDINATION]] if coord is not None else [])
+        # gauss-seidel sets the controllers' omega_mod, chi_mod again after the coordination's exchange
+        mod_ports = [_Port(c, values, [x for x in c.connectors if x.name in COORDINATION_LEG_OUTPUTS])
+                     for c in legs] if coord is not None else []
         y, yb = values.y, values.yb
-        y_at = memoryview(y)                  # y's values as Python floats (the fall test)
+        y_at, yb_at = memoryview(y), memoryview(yb)        # their values as Python numbers
         iz, iroll, ipitch = (values.index(con[PLANT][v]) for v in ("trunk.r[3]", "trunk.rpy[1]", "trunk.rpy[2]"))
         _, od0, od1 = values.blocks[(PLANT, "real on demand")]
-        # the controllers' omega_mod, chi_mod (gauss-seidel sets them again after the coordination)
-        mods = []
-        if coord is not None:
-            import ctypes
-            from .controllers import bare_function
-            for comp in legs:
-                cs = [c for c in comp.connectors if c.name in COORDINATION_LEG_OUTPUTS]
-                idx = np.array([values.index(c) for c in cs], dtype=np.intp)
-                buf = np.zeros(len(cs))
-                refs = (ctypes.c_uint * len(cs))(*[comp.variables[c.name].valueReference for c in cs])
-                view = (ctypes.c_double * len(cs)).from_buffer(buf)
-                mods.append((idx, buf, (bare_function(comp.fmu, "fmi2SetReal"), "fmi2SetReal",
-                                        ctypes.c_void_p(comp.fmu.component), refs, ctypes.c_size_t(len(cs)), view)))
+        phi_rule = [(values.index(con[c.name]["phi"]), a) for c, a in zip(legs, phi_aep)]
+        st_idx = [values.index(c) for c in stance_cons]
         rec = np.empty((n_steps + 1, len(y)))
-        recb = np.empty((n_steps + 1, len(yb)), dtype=np.int32)
+        stances = []
         # the exchange after initialization (fmpy's simulate_ssp would start from zeros)
         for port in order:
             port.get()
-        values.pass_on()
 
         def exchange(port_list):
-            """Set each component's inputs, read its outputs (no step), pass them on."""
+            """Set each component's inputs, read its outputs (no step)."""
             for port in port_list:
                 port.set()
                 port.get()
-            values.pass_on()
 
         prev_stance = None
         for k in range(n_steps + 1):
@@ -515,29 +528,44 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                 if coord is not None:
                     # the stance and phase of t_k -> omega_mod, chi_mod of t_k, for the controllers' doStep
                     exchange([ports[COORDINATION]])
-                    for idx, buf, call in mods:
-                        np.take(values.u, idx, out=buf)
-                        _Port._calls((call,))
-            stance = yb.tobytes()
-            if k % rec_every == 0 or stance != prev_stance:
+                    for port in mod_ports:
+                        port.set()
+            record = k % rec_every == 0
+            if record and not stance_read:
+                for port in leg_ports:
+                    port.get_on_demand()
+            if stance_read or k == 0:
+                stance = tuple([yb_at[i] != 0 for i in st_idx])
+            else:
+                # after any doStep the phase lies in [0, phi_AEP] in swing, in (phi_AEP, 2 pi] in stance
+                stance = tuple([y_at[i] > a for i, a in phi_rule])
+                if record and stance != tuple([yb_at[i] != 0 for i in st_idx]):
+                    i = [s != (yb_at[j] != 0) for s, j in zip(stance, st_idx)].index(True)
+                    status = (f"controller error at t = {k * h:.4f} s: leg {LEGS[i]}'s stance output "
+                              f"{yb_at[st_idx[i]] != 0} disagrees with its phase {y_at[phi_rule[i][0]]:.6f} rad")
+                    break
+            if record or stance != prev_stance:
                 # a record, or a leg's transition: the plant's trunk and feet at t_k too
                 plant.get_on_demand()
                 rec[k] = y
-                fell = k % rec_every == 0 and fall_status(k * h, y_at[iz], y_at[iroll], y_at[ipitch])
+                fell = record and fall_status(k * h, y_at[iz], y_at[iroll], y_at[ipitch])
                 y[od0:od1] = np.nan
             else:
                 rec[k] = y
                 fell = False
-            recb[k] = yb
+            stances.append(stance)
             prev_stance = stance
             k_done = k
             if fell or k == n_steps:
                 break
             dt = steps[k]
             if coupling == "jacobi":
-                for port in order:          # fmpy.ssp.simulation.simulate_ssp's loop body
+                # fmpy.ssp.simulation.simulate_ssp's loop body (set, step, get per component),
+                # with the reads after all steps: the same values, the FMUs share no state
+                for port in order:
                     port.set()
                     port.do_step(t, dt)
+                for port in order:
                     port.get()
             else:
                 plant.set()
@@ -545,7 +573,6 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                 plant.get()
                 for port in stepped_after_plant:
                     port.do_step(t, dt)
-            values.pass_on()
             if bar is not None and k % 500 == 0:
                 bar.update(500 if k else 0)
     except FMICallException as e:
@@ -570,8 +597,9 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
         series["time"] = np.arange(n) * h
         for f, c in fields:
             series[f] = rec[:n, values.index(c)]
-        for f, c in stance_fields:
-            series[f] = recb[:n, values.index(c)] != 0
+        stances = np.array(stances[:n], dtype=bool)
+        for i, leg in enumerate(LEGS):
+            series[f"{leg}_stance"] = stances[:, i]
     wall = time.perf_counter() - wall0
     return walk_result_from_series(series, scenario, wall, status,
                                    {"master": "fmpy-ssp", "coupling": coupling, "time_grid": time_grid})

@@ -45,6 +45,7 @@ fmi2Instantiate fails with a message saying so.
 """
 
 import math
+import operator
 import os
 import sys
 import threading
@@ -403,10 +404,10 @@ class QuadrupedPlant(base.FmuModel):
             a, b = idx[0], idx[0] + len(idx)
             return lambda: self._output_values(body)[a:b]
 
-        def read():
-            values = self._output_values(body)
-            return [values[k] for k in idx]
-        return read
+        pick = operator.itemgetter(*idx)
+        if len(idx) == 1:
+            return lambda: [pick(self._output_values(body))]
+        return lambda: list(pick(self._output_values(body)))
 
     # ------------------------------------------------------------- lifecycle
     def initialize(self):
@@ -435,9 +436,8 @@ class QuadrupedPlant(base.FmuModel):
     def step(self, t, h):
         if not getattr(_THREAD, "kept", False):
             _keep_thread_state()
-        vals = self.values
-        tau = [(vals[FIRST_INPUT + 3 * k], vals[FIRST_INPUT + 3 * k + 1], vals[FIRST_INPUT + 3 * k + 2])
-               for k in range(len(LEGS))]
+        vals, a = self.values, FIRST_INPUT
+        tau = (vals[a:a + 3], vals[a + 3:a + 6], vals[a + 6:a + 9], vals[a + 9:a + 12])     # LEGS order
         try:
             self.plant.set_torques(tau)
             self.plant.step()
