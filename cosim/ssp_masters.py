@@ -491,8 +491,10 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
             params[comp.name] = _fmpy_parameter_set(comp)
             instantiate_fmu(comp, unzipdir, 0.0, scenario.duration, params[comp.name])
             instantiated.append(comp)
-        phi_aep = [2.0 * math.pi * (1.0 - next(float(p.value) for p in params[c.name].parameters
-                                                if p.name == f"{c.name}.beta")) for c in legs]
+        # the phase rule's phi_AEP = 2 pi (1 - beta), beta from the SSV, else the FMU's start value
+        beta = [next((float(p.value) for p in params[c.name].parameters if p.name == f"{c.name}.beta"),
+                     float(c.variables["beta"].start)) for c in legs]
+        phi_aep = [2.0 * math.pi * (1.0 - b) for b in beta]
         values = _Values(components, connections, read)
         ports = {comp.name: _Port(comp, values) for comp in components}
         order = [ports[comp.name] for comp in components]         # fmpy's order of the components

@@ -404,9 +404,7 @@ class QuadrupedPlant(base.FmuModel):
             a, b = idx[0], idx[0] + len(idx)
             return lambda: self._output_values(body)[a:b]
 
-        pick = operator.itemgetter(*idx)
-        if len(idx) == 1:
-            return lambda: [pick(self._output_values(body))]
+        pick = operator.itemgetter(*idx)      # (two or more: one is a slice above)
         return lambda: list(pick(self._output_values(body)))
 
     # ------------------------------------------------------------- lifecycle
