@@ -19,7 +19,6 @@ FMUCoordination (Coordination.fmu via fmpy, raw ctypes calls) and DirectCoordina
 """
 
 import ctypes
-import math
 import shutil
 import struct
 import tempfile
@@ -27,6 +26,7 @@ from pathlib import Path
 
 from lc_core.interface import COORDINATION_INPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEG_INPUTS, \
     STEP_OUTPUTS
+from lc_core.oscillator import phi_AEP
 
 
 class ControllerError(RuntimeError):
@@ -165,7 +165,7 @@ class FMUBank:
                 self.phi[i] = fmu.getReal([self.vr["phi"]])[0]
             except FMICallException as e:
                 self._fail(i, t0, "initialization", e)
-        self._phi_AEP = [2.0 * math.pi * (1.0 - self._params[leg]["beta"]) for leg in self.legs]
+        self._phi_AEP = [phi_AEP(self._params[leg]["beta"]) for leg in self.legs]
         self._raw()
         self._stepped = False   # before the first doStep the phase rule does not apply
 

@@ -49,7 +49,6 @@ with a controller error).  libcosim's observer has the plant's outputs at every 
 (libcosim reads every observed variable at every step).
 """
 
-import math
 import shutil
 import tempfile
 import time
@@ -59,6 +58,7 @@ import numpy as np
 
 from .master import WalkResult, ensure_coordination_fmu, record_dtype, summarize
 from lc_core.interface import COORDINATION_LEG_OUTPUTS, LEGS
+from lc_core.oscillator import phi_AEP
 
 from .scenario import ScenarioError
 
@@ -405,12 +405,15 @@ class _Port:
             self._set.append(call(f, refs, view))
 
     @staticmethod
-    def _calls(calls):
+    def _check(name, st):
+        if st > 1:
+            from fmpy.fmi1 import FMICallException
+            raise FMICallException(function=name, status=st)
+
+    @classmethod
+    def _calls(cls, calls):
         for f, name, comp, refs, n, view in calls:
-            st = f(comp, refs, n, view)
-            if st > 1:
-                from fmpy.fmi1 import FMICallException
-                raise FMICallException(function=name, status=st)
+            cls._check(name, f(comp, refs, n, view))
 
     def set(self):
         """Set the inputs: the connected outputs as last read."""
@@ -429,10 +432,7 @@ class _Port:
         self._calls(self._get_on_demand)
 
     def do_step(self, t, h):
-        st = self._do_step(self._comp, t, h, 1)
-        if st > 1:
-            from fmpy.fmi1 import FMICallException
-            raise FMICallException(function="fmi2DoStep", status=st)
+        self._check("fmi2DoStep", self._do_step(self._comp, t, h, 1))
 
 
 def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
@@ -484,7 +484,7 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
     instantiated = []
     bar = _progress(progress, n_steps)
     t = 0.0
-    rec = recb = values = None
+    rec = values = None
     try:
         params = {}
         for comp in components:
@@ -494,7 +494,7 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
         # the phase rule's phi_AEP = 2 pi (1 - beta), beta from the SSV, else the FMU's start value
         beta = [next((float(p.value) for p in params[c.name].parameters if p.name == f"{c.name}.beta"),
                      float(c.variables["beta"].start)) for c in legs]
-        phi_aep = [2.0 * math.pi * (1.0 - b) for b in beta]
+        phi_aep = [phi_AEP(b) for b in beta]
         values = _Values(components, connections, read)
         ports = {comp.name: _Port(comp, values) for comp in components}
         order = [ports[comp.name] for comp in components]         # fmpy's order of the components
@@ -630,7 +630,7 @@ def _run_libcosim(scenario, ssp_path, progress, block=500):
     fall_status = scenario.fall.status
     ssv = _ssv_values(ssp_path)
     stance0 = [ssv[leg_component(leg)].get("stance_start", True) for leg in LEGS]
-    phi_aep = [2.0 * math.pi * (1.0 - float(ssv[leg_component(leg)]["beta"])) for leg in LEGS]
+    phi_aep = [phi_AEP(float(ssv[leg_component(leg)]["beta"])) for leg in LEGS]
     log_output_level(CosimLogLevel.ERROR)
     wall0 = time.perf_counter()
     ex = CosimExecution.from_ssp_file(str(ssp_path))
