@@ -650,6 +650,30 @@ def test_pd_law_eq_4_12():
                    zip((6.0, 3.0, 1.5), (0.08, 0.05, 0.02), lc.theta_ref, th, lc.dtheta_ref, dth))
     assert lc.get_action() == pytest.approx(expect, abs=1e-15)
     assert lc.get_action()[0] == pytest.approx(6.0 * 0.05 + 0.08 * (lc.dtheta_ref[0] - 0.3), abs=1e-15)
+    # get_action writes pd_torque out (the per-step path): the same floats
+    assert lc.get_action() == K.pd_torque(lc.Kp, lc.Kd, lc.theta_ref, lc.dtheta_ref, th, dth)
+
+
+def test_the_leg_with_its_length_terms_once_is_inverse_bit_for_bit():
+    """kinematics.Leg (the controller's per-step IK) against C.35-C.44 written with the
+    lengths, over targets across the workspace and speeds (inverse() itself is Leg's)."""
+    l1, l2, l3 = 0.071, 0.083, 0.049
+    leg = K.Leg(l1, l2, l3)
+    L_min, L_max = K.workspace(l1, l2, l3)
+    for k in range(40):
+        rad = L_min + (L_max - L_min) * (k + 0.5) / 40
+        a = -0.9 + 1.8 * k / 39
+        r, v = (rad * math.sin(a), rad * math.cos(a)), (0.3 * math.cos(k), -0.2 * math.sin(3 * k))
+        rx, ry = r
+        Al = l1 + l3
+        L2 = rx * rx + ry * ry
+        c2 = (l1 * l1 + l2 * l2 + l3 * l3 + 2.0 * l1 * l3 - L2) / (2.0 * l2 * Al)
+        t2 = math.acos(c2)
+        s2 = math.sqrt(1.0 - c2 * c2)
+        t1 = math.pi + math.atan2(rx, ry) - t2 - math.atan2(Al * s2, l2 - Al * c2)
+        dt2 = (v[0] * rx + v[1] * ry) / (l2 * Al * s2)
+        dt1 = (v[0] * ry - v[1] * rx) / L2 - dt2 - Al * (l2 * c2 - Al) * dt2 / L2
+        assert leg.inverse(r, v) == ((t1, t2, t2), (dt1, dt2, dt2)), k
 
 
 def test_inverse_refuses_a_target_the_leg_cannot_take_by_name():
@@ -1019,6 +1043,12 @@ def test_set_leg_inputs_sets_the_seven_leg_inputs_all_or_nothing():
         with pytest.raises(InputError, match=rf"^input {re.escape(name)} = inf is not finite; the previous value is kept$"):
             lc.set_leg_inputs(bad)
         assert lc.u == [1.0, 1.0, 2.0, 2.0, 0.0, 0.0, 0.0, 0.5, -1.0]
+    # finite values whose sum overflows are finite all the same
+    lc.set_leg_inputs([1e308, 1e308, 2.0, 2.0, 0.0, 0.0, 0.0])
+    assert lc.u[:2] == [1e308, 1e308]
+    bad = [1.0, -math.inf, math.inf, 2.0, 0.0, 0.0, 0.0]        # inf - inf: the first one is named
+    with pytest.raises(InputError, match=r"^input theta\[1\] = -inf is not finite"):
+        lc.set_leg_inputs(bad)
 
 
 def test_solve_nu_x_integral_inverts_the_x_displacement():

@@ -168,6 +168,61 @@ def plan(c):
                         c["a_d"], c["kappa"])
 
 
+
+# ------------------------------------------------------------------ the per-step forms
+# The controller's per-step path evaluates the equations' functions written out, with their
+# parameter-only subexpressions computed once (issue 11 item 3).  These tests hold it to the
+# functions themselves bit for bit (==, not approx), at random points and at every branch edge.
+
+def stance_by_the_functions(pl, ph, omega):
+    """StancePlan.reference as the composition of nu_x_integral, nu_x, nu_y_shape_integral and
+    nu_y_shape (C.29-C.34)."""
+    ph = min(max(ph, pl.ph0), pl.ph_st)
+    X = T.nu_x_integral(ph, pl.b_x, pl.ph_td) - T.nu_x_integral(pl.ph0, pl.b_x, pl.ph_td)
+    I0 = T.nu_y_shape_integral(pl.ph0, pl.ph_m, pl.ph_d, pl.ph_st, pl.kappa)
+    Y = pl.b_y * (T.nu_y_shape_integral(ph, pl.ph_m, pl.ph_d, pl.ph_st, pl.kappa) - I0)
+    if ph >= pl.ph_st:
+        omega = 0.0
+    return ((pl.r_TD[0] + X, pl.r_TD[1] + Y),
+            (T.nu_x(ph, pl.b_x, pl.ph_td) * omega,
+             pl.b_y * T.nu_y_shape(ph, pl.ph_m, pl.ph_d, pl.ph_st, pl.kappa) * omega))
+
+
+@examples(150)
+@given(stance_case(), finite(-0.5, 7.0))
+def test_stance_reference_is_the_functions_composed_bit_for_bit(c, ph):
+    pl = plan(c)
+    edges = [ph, pl.ph0, pl.ph_td, pl.ph_m, pl.ph_d, pl.ph_st, pl.ph_n, pl.ph0 - 0.1, pl.ph_st + 0.1]
+    for x in edges + [math.nextafter(e, d) for e in edges for d in (-math.inf, math.inf)]:
+        assert pl.reference(x, c["omega"]) == stance_by_the_functions(pl, x, c["omega"]), x
+
+
+def swing_by_the_functions(phi, omega, p, r_LO, v_LO, r_AEP, phi_AEP, a1, h_tc):
+    """swing_reference (C.2-C.18) with c_x, c_y and fade as functions."""
+    tau = min(phi / phi_AEP, 1.0)
+    dtau = omega / phi_AEP if phi < phi_AEP else 0.0
+    f = T.fade(phi, a1 * phi_AEP)
+    cx, cy = T.c_x(tau), T.c_y(tau)
+    pdx, pdy = (f * v_LO[0], f * v_LO[1]) if dtau != 0.0 else (0.0, 0.0)
+    qx, qy = r_AEP[0] - r_LO[0] - p[0], r_AEP[1] - r_LO[1] - p[1]
+    return ((r_LO[0] + qx * cx + p[0], r_LO[1] - 0.5 * h_tc * cy + qy * cx + p[1]),
+            (qx * dtau * cy + pdx * (1.0 - cx),
+             -math.pi * h_tc * dtau * math.sin(TWO_PI * tau) + qy * dtau * cy + pdy * (1.0 - cx)))
+
+
+@examples(150)
+@given(swing_case(), finite(0.0, 1.2), finite(-0.02, 0.02), finite(-0.02, 0.02))
+def test_swing_reference_and_p_increment_are_the_functions_composed_bit_for_bit(c, u, px, py):
+    end, phi1 = c["phi_AEP"], c["a1"] * c["phi_AEP"]
+    args = ((px, py), c["r_LO"], c["v_LO"], c["r_AEP"], end, c["a1"], c["h_tc"])
+    for phi in (u * end, 0.0, phi1, end, math.nextafter(phi1, 0.0), math.nextafter(end, 0.0)):
+        assert swing(c, phi, (px, py)) == swing_by_the_functions(phi, c["omega"], *args), phi
+        for phi_b in (phi + 1e-3, phi1, end, 2.0 * end):
+            got = T.swing_p_increment(phi, phi_b, c["omega"], phi1, c["v_LO"])
+            g = (T.fade_integral(phi_b, phi1) - T.fade_integral(phi, phi1)) / c["omega"]
+            assert got == ((c["v_LO"][0] * g, c["v_LO"][1] * g) if phi_b > phi else (0.0, 0.0))
+
+
 @examples(150)
 @given(stance_case())
 def test_stance_boundary_conditions_C22(c):

@@ -63,6 +63,12 @@ class LegController:
         self.phi_AEP = phi_AEP(values["beta"])
         self.r_AEP = (values["L_str"] / 2.0, values["H"] - values["dy_AEP"])   # eqs. 4.5, 4.6
         self.L_min, self.L_max = kinematics.workspace(*self.l)
+        self.leg = kinematics.Leg(*self.l)
+        # per-step constants of the transition rules (4.4.3) and of C.6
+        self.chi_hat = values["chi_hat"]
+        self._touchdown_gate = self.phi_AEP / 2.0
+        self._liftoff_gate = self.phi_AEP + math.pi / 2.0
+        self._phi1 = values["a1"] * self.phi_AEP
 
     # ----------------------------------------------------------------- inputs
     @property
@@ -102,6 +108,10 @@ class LegController:
     def set_leg_inputs(self, values):
         """f_n, theta[1..3], dtheta[1..3] at once (the first 7 inputs, INPUT_NAMES order);
         all are checked before any is set."""
+        s = sum(values[:7])
+        if s - s == 0.0:        # all finite (a sum that overflows takes the loop below)
+            self.u[0:7] = map(float, values[:7])
+            return
         for i in range(7):
             v = values[i]
             if v - v != 0.0:
@@ -154,17 +164,20 @@ class LegController:
 
     def step(self, t, h):
         """FMI doStep(t, h): decide the transition from the inputs at t, advance to t + h."""
-        if not (math.isfinite(h) and h > 0.0):
+        if not (h > 0.0 and h - h == 0.0):        # (h - h is NaN for h = inf)
             raise StepError(f"communication step size {h!r} s is not > 0")
-        if not math.isfinite(t):
+        if t - t != 0.0:                         # NaN or +-inf
             raise StepError(f"communication point {t!r} s is not finite")
         self._transition()
         if self.stance:
-            self.phi = advance(self.phi, self.omega_hat, h, TWO_PI)                 # eq. 4.7
+            phi = self.phi
+            if phi < TWO_PI:                                                        # eq. 4.7 (advance())
+                phi += self.omega_hat * h
+                self.phi = TWO_PI if TWO_PI < phi else phi
         else:
-            omega = swing_rate(self.omega_hat, self.omega_mod)                      # eq. 4.3
+            omega = swing_rate(self.omega_hat, self.u[7])                           # eq. 4.3
             phi_new = advance(self.phi, omega, h, self.phi_AEP)
-            dp = swing_p_increment(self.phi, phi_new, omega, self.p["a1"] * self.phi_AEP, self.v_LO)
+            dp = swing_p_increment(self.phi, phi_new, omega, self._phi1, self.v_LO)
             self.p_sw = (self.p_sw[0] + dp[0], self.p_sw[1] + dp[1])                # C.10, C.15
             self.phi = phi_new
             self.omega_sw = omega
@@ -174,23 +187,26 @@ class LegController:
     # ----------------------------------------------------------------- outputs
     def get_action(self):
         """Joint torques (eq. 4.12) for the last joint state set: direct feedthrough."""
-        u = self.u
-        return kinematics.pd_torque(self.Kp, self.Kd, self.theta_ref, self.dtheta_ref, u[1:4], u[4:7])
+        u, Kp, Kd, th, dth = self.u, self.Kp, self.Kd, self.theta_ref, self.dtheta_ref
+        # kinematics.pd_torque, written out on the inputs (the per-step path)
+        return (Kp[0] * (th[0] - u[1]) + Kd[0] * (dth[0] - u[4]),
+                Kp[1] * (th[1] - u[2]) + Kd[1] * (dth[1] - u[5]),
+                Kp[2] * (th[2] - u[3]) + Kd[2] * (dth[2] - u[6]))
 
     # ----------------------------------------------------------------- internals
     def _transition(self):
         """Section 4.4.3: swing -> stance iff f_n > 0 and phi > phi_AEP / 2;
         stance -> swing iff f_n < chi_hat + chi_mod and phi > phi_AEP + pi / 2."""
+        f_n = self.u[0]
         if not self.stance:
-            if self.f_n > 0.0 and self.phi > self.phi_AEP / 2.0:
+            if f_n > 0.0 and self.phi > self._touchdown_gate:
                 self._event("touchdown", "swing -> stance")
                 self.stance = True
                 self.phi = self.phi_AEP                                            # reset, 4.4.2.2
                 self._start_stance(self.measured_foot(), 0.0)                      # r_TD measured
                 self._refresh()
         else:
-            chi = self.p["chi_hat"] + self.chi_mod
-            if self.f_n < chi and self.phi > self.phi_AEP + math.pi / 2.0:
+            if f_n < self.chi_hat + self.u[8] and self.phi > self._liftoff_gate:
                 self._event("liftoff", "stance -> swing")
                 # r_LO, v_LO: the desired position and speed at the transition (Appendix C.1)
                 r_LO, v_LO = self.r_ref, self.v_ref
@@ -221,9 +237,9 @@ class LegController:
 
     def _refresh(self):
         """Recompute the references (trajectory, IK) at the current phase."""
-        if self.plan is None and self.stance:
-            self._start_stance(self.measured_foot(), self.phi - self.phi_AEP)
         if self.stance:
+            if self.plan is None:
+                self._start_stance(self.measured_foot(), self.phi - self.phi_AEP)
             omega = self.omega_hat if self.phi < TWO_PI else 0.0
             r, v = self.plan.reference(self.phi - self.phi_AEP, omega)
         else:
@@ -231,12 +247,15 @@ class LegController:
             r, v = swing_reference(self.phi, omega, self.p_sw, self.r_LO, self.v_LO, self.r_AEP,
                                    self.phi_AEP, self.p["a1"], self.p["h_tc"])
         self.r_ref, self.v_ref = r, v
-        rc, vc, clamped = kinematics.clamp_to_annulus(r, v, self.L_min, self.L_max)
-        if clamped and not self.clamped:
-            self.events.append(("warning", f"t = {self.t:.6f} s: foot target ({r[0]:.6g}, {r[1]:.6g}) m is "
-                                           "out of the leg's reach; clamped to the workspace"))
-        self.clamped = clamped
-        self.theta_ref, self.dtheta_ref = kinematics.inverse(rc, vc, *self.l)
+        if self.L_min <= math.hypot(r[0], r[1]) <= self.L_max:     # clamp_to_annulus's own test
+            self.clamped = False
+        else:
+            if not self.clamped:
+                self.events.append(("warning", f"t = {self.t:.6f} s: foot target ({r[0]:.6g}, {r[1]:.6g}) m "
+                                               "is out of the leg's reach; clamped to the workspace"))
+            self.clamped = True
+            r, v, _ = kinematics.clamp_to_annulus(r, v, self.L_min, self.L_max)
+        self.theta_ref, self.dtheta_ref = self.leg.inverse(r, v)
 
     # ----------------------------------------------------------------- state
     def to_state(self):

@@ -88,27 +88,45 @@ def inverse(r, v, l1, l2, l3):
     leg would be fully stretched or folded, or beyond (|cos theta2| >= 1, where C.42
     divides by sin theta2 = 0), raises ValueError naming it.
     """
-    rx, ry = r
-    vx, vy = v
-    A = l1 + l3
-    L2 = rx * rx + ry * ry
-    alpha = math.atan2(rx, ry)                                                  # C.35 (atan2)
-    c2 = (l1 * l1 + l2 * l2 + l3 * l3 + 2.0 * l1 * l3 - L2) / (2.0 * l2 * A)   # C.37
-    if not -1.0 < c2 < 1.0:
-        raise ValueError(f"foot target ({rx:.6g}, {ry:.6g}) m is out of the leg's reach: |r| = "
-                         f"{math.sqrt(L2):.6g} m, the leg reaches {abs(l2 - A):.6g} < |r| < {l2 + A:.6g} m")
-    theta2 = math.acos(c2)
-    s2 = math.sqrt(1.0 - c2 * c2)                                              # sin(theta2) >= 0
-    rho = math.atan2(A * s2, l2 - A * c2)                                      # C.38 (atan2)
-    theta1 = math.pi + alpha - theta2 - rho                                    # C.39
+    return Leg(l1, l2, l3).inverse(r, v)
 
-    dalpha = (vx * ry - vy * rx) / L2                                          # C.40
-    # C.41 (corrected sign) times L: L dL/dt = v_x r_x + v_y r_y
-    dtheta2 = (vx * rx + vy * ry) / (l2 * A * s2)                              # C.42
-    # C.43 (corrected: A = l1 + l3); its denominator l2^2 + A^2 - 2 l2 A cos(theta2) is L^2
-    drho = A * (l2 * c2 - A) * dtheta2 / L2
-    dtheta1 = dalpha - dtheta2 - drho                                          # C.44
-    return (theta1, theta2, theta2), (dtheta1, dtheta2, dtheta2)
+
+class Leg:
+    """The leg of segment lengths l1, l2, l3 with the length terms of C.37-C.43 computed once
+    (the controller's per-step path): inverse() is the module's inverse() for these lengths."""
+
+    __slots__ = ("l1", "l2", "l3", "A", "_K", "_D", "_l2A")
+
+    def __init__(self, l1, l2, l3):
+        self.l1, self.l2, self.l3 = l1, l2, l3
+        self.A = A = l1 + l3
+        self._K = l1 * l1 + l2 * l2 + l3 * l3 + 2.0 * l1 * l3      # C.37's numerator without L^2
+        self._D = 2.0 * l2 * A                                     # C.37's denominator
+        self._l2A = l2 * A
+
+    def inverse(self, r, v):
+        """See the module's inverse()."""
+        rx, ry = r
+        vx, vy = v
+        A, l2 = self.A, self.l2
+        L2 = rx * rx + ry * ry
+        alpha = math.atan2(rx, ry)                                              # C.35 (atan2)
+        c2 = (self._K - L2) / self._D                                           # C.37
+        if not -1.0 < c2 < 1.0:
+            raise ValueError(f"foot target ({rx:.6g}, {ry:.6g}) m is out of the leg's reach: |r| = "
+                             f"{math.sqrt(L2):.6g} m, the leg reaches {abs(l2 - A):.6g} < |r| < {l2 + A:.6g} m")
+        theta2 = math.acos(c2)
+        s2 = math.sqrt(1.0 - c2 * c2)                                          # sin(theta2) >= 0
+        rho = math.atan2(A * s2, l2 - A * c2)                                  # C.38 (atan2)
+        theta1 = math.pi + alpha - theta2 - rho                                # C.39
+
+        dalpha = (vx * ry - vy * rx) / L2                                      # C.40
+        # C.41 (corrected sign) times L: L dL/dt = v_x r_x + v_y r_y
+        dtheta2 = (vx * rx + vy * ry) / (self._l2A * s2)                       # C.42
+        # C.43 (corrected: A = l1 + l3); its denominator l2^2 + A^2 - 2 l2 A cos(theta2) is L^2
+        drho = A * (l2 * c2 - A) * dtheta2 / L2
+        dtheta1 = dalpha - dtheta2 - drho                                      # C.44
+        return (theta1, theta2, theta2), (dtheta1, dtheta2, dtheta2)
 
 
 def pd_torque(Kp, Kd, theta_ref, dtheta_ref, theta, dtheta):

@@ -64,7 +64,8 @@ def swing_p_increment(phi_a, phi_b, omega, phi1, v_LO):
     """
     if omega <= 0.0 or phi_b <= phi_a:
         return 0.0, 0.0
-    g = (fade_integral(phi_b, phi1) - fade_integral(phi_a, phi1)) / omega
+    ub, ua = min(phi_b, phi1), min(phi_a, phi1)       # fade_integral at phi_b and phi_a
+    g = ((ub - ub * ub / (2.0 * phi1)) - (ua - ua * ua / (2.0 * phi1))) / omega
     return v_LO[0] * g, v_LO[1] * g
 
 
@@ -79,8 +80,10 @@ def swing_reference(phi, omega, p, r_LO, v_LO, r_AEP, phi_AEP, a1, h_tc):
     tau = min(phi / phi_AEP, 1.0)                    # C.2
     dtau = omega / phi_AEP if phi < phi_AEP else 0.0  # C.3, 0 once frozen
     phi1 = a1 * phi_AEP                              # C.6
-    f = fade(phi, phi1)
-    cx, cy = c_x(tau), c_y(tau)
+    f = max((phi1 - phi) / phi1, 0.0)                # fade()
+    a = TWO_PI * tau
+    sin_a = math.sin(a)
+    cx, cy = tau - sin_a / TWO_PI, 1.0 - math.cos(a)  # c_x(tau), c_y(tau): C.7, C.8
     dx = r_AEP[0] - r_LO[0]                          # C.4
     dy = r_AEP[1] - r_LO[1]                          # C.5
     pdx, pdy = f * v_LO[0], f * v_LO[1]              # C.9, C.14 (corrected)
@@ -91,7 +94,7 @@ def swing_reference(phi, omega, p, r_LO, v_LO, r_AEP, phi_AEP, a1, h_tc):
     rx = r_LO[0] + qx * cx + p[0]                                            # C.12
     vx = qx * dtau * cy + pdx * (1.0 - cx)                                   # C.13
     ry = r_LO[1] - 0.5 * h_tc * cy + qy * cx + p[1]                          # C.17
-    vy = -math.pi * h_tc * dtau * math.sin(TWO_PI * tau) + qy * dtau * cy + pdy * (1.0 - cx)  # C.18
+    vy = -math.pi * h_tc * dtau * sin_a + qy * dtau * cy + pdy * (1.0 - cx)  # C.18
     return (rx, ry), (vx, vy)
 
 
@@ -183,25 +186,55 @@ class StancePlan:
         # C.32 (for ph0 = 0); a stance started frozen at 2 pi has no phase left to move in y
         self.b_y = dy / denom if denom > 1e-12 else 0.0
         # constants of reference(), evaluated once per stance
-        self._lk = math.log(kappa)
+        self._lk = lk = math.log(kappa)
         self._X0 = nu_x_integral(self.ph0, self.b_x, self.ph_td)
-        self._I0 = nu_y_shape_integral(self.ph0, self.ph_m, self.ph_d, ph_st, kappa, self._lk)
+        self._I0 = nu_y_shape_integral(self.ph0, self.ph_m, self.ph_d, ph_st, kappa, lk)
+        # the subexpressions of nu_x_integral, nu_x, nu_y_shape_integral and nu_y_shape that do
+        # not depend on the phase, each computed as those functions compute it
+        self._neg_b_x = -self.b_x
+        self._two_ph_td = 2.0 * self.ph_td
+        self._half_ph_td = 0.5 * self.ph_td
+        self._two_ph_m = 2.0 * self.ph_m
+        self._half_ph_m = 0.5 * self.ph_m
+        self._I_d = 0.5 * self.ph_m + (self.ph_d - self.ph_m)
+        self._span = ph_st - self.ph_d
+        self._span_lk = self._span / lk
 
     def reference(self, ph, omega):
         """Stance position and speed at stance phase ph = phi - phi_AEP (C.19), C.29-C.34.
 
-        omega is the current phase rate (omega_hat, or 0 once frozen at 2 pi).
+        omega is the current phase rate (omega_hat, or 0 once frozen at 2 pi).  This is
+        nu_x_integral, nu_x, nu_y_shape_integral and nu_y_shape evaluated in one go, with their
+        phase-free subexpressions computed once per stance in __init__ (the per-step path): the
+        same operations in the same order, so the same floats (tests/test_core.py checks it).
         """
-        ph_st, lk = self.ph_st, self._lk
-        ph = min(max(ph, self.ph0), ph_st)
-        X = nu_x_integral(ph, self.b_x, self.ph_td) - self._X0
-        Y = self.b_y * (nu_y_shape_integral(ph, self.ph_m, self.ph_d, ph_st, self.kappa, lk) - self._I0)
-        r = (self.r_TD[0] + X, self.r_TD[1] + Y)                  # C.30, C.34
+        ph_st, ph0 = self.ph_st, self.ph0
+        ph = ph0 if ph0 > ph else ph                               # min(max(ph, ph0), ph_st)
+        ph = ph_st if ph_st < ph else ph
+        ph_td, ph_m, ph_d = self.ph_td, self.ph_m, self.ph_d
+        nbx = self._neg_b_x
+        if ph <= ph_td:                                            # C.30 (nu_x_integral)
+            X = nbx * ph * ph / self._two_ph_td
+        else:
+            X = nbx * (ph - self._half_ph_td)
+        nx = nbx * ph / ph_td if ph < ph_td else nbx               # C.29 (nu_x)
+        if ph < ph_m:                                              # C.33 / b_y (nu_y_shape)
+            s = ph / ph_m
+        elif ph < ph_d:
+            s = 1.0
+        else:
+            s = math.exp(self._lk * (ph - ph_d) / self._span)
+        if ph <= ph_m:                                             # C.34 (nu_y_shape_integral)
+            I = ph * ph / self._two_ph_m
+        elif ph <= ph_d:
+            I = self._half_ph_m + (ph - ph_m)
+        else:                                                      # (ph > ph_d: s is the exponential)
+            I = self._I_d + self._span_lk * (s - 1.0)
+        b_y = self.b_y
+        r = (self.r_TD[0] + (X - self._X0), self.r_TD[1] + b_y * (I - self._I0))    # C.30, C.34
         if ph >= ph_st:
             omega = 0.0
-        v = (nu_x(ph, self.b_x, self.ph_td) * omega,
-             self.b_y * nu_y_shape(ph, self.ph_m, self.ph_d, ph_st, self.kappa, lk) * omega)
-        return r, v
+        return r, (nx * omega, b_y * s * omega)
 
     def to_dict(self):
         return {"r_TD": list(self.r_TD), "ph0": self.ph0}
