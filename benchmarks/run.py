@@ -505,7 +505,7 @@ def classify(func):
         return DEFER
     if "/lc_core/" in fn:
         return "controller code"
-    if fn.endswith("leg_controller_fmu.py") or "/pythonfmu/" in fn:
+    if fn.endswith(("leg_controller_fmu.py", "fmu_base.py")) or "/pythonfmu/" in fn:   # (bundled: _<model>_fmu_base.py)
         return "FMI slave side"
     if "/fmpy/" in fn or "/ctypes/" in fn or fn.endswith("cosim/controllers.py"):
         if name in ("__init__", "_make_callbacks", "initialize", "close", "extract", "read_model_description",

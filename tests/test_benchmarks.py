@@ -118,6 +118,7 @@ def test_physics_floor_replays_the_walk_exactly():
     (("~", 0, "<built-in method pybullet.getJointStates>"), "sensor reads"),
     (("/x/site-packages/fmpy/fmi1.py", 356, "_call"), "FMI host side"),
     (("/x/extracted/resources/leg_controller_fmu.py", 200, "set_real"), "FMI slave side"),
+    (("/x/extracted/resources/_LegController_fmu_base.py", 409, "set_real"), "FMI slave side"),
     (("/x/extracted/resources/lc_core/controller.py", 161, "step"), "controller code"),
     (("/x/checkout/cosim/master.py", 71, "run_walk"), "master loop + recording"),
     (("/x/checkout/cosim/plant.py", 356, "step"), "physics"),
