@@ -654,6 +654,26 @@ def test_pd_law_eq_4_12():
     assert lc.get_action() == K.pd_torque(lc.Kp, lc.Kd, lc.theta_ref, lc.dtheta_ref, th, dth)
 
 
+def test_stance_reference_at_its_branch_edges_is_the_functions_composed():
+    """StancePlan.reference (the per-step form) equals nu_x_integral, nu_x, nu_y_shape_integral
+    and nu_y_shape composed, bit for bit, exactly at the phases where their branches change
+    (phi~_td, phi~_m, phi~_d, phi~_st, phi~0) and next to them, over plans with arbitrary
+    (not round) values: at an edge the two branches of a function may differ in the last bit."""
+    import random
+    from test_properties import stance_by_the_functions
+    rng = random.Random(11)
+    for _ in range(300):
+        a_m = rng.uniform(0.02, 0.8)
+        beta = rng.uniform(0.3, 0.95)
+        pl = T.StancePlan((rng.uniform(0.0, 0.05), rng.uniform(0.12, 0.19)), rng.choice([0.0, rng.uniform(0.0, 1.0)]),
+                          O.phi_AEP(beta), rng.uniform(0.01, 0.1), rng.uniform(0.12, 0.19), rng.uniform(0.02, 0.9),
+                          a_m, rng.uniform(a_m + 0.01, 0.99), rng.uniform(0.001, 0.5))
+        omega = O.omega_hat(beta, rng.uniform(0.1, 1.0))
+        for e in (pl.ph0, pl.ph_td, pl.ph_m, pl.ph_d, pl.ph_st):
+            for x in (e, math.nextafter(e, -math.inf), math.nextafter(e, math.inf)):
+                assert pl.reference(x, omega) == stance_by_the_functions(pl, x, omega), x
+
+
 def test_the_leg_with_its_length_terms_once_is_inverse_bit_for_bit():
     """kinematics.Leg (the controller's per-step IK) against C.35-C.44 written with the
     lengths, over targets across the workspace and speeds (inverse() itself is Leg's)."""
@@ -1043,9 +1063,11 @@ def test_set_leg_inputs_sets_the_seven_leg_inputs_all_or_nothing():
         with pytest.raises(InputError, match=rf"^input {re.escape(name)} = inf is not finite; the previous value is kept$"):
             lc.set_leg_inputs(bad)
         assert lc.u == [1.0, 1.0, 2.0, 2.0, 0.0, 0.0, 0.0, 0.5, -1.0]
-    # finite values whose sum overflows are finite all the same
-    lc.set_leg_inputs([1e308, 1e308, 2.0, 2.0, 0.0, 0.0, 0.0])
-    assert lc.u[:2] == [1e308, 1e308]
+    # finite values whose sum overflows are finite all the same (and an eighth value is not read)
+    lc.set_leg_inputs([1e308, 1e308, 2.0, 2.0, 0.0, 0.0, 0.0, 99.0])
+    assert lc.u == [1e308, 1e308, 2.0, 2.0, 0.0, 0.0, 0.0, 0.5, -1.0]
+    lc.set_leg_inputs((1e308, 1e308, 2.0, 2.0, 0.0, 0.0, 0.0))          # exactly seven
+    lc.set_leg_inputs([1.0, 1.0, 2.0, 2.0, 0.0, 0.0, 0.0])
     bad = [1.0, -math.inf, math.inf, 2.0, 0.0, 0.0, 0.0]        # inf - inf: the first one is named
     with pytest.raises(InputError, match=r"^input theta\[1\] = -inf is not finite"):
         lc.set_leg_inputs(bad)

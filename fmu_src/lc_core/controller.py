@@ -247,15 +247,12 @@ class LegController:
             r, v = swing_reference(self.phi, omega, self.p_sw, self.r_LO, self.v_LO, self.r_AEP,
                                    self.phi_AEP, self.p["a1"], self.p["h_tc"])
         self.r_ref, self.v_ref = r, v
-        if self.L_min <= math.hypot(r[0], r[1]) <= self.L_max:     # clamp_to_annulus's own test
-            self.clamped = False
-        else:
-            if not self.clamped:
-                self.events.append(("warning", f"t = {self.t:.6f} s: foot target ({r[0]:.6g}, {r[1]:.6g}) m "
-                                               "is out of the leg's reach; clamped to the workspace"))
-            self.clamped = True
-            r, v, _ = kinematics.clamp_to_annulus(r, v, self.L_min, self.L_max)
-        self.theta_ref, self.dtheta_ref = self.leg.inverse(r, v)
+        rc, vc, clamped = kinematics.clamp_to_annulus(r, v, self.L_min, self.L_max)
+        if clamped and not self.clamped:
+            self.events.append(("warning", f"t = {self.t:.6f} s: foot target ({r[0]:.6g}, {r[1]:.6g}) m is "
+                                           "out of the leg's reach; clamped to the workspace"))
+        self.clamped = clamped
+        self.theta_ref, self.dtheta_ref = self.leg.inverse(rc, vc)
 
     # ----------------------------------------------------------------- state
     def to_state(self):
