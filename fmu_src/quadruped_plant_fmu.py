@@ -29,7 +29,8 @@ downward vertical, theta2/theta3 interior angles, pi = straight):
 
 Lifecycle.  The PyBullet client (DIRECT mode, one per instance) is created at
 fmi2Instantiate and released at fmi2FreeInstance (the C loader does not pool this FMU's
-instances).  In Initialization Mode the outputs are those of the robot placed in the start
+instances; it also keeps each host thread's Python thread state, for every FMU it serves:
+fmu_src/loader/lc_loader.c).  In Initialization Mode the outputs are those of the robot placed in the start
 pose (f_n = 0, at rest).  fmi2ExitInitializationMode places the robot again with the final
 parameter values and, if settle > 0, runs the settling; the outputs at the start time are
 then those of the settled robot.  Every fmi2DoStep must have the step size comm_step
@@ -48,7 +49,6 @@ import math
 import operator
 import os
 import sys
-import threading
 import weakref
 
 
@@ -176,31 +176,6 @@ def initial_dependencies(name):
     if var.startswith(("p_foot[", "r_foot[")) or name.startswith("trunk.r["):
         return tuple(PLACEMENT)      # the height depends on every foot, the frames on the height
     return ()                        # f_n, dtheta, trunk.rpy, trunk.v, trunk.omega: zero or constant
-
-
-# ------------------------------------------------------------------ the host's threads
-_THREAD = threading.local()      # .kept: this thread's Python thread state is kept
-
-
-def _keep_thread_state():
-    """Keep the Python thread state of the calling host thread for the thread's life.
-
-    The loader and pythonfmu take the GIL per FMI call with PyGILState_Ensure.  In a thread
-    the host did not start from Python (libcosim's worker threads) there is no thread state
-    between calls: each call creates one and PyGILState_Release deletes it again, with a
-    fresh frame stack each time (mmap, page faults, munmap), which cost libcosim's walk more
-    than the FMUs' Python work.  One more PyGILState_Ensure, never released, keeps the state:
-    the calls then only take and release the GIL, for every FMU of this interpreter on that
-    thread.  (In a Python thread, the host's main thread for fmpy, it only raises a counter.)
-    The state of a host thread that ends stays allocated (a few kB per thread, e.g. per
-    libcosim execution).  The thread-local mark goes with the state, so a thread whose
-    state was deleted anyway is kept again at its next doStep."""
-    _THREAD.kept = True
-    try:
-        import ctypes
-        ctypes.pythonapi.PyGILState_Ensure()
-    except Exception:  # noqa: BLE001  (no Python C API in the process' symbols: calls stay as they are)
-        pass
 
 
 # ------------------------------------------------------------------ the bundled plant
@@ -432,8 +407,6 @@ class QuadrupedPlant(base.FmuModel):
         return self.value("comm_step")
 
     def step(self, t, h):
-        if not getattr(_THREAD, "kept", False):
-            _keep_thread_state()
         vals, a = self.values, FIRST_INPUT
         tau = (vals[a:a + 3], vals[a + 3:a + 6], vals[a + 6:a + 9], vals[a + 9:a + 12])     # LEGS order
         try:

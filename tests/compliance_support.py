@@ -93,7 +93,7 @@ def c_host() -> Path:
         exe = work_dir() / "fmi2_host"
         cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
         cmd = [cc, "-std=gnu11", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{fmpy_c_code()}",
-               str(C_HOST_SRC), "-o", str(exe), "-ldl"]
+               str(C_HOST_SRC), "-o", str(exe), "-ldl", "-pthread"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"compiling the C host failed: {' '.join(cmd)}\n{proc.stderr}")

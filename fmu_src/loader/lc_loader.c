@@ -127,6 +127,53 @@ static volatile int g_exiting = 0;  /* set by the loader's atexit handler */
 /* No FMI call may reach pythonfmu (PyGILState_Ensure) once the interpreter is finalized. */
 static int python_gone(void) { return g_exiting || (g_py_is_init && !g_py_is_init()); }
 
+/* ----------------------------------------------------------------------- the host thread's Python thread state
+ * The fast path and pythonfmu take the GIL per call with PyGILState_Ensure/Release.  In a thread
+ * the host did not start from Python (libcosim's worker threads, a C host's threads) there is no
+ * Python thread state between calls: each call's Ensure created one and its Release deleted it
+ * again, with a fresh frame stack each time (mmap, page faults, munmap; a quarter of libcosim's
+ * walk was in the kernel).  So before its first call into Python on such a thread the loader
+ * takes one PyGILState_Ensure of its own, never released (the GIL itself is released at once):
+ * the later calls on that thread, of every FMU in the process (one interpreter, one thread state
+ * per thread), only take and release the GIL.  A thread that already has a state (a Python
+ * thread; the main thread of the loader's own interpreter, which keeps the state
+ * Py_InitializeFromConfig made) needs none and gets none; until a thread is kept its calls check
+ * this (PyGILState_GetThisThreadState, a thread-local read).  The state of a host thread that
+ * ends stays allocated in the interpreter (a few kB per thread, e.g. one per libcosim
+ * execution's worker) until the interpreter is finalized.  After fork only the forking thread
+ * exists in the child, with its flag and its state as they were (a Python host's
+ * PyOS_AfterFork_Child keeps the current thread's state too).  Not taken once the interpreter
+ * is finalizing or gone (python_gone, Py_IsFinalizing), as no other call is then. */
+static struct {
+    int ready;
+    PyGILState_STATE (*ensure)(void);
+    PyThreadState *(*this_state)(void);
+    PyThreadState *(*save)(void);
+    int (*finalizing)(void); /* Py_IsFinalizing (3.13) or _Py_IsFinalizing (3.11, 3.12); may be NULL */
+} g_keep;
+static __thread int t_kept; /* this thread's state is kept (by this FMU's loader) */
+
+/* Once a usable interpreter is there (g_lock held). */
+static void keep_load_api(void)
+{
+    if (g_keep.ready) return;
+    *(void **)(&g_keep.ensure) = dlsym(RTLD_DEFAULT, "PyGILState_Ensure");
+    *(void **)(&g_keep.this_state) = dlsym(RTLD_DEFAULT, "PyGILState_GetThisThreadState");
+    *(void **)(&g_keep.save) = dlsym(RTLD_DEFAULT, "PyEval_SaveThread");
+    *(void **)(&g_keep.finalizing) = dlsym(RTLD_DEFAULT, "Py_IsFinalizing");
+    if (!g_keep.finalizing) *(void **)(&g_keep.finalizing) = dlsym(RTLD_DEFAULT, "_Py_IsFinalizing");
+    g_keep.ready = g_keep.ensure && g_keep.this_state && g_keep.save; /* else the calls stay as they are */
+}
+
+/* Before a call that may reach Python on this thread. */
+static void keep_thread_state(void)
+{
+    if (t_kept || !g_keep.ready || python_gone() || g_keep.this_state()) return;
+    if (g_keep.finalizing && g_keep.finalizing()) return;
+    if (g_keep.ensure() == PyGILState_UNLOCKED) g_keep.save(); /* a new state: its GIL is released */
+    t_kept = 1;
+}
+
 /* ----------------------------------------------------------------------- instances */
 struct LC;
 
@@ -618,6 +665,7 @@ static fmi2Status refuse(LC *c, const char *fn, int allowed)
     if (!c) return fmi2Error;                                                                               \
     if (python_gone()) return after_python(c, fn);                                                          \
     if (!(c->state & (mask))) return refuse(c, fn, mask);                                                   \
+    keep_thread_state();                                                                                    \
     c->logged = fmi2OK
 
 /* A call after the interpreter is gone: nothing reaches the model or the logger. */
@@ -1026,9 +1074,10 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
 
     pthread_mutex_lock(&g_lock);
     int ok = ensure_python(c, resources) == 0 && load_inner(c, dir) == 0;
-    if (ok) fast_load_api();
+    if (ok) fast_load_api(), keep_load_api();
     pthread_mutex_unlock(&g_lock);
     if (!ok) goto fail;
+    keep_thread_state();
 
     /* a pooled inner instance created for the same resources, already reset */
     Slot *slot = NULL;
@@ -1100,6 +1149,7 @@ EXPORT void fmi2FreeInstance(fmi2Component comp)
         slot = NULL;
     }
     if (slot) {
+        keep_thread_state();
         slot->owner = NULL;
         int pooled = 0;
         fast_detach(slot);

@@ -34,11 +34,16 @@
  *                                         Python host does: dlopen RTLD_GLOBAL, Py_InitializeEx(0))
  *     python_finalize                  -> python_finalize ok (Py_FinalizeEx: later FMI calls must not
  *                                         reach Python; the FMUs are not freed first)
+ *     thread_begin ... thread_end      -> the commands in between run on a new thread (one pthread,
+ *                                         started at thread_end and joined), then thread_end ok
+ *     py_thread_state                  -> py_thread_state yes|no|nopython: whether the calling thread
+ *                                         has a Python thread state (PyGILState_GetThisThreadState)
  * STATUS is OK, Warning, Discard, Error, Fatal or Pending.  Log messages go to standard error as
  * "[STATUS] instance category: message".  Compiled against the official FMI 2.0 headers.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -257,6 +262,14 @@ static void command(int argc, char **argv)
         python_finalize();
         return;
     }
+    if (!strcmp(cmd, "py_thread_state")) {
+        /* the process's libpython: the host's (python_init) or the one the loader loaded RTLD_GLOBAL */
+        void *(*this_state)(void) = (void *(*)(void))dlsym(RTLD_DEFAULT, "PyGILState_GetThisThreadState");
+        int (*is_init)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+        const char *answer = !this_state || !is_init || !is_init() ? "nopython" : this_state() ? "yes" : "no";
+        printf("py_thread_state %s\n", answer);
+        return;
+    }
     if (!strcmp(cmd, "load")) {
         load(argv[1]);
         return;
@@ -366,6 +379,44 @@ static void command(int argc, char **argv)
     }
 }
 
+static void run_line(char *line)
+{
+    char *args[MAXARG + 8];
+    int n = 0;
+    for (char *tok = strtok(line, " \t\r\n"); tok && n < MAXARG + 8; tok = strtok(NULL, " \t\r\n"))
+        args[n++] = tok;
+    if (n == 0 || args[0][0] == '#') return;
+    command(n, args);
+}
+
+/* the lines between thread_begin and thread_end, run by one thread the host starts (not Python) */
+static struct {
+    char **lines;
+    int n, cap, open;
+} block;
+
+static void *run_block(void *arg)
+{
+    (void)arg;
+    for (int i = 0; i < block.n; i++) run_line(block.lines[i]);
+    return NULL;
+}
+
+static void end_block(void)
+{
+    pthread_t t;
+    if (pthread_create(&t, NULL, run_block, NULL) != 0 || pthread_join(t, NULL) != 0) die("thread_end: pthread");
+    for (int i = 0; i < block.n; i++) free(block.lines[i]);
+    block.n = block.open = 0;
+    printf("thread_end ok\n");
+}
+
+static int is_word(const char *line, const char *word)
+{
+    size_t l = strlen(word);
+    return !strncmp(line, word, l) && (!line[l] || strchr(" \t\r\n", line[l]));
+}
+
 int main(int argc, char **argv)
 {
     if (argc != 3) die("usage: fmi2_host FMU_DIR SCRIPT");
@@ -375,12 +426,22 @@ int main(int argc, char **argv)
     setvbuf(stdout, NULL, _IOLBF, 0);
     static char line[1 << 16];
     while (fgets(line, sizeof line, f)) {
-        char *args[MAXARG + 8];
-        int n = 0;
-        for (char *tok = strtok(line, " \t\r\n"); tok && n < MAXARG + 8; tok = strtok(NULL, " \t\r\n"))
-            args[n++] = tok;
-        if (n == 0 || args[0][0] == '#') continue;
-        command(n, args);
+        if (is_word(line, "thread_begin")) {
+            if (block.open) die("thread_begin inside thread_begin");
+            block.open = 1;
+        } else if (is_word(line, "thread_end")) {
+            if (!block.open) die("thread_end without thread_begin");
+            end_block();
+        } else if (block.open) {
+            if (block.n == block.cap) {
+                block.cap = 2 * block.cap + 16;
+                if (!(block.lines = realloc(block.lines, block.cap * sizeof *block.lines))) die("out of memory");
+            }
+            if (!(block.lines[block.n++] = strdup(line))) die("out of memory");
+        } else {
+            run_line(line);
+        }
     }
+    if (block.open) die("thread_begin without thread_end");
     return 0;
 }
