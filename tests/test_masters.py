@@ -464,3 +464,60 @@ def test_records_carry_the_rules_chi_and_transitions_their_deciding_chi():
     assert r.transitions
     for t, leg, kind, _, _, at, _ in r.transitions:
         assert at[2] == rec[f"{leg}_chi"][index[round(t, 6)]], (t, leg, kind)
+
+
+def _repacked_ssp(ssp, out, ssv_without_beta, declared_beta=None):
+    """The SSP with `beta` left out of one leg's parameter values (the leg runs on the FMU's own
+    beta) and, if declared_beta is given, LegController.fmu's modelDescription declaring that
+    start value for beta instead of the one the model uses (the model itself unchanged)."""
+    import io
+    import re
+
+    with zipfile.ZipFile(ssp) as z:
+        entries = {name: z.read(name) for name in z.namelist()}
+    ssv = entries[f"resources/{ssv_without_beta}.ssv"].decode()
+    ssv, n = re.subn(r'\s*<ssv:Parameter name="beta">.*?</ssv:Parameter>', "", ssv, flags=re.S)
+    assert n == 1
+    entries[f"resources/{ssv_without_beta}.ssv"] = ssv.encode()
+    if declared_beta is not None:
+        with zipfile.ZipFile(io.BytesIO(entries["resources/LegController.fmu"])) as z:
+            fmu = {name: z.read(name) for name in z.namelist()}
+        md = fmu["modelDescription.xml"].decode()
+        md, n = re.subn(r'(<ScalarVariable name="beta"[^>]*>\s*<Real [^>]*start=")[^"]*"', rf'\g<1>{declared_beta!r}"', md)
+        assert n == 1
+        fmu["modelDescription.xml"] = md.encode()
+        buf = io.BytesIO()
+        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+            for name, data in fmu.items():
+                z.writestr(name, data)
+        entries["resources/LegController.fmu"] = buf.getvalue()
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+    return out
+
+
+def test_fmpy_ssp_stops_when_a_controllers_stance_disagrees_with_its_phase(built, tmp_path):
+    """fmpy-ssp takes the controllers' stance from the phase rule (phi > phi_AEP = 2 pi (1 - beta),
+    beta from the SSV, else the FMU's declared start value) between the records and checks it
+    against the stance output at each record.  A LegController.fmu whose modelDescription
+    declares beta = 0.6 while the model runs on 0.76 (its SSV leaving beta out for RH): the run
+    stops at a record with a status naming RH; with the declared start true it runs."""
+    from fmpy import read_model_description
+
+    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
+
+    _fmpy_logger()
+    md = read_model_description(str(built["controller"]))
+    actual = next(float(v.start) for v in md.modelVariables if v.name == "beta")
+    assert actual != 0.6 and built["scenario"].controller.beta == actual
+    sc = built["scenario"]
+    honest = run_walk_ssp(sc, "fmpy-ssp", ssp_path=_repacked_ssp(built["ssp"], tmp_path / "honest.ssp", "leg_RH"))
+    assert honest.summary["status"] == "ok", honest.summary["status"]
+    lying = _repacked_ssp(built["ssp"], tmp_path / "lying.ssp", "leg_RH", declared_beta=0.6)
+    for coupling in ("jacobi", "gauss-seidel"):
+        r = run_walk_ssp(sc, "fmpy-ssp", coupling=coupling, ssp_path=lying)
+        status = r.summary["status"]
+        assert status.startswith("controller error at t = "), (coupling, status)
+        assert "leg RH's stance output" in status and "disagrees with its phase" in status, status
+        assert 0 < len(r.records) < len(honest.records)
