@@ -491,9 +491,10 @@ def _run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
             params[comp.name] = _fmpy_parameter_set(comp)
             instantiate_fmu(comp, unzipdir, 0.0, scenario.duration, params[comp.name])
             instantiated.append(comp)
-        # the phase rule's phi_AEP = 2 pi (1 - beta), beta from the SSV, else the FMU's start value
-        beta = [next((float(p.value) for p in params[c.name].parameters if p.name == f"{c.name}.beta"),
-                     float(c.variables["beta"].start)) for c in legs]
+        # the phase rule's phi_AEP = 2 pi (1 - beta), beta from the SSV, else the FMU's start value;
+        # the parameters are set in order, so of a beta given twice the last one holds
+        beta = [([float(p.value) for p in params[c.name].parameters if p.name == f"{c.name}.beta"]
+                 or [float(c.variables["beta"].start)])[-1] for c in legs]
         phi_aep = [phi_AEP(b) for b in beta]
         values = _Values(components, connections, read)
         ports = {comp.name: _Port(comp, values) for comp in components}

@@ -521,3 +521,28 @@ def test_fmpy_ssp_stops_when_a_controllers_stance_disagrees_with_its_phase(built
         assert status.startswith("controller error at t = "), (coupling, status)
         assert "leg RH's stance output" in status and "disagrees with its phase" in status, status
         assert 0 < len(r.records) < len(honest.records)
+
+
+def test_fmpy_ssp_phase_rule_takes_the_beta_that_holds_of_one_given_twice(built, tmp_path):
+    """An SSV that gives RH's beta twice, a wrong value first: the parameters are set in order, so
+    the FMU runs on the last one, and so must the master's phase rule (with the first one its
+    stance check stops the walk, as in the test above)."""
+    import re
+
+    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
+
+    _fmpy_logger()
+    with zipfile.ZipFile(built["ssp"]) as z:
+        entries = {name: z.read(name) for name in z.namelist()}
+    name = "resources/leg_RH.ssv"
+    ssv = entries[name].decode()
+    beta = re.search(r'\s*<ssv:Parameter name="beta">.*?</ssv:Parameter>', ssv, flags=re.S).group(0)
+    wrong = re.sub(r'value="[^"]*"', 'value="0.6"', beta)
+    assert wrong != beta
+    entries[name] = ssv.replace(beta, wrong + beta).encode()
+    twice = tmp_path / "twice.ssp"
+    with zipfile.ZipFile(twice, "w", zipfile.ZIP_DEFLATED) as z:
+        for n, data in entries.items():
+            z.writestr(n, data)
+    r = run_walk_ssp(built["scenario"], "fmpy-ssp", ssp_path=twice)
+    assert r.summary["status"] == "ok", r.summary["status"]
