@@ -45,7 +45,6 @@ a venv's included).  Without them
 fmi2Instantiate fails with a message saying so.
 """
 
-import math
 import operator
 import os
 import sys
