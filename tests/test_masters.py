@@ -17,7 +17,9 @@
   deciding step.
 """
 
+import io
 import math
+import re
 import subprocess
 import sys
 import zipfile
@@ -466,35 +468,41 @@ def test_records_carry_the_rules_chi_and_transitions_their_deciding_chi():
         assert at[2] == rec[f"{leg}_chi"][index[round(t, 6)]], (t, leg, kind)
 
 
+BETA_PARAMETER = r'\s*<ssv:Parameter name="beta">.*?</ssv:Parameter>'    # one ssv:Parameter beta
+
+
+def _zip_entries(source):
+    """{name: bytes} of a zip archive (a path or bytes)."""
+    with zipfile.ZipFile(io.BytesIO(source) if isinstance(source, bytes) else source) as z:
+        return {name: z.read(name) for name in z.namelist()}
+
+
+def _zipped(entries, out=None):
+    """The entries written as a zip archive to out (returned), or as bytes if out is None."""
+    buf = io.BytesIO() if out is None else out
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+    return buf.getvalue() if out is None else out
+
+
 def _repacked_ssp(ssp, out, ssv_without_beta, declared_beta=None):
     """The SSP with `beta` left out of one leg's parameter values (the leg runs on the FMU's own
     beta) and, if declared_beta is given, LegController.fmu's modelDescription declaring that
     start value for beta instead of the one the model uses (the model itself unchanged)."""
-    import io
-    import re
-
-    with zipfile.ZipFile(ssp) as z:
-        entries = {name: z.read(name) for name in z.namelist()}
+    entries = _zip_entries(ssp)
     ssv = entries[f"resources/{ssv_without_beta}.ssv"].decode()
-    ssv, n = re.subn(r'\s*<ssv:Parameter name="beta">.*?</ssv:Parameter>', "", ssv, flags=re.S)
+    ssv, n = re.subn(BETA_PARAMETER, "", ssv, flags=re.S)
     assert n == 1
     entries[f"resources/{ssv_without_beta}.ssv"] = ssv.encode()
     if declared_beta is not None:
-        with zipfile.ZipFile(io.BytesIO(entries["resources/LegController.fmu"])) as z:
-            fmu = {name: z.read(name) for name in z.namelist()}
+        fmu = _zip_entries(entries["resources/LegController.fmu"])
         md = fmu["modelDescription.xml"].decode()
         md, n = re.subn(r'(<ScalarVariable name="beta"[^>]*>\s*<Real [^>]*start=")[^"]*"', rf'\g<1>{declared_beta!r}"', md)
         assert n == 1
         fmu["modelDescription.xml"] = md.encode()
-        buf = io.BytesIO()
-        with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
-            for name, data in fmu.items():
-                z.writestr(name, data)
-        entries["resources/LegController.fmu"] = buf.getvalue()
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-        for name, data in entries.items():
-            z.writestr(name, data)
-    return out
+        entries["resources/LegController.fmu"] = _zipped(fmu)
+    return _zipped(entries, out)
 
 
 def test_fmpy_ssp_stops_when_a_controllers_stance_disagrees_with_its_phase(built, tmp_path):
@@ -527,22 +535,15 @@ def test_fmpy_ssp_phase_rule_takes_the_beta_that_holds_of_one_given_twice(built,
     """An SSV that gives RH's beta twice, a wrong value first: the parameters are set in order, so
     the FMU runs on the last one, and so must the master's phase rule (with the first one its
     stance check stops the walk, as in the test above)."""
-    import re
-
     from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
 
     _fmpy_logger()
-    with zipfile.ZipFile(built["ssp"]) as z:
-        entries = {name: z.read(name) for name in z.namelist()}
+    entries = _zip_entries(built["ssp"])
     name = "resources/leg_RH.ssv"
     ssv = entries[name].decode()
-    beta = re.search(r'\s*<ssv:Parameter name="beta">.*?</ssv:Parameter>', ssv, flags=re.S).group(0)
+    beta = re.search(BETA_PARAMETER, ssv, flags=re.S).group(0)
     wrong = re.sub(r'value="[^"]*"', 'value="0.6"', beta)
     assert wrong != beta
     entries[name] = ssv.replace(beta, wrong + beta).encode()
-    twice = tmp_path / "twice.ssp"
-    with zipfile.ZipFile(twice, "w", zipfile.ZIP_DEFLATED) as z:
-        for n, data in entries.items():
-            z.writestr(n, data)
-    r = run_walk_ssp(built["scenario"], "fmpy-ssp", ssp_path=twice)
+    r = run_walk_ssp(built["scenario"], "fmpy-ssp", ssp_path=_zipped(entries, tmp_path / "twice.ssp"))
     assert r.summary["status"] == "ok", r.summary["status"]
