@@ -9,7 +9,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from .named_scenarios import add_parser as add_scenarios_parser
 from .scenario import ScenarioError
+from .verdict import verdict_line
 
 
 def _out_dir(arg):
@@ -57,7 +59,8 @@ def cmd_walk(args):
     print(f"{out}: {s['status']}; {s['duration_s']:.2f} s simulated in {s['wall_time_s']:.1f} s "
           f"(x{s['realtime_factor']:.1f} real time); distance {s['distance_m']:.3f} m, "
           f"mean speed {s['mean_speed_mps']:.3f} m/s (nominal {s['nominal_speed_mps']:.3f}); "
-          f"gait: {s['gait']} {s['footfall_order']}")
+          f"footfall order {'-'.join(s['footfall_order'])}")
+    print(verdict_line(s))
     if s["fell"]:
         return 1
     return 0 if s["status"] == "ok" else 2
@@ -95,7 +98,8 @@ def build_parser():
     w = sub.add_parser("walk", help="co-simulate the quadruped walking (four LegController FMUs + PyBullet)")
     w.add_argument("--duration", type=float, help="simulated time [s] (scenario sim.duration)")
     w.add_argument("--comm-step", type=float, help="communication step [s] (scenario sim.comm_step)")
-    w.add_argument("--scenario", type=Path, help="TOML scenario file (defaults: cosim/default_scenario.toml)")
+    w.add_argument("--scenario", help="a TOML scenario file or a named scenario (`cosim scenarios`; default: "
+                                                          "cosim/default_scenario.toml)")
     w.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a scenario value: an FMU parameter name (beta, Kp[1]) or a dotted path")
     w.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/)")
@@ -122,6 +126,8 @@ def build_parser():
     # statics: the static leg loads of the nominal patterns (cosim/statics.py)
     from .statics import add_parser as add_statics_parser
     add_statics_parser(sub)
+    # scenarios: the named scenarios shipped with the package (cosim/named_scenarios.py)
+    add_scenarios_parser(sub)
     # build: the FMUs and SSPs; arguments in cosim/build/__init__.py
     from .build import add_parser as add_build_parser
     add_build_parser(sub)

@@ -27,6 +27,7 @@ from .analysis import gait_figures, mechanism_figures
 from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBank, FMUCoordination
 from .robot import load_robot
 from .robot_model import RobotValueError, urdf_for
+from .verdict import verdict_fields
 from lc_core.interface import LEGS
 
 from .scenario import Scenario, ScenarioError
@@ -267,6 +268,7 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
         "footfall_order": order,
         "gait": gait,
         "gait_template_distance": gait_dist,
+        **verdict_fields(legs, gait, scenario, robot or load_robot()),
         **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
         "parameters": scenario.flat(),
     }

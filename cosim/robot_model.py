@@ -21,12 +21,14 @@ written are the ones simulated: those of the solid shapes, about each link's cen
 mass.  A CoM offset moves the centre of mass as if ballast were shifted; the tensor about
 it stays that of the shapes.
 
-MASS BUDGET (default total 4.20 kg, weight 41.2 N; the controller's unloading threshold
-chi_hat = 10 N is "slightly less than one fourth of the weight", 10.3 N): trunk 3.20 kg
-(body, batteries, electronics and the actuators: they sit in the trunk, so the legs are
-light), per leg 0.25 kg: femur 0.10 (transmission parts near the hip), tibia 0.05,
-metatarsus 0.04, foot 0.06 (rubber pad and its force sensor).  76 % of the mass is in the
-trunk, with its centre of mass in the middle of the four hips: standing, each leg carries
+MASS BUDGET (default total 4.52 kg, weight 44.3 N; the controller's unloading threshold
+chi_hat = 10 N is 0.90 of a quarter of the weight, the ratio at which the walk locks
+(docs/studies.md); the seed's "slightly less than one fourth" was 0.97 with the earlier
+3.20 kg trunk, the named scenario seed-values): trunk 3.52 kg (body, batteries,
+electronics and the actuators: they sit in the trunk, so the legs are light), per leg
+0.25 kg: femur 0.10 (transmission parts near the hip), tibia 0.05, metatarsus 0.04, foot
+0.06 (rubber pad and its force sensor).  78 % of the mass is in the trunk, with its centre
+of mass 4 mm behind the middle of the four hips (com_x): standing, each leg carries about
 a quarter of the weight, and a swing leg hardly disturbs the body, so that leg loading
 (f_n) reflects the body's motion, the signal the leg controllers switch on.
 The distal masses are also a numerical-stability choice: the controller's PD law (eq.
@@ -48,15 +50,13 @@ mass; a design lever, see the README: the slower the body rolls, the less the la
 rolling locks the two legs of a side together into a pace).  Inertia about the centre:
 core and pods Ixx = m (ly^2 + lz^2)/12, Iyy = m (lx^2 + lz^2)/12, Izz = m (lx^2 + ly^2)/12
 about their own centres, plus m d^2 on Ixx and Izz for the pods (d their lateral offset),
-all times trunk_inertia_scale.  The hand-written URDF this generator replaced had Iyy =
-0.0391723 kg.m^2, an arithmetic slip (core 0.0208098 for 0.0208108) for the derived
-0.0391733; the default trunk keeps it (LEGACY_TRUNK_IYY, see _trunk_tensor) so that
-default results stay bit-identical with the runs before the generator.  The collision shape is one box trunk_lx x trunk_ly x
+all times trunk_inertia_scale.  The collision shape is one box trunk_lx x trunk_ly x
 trunk_lz.
 
-HIP SPACING: default hips at x = +-0.1933 m (fore/hind), y = +-0.1196 m (left/right),
-1 cm below the trunk's centre plane.  Both were chosen by measurement (README, "Design
-levers"): with the lateral base narrow (y = +-0.05..0.085 m) the body's rolling locks the
+HIP SPACING: default hips at x = +-0.1553 m (fore/hind), y = +-0.1635 m (left/right),
+1 cm below the trunk's centre plane, the locked walk's (a tuner study's values); the
+earlier x = +-0.1933, y = +-0.1196 m were chosen by measurement (docs/walk-and-robot.md,
+"Design levers"): with the lateral base narrow (y = +-0.05..0.085 m) the body's rolling locks the
 two legs of each side together and the emergent gait is a pace, or the robot tips over;
 with it wide on a short body (y >= +-0.095 m, x = +-0.12 m) pitching locks the fore pair
 and the hind pair and it bounds.  The long, wide base keeps roll and pitch coupling
@@ -132,11 +132,11 @@ def _p(name, default, unit, lo, hi, description):
 
 ROBOT_PARAMETERS = (
     # hips: symmetric, (+-hip_x, +-hip_y, hip_z) in the trunk frame (x forward, y left, z up)
-    _p("hip_x", 0.1933, "m", 0.05, 0.40, "fore/hind hip position: hips at x = +-hip_x from the trunk centre"),
-    _p("hip_y", 0.1196, "m", 0.03, 0.30, "left/right hip position: hips at y = +-hip_y"),
+    _p("hip_x", 0.15530239306806054, "m", 0.05, 0.40, "fore/hind hip position: hips at x = +-hip_x from the trunk centre"),
+    _p("hip_y", 0.1635080199062427, "m", 0.03, 0.30, "left/right hip position: hips at y = +-hip_y"),
     _p("hip_z", -0.01, "m", -0.10, 0.10, "hip height relative to the trunk's centre plane"),
     # trunk
-    _p("trunk_mass", 3.20, "kg", 0.5, 20.0, "trunk mass (body, batteries, electronics, actuators)"),
+    _p("trunk_mass", 3.52, "kg", 0.5, 20.0, "trunk mass (body, batteries, electronics, actuators)"),
     _p("trunk_lx", 0.38, "m", 0.10, 1.00, "trunk length (x)"),
     _p("trunk_ly", 0.18, "m", 0.05, 0.60, "trunk width (y) including the two side pods"),
     _p("trunk_lz", 0.05, "m", 0.01, 0.30, "trunk height (z)"),
@@ -146,7 +146,7 @@ ROBOT_PARAMETERS = (
        "0 gives a uniform box's inertia"),
     _p("trunk_inertia_scale", 1.0, "1", 0.1, 10.0,
        "factor on the trunk's inertia tensor derived from the core box and pods"),
-    _p("com_x", 0.0, "m", -0.10, 0.10, "trunk centre of mass offset from the trunk centre, x (forward)"),
+    _p("com_x", -0.004074201155016463, "m", -0.10, 0.10, "trunk centre of mass offset from the trunk centre, x (forward)"),
     _p("com_y", 0.0, "m", -0.05, 0.05, "trunk centre of mass offset, y (left)"),
     _p("com_z", 0.0, "m", -0.05, 0.05, "trunk centre of mass offset, z (up)"),
     # legs (four identical)
@@ -192,12 +192,6 @@ HIP_LIMIT = 1.2                 # rad, |q_hip|
 THETA_MIN, THETA_MAX_GAP = 0.4, 0.1     # rad, interior knee/ankle angles in [0.4, pi - 0.1]
 JOINT_VELOCITY = 30.0           # rad/s (informative)
 LEG_COLOURS = ("leg_blue", "leg_orange", "leg_blue")
-# Iyy [kg.m^2] of the hand-written URDF, written for the default trunk instead of the derived
-# 0.0391733 (its slip: core 0.0208098 for 0.0208108).  Drop it with the next intended model
-# change (then regenerate urdf/quadruped.urdf and tests/data/reference_walk.json).
-LEGACY_TRUNK_IYY = 0.0391723
-_TRUNK_SHAPE = ("trunk_mass", "trunk_lx", "trunk_ly", "trunk_lz", "trunk_pod_ly", "trunk_pod_mass_share",
-                "trunk_inertia_scale")
 # each leg with the signs of its hip position: x (fore +), y (left +), from its name
 LEGS = tuple((leg, 1 if leg[1] == "F" else -1, 1 if leg[0] == "L" else -1) for leg in _LEG_NAMES)
 
@@ -330,14 +324,6 @@ def trunk_inertia(v) -> tuple:
     return core, pod, total
 
 
-def _trunk_tensor(v, total):
-    """The trunk's (Ixx, Iyy, Izz) written to the URDF: trunk_inertia's, but LEGACY_TRUNK_IYY
-    for the default trunk shape and masses."""
-    if all(v[n] == PARAMETERS_BY_NAME[n].default for n in _TRUNK_SHAPE):
-        return total[0], LEGACY_TRUNK_IYY, total[2]
-    return total
-
-
 def _rod(m, r, length):
     ixx = m * (3.0 * r * r + length * length) / 12.0
     return ixx, ixx, m * r * r / 2.0
@@ -403,14 +389,11 @@ def _trunk(v):
         f"         Ixx = {sc}({core[0]:.7f} + 2 x {pod[0]:.7f}) = {total[0]:.7f}\n"
         f"         Iyy = {sc}({core[1]:.7f} + 2 x {pod[1]:.7f}) = {total[1]:.7f}\n"
         f"         Izz = {sc}({core[2]:.7f} + 2 x {pod[2]:.7f}) = {total[2]:.7f}\n")
-    if _trunk_tensor(v, total) != total:
-        comment += (f"       Iyy is written as {_i6(LEGACY_TRUNK_IYY)}, the hand-written file's value (a slip, kept for\n"
-                    f"       bit-identical default results: robot_model.LEGACY_TRUNK_IYY).\n")
     comment += "  -->\n"
     com = f"{_n(v['com_x'])} {_n(v['com_y'])} {_n(v['com_z'])}"
     return (comment
             + '  <link name="trunk">\n'
-            + _inertial(com, v["trunk_mass"], *_trunk_tensor(v, total), fmt=_i6)
+            + _inertial(com, v["trunk_mass"], *total, fmt=_i6)
             + _geom("visual", "0 0 0", f'<box size="{_n(lx)} {_n(core_ly)} {_n(lz)}"/>', "trunk_grey")
             + _geom("visual", f"0 {_n(d)} 0", f'<box size="{_n(lx)} {_n(wp)} {_n(lz)}"/>', "rubber")
             + _geom("visual", f"0 {_n(-d)} 0", f'<box size="{_n(lx)} {_n(wp)} {_n(lz)}"/>', "rubber")

@@ -34,7 +34,9 @@ from lc_core import coordination as lc_coordination
 from lc_core import params as lc_params
 from lc_core.interface import LEGS, PARAMETER_DEFAULTS, PARAMETERS
 
+from . import named_scenarios
 from .robot_model import ROBOT_PARAMETERS
+from .sensor import SensorParams
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "default_scenario.toml"
 # FMU parameters the scenario does not set: l[j] come from the URDF, the start phase from [start]
@@ -344,19 +346,29 @@ def _parse_value(text):
 
 
 def _load_toml(path):
-    path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"scenario file {path} does not exist")
+    """A scenario file's tables; path may name a shipped scenario (cosim.named_scenarios).
+    Its [about] table (description, pattern, ...) is checked and left out."""
     try:
-        return tomllib.loads(path.read_text())
+        path = named_scenarios.path_of(path)
+    except FileNotFoundError as e:
+        raise ScenarioError(str(e)) from None
+    try:
+        tables = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as e:
         raise ScenarioError(f"scenario file {path} is not valid TOML: {e}") from None
+    if "about" in tables:
+        try:
+            named_scenarios.about(tables, path)
+        except ValueError as e:
+            raise ScenarioError(str(e)) from None
+        del tables["about"]
+    return tables
 
 
 def default_tables():
-    """The default scenario as nested tables: default_scenario.toml, its [controller] and
-    [robot] tables over the defaults of the controller core (lc_core.params) and of the
-    robot model (cosim.robot_model)."""
+    """The default scenario as nested tables: default_scenario.toml, its [controller],
+    [robot] and [plant] tables over the defaults of the controller core (lc_core.params),
+    of the robot model (cosim.robot_model) and of the foot force sensor (cosim.sensor)."""
     tables = _load_toml(DEFAULT_SCENARIO)
     problems = []
     ctrl = controller_defaults()
@@ -365,6 +377,7 @@ def default_tables():
     _merge(robot, tables.get("robot", {}), "robot.", problems)
     coordination = {k: lc_coordination.DEFAULTS[k] for k in COORDINATION_KEYS}
     _merge(coordination, tables.get("coordination", {}), "coordination.", problems)
+    tables["plant"] = {**dataclasses.asdict(SensorParams()), **tables.get("plant", {})}
     if problems:
         raise ScenarioError(problems)
     tables["controller"], tables["robot"], tables["coordination"] = ctrl, robot, coordination

@@ -21,17 +21,18 @@ The model, in three stages, per leg and communication step of length dt:
 3. Release: when the foot had no contact at all during the step and y has decayed
    below release_floor [N], the output is set to exactly 0 (and so is the filter
    state).  A foot in the air therefore reads exactly 0 a short, bounded time after
-   lift-off, about filter_tau * ln(f_LO / release_floor) (15 ms for f_LO = 10 N with
+   lift-off, about filter_tau * ln(f_LO / release_floor) (62 ms for f_LO = 10 N with
    the defaults), and never a positive tail that would trigger a false touchdown.
    During contact the floor does not apply, so light contact still reads > 0.
 
-Defaults (SensorParams): filter_tau = 0.005 s, release_floor = 0.5 N.
-  filter_tau = 5 ms: removes solver noise and impact spikes shorter than a few
-  steps while delaying the unloading detection by only ~5 ms (2 % of the nominal
-  0.25 s swing).  release_floor = 0.5 N: 1/20 of chi_hat, so the unloading decision
-  is never affected (it happens above 10 N), and the tail after lift-off is zeroed
-  within ~15 ms, far earlier than the controller's first possible touchdown
-  (half a swing, ~125 ms).
+Defaults (SensorParams), the ones of every master and of QuadrupedPlant.fmu:
+  filter_tau = 20.5 ms: the locked walk's sensor (a tuner study's value; the seed gives
+  no sensor model).  Its bandwidth (~8 Hz) passes the load changes of a 0.85 s cycle
+  and removes the impact spikes and the solver's chatter; with a 5 ms filter (the named
+  scenario seed-values) the walk of the default robot does not lock (docs/studies.md).
+  release_floor = 0.5 N: 1/20 of chi_hat, so the unloading decision is never affected
+  (it happens above 10 N), and the tail after lift-off is zeroed within ~60 ms, before
+  the controller's first possible touchdown (half a swing, ~120 ms).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class SensorParams:
     """Parameters of the foot force sensor model (see the module docstring)."""
-    filter_tau: float = 0.005      # [s] time constant of the first-order low-pass; 0 = off
+    filter_tau: float = 0.020543521011269675   # [s] time constant of the first-order low-pass; 0 = off
     release_floor: float = 0.5     # [N] below this, with no contact during the step, f_n = 0
 
     def __post_init__(self):

@@ -63,6 +63,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import named_scenarios
 from .objectives import Objective, ObjectiveError, offsets
 from .scenario import LEGACY_START_ORDER, LEGS, START_SETS, TUNE_START_ORDER, Scenario, ScenarioError
 from .sweep import connect, fmu_payload, run_point
@@ -169,7 +170,7 @@ class Problem:
     def definition(self):
         from optuna.distributions import distribution_to_json
 
-        text = Path(self.scenario_file).read_text() if self.scenario_file is not None else None
+        text = named_scenarios.path_of(self.scenario_file).read_text() if self.scenario_file is not None else None
         d = {"space": {n: json.loads(distribution_to_json(d)) for n, d in self.space.items()},
              "objective": self.objective.spec,
              "base": {"scenario_sha256": hashlib.sha256(text.encode()).hexdigest() if text else None,

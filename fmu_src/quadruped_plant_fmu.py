@@ -45,6 +45,7 @@ a venv's included).  Without them
 fmi2Instantiate fails with a message saying so.
 """
 
+import importlib
 import operator
 import os
 import sys
@@ -77,6 +78,20 @@ PACKAGE = "_QuadrupedPlant_cosim"          # resources/_QuadrupedPlant_cosim/{pl
 URDF_RESOURCE = ("urdf", "quadruped.urdf")  # resources/urdf/quadruped.urdf
 BUILD_INSTANCE = "dummyInstance"           # the instance pythonfmu's builder creates for to_xml
 
+
+
+def _sensor_module():
+    """The foot force sensor model (cosim/sensor.py, stdlib only; bundled as PACKAGE.sensor):
+    its SensorParams defaults are the start values of filter_tau and release_floor, so the
+    FMU and the native master's scenario defaults are one value."""
+    bundled = os.path.join(_here, PACKAGE)
+    if os.path.isdir(bundled):
+        base.load_private(PACKAGE, bundled)
+        return importlib.import_module(PACKAGE + ".sensor")
+    return importlib.import_module("cosim.sensor")      # building from the checkout
+
+
+SENSOR_DEFAULTS = _sensor_module().SensorParams()
 THETA_DEFAULT = tuple(_controller.LegController(PARAMETER_DEFAULTS).theta)  # = the LC's input start values
 KP_DEFAULT = tuple(PARAMETER_DEFAULTS[f"Kp[{j}]"] for j in (1, 2, 3))     # = the LC's default gains
 KD_DEFAULT = tuple(PARAMETER_DEFAULTS[f"Kd[{j}]"] for j in (1, 2, 3))
@@ -91,9 +106,9 @@ def _parameters():
         P("substeps", "Integer", None, 1, "Physics steps per communication step (physics step = comm_step / substeps)",
           1),
         base.calculated_parameter("physics_step", "Real", "s", "Fixed physics step of PyBullet, comm_step / substeps"),
-        P("filter_tau", "Real", "s", 0.005,
+        P("filter_tau", "Real", "s", SENSOR_DEFAULTS.filter_tau,
           "Foot force sensor: time constant of the first-order low-pass on the mean contact force (0 = off)", 0.0),
-        P("release_floor", "Real", "N", 0.5,
+        P("release_floor", "Real", "N", SENSOR_DEFAULTS.release_floor,
           "Foot force sensor: with no contact during a step, f_n is set to 0 once it is below this", 0.0),
         P("base_height", "Real", "m", 0.0,
           "Start height of the trunk frame's origin; 0 = the lowest foot just touches the ground", 0.0),

@@ -12,7 +12,7 @@ from cosim import analysis
 from cosim.analysis import (at_phase_end, gait_figures, hildebrand_figures, hildebrand_region,
                             moving_mean_min, phase_at_AEP, transition_trigger, trigger_shares,
                             trunk_figures)
-from lc_core.interface import LEGS
+from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 from lc_core.oscillator import TWO_PI
 
 BETA = 0.76
@@ -274,11 +274,11 @@ def coordinated_walk():
     return run_recorded_walk("coordination.enabled=true")
 
 
-def conditions(stance, f_n, phi, chi):
+def conditions(stance, f_n, phi, chi, aep):
     """Section 4.4.3, written out again: both conditions of the transition out of the phase."""
     if stance:
-        return f_n < chi, phi > AEP + math.pi / 2.0
-    return f_n > 0.0, phi > AEP / 2.0
+        return f_n < chi, phi > aep + math.pi / 2.0
+    return f_n > 0.0, phi > aep / 2.0
 
 
 @pytest.mark.parametrize("which", ["walk", "coordinated_walk"])
@@ -289,7 +289,8 @@ def test_walk_transitions_follow_the_seed_rule_at_every_step(which, request):
     sc, res = request.getfixturevalue(which)
     rec = res.records
     assert res.summary["status"] == "ok" and len(rec) == 4001
-    assert all(sc.controllers[leg].beta == BETA for leg in LEGS)
+    assert all(sc.controllers[leg].beta == PARAMETER_DEFAULTS["beta"] for leg in LEGS)
+    aep = phase_at_AEP(PARAMETER_DEFAULTS["beta"])
     moving = [leg for leg in LEGS if len(np.unique(rec[f"{leg}_chi"])) > 1]
     assert (moving != []) == (which == "coordinated_walk")
     for leg in LEGS:
@@ -297,7 +298,7 @@ def test_walk_transitions_follow_the_seed_rule_at_every_step(which, request):
         if leg not in moving:
             assert (chi == sc.controllers[leg].chi_hat).all()
         switched = st[1:] != st[:-1]
-        predicted = np.array([all(conditions(bool(s), f, p, c)) for s, f, p, c in
+        predicted = np.array([all(conditions(bool(s), f, p, c, aep)) for s, f, p, c in
                               zip(st[:-1], fn[:-1], phi[:-1], chi[:-1])])
         assert switched.sum() >= 4, leg
         assert np.array_equal(switched, predicted), leg
@@ -311,6 +312,7 @@ def test_walk_summary_trigger_shares_match_the_records(which, request):
     sc, res = request.getfixturevalue(which)
     rec, s = res.records, res.summary
     t = rec["time"]
+    aep = phase_at_AEP(PARAMETER_DEFAULTS["beta"])
     for leg in LEGS:
         st, fn, phi, chi = (rec[f"{leg}_{n}"] for n in ("stance", "f_n", "phi", "chi"))
         counts = {"liftoff": {"load": 0, "phase": 0, "both": 0}, "touchdown": {"load": 0, "phase": 0, "both": 0}}
@@ -318,7 +320,7 @@ def test_walk_summary_trigger_shares_match_the_records(which, request):
             if t[k] < sc.sim.warmup or k == 0:
                 continue
             kind = "liftoff" if st[k] else "touchdown"
-            load0, gate0 = conditions(bool(st[k]), fn[k - 1], phi[k - 1], chi[k - 1])
+            load0, gate0 = conditions(bool(st[k]), fn[k - 1], phi[k - 1], chi[k - 1], aep)
             counts[kind]["load" if gate0 else "phase" if load0 else "both"] += 1
         for kind, c in counts.items():
             got = s["legs"][leg][f"{kind}_trigger"]

@@ -193,7 +193,7 @@ def test_a_stride_beyond_the_reach_leaves_no_H():
     deeper than L_max leaves no stride (L_str's upper end 0)."""
     _, L_max, S = P._reach({**P.DEFAULTS, "L_str": 2.5 * 0.2})
     assert S == 0.0 and L_max < 0.2
-    assert "parameter H = 0.157 m is out of the leg's reach" in refused(L_str=0.5)
+    assert f"parameter H = {P.DEFAULTS['H']!r} m is out of the leg's reach" in refused(L_str=0.5)
     assert P.bounds("L_str", {**P.DEFAULTS, "H": 0.25}) == (0.0, 0.0, True, True)
 
 

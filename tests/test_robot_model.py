@@ -108,7 +108,7 @@ def test_trunk_inertia_derivation():
         (m * (ly**2 + lz**2) / 12, m * (lx**2 + lz**2) / 12, m * (lx**2 + ly**2) / 12), rel=1e-12)
     base = trunk_inertia(robot_values())[2]
     # the default pods raise the roll inertia 2.5-fold over the core box with the whole mass
-    assert base[0] / (3.2 * (0.12**2 + 0.05**2) / 12) == pytest.approx(2.5, abs=0.01)
+    assert base[0] / (m * (0.12**2 + 0.05**2) / 12) == pytest.approx(2.5, abs=0.01)
     scaled = trunk_inertia(robot_values({"trunk_inertia_scale": 1.5}))[2]
     assert scaled == pytest.approx(tuple(1.5 * i for i in base), rel=1e-12)
 
@@ -149,20 +149,17 @@ def test_joint_damping_acts_in_the_plant(tmp_path):
     assert abs(damped) < 0.8 * abs(free)
 
 
-def test_legacy_trunk_iyy_only_for_the_default_trunk(tmp_path):
-    """The default trunk keeps the hand-written file's Iyy (bit-identical default results);
-    any other trunk gets the derived tensor."""
-    from cosim.robot_model import LEGACY_TRUNK_IYY
+def test_the_urdf_carries_the_derived_trunk_tensor():
+    """Every trunk, the default too, gets the tensor of its shapes (trunk_inertia)."""
     import xml.etree.ElementTree as ET
 
-    def iyy(values):
+    def tensor(values):
         root = ET.fromstring(generate_urdf(values))
-        return float(root.find("link[@name='trunk']/inertial/inertia").get("iyy"))
+        el = root.find("link[@name='trunk']/inertial/inertia")
+        return tuple(float(el.get(k)) for k in ("ixx", "iyy", "izz"))
 
-    assert iyy(None) == iyy({"hip_y": 0.11}) == LEGACY_TRUNK_IYY
-    derived = trunk_inertia(robot_values())[2][1]
-    assert abs(derived - LEGACY_TRUNK_IYY) < 2e-6        # a slip in the 6th digit, no more
-    assert iyy({"trunk_inertia_scale": 1.001}) == pytest.approx(1.001 * derived, rel=1e-5)
+    for values in (None, {"trunk_mass": 3.2}, {"trunk_inertia_scale": 1.001}):
+        assert tensor(values) == pytest.approx(trunk_inertia(robot_values(values))[2], rel=1e-5)
 
 
 # ------------------------------------------------------------------ runs use the scenario's robot
@@ -178,7 +175,7 @@ def test_a_walk_simulates_and_writes_the_scenarios_robot(tmp_path):
     res = run_walk(_scenario("robot.hip_y=0.11", "robot.l1=0.075"), backend="direct")
     assert res.urdf.read_text() == generate_urdf({"hip_y": 0.11, "l1": 0.075})
     spec = load_robot(res.urdf)
-    assert spec.hip_positions["RH"] == pytest.approx((-0.1933, -0.11, -0.01), abs=1e-12)
+    assert spec.hip_positions["RH"] == pytest.approx((-robot_values()["hip_x"], -0.11, -0.01), abs=1e-10)
     assert spec.l[0] == 0.075
     write_all(tmp_path, res, plots=False)
     assert (tmp_path / "robot.urdf").read_text() == res.urdf.read_text()

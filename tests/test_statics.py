@@ -9,10 +9,14 @@ import pytest
 from cosim import statics
 from cosim.cli import main
 from cosim.robot import load_robot
-from cosim.robot_model import urdf_for
+from cosim.robot_model import robot_values, urdf_for
+from cosim.scenario import Scenario
 from lc_core.interface import LEGS
 
 ROBOT = load_robot()
+# The seed-values robot: its trunk's CoM is centred between the hips, where the tripod
+# statics has the closed forms tested below (the default robot's CoM is 4 mm aft).
+SEED_ROBOT = load_robot(urdf_for(Scenario.load("seed-values", [], ROBOT.l).robot))
 W = 40.0
 
 
@@ -63,7 +67,9 @@ def test_supports_without_static_solution_are_clear_errors():
 
 
 def test_the_robots_com_comes_from_the_urdf():
-    assert statics.robot_com(ROBOT) == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert statics.robot_com(SEED_ROBOT) == pytest.approx((0.0, 0.0), abs=1e-9)
+    default = ROBOT.trunk_mass / ROBOT.total_mass * robot_values()["com_x"]
+    assert statics.robot_com(ROBOT) == pytest.approx((default, 0.0), rel=1e-6)
     moved = load_robot(urdf_for({"com_x": 0.02}))
     share = moved.trunk_mass / moved.total_mass
     assert statics.robot_com(moved)[0] == pytest.approx(share * 0.02, rel=1e-6)
@@ -74,10 +80,10 @@ def test_sequence_walks_lose_the_leg_diagonal_to_the_one_swinging_before_it(beta
     """In a single-swing walk the leg that lifts after a diagonal one is in a tripod whose
     CoM lies on the other diagonal: its load falls far below chi_hat ~ W/4 when its
     predecessor lifts, a quarter cycle before its own lift-off: cut = 1 - 1/(4 beta)."""
-    chi = 0.97 * ROBOT.weight / 4
+    chi = 0.97 * SEED_ROBOT.weight / 4
     expected = 1.0 - 1.0 / (4.0 * beta)
     for pattern, cut_legs in (("lateral-sequence walk", ("LH", "RH")), ("diagonal-sequence walk", ("LF", "RF"))):
-        legs, dynamic = statics.stance_report(pattern, beta, 0.064, ROBOT, chi)
+        legs, dynamic = statics.stance_report(pattern, beta, 0.064, SEED_ROBOT, chi)
         assert dynamic == 0.0
         for leg in LEGS:
             if leg in cut_legs:
@@ -91,7 +97,7 @@ def test_the_threshold_ratio_decides_whether_a_trot_keeps_its_stances():
     """Four-leg support spreads the load around W/4: at chi_hat = 0.97 W/4 a trot's hind
     legs fall below it as their gates open; at 0.90 W/4 no stance is cut."""
     for ratio, cut in ((0.97, lambda c: c < 0.5), (0.90, lambda c: c == 1.0)):
-        legs, dynamic = statics.stance_report("trot", 0.76, 0.064, ROBOT, ratio * ROBOT.weight / 4)
+        legs, dynamic = statics.stance_report("trot", 0.76, 0.064, SEED_ROBOT, ratio * SEED_ROBOT.weight / 4)
         assert cut(min(legs[leg]["cut"] for leg in LEGS)), (ratio, legs)
         assert dynamic == pytest.approx(2 * 0.24, abs=2.0 / statics.SAMPLES)
     assert math.isclose(statics.GATE_CYCLES, 0.25)

@@ -146,7 +146,7 @@ def test_cli_bad_value_fails_fast_and_writes_nothing(tmp_path):
 
 
 def test_missing_scenario_file_is_a_clear_error(tmp_path):
-    with pytest.raises(ScenarioError, match="does not exist"):
+    with pytest.raises(ScenarioError, match="no such file"):
         Scenario.load(tmp_path / "nope.toml", [], ROBOT.l)
 
 

@@ -12,17 +12,17 @@
   trunk's geometric centre.
 
   Robot values:
-    hip_x                        0.1933 m
-    hip_y                        0.1196 m
+    hip_x                    0.1553023931 m
+    hip_y                    0.1635080199 m
     hip_z                         -0.01 m
-    trunk_mass                      3.2 kg
+    trunk_mass                     3.52 kg
     trunk_lx                       0.38 m
     trunk_ly                       0.18 m
     trunk_lz                       0.05 m
     trunk_pod_ly                   0.03 m
     trunk_pod_mass_share        0.46875 1
     trunk_inertia_scale               1 1
-    com_x                             0 m
+    com_x                    -0.004074201155 m
     com_y                             0 m
     com_z                             0 m
     femur_mass                      0.1 kg
@@ -42,12 +42,12 @@
     joint_effort                      5 N.m
     joint_damping                     0 N.m.s/rad
 
-  Mass 4.2 kg (trunk 3.2 kg, 76.2 %; each leg 0.25 kg), weight 41.2 N,
-  a quarter of it 10.30 N.  Legs LF, RF, LH, RH: hip, knee, ankle revolute about
+  Mass 4.52 kg (trunk 3.52 kg, 77.9 %; each leg 0.25 kg), weight 44.3 N,
+  a quarter of it 11.09 N.  Legs LF, RF, LH, RH: hip, knee, ankle revolute about
   (0, -1, 0), segments hanging straight down at q = 0 (femur 0.07, tibia 0.08,
   metatarsus 0.05 m to the foot pad's centre).  Foot pad contact: standing, a foot
-  sinks 2.1 mm; with a quarter of the mass, its natural frequency is
-  69 rad/s (11 Hz) and its damping 0.69 of critical (145 N.s/m).
+  sinks 2.2 mm; with a quarter of the mass, its natural frequency is
+  67 rad/s (11 Hz) and its damping 0.67 of critical (150 N.s/m).
 -->
 <robot name="quadruped">
 
@@ -56,21 +56,19 @@
   <material name="leg_orange"><color rgba="0.90 0.50 0.10 1"/></material>
   <material name="rubber"><color rgba="0.08 0.08 0.08 1"/></material>
 
-  <!-- Trunk, 3.2 kg: a core box 0.38 x 0.12 x 0.05 m (1.7 kg) and
-       two side pods 0.38 x 0.03 x 0.05 m centred at y = +-0.075 m (0.75 kg each);
+  <!-- Trunk, 3.52 kg: a core box 0.38 x 0.12 x 0.05 m (1.87 kg) and
+       two side pods 0.38 x 0.03 x 0.05 m centred at y = +-0.075 m (0.825 kg each);
        roll inertia 2.50 times that of the core box with the whole trunk mass.
        Inertia about the centre of mass (robot_model.trunk_inertia), core + 2 pods:
-         Ixx = (0.0023942 + 2 x 0.0044312) = 0.0112567
-         Iyy = (0.0208108 + 2 x 0.0091813) = 0.0391733
-         Izz = (0.0224967 + 2 x 0.0133000) = 0.0490967
-       Iyy is written as 0.0391723, the hand-written file's value (a slip, kept for
-       bit-identical default results: robot_model.LEGACY_TRUNK_IYY).
+         Ixx = (0.0026336 + 2 x 0.0048744) = 0.0123823
+         Iyy = (0.0228919 + 2 x 0.0100994) = 0.0430907
+         Izz = (0.0247463 + 2 x 0.0146300) = 0.0540063
   -->
   <link name="trunk">
     <inertial>
-      <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="3.2"/>
-      <inertia ixx="0.0112567" ixy="0" ixz="0" iyy="0.0391723" iyz="0" izz="0.0490967"/>
+      <origin xyz="-0.004074201155 0 0" rpy="0 0 0"/>
+      <mass value="3.52"/>
+      <inertia ixx="0.0123823" ixy="0" ixz="0" iyy="0.0430907" iyz="0" izz="0.0540063"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -97,7 +95,7 @@
   <joint name="LF_hip" type="revolute">
     <parent link="trunk"/>
     <child link="LF_femur"/>
-    <origin xyz="0.1933 0.1196 -0.01" rpy="0 0 0"/>
+    <origin xyz="0.1553023931 0.1635080199 -0.01" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="5" velocity="30"/>
     <dynamics damping="0" friction="0"/>
@@ -213,7 +211,7 @@
   <joint name="RF_hip" type="revolute">
     <parent link="trunk"/>
     <child link="RF_femur"/>
-    <origin xyz="0.1933 -0.1196 -0.01" rpy="0 0 0"/>
+    <origin xyz="0.1553023931 -0.1635080199 -0.01" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="5" velocity="30"/>
     <dynamics damping="0" friction="0"/>
@@ -329,7 +327,7 @@
   <joint name="LH_hip" type="revolute">
     <parent link="trunk"/>
     <child link="LH_femur"/>
-    <origin xyz="-0.1933 0.1196 -0.01" rpy="0 0 0"/>
+    <origin xyz="-0.1553023931 0.1635080199 -0.01" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="5" velocity="30"/>
     <dynamics damping="0" friction="0"/>
@@ -445,7 +443,7 @@
   <joint name="RH_hip" type="revolute">
     <parent link="trunk"/>
     <child link="RH_femur"/>
-    <origin xyz="-0.1933 -0.1196 -0.01" rpy="0 0 0"/>
+    <origin xyz="-0.1553023931 -0.1635080199 -0.01" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="5" velocity="30"/>
     <dynamics damping="0" friction="0"/>

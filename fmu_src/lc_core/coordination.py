@@ -31,13 +31,16 @@ makes it easier; omega_mod adds to the swing phase speed (eq. 4.3).
 import math
 
 from .interface import LEGS
-from .params import Param, ParameterError, inside, range_text, with_defaults
+from .params import BY_NAME, Param, ParameterError, inside, range_text, with_defaults
+
+_LC_BETA = BY_NAME["beta"]     # the leg controller's beta: its default and range
 
 PARAMETERS = [
     Param("enabled", True, None, "Coordination on (false: every output is 0, the seed's uncoupled legs)",
           kind="Boolean"),
-    Param("beta", 0.76, "1", "The leg controllers' duty factor beta: locates phi_AEP = 2 pi (1 - beta) "
-          "(eq. 4.2), the phase at which a stance starts", lo=0.25, hi=1.0, lo_open=True, hi_open=True),
+    Param("beta", _LC_BETA.start, "1", "The leg controllers' duty factor beta: locates phi_AEP = 2 pi (1 - beta) "
+          "(eq. 4.2), the phase at which a stance starts", lo=_LC_BETA.lo, hi=_LC_BETA.hi,
+          lo_open=_LC_BETA.lo_open, hi_open=_LC_BETA.hi_open),
     Param("chi_swing", 4.0, "N", "Rule 1 (ipsilateral): chi_mod of a fore leg is -chi_swing while the "
           "hind leg of its side swings (its lift-off is suppressed)", lo=0.0, hi=100.0),
     Param("chi_touchdown", 6.0, "N", "Rule 2 (ipsilateral): chi_mod of a fore leg is +chi_touchdown, fading "

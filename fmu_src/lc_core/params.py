@@ -1,7 +1,12 @@
 """The leg controller's parameters: names (the seed's symbols), units, defaults, ranges.
 
 Array parameters are written as in the FMU: l[1]..l[3], Kp[1]..Kp[3], Kd[1]..Kd[3].
-The defaults suit the project's robot (urdf/quadruped.urdf); the master passes the
+The defaults are the locked diagonal-sequence walk of the project's robot
+(urdf/quadruped.urdf, chi_hat = 0.90 W/4): the values a tuner study found (studies/
+trot-sensor-stroke, trial 10; walked in studies/ds-sensor), kept to full precision because
+rounding them to 3 digits measurably shrinks the walk's basin (docs/walk-and-robot.md).
+The seed's own values (beta 0.76, T_sw 0.36 s, L_str 0.064 m, H 0.157 m, ...) are the
+named scenario seed-values (cosim/scenarios/seed-values.toml).  The master passes the
 segment lengths read from the URDF, so the l[j] defaults only serve stand-alone use.
 
 Each Param states its own range (lo, hi, and whether each end is open), the one a host
@@ -51,25 +56,25 @@ def _gain(name, start, unit, description):
 
 
 PARAMETERS = [
-    Param("beta", 0.76, "1", "Duty factor beta, fraction of the cycle spent in stance (eq. 4.1)",
+    Param("beta", 0.7903378528503884, "1", "Duty factor beta, fraction of the cycle spent in stance (eq. 4.1)",
           lo=0.25, hi=1.0, lo_open=True, hi_open=True,
           why="lift-off needs phi > phi_AEP + pi/2 < 2 pi (Section 4.4.3), so beta > 1/4; beta = 1 "
               "leaves no swing (eq. 4.1)"),
-    _positive("T_sw", 0.36, "s", "Nominal swing duration T_sw (eq. 4.1)", "eq. 4.1 divides by T_sw"),
-    _positive("L_str", 0.064, "m", "Nominal stride length L_str (eqs. 4.5, 4.9, 4.11)"),
-    _positive("H", 0.157, "m", "Nominal foot depth under the hip H, the body height (eqs. 4.6, 4.10)"),
-    Param("dy_AEP", -0.003, "m", "Offset of the AEP's vertical coordinate dy_AEP (eq. 4.6)"),
+    _positive("T_sw", 0.24458415364559777, "s", "Nominal swing duration T_sw (eq. 4.1)", "eq. 4.1 divides by T_sw"),
+    _positive("L_str", 0.09978324290705526, "m", "Nominal stride length L_str (eqs. 4.5, 4.9, 4.11)"),
+    _positive("H", 0.13639704849601675, "m", "Nominal foot depth under the hip H, the body height (eqs. 4.6, 4.10)"),
+    Param("dy_AEP", -0.004483583272413608, "m", "Offset of the AEP's vertical coordinate dy_AEP (eq. 4.6)"),
     _positive("chi_hat", 10.0, "N", "Nominal unloading threshold chi_hat on f_n (Section 4.4.3)",
               "f_n >= 0, so lift-off (f_n < chi_hat) needs chi_hat > 0"),
-    Param("h_tc", 0.042, "m", "Toe clearance h_tc of the swing trajectory (C.17)", lo=0.0,
+    Param("h_tc", 0.045144595297433324, "m", "Toe clearance h_tc of the swing trajectory (C.17)", lo=0.0,
           why="the foot rises h_tc above the line LO -> AEP (C.17)"),
     _fraction("a1", 0.25, "Fraction a1 of the swing over which the lift-off speed fades (C.6)", False,
               "phi1 = a1 phi_AEP (C.6) divides C.9/C.14 and lies within the swing"),
     _fraction("a_td", 0.1, "Fraction a_td of the stance spent accelerating in x (C.24)", False,
               "phi_td = a_td phi_st (C.24) divides C.29 and lies within the stance"),
-    _fraction("a_m", 0.2, "Ramp fraction a_m of the stance y speed profile (C.25)", True,
+    _fraction("a_m", 0.26065540872968307, "Ramp fraction a_m of the stance y speed profile (C.25)", True,
               "phi_m = a_m phi_n (C.25) divides C.33, and phi_m < phi_d"),
-    _fraction("a_d", 0.7, "Decay start fraction a_d of the stance y speed profile (C.26)", True,
+    _fraction("a_d", 0.613069394955231, "Decay start fraction a_d of the stance y speed profile (C.26)", True,
               "phi_d = a_d phi_n (C.26) < phi_st: C.33's decay spans phi_st - phi_d > 0"),
     _fraction("kappa", 0.01, "Final ratio kappa of the stance y speed's exponential decay (C.33)", True,
               "C.33 decays as exp(log(kappa) ...): log needs kappa > 0, and kappa = 1 is no decay "
@@ -77,9 +82,9 @@ PARAMETERS = [
     _positive("l[1]", 0.07, "m", "Length l1 of segment 1, the femur (C.37)"),
     _positive("l[2]", 0.08, "m", "Length l2 of segment 2, the tibia (C.37)"),
     _positive("l[3]", 0.05, "m", "Length l3 of segment 3, the metatarsus (C.37)"),
-    _gain("Kp[1]", 15.5, "N.m/rad", "Proportional gain Kp1 of the hip joint (eq. 4.12)"),
-    _gain("Kp[2]", 15.5, "N.m/rad", "Proportional gain Kp2 of the knee joint (eq. 4.12)"),
-    _gain("Kp[3]", 15.5, "N.m/rad", "Proportional gain Kp3 of the ankle joint (eq. 4.12)"),
+    _gain("Kp[1]", 41.107159659511936, "N.m/rad", "Proportional gain Kp1 of the hip joint (eq. 4.12)"),
+    _gain("Kp[2]", 6.093949002181776, "N.m/rad", "Proportional gain Kp2 of the knee joint (eq. 4.12)"),
+    _gain("Kp[3]", 30.176354970758773, "N.m/rad", "Proportional gain Kp3 of the ankle joint (eq. 4.12)"),
     _gain("Kd[1]", 0.056, "N.m.s/rad", "Derivative gain Kd1 of the hip joint (eq. 4.12)"),
     _gain("Kd[2]", 0.04, "N.m.s/rad", "Derivative gain Kd2 of the knee joint (eq. 4.12)"),
     _gain("Kd[3]", 0.035, "N.m.s/rad", "Derivative gain Kd3 of the ankle joint (eq. 4.12)"),
