@@ -706,20 +706,22 @@ WALK_S = 60.0
 
 
 def test_do_step_returns_ok_through_a_60s_walk(new):
-    """The default scenario's walk, 60 s, four LegController instances against the PyBullet
-    plant: every fmi2DoStep (called on the DLL, its status counted) returns fmi2OK, as a
-    strict importer (OMSimulator: anything but OK/Discard stops it) needs; the seed's
-    documented readings (C.28 fallback, clamps) happen and are logged under logReadings."""
+    """The seed-values walk, 60 s, four LegController instances against the PyBullet plant:
+    every fmi2DoStep (called on the DLL, its status counted) returns fmi2OK, as a strict
+    importer (OMSimulator: anything but OK/Discard stops it) needs; the seed's documented
+    readings (C.28 fallback, clamps) happen and are logged under logReadings (the default
+    walk has none)."""
     from collections import Counter
 
     from cosim.plant import Plant
     from cosim.robot import load_robot
+    from cosim.robot_model import urdf_for
     from cosim.scenario import Scenario
     from cosim.sensor import SensorParams
     from lc_core.interface import LEG_INPUTS, LEGS, TAU_NAMES
 
-    sc = Scenario.load(None, [f"sim.duration={WALK_S}"])
-    robot = load_robot(None)
+    sc = Scenario.load("seed-values", [f"sim.duration={WALK_S}"])
+    robot = load_robot(urdf_for(sc.robot))
     l, h = robot.l, sc.comm_step
     theta0 = {}
     for leg in LEGS:                                     # the start pose of cosim.master.run_walk

@@ -66,9 +66,9 @@ def test_robot_geometry_from_urdf():
     from lc_core import interface
     assert SPEC.legs == LEGS == interface.LEGS     # robot.py repeats the legs for the plant FMU's bundle
     assert SPEC.l == pytest.approx((0.07, 0.08, 0.05), abs=1e-12)
-    assert SPEC.total_mass == pytest.approx(4.2, abs=0.05)
-    # chi_hat = 10 N is "slightly less than one fourth of the weight"
-    assert 10.0 < SPEC.weight / 4 < 11.0
+    assert SPEC.total_mass == pytest.approx(4.52, abs=0.005)
+    # chi_hat = 10 N is 0.90 of a quarter of the weight, the locked walk's ratio
+    assert 10.0 / (SPEC.weight / 4) == pytest.approx(0.90, abs=0.005)
     assert 0.0 < SPEC.trunk_mass < SPEC.total_mass
     assert SPEC.trunk_mass + 4 * SPEC.leg_mass == pytest.approx(SPEC.total_mass, abs=1e-12)
     assert SPEC.foot_radius > 0
@@ -360,7 +360,7 @@ def s_value_decay(y0, n, dt, tau):
 
 def test_sensor_params_defaults_and_checks():
     sp = SensorParams()
-    assert sp.filter_tau == 0.005 and sp.release_floor == 0.5
+    assert sp.filter_tau == pytest.approx(0.0205, abs=1e-4) and sp.release_floor == 0.5
     for bad in (dict(filter_tau=-1.0), dict(release_floor=-0.1), dict(filter_tau=math.inf)):
         with pytest.raises(ValueError):
             SensorParams(**bad)
@@ -430,7 +430,9 @@ def test_lifted_foot_reads_exactly_zero(plant):
             n_air = k
         if n_air is not None:
             assert f == 0.0 and not raw[1]
-    assert n_air is not None and n_air < 60
+    # the filter's tail decays from about W/4 to the release floor: tau ln(W/4 / floor), + 25 steps
+    sp = SensorParams()
+    assert n_air is not None and n_air < 25 + 1000 * sp.filter_tau * math.log(SPEC.weight / 4 / sp.release_floor)
     z = plant.foot_positions_world()["LF"][2] - SPEC.foot_radius
     assert z > 0.02
     others = plant.foot_forces()
