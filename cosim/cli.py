@@ -1,7 +1,8 @@
 """Command line: cosim walk|sweep|tune|build|bench [...] (or python -m cosim ...)
 
 Exit codes of walk: 0 the walk ran to the end without falling; 1 the robot fell; 2 a
-controller (FMU) failed during the run; 3 invalid scenario or arguments (nothing was run).
+controller (FMU) failed during the run; 3 invalid scenario or arguments (nothing was run);
+4 the walk stalled (no progress and no transition for stall.window_s).
 sweep and tune say theirs in their help; build exits 0 when every FMU was written.
 """
 
@@ -61,8 +62,15 @@ def cmd_walk(args):
           f"mean speed {s['mean_speed_mps']:.3f} m/s (nominal {s['nominal_speed_mps']:.3f}); "
           f"footfall order {'-'.join(s['footfall_order'])}")
     print(verdict_line(s))
+    for push in s["pushes"]:
+        k = push["cycles_to_relock"]
+        print(f"push at {push['time_s']:g} s, {push['impulse_Ns']:.2f} N.s: {push['pattern_before']} before, "
+              + (f"locked again after {k} cycles in a {push['pattern_after']}" if k is not None
+                 else "not locked again"))
     if s["fell"]:
         return 1
+    if s["stalled"]:
+        return 4
     return 0 if s["status"] == "ok" else 2
 
 

@@ -14,6 +14,7 @@ steps after the controllers.  The controllers are a bank: FMUBank (the shipped
 configuration, fmpy) or DirectBank (the cores in-process, for comparison).
 """
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -27,6 +28,10 @@ from .analysis import gait_figures, mechanism_figures
 from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBank, FMUCoordination
 from .robot import load_robot
 from .robot_model import RobotValueError, urdf_for
+from .disturbance import STALLED, Disturbances
+from .recovery import push_figures, terrain_figures
+from .terrain import ground_height
+from .timed_baseline import phi_aeps, timed_inputs
 from .verdict import verdict_fields
 from lc_core.interface import LEGS
 
@@ -114,7 +119,10 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     fell = False
     wall0 = time.perf_counter()
     plant = (plant_type or Plant)(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
-                  sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui)
+                  sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui,
+                  terrain=dataclasses.asdict(scenario.terrain))
+    disturb = Disturbances(scenario)
+    timed = phi_aeps(scenario, LEGS) if scenario.ablation.timed_transitions else None
     bank = coord = None
     k = 0
     t = 0.0
@@ -163,6 +171,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
             inputs = plant.read_inputs()
             if input_hook is not None:
                 inputs = [input_hook(t, leg, inp) for leg, inp in zip(LEGS, inputs)]
+            if timed is not None:
+                inputs = timed_inputs(inputs, bank.stance, bank.phi, timed)
             for i in range(4):
                 taus[i] = exchange(i, inputs[i])
             if coord is not None:
@@ -198,13 +208,19 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                 n_rec += 1
                 if frame_every and on_frame and (n_rec - 1) % frame_every == 0:
                     on_frame(plant.camera_image(*frame_size))
-                fallen = fall_status(t, pos[2], rpy[0], rpy[1])
+                fallen = fall_status(t, pos[2] - ground_height(plant.terrain, pos[0]), rpy[0], rpy[1])
                 if fallen is not None:
                     fell, status = True, fallen
+                    break
+                stalled = disturb.stall(t, (pos[0] - x0) * math.cos(yaw0) + (pos[1] - y0) * math.sin(yaw0),
+                                        len(transitions))
+                if stalled is not None:
+                    status = stalled
                     break
             if k == n_steps:
                 break
             plant.set_torques(taus)
+            disturb.apply(plant, t)
             plant.step()
             bank.step(t, h)
             if coord is not None:
@@ -269,6 +285,9 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
         "gait": gait,
         "gait_template_distance": gait_dist,
         **verdict_fields(legs, gait, scenario, robot or load_robot()),
+        "stalled": status.startswith(STALLED),
+        "terrain": terrain_figures(scenario, rec, x0),
+        "pushes": push_figures(scenario, transitions),
         **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
         "parameters": scenario.flat(),
     }

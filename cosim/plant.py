@@ -32,9 +32,11 @@ the hip, in the trunk frame.
 
 Simulation.  Fixed physics step h = comm_step / substeps (a communication step is
 exactly `substeps` physics steps), gravity 9.81 m/s^2 along -z, a static plane
-z = 0 (GEOM_PLANE) with lateral friction GROUND_FRICTION = 1.0 (PyBullet multiplies the
+z = 0 (GEOM_PLANE) with lateral friction terrain.GROUND_FRICTION = 1.0 (PyBullet multiplies the
 frictions of the two bodies, so the foot's lateral_friction of the URDF is the friction
-coefficient), restitution 0.  The robot is loaded with
+coefficient), restitution 0; the scenario's terrain (cosim/terrain.py: slope as tilted
+gravity, steps, stairs, rough ground, heightfields) adds static bodies and sets the
+friction of all.  The robot is loaded with
 URDF_USE_INERTIA_FROM_FILE (the URDF's inertia tensors), without self-collision
 (PyBullet's default), and PyBullet's default link damping (0.04) is set to 0, so the
 only dissipation is in the contacts, the controller and the URDF's joint damping
@@ -50,11 +52,16 @@ applied_torques() returns what was applied (controller convention).  Position li
 are enforced by PyBullet (joint-limit constraints of the URDF); the velocity limits
 are not (PyBullet ignores them in torque control): they are informative.
 
-Foot force.  At every sub-step one getContactPoints(robot, ground) call; the normal
+Foot force.  At every sub-step one getContactPoints(robot, body) call per terrain body
+(the plane alone on flat ground); the normal
 forces of the contact points on each foot link are summed per leg, averaged over the
 sub-steps of the communication step, and fed with a contact flag to one
 cosim.sensor.ForceSensor per leg (see that module: low-pass + exact release to 0).
 Contacts of other links (trunk, segments) with the ground are not foot force.
+
+Perturbations.  set_external_force(force, point, frame) applies a force [N] to the trunk at
+a point of the trunk frame, held at every physics step until changed (a push);
+attach_payload(mass, position) fixes a mass to the trunk.
 After reset() every f_n is 0 until the first step() (no contact force has been
 computed yet); a master that starts the controllers in stance should let the robot
 settle first (e.g. hold the reset pose with a PD for a few hundred steps).
@@ -78,9 +85,9 @@ import pybullet as p
 
 from .robot import DEFAULT_URDF, JOINT_KINDS, LEGS, RobotSpec, load_robot
 from .sensor import ForceSensor, SensorParams, update_all
+from .terrain import FLAT, start_height
+from .terrain import build as build_terrain
 
-GRAVITY = 9.81          # [m/s^2]
-GROUND_FRICTION = 1.0   # lateral friction of the floor (multiplied with the foot's)
 
 PI = math.pi
 _FLOATS_12 = (float,) * 12      # the types of twelve joint torques that need no conversion
@@ -150,7 +157,7 @@ class Plant:
     time [s] since reset, dt (physics step) [s]."""
 
     def __init__(self, urdf=None, comm_step=1e-3, substeps=1, sensor=SensorParams(), gui=False,
-                 fixed_base=False):
+                 fixed_base=False, terrain=None):
         if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
             raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
@@ -164,6 +171,7 @@ class Plant:
         self.dt = self.comm_step / substeps
         self.sensor_params = sensor
         self.fixed_base = bool(fixed_base)
+        self.terrain = dict(terrain) if terrain is not None else dict(FLAT)
         self.time = 0.0
         self.client = -1
 
@@ -188,7 +196,6 @@ class Plant:
 
     def _build(self):
         cid = self.client
-        p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=cid)
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
                                     deterministicOverlappingPairs=1, physicsClientId=cid)
         if self.gui:
@@ -205,8 +212,10 @@ class Plant:
         except Exception:           # no visual is fine: physics does not depend on it
             vis = -1
         self.ground = p.createMultiBody(0.0, col, vis, [0, 0, 0], physicsClientId=cid)
-        p.changeDynamics(self.ground, -1, lateralFriction=GROUND_FRICTION, restitution=0.0,
-                         rollingFriction=0.0, spinningFriction=0.0, physicsClientId=cid)
+        # the terrain's other bodies, the friction of all, the gravity (tilted on a slope)
+        self.terrain_bodies, g = build_terrain(cid, self.terrain, self.ground)
+        p.setGravity(*g, physicsClientId=cid)
+        self._external = None           # (force, point, frame) applied at every physics step
 
         self.robot = p.loadURDF(str(self.urdf), [0, 0, 1.0], [0, 0, 0, 1],
                                 useFixedBase=self.fixed_base,
@@ -315,7 +324,7 @@ class Plant:
             states = p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
                                      physicsClientId=cid)
             lowest = min(s[4][2] for s in states) - self.spec.foot_radius
-            base_height = z0 - lowest
+            base_height = z0 - lowest + start_height(self.terrain)
         self._set_trunk_frame((0.0, 0.0, float(base_height)))
         self.time = 0.0
         self._tau = [0.0] * 12
@@ -365,6 +374,8 @@ class Plant:
         n = self.substeps
         if n == 1:      # the default: the sums themselves (what the loop below gives for n = 1)
             p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
+            if self._external is not None:
+                self._apply_external()
             p.stepSimulation(physicsClientId=cid)
             s0, s1, s2, s3 = self._foot_force_sums()
             contact = [s0 > 0.0, s1 > 0.0, s2 > 0.0, s3 > 0.0]
@@ -375,6 +386,8 @@ class Plant:
             contact = [False, False, False, False]
             for _ in range(n):
                 p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
+                if self._external is not None:
+                    self._apply_external()
                 p.stepSimulation(physicsClientId=cid)
                 s = self._foot_force_sums()
                 for k in range(4):
@@ -388,14 +401,62 @@ class Plant:
         self.time += self.comm_step
 
     def _foot_force_sums(self):
-        """Per leg the sum of the normal forces of the foot's contact points with the ground."""
+        """Per leg the sum of the normal forces of the foot's contact points with the terrain."""
         foot = self._foot_index
         s = [0.0, 0.0, 0.0, 0.0]
-        for c in p.getContactPoints(bodyA=self.robot, bodyB=self.ground, physicsClientId=self.client):
-            k = foot.get(c[3])
-            if k is not None:
-                s[k] += c[9]
+        for body in self.terrain_bodies:
+            for c in p.getContactPoints(bodyA=self.robot, bodyB=body, physicsClientId=self.client):
+                k = foot.get(c[3])
+                if k is not None:
+                    s[k] += c[9]
         return s
+
+    # ------------------------------------------------------------ perturbations
+    def set_external_force(self, force=None, point=(0.0, 0.0, 0.0), frame="world"):
+        """A force [N] on the trunk at `point` [m] (trunk frame, from its centre of mass),
+        the force's vector in the world or the trunk frame; applied at every physics step
+        until the next call; None removes it."""
+        if force is None or not any(force):
+            self._external = None
+            return
+        if frame not in ("world", "trunk"):
+            raise ValueError(f"set_external_force: frame {frame!r} must be 'world' or 'trunk'")
+        vals = tuple(float(v) for v in force) + tuple(float(v) for v in point)
+        if len(vals) != 6 or not all(math.isfinite(v) for v in vals):
+            raise ValueError(f"set_external_force: force {force!r} and point {point!r} must be 3 finite numbers each")
+        self._external = (vals[:3], vals[3:], frame)
+
+    def _apply_external(self):
+        force, point, frame = self._external
+        cid = self.client
+        com, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=cid)
+        rot = p.getMatrixFromQuaternion(orn)
+        turn = (lambda v: tuple(rot[3 * i] * v[0] + rot[3 * i + 1] * v[1] + rot[3 * i + 2] * v[2]
+                                for i in range(3)))
+        f = turn(force) if frame == "trunk" else force
+        at = tuple(c + d for c, d in zip(com, turn(point)))
+        p.applyExternalForce(self.robot, -1, f, at, p.WORLD_FRAME, physicsClientId=cid)
+
+    def attach_payload(self, mass, position=(0.0, 0.0, 0.0)):
+        """Fix a payload of `mass` [kg] (a 5 cm cube, no collisions) to the trunk at `position`
+        [m] of the trunk link's frame; returns its body id."""
+        if not (isinstance(mass, (int, float)) and math.isfinite(mass) and mass > 0):
+            raise ValueError(f"attach_payload: mass = {mass!r} must be a finite number > 0")
+        cid = self.client
+        frame_pos, frame_orn = self._trunk_frame()
+        at, _ = p.multiplyTransforms(frame_pos, frame_orn, [float(v) for v in position], [0, 0, 0, 1])
+        side = 0.05
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[side / 2] * 3, physicsClientId=cid)
+        body = p.createMultiBody(float(mass), col, -1, at, frame_orn, physicsClientId=cid)
+        p.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=cid)
+        p.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
+        # the constraint's parent frame is the trunk's inertial frame (PyBullet's base frame)
+        inv_pos, inv_orn = p.invertTransform(*p.getBasePositionAndOrientation(self.robot, physicsClientId=cid))
+        rel_pos, rel_orn = p.multiplyTransforms(inv_pos, inv_orn, at, frame_orn)
+        c = p.createConstraint(self.robot, -1, body, -1, p.JOINT_FIXED, [0, 0, 0], rel_pos, [0, 0, 0],
+                               parentFrameOrientation=rel_orn, physicsClientId=cid)
+        p.changeConstraint(c, maxForce=1.0e5, physicsClientId=cid)
+        return body
 
     # ------------------------------------------------------------ state
     def to_state(self) -> dict:

@@ -34,7 +34,7 @@ from lc_core import coordination as lc_coordination
 from lc_core import params as lc_params
 from lc_core.interface import LEGS, PARAMETER_DEFAULTS, PARAMETERS
 
-from . import named_scenarios
+from . import named_scenarios, terrain
 from .robot_model import ROBOT_PARAMETERS
 from .sensor import SensorParams
 
@@ -57,13 +57,33 @@ class ScenarioError(ValueError):
 
 
 # ------------------------------------------------------------------ checked fields
-def check(lo=None, hi=None, lo_open=False, integer=False):
-    """A section field's check: a finite number in [lo, hi] (lo excluded with lo_open)."""
-    return field(metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "integer": integer})
+def check(lo=None, hi=None, lo_open=False, integer=False, length=None):
+    """A section field's check: a finite number in [lo, hi] (lo excluded with lo_open); with
+    length, a list of that many finite numbers (a vector)."""
+    return field(metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "integer": integer, "length": length})
+
+
+def choice(*choices):
+    """A string field's check: one of choices (none given: any string)."""
+    return field(metadata={"choices": choices})
 
 
 def _convert(path, v, typ, meta, problems):
     """The value of a field as its type, or None with a message appended to problems."""
+    if typ is str:
+        choices = meta.get("choices")
+        if not isinstance(v, str) or (choices and v not in choices):
+            problems.append(f"scenario value {path} = {v!r} must be "
+                            + (f"one of {', '.join(choices)}" if choices else "a string"))
+            return None
+        return v
+    if typ is tuple:
+        n = meta["length"]
+        if not isinstance(v, (list, tuple)) or len(v) != n:
+            problems.append(f"scenario value {path} = {v!r} must be a list of {n} numbers")
+            return None
+        out = tuple(_convert(f"{path}[{i + 1}]", x, float, {}, problems) for i, x in enumerate(v))
+        return None if None in out else out
     if typ is bool:
         if not isinstance(v, bool):
             problems.append(f"scenario value {path} = {v!r} must be true or false")
@@ -208,8 +228,89 @@ Coordination = dataclasses.make_dataclass(
 Robot = dataclasses.make_dataclass(
     "Robot", [(p.name, float, check(p.lo, p.hi)) for p in ROBOT_PARAMETERS], frozen=True)
 
+@dataclass(frozen=True)
+class Terrain:
+    """The ground (cosim/terrain.py builds it): kind and the values of that kind."""
+    kind: str = choice(*terrain.KINDS)
+    friction: float = check(0.0, 5.0, lo_open=True)     # ground friction (times the foot pad's)
+    direction: str = choice(*terrain.DIRECTIONS)        # slope, step, stairs: up or down
+    angle_deg: float = check(0.0, 30.0)                 # slope [deg]
+    position: float = check(0.0)                        # m ahead of the start: where a step, stairs, rough patch begin
+    height: float = check(0.0, 0.2)                     # step height [m]
+    rise: float = check(0.0, 0.2)                       # stairs: rise [m] of each step
+    run: float = check(0.0, 2.0)                        # stairs: run [m] of each step
+    count: int = check(0, 100, integer=True)            # stairs: number of steps
+    cell: float = check(0.0, 1.0, lo_open=True)         # rough, heightfield: cell size [m]
+    height_range: float = check(0.0, 0.2)               # rough: vertex heights uniform in [0, height_range] [m]
+    length: float = check(0.0, 20.0)                    # rough: patch length along x [m]
+    seed: int = check(0, 2**31 - 1, integer=True)       # rough: random seed
+    file: str = choice()                                # heightfield: CSV or PNG file ("" none)
+    scale: float = check(0.0)                           # heightfield: m per CSV unit / per full grey level
+
+    def problems(self):
+        out = []
+        needs = {"slope": ("angle_deg",), "step": ("height", "position"), "stairs": ("rise", "run", "count"),
+                 "rough": ("height_range", "length", "position"), "heightfield": ("scale", "position")}
+        for name in needs.get(self.kind, ()):
+            if not getattr(self, name) > 0:
+                out.append(f"scenario value terrain.{name} = {getattr(self, name)!r} must be > 0 for "
+                           f"terrain.kind = {self.kind!r}")
+        if self.kind == "heightfield" and not self.file:
+            out.append("terrain.kind = 'heightfield' needs terrain.file (a CSV or PNG file of heights)")
+        if self.kind == "heightfield" and self.file:
+            try:
+                terrain.heights_from_file(self.file, self.scale)
+            except terrain.TerrainError as e:
+                out.append(str(e))
+        return out
+
+
+@dataclass(frozen=True)
+class Push:
+    """A push on the trunk: `force` [N] held from `time` [s] for `duration` [s], its vector
+    in the world or the trunk frame, at `point` [m] of the trunk frame from its CoM."""
+    time: float = check(0.0)
+    duration: float = check(0.0, 10.0, lo_open=True)
+    force: tuple = check(length=3)
+    frame: str = choice("world", "trunk")
+    point: tuple = check(length=3)
+
+    @property
+    def impulse(self):
+        """|force| duration [N.s]."""
+        return math.sqrt(sum(f * f for f in self.force)) * self.duration
+
+
+PUSH_DEFAULTS = {"frame": "world", "point": [0.0, 0.0, 0.0]}
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A mass fixed to the trunk from `time` on (mass 0: none)."""
+    mass: float = check(0.0, 50.0)                      # kg
+    position: tuple = check(length=3)                   # m, in the trunk link's frame
+    time: float = check(0.0)                            # s
+
+
+@dataclass(frozen=True)
+class Stall:
+    """The walk stalls when, for window_s, the trunk advances less than min_progress_m and no
+    leg switches phase (window_s = 0: never)."""
+    window_s: float = check(0.0)
+    min_progress_m: float = check(0.0)
+
+
+@dataclass(frozen=True)
+class Ablation:
+    """Ablations: switched off by default, never part of the seed's controller.
+    timed_transitions: the baseline whose phases are timed by the oscillator alone (swing to
+    stance at phi_AEP, stance to swing at 2 pi, f_n ignored; cosim/timed_baseline.py)."""
+    timed_transitions: bool = field(metadata={})
+
+
 SECTIONS = {"sim": Sim, "plant": PlantSection, "fall": Fall, "start": Start, "robot": Robot,
-            "coordination": Coordination}
+            "coordination": Coordination, "terrain": Terrain, "payload": Payload, "stall": Stall,
+            "ablation": Ablation}
 
 
 # ------------------------------------------------------------------ the controller
@@ -424,6 +525,9 @@ def _set(tables, name, raw, problems):
                 problems.append(own[0].replace(f"controller.{leg}.", f"controller.{path[1]}.", 1))
                 return
         return
+    if path == ["push"]:                        # --set 'push=[{time = 10, duration = 0.1, force = [0, 20, 0]}]'
+        tables["push"] = value
+        return
     if len(path) == 1:
         path = ["controller", name]
     *parents, last = path
@@ -466,6 +570,28 @@ def _set(tables, name, raw, problems):
     arr[index] = value
 
 
+def _plain(table):
+    """A section's table with its vectors as lists (TOML)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in table.items()}
+
+
+def _build_pushes(value, problems):
+    """The [[push]] tables as Push sections in time order (frame and point optional); None
+    entries for bad ones (their problems in problems)."""
+    if not isinstance(value, (list, tuple)) or not all(isinstance(t, dict) for t in value):
+        problems.append(f"scenario value push = {value!r} must be a list of tables ([[push]])")
+        return ()
+    out = []
+    for i, table in enumerate(value):
+        unknown = set(table) - {f.name for f in dataclasses.fields(Push)}
+        if unknown:
+            problems.append(f"unknown scenario key(s) push.{i + 1}.{', '.join(sorted(unknown))}")
+        push = _build(Push, f"push.{i + 1}", {**PUSH_DEFAULTS, **table}, problems)
+        if push is not None:
+            out.append(push)
+    return tuple(sorted(out, key=lambda p: p.time))
+
+
 # ------------------------------------------------------------------ the scenario
 @dataclass(frozen=True)
 class Scenario:
@@ -477,6 +603,11 @@ class Scenario:
     controllers: dict                       # leg -> Controller (common values + the leg's overrides)
     robot: Robot
     coordination: Coordination
+    terrain: Terrain
+    payload: Payload
+    stall: Stall
+    ablation: Ablation
+    pushes: tuple = ()                      # Push, in time order
 
     @classmethod
     def load(cls, path=None, overrides=(), segment_lengths=None):
@@ -502,6 +633,7 @@ class Scenario:
         """A scenario from complete nested tables (as to_tables() gives them)."""
         problems = list(problems or [])
         sections = {name: _build(sc, name, tables.get(name, {}), problems) for name, sc in SECTIONS.items()}
+        pushes = _build_pushes(tables.get("push", []), problems)
         ctrl_table = tables.get("controller", {})
         common = {k: v for k, v in ctrl_table.items() if k not in LEGS}
         controller, ok = _build_controller(common, lambda k: "controller", problems)
@@ -515,13 +647,14 @@ class Scenario:
             problems += _controller_problems(controllers, sections["start"], segment_lengths)
         if problems:
             raise ScenarioError(problems)
-        return cls(controller=controller, controllers=controllers, **sections)
+        return cls(controller=controller, controllers=controllers, pushes=pushes, **sections)
 
     def to_tables(self):
         """The scenario as nested tables (plain dicts, lists for Kp/Kd); from_tables inverts it."""
         out = {}
         for name in SECTIONS:
-            out[name] = dataclasses.asdict(getattr(self, name))
+            out[name] = _plain(dataclasses.asdict(getattr(self, name)))
+        out["push"] = [_plain(dataclasses.asdict(p)) for p in self.pushes]
         ctrl = {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self.controller).items()}
         for leg, c in self.controllers.items():
             diff = {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(c).items()
@@ -603,4 +736,7 @@ class Scenario:
         for name in SECTIONS:
             for k, v in dataclasses.asdict(getattr(self, name)).items():
                 out[f"{name}.{k}"] = v
+        for i, push in enumerate(self.pushes):
+            for k, v in dataclasses.asdict(push).items():
+                out[f"push.{i + 1}.{k}"] = v
         return out

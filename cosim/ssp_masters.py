@@ -180,6 +180,17 @@ def _check_robot(scenario):
         listed = ", ".join(f"robot.{k} = {x:g}" for k, x in changed.items())
         raise ScenarioError(f"the SSP masters run QuadrupedPlant.fmu, which bundles the default robot "
                             f"(urdf/quadruped.urdf); {listed} needs --master native")
+    if scenario is None:
+        return
+    native_only = [what for what, used in (
+        (f"terrain.kind = {scenario.terrain.kind!r}", scenario.terrain.kind != "flat"),
+        (f"terrain.friction = {scenario.terrain.friction!r}", scenario.terrain.friction != 1.0),
+        (f"{len(scenario.pushes)} push(es)", bool(scenario.pushes)),
+        (f"payload.mass = {scenario.payload.mass!r}", scenario.payload.mass != 0.0),
+        ("ablation.timed_transitions", scenario.ablation.timed_transitions)) if used]
+    if native_only:
+        raise ScenarioError(f"QuadrupedPlant.fmu has flat ground and no perturbation inputs yet; "
+                            f"{', '.join(native_only)} needs --master native")
 
 
 def write_ssp(scenario, out_dir, urdf=None, log=print):

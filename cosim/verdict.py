@@ -69,7 +69,10 @@ def verdict_fields(legs, gait, scenario, robot):
         legs[leg]["statics"] = None if statics is None else statics[leg]
     locked = is_locked(legs, gait)
     share = liftoffs_by_unloading(legs)
-    by = "no lift-off classified" if share is None else f"{share:.0%} of lift-offs by unloading"
+    if scenario.ablation.timed_transitions:
+        by = "phases timed by the oscillator (ablation: f_n ignored)"
+    else:
+        by = "no lift-off classified" if share is None else f"{share:.0%} of lift-offs by unloading"
     return {"locked": locked, "liftoffs_by_unloading": share,
             "verdict": f"{gait}, {'locked' if locked else 'not locked'}, {by}"}
 

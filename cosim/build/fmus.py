@@ -60,7 +60,7 @@ PLANT_SCRIPT = SRC / "quadruped_plant_fmu.py"
 PLANT_IDENTIFIER = "QuadrupedPlant"
 PLANT_PACKAGE = "_QuadrupedPlant_cosim"                    # resources/<this>/ in the plant FMU
 PLANT_CORE = "_QuadrupedPlant_lc_core"                     # resources/<this>/: lc_core, under a private name
-PLANT_MODULES = [paths.PACKAGE / n for n in ("plant.py", "sensor.py", "robot.py", "paths.py")]
+PLANT_MODULES = [paths.PACKAGE / n for n in ("plant.py", "sensor.py", "robot.py", "paths.py", "terrain.py")]
 URDF = paths.DEFAULT_URDF                    # -> resources/urdf/quadruped.urdf
 
 # The coordination FMU (fmu_src/coordination_fmu.py over lc_core.coordination) and the walk with it

@@ -1,0 +1,87 @@
+"""How a walk comes back after a disturbance: the summary's per-perturbation figures.
+
+A window of RELOCK_WINDOW cycles of LF (touchdown to touchdown) is locked when every leg's
+touchdowns in it keep a steady offset against LF (phase coherence >= LOCKED_COHERENCE, as
+cosim.verdict) in a classified pattern (analysis.classify).  After a push, cycles_to_relock
+counts LF's cycles from the push's end to the first locked window (0: locked at once);
+`relocked` says it happened within RELOCK_CYCLES cycles in the pattern the walk had in the
+RELOCK_WINDOW cycles before the push.
+
+Terrain (a step, stairs, a rough patch, a heightfield from terrain.position on): when the
+trunk's centre passed the terrain's start, the distance it walked beyond, and its speed
+there.  A slope or flat ground has no start: the walk's own distance and speed tell.
+"""
+
+from lc_core.interface import LEGS
+
+from .analysis import GAIT_TEMPLATES, classify, window_offsets
+from .verdict import LOCKED_COHERENCE
+
+RELOCK_WINDOW = 4        # LF cycles per window
+RELOCK_CYCLES = 5        # "locked again within 5 cycles"
+TERRAIN_WITH_START = ("step", "stairs", "rough", "heightfield")
+
+
+def _lf_touchdowns(transitions):
+    return [tr[0] for tr in transitions if tr[1] == "LF" and tr[2] == "touchdown"]
+
+
+def window_pattern(transitions, t0, t1):
+    """(pattern, locked) of the touchdowns in [t0, t1)."""
+    offsets, coherence = window_offsets(transitions, t0, t1)
+    pattern, _ = classify(offsets, coherence)
+    locked = pattern in GAIT_TEMPLATES and all(
+        coherence[leg] is not None and coherence[leg] >= LOCKED_COHERENCE for leg in LEGS)
+    return pattern, locked
+
+
+def pattern_before(transitions, t):
+    """The pattern of the RELOCK_WINDOW LF cycles that end before t (None: too few)."""
+    td = [x for x in _lf_touchdowns(transitions) if x < t]
+    if len(td) < RELOCK_WINDOW + 1:
+        return None
+    pattern, locked = window_pattern(transitions, td[-RELOCK_WINDOW - 1], td[-1])
+    return pattern if locked else "irregular"
+
+
+def cycles_to_relock(transitions, t):
+    """(LF cycles from t to the first locked window, its pattern), or (None, None)."""
+    td = [x for x in _lf_touchdowns(transitions) if x >= t]
+    for k in range(len(td) - RELOCK_WINDOW):
+        pattern, locked = window_pattern(transitions, td[k], td[k + RELOCK_WINDOW])
+        if locked:
+            return k, pattern
+    return None, None
+
+
+def push_figures(scenario, transitions):
+    """One entry per push: its values, impulse, the pattern before, the cycles to relock,
+    the pattern after and whether it relocked within RELOCK_CYCLES in the same pattern."""
+    out = []
+    for push in scenario.pushes:
+        end = push.time + push.duration
+        before = pattern_before(transitions, push.time)
+        k, after = cycles_to_relock(transitions, end)
+        out.append({"time_s": push.time, "duration_s": push.duration, "force_N": list(push.force),
+                    "frame": push.frame, "impulse_Ns": push.impulse, "pattern_before": before,
+                    "cycles_to_relock": k, "pattern_after": after,
+                    "relocked": k is not None and k <= RELOCK_CYCLES and after == before})
+    return out
+
+
+def terrain_figures(scenario, rec, x0):
+    """When the trunk reached the terrain's start (terrain.position ahead of x0 along +x),
+    the distance it walked beyond, its mean speed there; {} for a terrain without a start."""
+    t = scenario.terrain
+    out = {"kind": t.kind}
+    if t.kind not in TERRAIN_WITH_START or not len(rec):
+        return out
+    ahead = rec["x"] - x0
+    reached = [i for i in range(len(rec)) if ahead[i] >= t.position]
+    if not reached:
+        return {**out, "reached_at_s": None, "distance_on_m": 0.0, "speed_on_mps": None}
+    i = reached[0]
+    dt = float(rec["time"][-1] - rec["time"][i])
+    beyond = float(ahead[-1] - t.position)
+    return {**out, "reached_at_s": float(rec["time"][i]), "distance_on_m": beyond,
+            "speed_on_mps": beyond / dt if dt > 0 else None}
