@@ -29,7 +29,7 @@ from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBan
 from .robot import load_robot
 from .robot_model import RobotValueError, urdf_for
 from .disturbance import STALLED, Disturbances
-from .recovery import push_figures, terrain_figures
+from .recovery import end_figures, push_figures, terrain_figures
 from .terrain import ground_height
 from .timed_baseline import phi_aeps, timed_inputs
 from .verdict import verdict_fields
@@ -286,8 +286,9 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
         "gait_template_distance": gait_dist,
         **verdict_fields(legs, gait, scenario, robot or load_robot()),
         "stalled": status.startswith(STALLED),
-        "terrain": terrain_figures(scenario, rec, x0),
+        "terrain": terrain_figures(scenario, rec, x0, transitions),
         "pushes": push_figures(scenario, transitions),
+        **end_figures(transitions),
         **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
         "parameters": scenario.flat(),
     }

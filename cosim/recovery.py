@@ -8,8 +8,9 @@ counts LF's cycles from the push's end to the first locked window (0: locked at 
 RELOCK_WINDOW cycles before the push.
 
 Terrain (a step, stairs, a rough patch, a heightfield from terrain.position on): when the
-trunk's centre passed the terrain's start, the distance it walked beyond, and its speed
-there.  A slope or flat ground has no start: the walk's own distance and speed tell.
+trunk's centre passed the terrain's start, the distance it walked beyond, its speed there,
+and the cycles from then to the first locked window.  The walk's end: the pattern of its
+last END_WINDOW cycles and whether it is locked.  A slope or flat ground has no start: the walk's own distance and speed tell.
 """
 
 from lc_core.interface import LEGS
@@ -19,6 +20,7 @@ from .verdict import LOCKED_COHERENCE
 
 RELOCK_WINDOW = 4        # LF cycles per window
 RELOCK_CYCLES = 5        # "locked again within 5 cycles"
+END_WINDOW = 8           # LF cycles at the walk's end: the pattern it ends in
 TERRAIN_WITH_START = ("step", "stairs", "rough", "heightfield")
 
 
@@ -69,7 +71,17 @@ def push_figures(scenario, transitions):
     return out
 
 
-def terrain_figures(scenario, rec, x0):
+def end_figures(transitions):
+    """{"end_pattern", "end_locked"}: the pattern of the walk's last END_WINDOW LF cycles
+    (None: too few) and whether it is locked."""
+    td = _lf_touchdowns(transitions)
+    if len(td) < END_WINDOW + 1:
+        return {"end_pattern": None, "end_locked": False}
+    pattern, locked = window_pattern(transitions, td[-END_WINDOW - 1], td[-1])
+    return {"end_pattern": pattern, "end_locked": locked}
+
+
+def terrain_figures(scenario, rec, x0, transitions=()):
     """When the trunk reached the terrain's start (terrain.position ahead of x0 along +x),
     the distance it walked beyond, its mean speed there; {} for a terrain without a start."""
     t = scenario.terrain
@@ -81,7 +93,9 @@ def terrain_figures(scenario, rec, x0):
     if not reached:
         return {**out, "reached_at_s": None, "distance_on_m": 0.0, "speed_on_mps": None}
     i = reached[0]
-    dt = float(rec["time"][-1] - rec["time"][i])
+    t_on = float(rec["time"][i])
+    dt = float(rec["time"][-1] - t_on)
     beyond = float(ahead[-1] - t.position)
-    return {**out, "reached_at_s": float(rec["time"][i]), "distance_on_m": beyond,
-            "speed_on_mps": beyond / dt if dt > 0 else None}
+    k, after = cycles_to_relock(transitions, t_on)
+    return {**out, "reached_at_s": t_on, "distance_on_m": beyond, "speed_on_mps": beyond / dt if dt > 0 else None,
+            "cycles_to_relock": k, "pattern_after": after}
