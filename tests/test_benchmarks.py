@@ -1,11 +1,11 @@
-"""The benchmark harness (benchmarks/run.py): a smoke test of --quick, and the determinism of
+"""The benchmark harness (benchmarks/run.py and its bench_*.py parts): a smoke test of --quick, and the determinism of
 the configuration it measures.  No assertion here is about speed.
 
 (That the fmu and direct backends give bit-identical records is tests/test_walk.py's
 test_fmu_and_direct_backends_give_identical_walks; not repeated here.)
 """
 
-import importlib.util
+import importlib
 import json
 import math
 import subprocess
@@ -25,11 +25,11 @@ REQUIRED = ("fmu_over_direct", "fmu_over_physics", "realtime_factor_fmu", "fmu_m
             "physics_floor_over_bare_step", "core_us_per_step")
 
 
-def bench():
-    spec = importlib.util.spec_from_file_location("benchmarks_run", RUN)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def bench(part):
+    """benchmarks/bench_<part>.py, imported as run.py imports it (benchmarks/ on sys.path)."""
+    if str(RUN.parent) not in sys.path:
+        sys.path.insert(0, str(RUN.parent))
+    return importlib.import_module(f"bench_{part}")
 
 
 def scenario(*overrides):
@@ -70,7 +70,7 @@ def test_measured_configuration_is_deterministic(fmu_path, tmp_path):
     set explicitly (1 ms comm step, 1 substep), and recording only at the ends."""
     import fmpy
 
-    b = bench()
+    b = bench("walks")
     sc = scenario()
     first = run_walk(sc, fmu_path=fmu_path)
     assert first.summary["status"] == "ok" and not first.summary["fell"]
@@ -101,7 +101,7 @@ def test_measured_configuration_is_deterministic(fmu_path, tmp_path):
 def test_physics_floor_replays_the_walk_exactly():
     """The floor the ratios use: the plant alone, driven by the walk's recorded torques,
     follows the walk's trunk trajectory bit for bit (so it has the walk's contacts)."""
-    b = bench()
+    b = bench("physics")
     sc = Scenario.load(None, ["sim.duration=0.5"], load_robot().l)
     rec, ref = b.record_walk(sc)
     out, traj = b.floor_run(sc, rec, "replay")
@@ -125,4 +125,4 @@ def test_physics_floor_replays_the_walk_exactly():
     (("/x/checkout/cosim/plant.py", 386, "read_legs"), "sensor reads"),
 ])
 def test_profile_categories(func, expected):
-    assert bench().classify(func) == expected
+    assert bench("profile").classify(func) == expected
