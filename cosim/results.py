@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 from lc_core.interface import LEGS
 
+from . import provenance
+
 
 def new_run_dir(kind, given=None):
     """The output folder: `given`, else a new runs/<kind>-<date>-<time>[-n]/ (not created)."""
@@ -45,6 +47,7 @@ def _clean(obj):
 
 
 def write_summary(path, summary):
+    summary = summary if "provenance" in summary else {**summary, "provenance": provenance.record()}
     Path(path).write_text(json.dumps(_clean(summary), indent=2) + "\n")
 
 

@@ -63,6 +63,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import provenance
 from .objectives import Objective, ObjectiveError, offsets
 from .scenario import LEGACY_START_ORDER, LEGS, START_SETS, TUNE_START_ORDER, Scenario, ScenarioError
 from .sweep import connect, fmu_payload, run_point
@@ -590,7 +591,7 @@ def _spec_text(args):
         lines.append(f"duration = {float(args.duration)!r}")
     if args.scenario is not None:
         lines.append(f"scenario = {q(os.path.relpath(Path(args.scenario).resolve()))}")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + provenance.toml_lines()) + "\n"
 
 
 def _apply_spec(args):
@@ -605,7 +606,7 @@ def _apply_spec(args):
     except tomllib.TOMLDecodeError as e:
         raise TuneError(f"{path} is not valid TOML: {e}") from None
     unknown = set(spec) - {"param", "set", "objective", "trials", "seed", "duration", "scenario", "starts",
-                           "start_order"}
+                           "start_order", "provenance"}
     if unknown:
         raise TuneError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
     if not args.param:

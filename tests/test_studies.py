@@ -1,0 +1,85 @@
+"""Every committed study input loads with today's code: each scenario TOML under studies/
+(scenario.toml, best.toml) through cosim.scenario.Scenario.load with the robot's segment
+lengths, each study.toml through the tuner's reader into the problem its study.db was made
+with; and each trials.csv is what its study.db holds (studies/regenerate.py rewrites it).
+A schema change that breaks a committed study breaks a test here."""
+
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from cosim import tune
+from cosim.cli import build_parser
+from cosim.robot import load_robot
+from cosim.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ROOT / "studies"
+TOMLS = sorted(STUDIES.rglob("*.toml"))
+SCENARIOS = [p for p in TOMLS if p.name != tune.SPEC_FILE]
+SPECS = [p for p in TOMLS if p.name == tune.SPEC_FILE]
+# the scenarios other parts of the project (the named scenarios, the docs) take their values from
+REFERENCED = ("ds-sensor/scenario.toml", "trot-sensor/scenario.toml", "coordination-ls-gait/best.toml")
+
+
+def rel(p):
+    return p.relative_to(ROOT).as_posix()
+
+
+def regenerate_module():
+    spec = importlib.util.spec_from_file_location("studies_regenerate", STUDIES / "regenerate.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_studies_are_found():
+    assert len(SCENARIOS) >= 18 and len(SPECS) >= 15, (len(SCENARIOS), len(SPECS))
+    for name in REFERENCED:
+        assert STUDIES.joinpath(name) in SCENARIOS, name
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=rel)
+def test_every_scenario_toml_loads(path):
+    sc = Scenario.load(path, [], load_robot().l)
+    assert sc.sim.duration > 0 and sc.comm_step > 0
+
+
+def problem_of(spec, monkeypatch):
+    """The tuner's problem from spec (study.toml) as `cosim tune --study DIR` builds it (paths
+    in a study.toml are relative to the checkout)."""
+    monkeypatch.chdir(ROOT)
+    args = build_parser().parse_args(["tune", "--study", str(spec.parent)])
+    assert tune._apply_spec(args)
+    overrides = list(args.set or [])
+    if args.duration is not None:
+        overrides.append(f"sim.duration={float(args.duration)!r}")
+    order = tuple(int(k) for k in (getattr(args, "start_order", None) or tune.TUNE_START_ORDER))
+    starts = int(args.starts) if args.starts is not None else 1
+    return tune.make_problem(args.param, args.objective or "fidelity", args.scenario, overrides, starts=starts,
+                             start_order=order)
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=rel)
+def test_every_study_toml_gives_the_problem_of_its_study(spec, monkeypatch, tmp_path):
+    problem = problem_of(spec, monkeypatch)
+    study, tmp = regenerate_module().load_study(spec.parent)
+    try:
+        assert study.user_attrs["definition"] == json.loads(json.dumps(problem.definition()))
+        # trials.csv is what study.db holds, byte for byte
+        tune.write_trials_csv(study, tmp_path / "trials.csv")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    assert (tmp_path / "trials.csv").read_bytes() == (spec.parent / "trials.csv").read_bytes(), \
+        f"{rel(spec.parent)}/trials.csv is not what its study.db holds: python studies/regenerate.py {rel(spec.parent)}"
+
+
+def test_regenerate_writes_the_tables_and_plots(tmp_path):
+    spec = SPECS[0]
+    written = regenerate_module().regenerate(spec.parent, out=tmp_path, log=lambda *a: None)
+    names = {p.name for p in written}
+    assert {"trials.csv", "history.png"} <= names
+    assert (tmp_path / "trials.csv").read_bytes() == (spec.parent / "trials.csv").read_bytes()
