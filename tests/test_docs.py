@@ -1,6 +1,8 @@
-"""The documentation holds together: the README stays short, every relative link in the
-README and in docs/ resolves (file and, for a Markdown target, its #anchor), and every
-docs/ path the code cites exists (issue 13, item 5)."""
+"""The documentation holds together: the README stays short (under 1,000 words), every
+relative link in the README, the CHANGELOG, docs/ and the studies' READMEs resolves (file
+and, for a Markdown target, its #anchor), every docs/ path the code cites exists, and what
+a user reads as reference (README, docs/, the studies' READMEs) carries no issue numbers
+and no dated headings: the history is the CHANGELOG's."""
 
 import re
 from pathlib import Path
@@ -10,7 +12,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 README_MAX_LINES = 300
-DOC_FILES = [README, *sorted((ROOT / "docs").rglob("*.md"))]
+README_MAX_WORDS = 1000
+CHANGELOG = ROOT / "CHANGELOG.md"
+REFERENCE_FILES = [README, *sorted((ROOT / "docs").rglob("*.md")), *sorted((ROOT / "studies").rglob("README.md"))]
+DOC_FILES = [*REFERENCE_FILES, CHANGELOG]
 CODE_PLACES = ["cosim", "fmu_src", "build_fmu.py", "benchmarks", "tests"]
 CODE_SUFFIXES = {".py", ".c", ".h", ".toml", ".txt"}
 
@@ -21,6 +26,9 @@ HEADING = re.compile(r"^\s{0,3}(#{1,6})\s+(.*?)\s*#*\s*$")
 CODE_DOC_PATH = re.compile(r"(?<![\w/.])docs/[\w./-]*[\w/]")
 # a section cited right after a docs path, as in the path followed by ("Section") or by , "Section"
 CITED_SECTION = re.compile(r"(?<![\w/.])(docs/[\w./-]+\.md)[ ,(]{1,3}\"([^\"]+)\"")
+# this project's issues (another project's are cited as owner/repo#N)
+ISSUE_NUMBER = re.compile(r"\bissues? (?:no\.? ?)?#?\d+|\bitem \d+ of issue", re.I)
+DATE = re.compile(r"\b\d{4}-\d{2}-\d{2}\b")
 
 
 def prose_lines(path):
@@ -73,6 +81,34 @@ def relative_links(path):
 def test_readme_is_short():
     n = len(README.read_text(encoding="utf-8").splitlines())
     assert n <= README_MAX_LINES, f"README.md has {n} lines, more than {README_MAX_LINES}: move material to docs/"
+
+
+def test_readme_is_under_a_thousand_words():
+    n = len(README.read_text(encoding="utf-8").split())
+    assert n < README_MAX_WORDS, f"README.md has {n} words, {README_MAX_WORDS} or more: move material to docs/"
+
+
+def prose_without_links(path):
+    """The prose lines of path with link targets dropped (an anchor may spell a CHANGELOG date)."""
+    return [(k, re.sub(r"\]\([^)]*\)", "]", line)) for k, line in enumerate(prose_lines(path), 1)]
+
+
+@pytest.mark.parametrize("doc", REFERENCE_FILES, ids=lambda p: p.relative_to(ROOT).as_posix())
+def test_reference_docs_carry_no_issue_numbers_and_no_dated_headings(doc):
+    problems = []
+    for k, line in prose_without_links(doc):
+        if ISSUE_NUMBER.search(line):
+            problems.append(f"prose line {k}: issue number: {line.strip()[:100]}")
+        m = HEADING.match(line)
+        if m and DATE.search(m.group(2)):
+            problems.append(f"prose line {k}: dated heading: {line.strip()[:100]}")
+    assert not problems, f"{doc.relative_to(ROOT)} (history goes to CHANGELOG.md):\n" + "\n".join(problems)
+
+
+def test_the_history_checks_can_fail():
+    assert ISSUE_NUMBER.search("every target of issue 16 met") and ISSUE_NUMBER.search("(issues 10 and 16)")
+    assert not ISSUE_NUMBER.search("OpenModelica/OMSimulator#1318")
+    assert HEADING.match("## Results (2026-12-15, later)") and DATE.search("Results (2026-12-15, later)")
 
 
 def test_slug_follows_github():
