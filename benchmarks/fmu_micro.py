@@ -25,8 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from cosim import build as build_fmu
-from cosim import paths
+from cosim import build, paths
 from lc_core.interface import LEG_INPUTS, TAU_NAMES
 
 H_STEP = 1e-3
@@ -35,10 +34,10 @@ H_STEP = 1e-3
 def ensure_fmu(out_dir):
     """Build out_dir/LegController.fmu if missing or stale; return (path, built)."""
     target = Path(out_dir) / "LegController.fmu"
-    newest = max(p.stat().st_mtime for p in build_fmu.source_files())
+    newest = max(p.stat().st_mtime for p in build.source_files())
     if target.exists() and target.stat().st_mtime >= newest:
         return target, False
-    return build_fmu.build(Path(out_dir)), True
+    return build.build(Path(out_dir)), True
 
 
 def schedule(n_rounds):
