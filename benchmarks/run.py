@@ -330,6 +330,9 @@ def main(argv=None):
     ap.add_argument("--masters", type=float, help="simulated seconds of the SSP masters' walks (0: skip; "
                     "default 10 in the full run, 0 with --quick)")
     ap.add_argument("--child-walk", type=float, help=argparse.SUPPRESS)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["--"]:      # `cosim bench -- --quick` passes its separator on
+        argv = argv[1:]
     args = ap.parse_args(argv)
     fmu = args.fmu.resolve() if args.fmu else ensure_fmu(log=log)
     if args.child_walk is not None:

@@ -45,9 +45,14 @@ def figures(res):
             "transitions": res.transitions}
 
 
-def test_quick_benchmark_writes_the_required_figures(fmu_path, tmp_path):
+# the script as the README gives it, and through the console command (runpy, from elsewhere)
+COMMANDS = {"script": [str(RUN)], "cosim bench": ["-m", "cosim", "bench", "--"]}
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_quick_benchmark_writes_the_required_figures(command, fmu_path, tmp_path):
     out = tmp_path / "bench.json"
-    proc = subprocess.run([sys.executable, str(RUN), "--quick", "--json", str(out), "--fmu", str(fmu_path)],
+    proc = subprocess.run([sys.executable, *COMMANDS[command], "--quick", "--json", str(out), "--fmu", str(fmu_path)],
                           capture_output=True, text=True, timeout=300, cwd=str(tmp_path))
     assert proc.returncode == 0, proc.stderr[-3000:]
     r = json.loads(out.read_text())
