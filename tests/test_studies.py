@@ -63,32 +63,51 @@ def problem_of(spec, monkeypatch):
                              start_order=order)
 
 
-# Known failure: these study.toml files were given `scenario = "seed-values"` (the named
-# scenario of the former defaults) after their study.db stored the base as "no scenario file"
-# (scenario_sha256 None), so `cosim tune --study DIR` refuses to resume them ("made with
-# another base").  Strict: once study.toml or the tuner's definition is fixed, the xfail fails.
+# These study.toml files name `scenario = "seed-values"` (the named scenario of the former
+# defaults, on which they were made), while their study.db stored the base as "no scenario
+# file" (scenario_sha256 None, the defaults of the time): `cosim tune --study DIR` refuses to
+# resume them ("made with another base") rather than walk the current defaults.
 RENAMED_BASE = 'scenario = "seed-values"'
+OLD_BASE = [s for s in SPECS if RENAMED_BASE in s.read_text()]
 
 
-def spec_param(spec):
-    if RENAMED_BASE in spec.read_text():
-        return pytest.param(spec, marks=pytest.mark.xfail(strict=True, reason="study.toml names seed-values, "
-                                                           "study.db stored no scenario file: not resumable"))
-    return spec
-
-
-@pytest.mark.parametrize("spec", [spec_param(s) for s in SPECS], ids=rel)
-def test_every_study_toml_gives_the_problem_of_its_study(spec, monkeypatch, tmp_path):
-    problem = problem_of(spec, monkeypatch)
+def _check_trials_csv(spec, tmp_path):
+    """The definition its study.db stored; its trials.csv is what the db holds, byte for byte."""
     study, tmp = regenerate_module().load_study(spec.parent)
     try:
-        assert study.user_attrs["definition"] == json.loads(json.dumps(problem.definition()))
-        # trials.csv is what study.db holds, byte for byte
         tune.write_trials_csv(study, tmp_path / "trials.csv")
+        definition = study.user_attrs["definition"]
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     assert (tmp_path / "trials.csv").read_bytes() == (spec.parent / "trials.csv").read_bytes(), \
         f"{rel(spec.parent)}/trials.csv is not what its study.db holds: python studies/regenerate.py {rel(spec.parent)}"
+    return definition
+
+
+@pytest.mark.parametrize("spec", [s for s in SPECS if s not in OLD_BASE], ids=rel)
+def test_every_study_toml_gives_the_problem_of_its_study(spec, monkeypatch, tmp_path):
+    problem = problem_of(spec, monkeypatch)
+    assert _check_trials_csv(spec, tmp_path) == json.loads(json.dumps(problem.definition()))
+
+
+@pytest.mark.parametrize("spec", OLD_BASE, ids=rel)
+def test_a_study_of_the_former_defaults_differs_only_by_its_recorded_base(spec, monkeypatch, tmp_path):
+    """Everything but the base matches; the stored base is the no-file defaults of its time,
+    so a resume is refused instead of walking today's defaults."""
+    problem = problem_of(spec, monkeypatch)
+    stored = _check_trials_csv(spec, tmp_path)
+    now = json.loads(json.dumps(problem.definition()))
+    assert stored["base"]["scenario_sha256"] is None and now["base"]["scenario_sha256"] is not None
+    assert {k: v for k, v in stored.items() if k != "base"} == {k: v for k, v in now.items() if k != "base"}
+    assert stored["base"]["overrides"] == now["base"]["overrides"]
+    with pytest.raises(tune.TuneError, match="another base"):
+        _resume(spec, problem, tmp_path)
+
+
+def _resume(spec, problem, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(spec.parent, copy)
+    tune.open_study(copy, problem)
 
 
 def test_regenerate_writes_the_tables_and_plots(tmp_path):
