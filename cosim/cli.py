@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from .named_scenarios import add_parser as add_scenarios_parser
+from .robustness_run import add_parser as add_robustness_parser
 from .scenario import ScenarioError
 from .verdict import verdict_line
 
@@ -134,6 +135,8 @@ def build_parser():
     # statics: the static leg loads of the nominal patterns (cosim/statics.py)
     from .statics import add_parser as add_statics_parser
     add_statics_parser(sub)
+    # robustness: the margins against terrain, pushes and payloads (cosim/robustness*.py)
+    add_robustness_parser(sub)
     # scenarios: the named scenarios shipped with the package (cosim/named_scenarios.py)
     add_scenarios_parser(sub)
     # build: the FMUs and SSPs; arguments in cosim/build/__init__.py

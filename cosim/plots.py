@@ -9,10 +9,20 @@ import numpy as np  # noqa: E402
 from lc_core.interface import LEGS  # noqa: E402
 
 
+def mark_pushes(ax, summary, label=True):
+    """The pushes of summary.json as red bands (with their impulse)."""
+    for k, push in enumerate(summary.get("pushes") or ()):
+        ax.axvspan(push["time_s"], push["time_s"] + push["duration_s"], color="tab:red", alpha=0.35, lw=0,
+                   label=f"push {push['impulse_Ns']:.2g} N.s" if label and k == 0 else None)
+
+
 def gait_diagram(rec, summary, path, window=5.0):
-    """Stance (black bars) of each leg over the last `window` seconds."""
+    """Stance (black bars) of each leg over the last `window` seconds, or from 2 s before the
+    first push (marked red) to the end."""
     t = rec["time"]
-    sel = t >= t[-1] - window
+    pushes = summary.get("pushes") or ()
+    start = min([t[-1] - window] + [p["time_s"] - 2.0 for p in pushes])
+    sel = t >= start
     fig, ax = plt.subplots(figsize=(9, 2.8))
     order = ("LH", "LF", "RH", "RF")
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
@@ -22,6 +32,7 @@ def gait_diagram(rec, summary, path, window=5.0):
         edges = np.flatnonzero(np.diff(np.r_[0, st.astype(int), 0]))
         for a, b in zip(edges[::2], edges[1::2]):
             ax.broken_barh([(tt[a], tt[b - 1] - tt[a] + dt)], (row - 0.4, 0.8), color="k")
+    mark_pushes(ax, summary)
     ax.set_yticks(range(len(order)), order)
     ax.set_ylim(-0.6, len(order) - 0.4)
     ax.invert_yaxis()
@@ -35,7 +46,7 @@ def gait_diagram(rec, summary, path, window=5.0):
     plt.close(fig)
 
 
-def trunk_plot(rec, path):
+def trunk_plot(rec, path, summary=None):
     t = rec["time"]
     fig, axs = plt.subplots(4, 1, figsize=(9, 7), sharex=True)
     axs[0].plot(t, rec["z"])
@@ -53,6 +64,10 @@ def trunk_plot(rec, path):
     axs[-1].set_xlabel("time [s]")
     for a in axs:
         a.grid(alpha=0.3)
+        if summary is not None:
+            mark_pushes(a, summary, label=a is axs[0])
+    if summary is not None and summary.get("pushes"):
+        axs[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -79,6 +79,6 @@ def write_all(out_dir, result, plots=True):
     if plots and len(result.records):
         from .plots import gait_diagram, loads_plot, trunk_plot
         gait_diagram(result.records, result.summary, out / "gait.png")
-        trunk_plot(result.records, out / "trunk.png")
+        trunk_plot(result.records, out / "trunk.png", result.summary)
         loads_plot(result.records, events, result.summary, out / "loads.png")
     return out
