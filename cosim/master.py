@@ -29,6 +29,7 @@ from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBan
 from .robot import load_robot
 from .robot_model import RobotValueError, urdf_for
 from .disturbance import STALLED, Disturbances
+from .load_threshold import LoadThreshold
 from .recovery import end_figures, push_figures, terrain_figures
 from .terrain import ground_height
 from .timed_baseline import phi_aeps, timed_inputs
@@ -123,6 +124,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                   terrain=dataclasses.asdict(scenario.terrain))
     disturb = Disturbances(scenario)
     timed = phi_aeps(scenario, LEGS) if scenario.ablation.timed_transitions else None
+    adapt = (LoadThreshold([params[leg]["chi_hat"] for leg in LEGS], robot.weight / 4, scenario.adaptation.tau_s, h)
+             if scenario.adaptation.load_threshold else None)
     bank = coord = None
     k = 0
     t = 0.0
@@ -178,6 +181,12 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
             if coord is not None:
                 # from the stance and phase at t_k: the inputs the controllers decide on in doStep(t_k)
                 omega_mod, chi_mod = coord.exchange(bank.stance, bank.phi)
+                if adapt is not None:
+                    chi_mod = [c + a for c, a in zip(chi_mod, adapt.update([inp[0] for inp in inputs]))]
+                bank.set_coordination(omega_mod, chi_mod)
+                chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
+            elif adapt is not None:
+                chi_mod = adapt.update([inp[0] for inp in inputs])
                 bank.set_coordination(omega_mod, chi_mod)
                 chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
             stance = tuple(bank.stance)

@@ -308,9 +308,18 @@ class Ablation:
     timed_transitions: bool = field(metadata={})
 
 
+@dataclass(frozen=True)
+class Adaptation:
+    """Opt-in additions to the seed's controller (off by default; the seed's rules unchanged).
+    load_threshold: each leg's unloading threshold follows its own mean load over tau_s
+    (cosim/load_threshold.py), through chi_mod."""
+    load_threshold: bool = field(metadata={})
+    tau_s: float = check(0.0, 600.0, lo_open=True)
+
+
 SECTIONS = {"sim": Sim, "plant": PlantSection, "fall": Fall, "start": Start, "robot": Robot,
             "coordination": Coordination, "terrain": Terrain, "payload": Payload, "stall": Stall,
-            "ablation": Ablation}
+            "ablation": Ablation, "adaptation": Adaptation}
 
 
 # ------------------------------------------------------------------ the controller
@@ -607,6 +616,7 @@ class Scenario:
     payload: Payload
     stall: Stall
     ablation: Ablation
+    adaptation: Adaptation
     pushes: tuple = ()                      # Push, in time order
 
     @classmethod
