@@ -1,7 +1,8 @@
 """Where the project's files are, in a source checkout and in an installed package.
 
 In a checkout (an editable install, or running from the repository) these are the
-repository's folders: fmu_src/ (the FMUs' sources and the loader), urdf/ (the robot) and
+repository's folders: fmu_src/ (one folder per FMU, fmu_src/<Model>/, beside the shared
+fmu_base.py, lc_core/ and loader/), urdf/ (the robot) and
 fmus/ (built FMUs).  A non-editable install (`pip install .`) ships fmu_src/ and urdf/ as
 package data under cosim/_data/ (pyproject.toml), and builds FMUs into the user's cache
 folder, since site-packages is no place to write.
@@ -19,7 +20,7 @@ def _data(name):
     return _REPO / name if CHECKOUT else PACKAGE / "_data" / name
 
 
-FMU_SRC = _data("fmu_src")          # the FMU adapters, fmu_base.py, lc_core/, loader/
+FMU_SRC = _data("fmu_src")          # <Model>/ (adapters, README, build.py), fmu_base.py, lc_core/, loader/
 LC_CORE = FMU_SRC / "lc_core"
 LOADER = FMU_SRC / "loader"
 URDF_DIR = _data("urdf")

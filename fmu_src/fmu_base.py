@@ -11,9 +11,10 @@ Every FMU of the project (LegController, QuadrupedPlant, and any later one) is o
 - set/get with their checks (type, causality, finiteness, fixed parameters after
   initialization), the per-step fast paths, and the pending problems that the next doStep
   reports;
-- the doStep preamble: pending problems, initialization, the fixed communication step of a
-  fixed-step model (within relative 1e-9; a sliver step that only lands on the stop time
-  of fmi2SetupExperiment is accepted; any other size is refused with fmi2Discard, the state
+- the doStep preamble: pending problems, initialization, a rounding sliver (below 1e-9 s, or
+  1e-6 of a fixed step) taken as a no-op with fmi2OK, and for a fixed-step model a whole
+  multiple of its step (within relative 1e-9 and the rounding of an accumulated time grid:
+  that many steps, the inputs held; any other size is refused with fmi2Discard, the state
   intact);
 - the never-raise discipline (`never_raises`): pythonfmu 0.7 turns a Python exception into
   fmi2Fatal and releases its references to the instance, then again at fmi2FreeInstance,
@@ -26,15 +27,25 @@ Statuses: fmi2OK for everything that went as documented, including the seed's do
 readings and clamps, which are logged under "logReadings" with status OK; fmi2Discard for
 a refused step with the state intact; fmi2Error for what really went wrong.
 
-The builder (build_fmu.py) bundles this file in each FMU's resources; each adapter loads it
-under a private module name, `_<modelName>_fmu_base`, so that two FMUs in one interpreter
-never share (or replace) each other's copy.  It is also the Python side of the loader's
-runtime record (`add_build_site_packages`).
+Private names.  pythonfmu's binary puts an FMU's resources/ first on sys.path and imports the
+adapter by its file name, in one interpreter for every FMU of the process.  So every Python
+module an FMU bundles sits in resources/ under a name private to that FMU and that build:
+`<prefix>_<name>`, the prefix `_<modelIdentifier>_<hash>` (the hash of the bundled files,
+cosim/build/fmus.py): the adapter `<prefix>_leg_controller_fmu.py` (pythonfmu's slave
+module), this file `<prefix>_fmu_base.py`, the core `<prefix>_lc_core/`, pythonfmu's run-time
+part `<prefix>_pythonfmu/`.  An adapter finds its prefix in its own module name
+(`private_prefix`, in each adapter: it must run before this module is found) and imports the
+others by name; another FMU, or another build of this one, in the same process has other
+names.  In the sources (fmu_src/, the in-process tests) the prefix is `_<modelIdentifier>`.
+This file is also the Python side of the loader's runtime record (`add_build_site_packages`).
+
+Runs unchanged on CPython 3.9-3.13 (no newer syntax or library), as does the rest of the
+controller and coordination FMUs' Python code.
 """
 
 import base64
 import functools
-import importlib.util
+import importlib
 import json
 import math
 import os
@@ -43,14 +54,30 @@ import weakref
 from typing import NamedTuple, Optional
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Status
+# This FMU's prefix (see "Private names"): in an FMU the module is <prefix>_fmu_base
+PREFIX = __name__[:-len("_fmu_base")] if __name__.startswith("_") and __name__.endswith("_fmu_base") else None
+_HERE = os.path.dirname(os.path.abspath(__file__))
+if PREFIX and os.path.isdir(os.path.join(_HERE, PREFIX + "_pythonfmu")):
+    _pythonfmu = importlib.import_module(PREFIX + "_pythonfmu")    # the FMU's own copy of pythonfmu
+else:
+    import pythonfmu as _pythonfmu    # building (pythonfmu's builder needs its own Fmi2Slave), the sources
+Fmi2Slave = _pythonfmu.Fmi2Slave
+Fmi2Status = _pythonfmu.enums.Fmi2Status
 
+# Every FMU's and SSP's author, copyright and licence (the SSPs take them from the FMUs)
+LICENSING = {"author": "The quadruped-lc-cosim authors", "copyright": "Copyright 2026 The quadruped-lc-cosim authors",
+             "license": "MIT"}
 GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"   # build_fmu.py puts the content's GUID here
 GENERATION_TOOL = "quadruped-lc-cosim build_fmu.py (pythonfmu 0.7.0)"
 RUNTIME_FILE = "python_runtime.txt"      # resources/<this>: the interpreter that built the FMU
 STEP_RTOL = 1e-9                         # a communication step within this of the fixed step is that step
 SLIVER_RTOL = 1e-6                       # a step below this fraction of the fixed step is a rounding sliver
+SLIVER = 1e-9                            # [s] a step below this of a variable-step model is a rounding sliver
+
+DISPLAY_UNITS = {  # unit: (display unit, factor): the unit users read (UnitDefinitions and displayUnit)
+    "rad": ("deg", 180.0 / math.pi),
+    "rad/s": ("deg/s", 180.0 / math.pi),
+}
 
 UNITS = {  # name: SI base-unit exponents (UnitDefinitions lists those a model uses, in this order)
     "1": {},
@@ -88,10 +115,19 @@ class Var(NamedTuple):
     start: object
     description: str
     min: object = None
+    max: object = None
 
 
-def parameter(name, typ, unit, start, description, vmin=None):
-    return Var(name, typ, "parameter", "fixed", "exact", unit, start, description, vmin)
+def parameter(name, typ, unit, start, description, vmin=None, vmax=None, variability="fixed"):
+    return Var(name, typ, "parameter", variability, "exact", unit, start, description, vmin, vmax)
+
+
+def core_parameter(p, variability="fixed"):
+    """The Var of a parameter of the core (lc_core.params.Param and the coordination's): its
+    range lo/hi as min/max (FMI's are closed; an open end is declared as its limit), an
+    infinite end left out."""
+    finite = (lambda x: x if p.kind == "Real" and math.isfinite(x) else None)
+    return parameter(p.name, p.kind, p.unit, p.start, p.description, finite(p.lo), finite(p.hi), variability)
 
 
 def calculated_parameter(name, typ, unit, description):
@@ -112,27 +148,7 @@ class ModelError(Exception):
     an error naming what was wrong; the call does nothing else."""
 
 
-# ------------------------------------------------------------------ loading bundled code
-def load_private(alias, path):
-    """Import the module or package at `path` as sys.modules[alias] (once per interpreter).
-
-    The FMUs bundle their code under private names (`_<modelName>_...`): pythonfmu runs every
-    FMU in one interpreter, where a shared name would hand one FMU another's module."""
-    if alias not in sys.modules:
-        is_pkg = os.path.isdir(path)
-        spec = importlib.util.spec_from_file_location(
-            alias, os.path.join(path, "__init__.py") if is_pkg else path,
-            submodule_search_locations=[path] if is_pkg else None)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[alias] = module
-        try:
-            spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[alias]
-            raise
-    return sys.modules[alias]
-
-
+# ------------------------------------------------------------------ the runtime record
 def read_runtime(resources):
     """{key: value} of resources/python_runtime.txt ({} if absent)."""
     try:
@@ -251,7 +267,7 @@ class FmuModel(Fmi2Slave):
     EVENTS = "Events of the model (status OK)"
     READINGS = LOG_CATEGORIES["logReadings"]
     STATE_VERSION = 1
-    author = "quadruped-lc-cosim"
+    author = LICENSING["author"]
     description = ""
     version = "0.1.0"
     variable_step = True          # canHandleVariableCommunicationStepSize
@@ -335,7 +351,8 @@ class FmuModel(Fmi2Slave):
         raise NotImplementedError
 
     def sliver_step(self, t, h):
-        """A fixed-step model's rounding sliver h << fixed_step() that ends on the stop time."""
+        """A rounding sliver h (below SLIVER, or SLIVER_RTOL of fixed_step()): no step of the
+        model; a model that keeps its own clock advances it here."""
 
     def model_state(self):
         """The model's own part of the FMU state (JSON-able; bytes allowed)."""
@@ -554,20 +571,31 @@ class FmuModel(Fmi2Slave):
                 self.error("doStep called before initialization (exitInitializationMode); discarded")
                 return False
             h = self.fixed_step()
-            if h is not None and abs(step_size - h) > STEP_RTOL * h:
-                if (step_size < SLIVER_RTOL * h and self.stop_time is not None
-                        and abs(current_time + step_size - self.stop_time) <= STEP_RTOL * h):
-                    self.event(f"doStep at t = {current_time!r} s: a sliver step of {step_size!r} s onto the stop "
-                               f"time {self.stop_time!r} s (below {SLIVER_RTOL:g} of the fixed step {h!r} s): "
-                               "taken without a physics step")
-                    self.sliver_step(current_time, step_size)
-                    return True
-                self.log(f"doStep at t = {current_time!r} s: communicationStepSize = {step_size!r} s differs from "
-                         f"the fixed communication step {h!r} s (the parameter comm_step); the step is refused, "
-                         "the state is intact", Fmi2Status.discard, "logStatusDiscard")
-                return False
+            if 0.0 < step_size < (SLIVER if h is None else SLIVER_RTOL * h):
+                # an accumulated t += h grid's rounding sliver (1e-13 s at t = 1.9999999999999):
+                # a no-op, status OK
+                self.event(f"doStep at t = {current_time!r} s: a sliver step of {step_size!r} s (below "
+                           + (f"{SLIVER:g} s" if h is None else f"{SLIVER_RTOL:g} of the fixed step {h!r} s")
+                           + "): taken as a no-op")
+                self.sliver_step(current_time, step_size)
+                return True
+            n = 1
+            if h is not None:
+                n = round(step_size / h)
+                # n fixed steps within STEP_RTOL, or within the rounding an accumulated t += h grid
+                # can have gathered by t (t / h additions of at most eps t each)
+                if n < 1 or abs(step_size - n * h) > (STEP_RTOL * step_size
+                                                      + sys.float_info.epsilon * current_time * current_time / h):
+                    self.log(f"doStep at t = {current_time!r} s: communicationStepSize = {step_size!r} s is not a "
+                             f"whole multiple of the fixed step {h!r} s (the parameter comm_step); the step is "
+                             "refused, the state is intact", Fmi2Status.discard, "logStatusDiscard")
+                    return False
             try:
-                self.step(current_time, step_size)
+                if n == 1:
+                    self.step(current_time, step_size)
+                else:       # n fixed steps, the inputs held
+                    for k in range(n):
+                        self.step(current_time + k * h, h)
             except ModelError as e:
                 self.error(f"doStep at t = {current_time!r} s: {e}; discarded")
                 return False
@@ -636,8 +664,8 @@ class FmuModel(Fmi2Slave):
         variables = cls.VARIABLES
         root = Element("fmiModelDescription", dict(
             fmiVersion="2.0", modelName=cls.MODEL_NAME, guid=GUID_PLACEHOLDER,
-            description=cls.description, author=cls.author, version=cls.version,
-            generationTool=GENERATION_TOOL, variableNamingConvention="structured", numberOfEventIndicators="0"))
+            description=cls.description, author=LICENSING["author"], version=cls.version,
+            copyright=LICENSING["copyright"], license=LICENSING["license"], generationTool=GENERATION_TOOL, variableNamingConvention="structured", numberOfEventIndicators="0"))
         SubElement(root, "CoSimulation", dict(
             modelIdentifier=cls.MODEL_NAME, needsExecutionTool="true",
             canHandleVariableCommunicationStepSize="true" if cls.variable_step else "false",
@@ -650,6 +678,9 @@ class FmuModel(Fmi2Slave):
             if name in used:
                 u = SubElement(units, "Unit", dict(name=name))
                 SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
+                if name in DISPLAY_UNITS:
+                    display, factor = DISPLAY_UNITS[name]
+                    SubElement(u, "DisplayUnit", dict(name=display, factor=repr(factor)))
         missing = used - set(UNITS) - {None}
         if missing:
             raise ValueError(f"{cls.MODEL_NAME}: units {sorted(missing)} are not in fmu_base.UNITS")
@@ -667,8 +698,12 @@ class FmuModel(Fmi2Slave):
             tattrs = {}
             if v.unit:
                 tattrs["unit"] = v.unit
+                if v.unit in DISPLAY_UNITS:
+                    tattrs["displayUnit"] = DISPLAY_UNITS[v.unit][0]
             if v.min is not None:
                 tattrs["min"] = _xml_value(v.type, v.min)
+            if v.max is not None:
+                tattrs["max"] = _xml_value(v.type, v.max)
             if v.start is not None:
                 tattrs["start"] = _xml_value(v.type, v.start)
             SubElement(sv, v.type, tattrs)

@@ -189,12 +189,13 @@ class FmuCase:
     parameters: dict = field(default_factory=dict)   # the nominal run's parameter values
     step: float = STEP                    # its communication step [s]
     pooled: bool = True                   # its loader keeps freed instances, reset, for reuse
+    fixed_step: bool = False              # it takes whole multiples of its step only (others: fmi2Discard)
 
 
 FMUS = [
     FmuCase("LegController", "build", inputs_at, NOMINAL_PARAMETERS),
     FmuCase("QuadrupedPlant", "build_plant", plant_inputs_at, {"filter_tau": 0.004, "release_floor": 0.4},
-            pooled=False),
+            pooled=False, fixed_step=True),
     FmuCase("Coordination", "build_coordination", coordination_inputs_at,
             {"omega_swing": 0.5, "chi_contra": 1.5, "window_touchdown": 4.5}),
 ]

@@ -210,7 +210,7 @@ def test_accumulated_time_grid_ending_on_a_sliver_step_is_ok_throughout(m, host)
 
 
 def test_a_changed_step_size_is_refused_with_discard_and_the_state_intact(m):
-    """A fixed-step model (canHandleVariableCommunicationStepSize false) refuses a step of
+    """A fixed-step model (the plant: whole multiples of its comm_step only) refuses a step of
     another size with fmi2Discard and keeps its state: the outputs are unchanged, and after
     fmi2SetFMUstate the run goes on as if the refused step had never been asked for.  A
     variable-step model takes it with fmi2OK."""
@@ -223,12 +223,12 @@ def test_a_changed_step_size_is_refused_with_discard_and_the_state_intact(m):
     plain = cs.run_c_host([*init, *cs.get_lines(m, 0), *cs.step_lines(m, 0, 0, 8), "free 0"]).check()
     n = len(cs.get_lines(m, 0))
     steps = probe.statuses("step")
-    if m.variable_step:
+    if not m.case.fixed_step:
         assert steps == ["OK"] * 9, probe.stderr
         return
     assert steps == ["OK"] * 4 + ["Discard"] + ["OK"] * 4, probe.stderr
-    assert re.search(r"\[Discard\] leg logStatusDiscard: doStep at t = .*: communicationStepSize = .* differs "
-                     r"from the fixed communication step .* the state is intact", probe.stderr), probe.stderr
+    assert re.search(r"\[Discard\] leg logStatusDiscard: doStep at t = .*: communicationStepSize = .* is not a "
+                     r"whole multiple of the fixed step .* the state is intact", probe.stderr), probe.stderr
     v, ref = probe.values(), plain.values()
     before, after_discard = v[5 * n:6 * n], v[6 * n:7 * n]
     assert before == ref[4 * n:5 * n]

@@ -361,7 +361,9 @@ def test_build_is_reproducible(fmu3, tmp_path):
     assert (tmp_path / "a" / f"{IDENT}.fmu").read_bytes() == (tmp_path / "b" / f"{IDENT}.fmu").read_bytes()
     names = zipfile.ZipFile(fmu3).namelist()
     assert "binaries/x86_64-linux/LegController3.so" in names and not any("linux64" in n for n in names)
-    assert f"resources/_{IDENT}_leg_controller_fmu.py" in names and f"resources/_{IDENT}_fmu_base.py" in names
+    prefix = zipfile.ZipFile(fmu3).read("resources/slavemodule.txt").decode().strip()[:-len("_leg_controller3_fmu")]
+    assert re.fullmatch(rf"_{IDENT}_[0-9a-f]{{10}}", prefix), prefix
+    assert f"resources/{prefix}_leg_controller_fmu.py" in names and f"resources/{prefix}_fmu_base.py" in names
     with zipfile.ZipFile(fmu3) as z:        # no path of the build machine but the runtime record's
         leaks = [n for n in names if n != "resources/python_runtime.txt"
                  and any(p in z.read(n) for p in (str(cs.ROOT).encode(), b"lc_build_", b"lc_fmi3_stage_"))]

@@ -1,4 +1,4 @@
-"""The FMU adapters (fmu_src/fmu_base.py, fmu_src/leg_controller_fmu.py) run in-process.
+"""The FMU adapters (fmu_src/fmu_base.py, fmu_src/LegController/leg_controller_fmu.py) run in-process.
 
 pythonfmu's binary creates the adapter's Fmi2Slave subclass and calls its methods
 (set_real, get_real, get_boolean, do_step, exit_initialization_mode, _get_fmu_state, ...);
@@ -32,7 +32,7 @@ from test_fmu import drive as fmu_drive
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = "LegController"
 PRIVATE = (f"_{MODEL}_fmu_base", f"_{MODEL}_lc_core")        # the adapter's private module names
-SOURCES = ("fmu_src", "fmu_src.fmu_base", "fmu_src.leg_controller_fmu")
+SOURCES = ("fmu_src", "fmu_src.fmu_base", "fmu_src.LegController", "fmu_src.LegController.leg_controller_fmu")
 OK, ERROR = int(Fmi2Status.ok), int(Fmi2Status.error)
 NAN, INF = float("nan"), float("inf")
 
@@ -42,7 +42,7 @@ def _ours(name):
 
 
 def _import_adapter():
-    """The adapter module, imported as fmu_src.leg_controller_fmu; during its import its
+    """The adapter module, imported as fmu_src.LegController.leg_controller_fmu; during its import its
     private modules are fmu_src.fmu_base and lc_core (what the FMU bundles as
     _LegController_fmu_base and _LegController_lc_core).  The sys.modules entries of an FMU
     loaded earlier in this process are put back afterwards."""
@@ -53,7 +53,7 @@ def _import_adapter():
         sys.modules[PRIVATE[1]] = lc_core
         for sub in ("controller", "interface", "params"):
             sys.modules[f"{PRIVATE[1]}.{sub}"] = importlib.import_module(f"lc_core.{sub}")
-        module = importlib.import_module("fmu_src.leg_controller_fmu")
+        module = importlib.import_module("fmu_src.LegController.leg_controller_fmu")
     finally:
         for n in [n for n in sys.modules if n.split(".")[0] in PRIVATE]:
             del sys.modules[n]
@@ -605,12 +605,12 @@ class Fixed:
 
 
 def test_fixed_step_model(fmu):
-    # without fmi2SetupExperiment: start time 0, no stop time (a sliver is refused)
+    # without fmi2SetupExperiment: start time 0, no stop time; a sliver is a no-op all the same
     m = Fixed(fmu)
     assert m.modelName == "CounterModel"
     m.exit_initialization_mode()
     assert (m.start_time, m.stop_time, m.n) == (0.0, None, 0)
-    assert not m.do_step(0.0, 1e-10) and m.log_queue[-1].status == Fmi2Status.discard
+    assert m.do_step(0.0, 1e-10) and m.n == 0 and m.slivers == [(0.0, 1e-10)]
     m = Fixed(fmu)
     m.set_integer([4], [2])
     assert m.get_integer([4]) == [2] and type(m.value("n0")) is int
@@ -625,24 +625,22 @@ def test_fixed_step_model(fmu):
     assert not m.do_step(0.02, 0.01 * (1 + 2e-9)) and not m.do_step(0.02, 0.005)
     discards = [x for x in m.log_queue if x.status == Fmi2Status.discard]
     assert [x.category for x in discards] == ["logStatusDiscard"] * 2
-    assert discards[1].msg == ("doStep at t = 0.02 s: communicationStepSize = 0.005 s differs from the fixed "
-                               "communication step 0.01 s (the parameter comm_step); the step is refused, "
+    assert discards[1].msg == ("doStep at t = 0.02 s: communicationStepSize = 0.005 s is not a whole multiple "
+                               "of the fixed step 0.01 s (the parameter comm_step); the step is refused, "
                                "the state is intact")
     assert m.get_real([2]) == [2.0]
     assert m.do_step(0.02, 0.01) and m.get_real([2]) == [3.0]
-    # a rounding sliver onto the stop time: taken without a step
+    # a rounding sliver: taken without a step, wherever it falls (OMSimulator's grid drifts)
     assert m.do_step(0.03, 1e-10) and m.slivers == [(0.03, 1e-10)] and m.get_real([2]) == [3.0]
     event = [x for x in m.log_queue if x.status == Fmi2Status.ok][-1]
     assert (event.category, event.msg) == ("logEvents", (
-        "doStep at t = 0.03 s: a sliver step of 1e-10 s onto the stop time 0.0300000001 s (below 1e-06 of the "
-        "fixed step 0.01 s): taken without a physics step"))
+        "doStep at t = 0.03 s: a sliver step of 1e-10 s (below 1e-06 of the fixed step 0.01 s): taken as a no-op"))
     assert not m.do_step(0.03, 1e-8)                      # too big for a sliver
-    m.setup_experiment(0.0, 0.03 + 5e-8, None)
-    assert not m.do_step(0.03, 5e-8)                      # onto the stop time, but too big for a sliver
-    assert not m.do_step(0.03, 2e-10)                     # not onto the stop time
-    m.setup_experiment(0.0, None, None)
-    assert not m.do_step(0.0300000001 - 1e-10, 1e-10)     # no stop time: no sliver
     assert m.slivers == [(0.03, 1e-10)] and not errors()
+    # a whole multiple of the fixed step: that many steps, the inputs held
+    assert m.do_step(0.03, 0.03) and m.get_real([2]) == [6.0]
+    assert m.do_step(0.06, 0.02 * (1 + 0.5e-9)) and m.get_real([2]) == [8.0]
+    assert not m.do_step(0.08, 0.025) and m.get_real([2]) == [8.0]
     m.set_real([1], [-1.0])
     assert not m.do_step(0.03, 0.01)
     assert errors() == ["doStep at t = 0.03 s: x < 0; discarded"]
@@ -657,7 +655,7 @@ def test_fixed_step_model(fmu):
     assert type(m)._fmu_state_from_bytes(data) == state
     m2 = Fixed(fmu)
     m2._set_fmu_state(type(m)._fmu_state_from_bytes(data))
-    assert m2.n == 3 and m2.get_real([1, 2]) == [-1.0, 3.0] and m2.initialized
+    assert m2.n == 8 and m2.get_real([1, 2]) == [-1.0, 8.0] and m2.initialized
     assert m2.get_integer([4]) == [0] and type(m2.value("n0")) is int
 
 
@@ -794,7 +792,8 @@ def test_variable_rows_are_valid_fmi2_combinations(fmu):
         # only a Real can be continuous (FMI 2.0, 2.2.7); a start value for parameters and inputs only
         assert (v.variability == "continuous") == (v.type == "Real" and v.causality in ("input", "output")), v
         assert (v.start is not None) == (v.causality in ("parameter", "input")), v
-        assert v.min is None
+        if v.causality != "parameter":
+            assert v.min is None and v.max is None, v
     core = Core()
     units = {p.name: p.unit for p in P.PARAMETERS}
     for v in fmu.VARIABLES:
@@ -820,37 +819,10 @@ def test_variable_rows_are_valid_fmi2_combinations(fmu):
     assert [v.variability for v in made[3:]] == ["continuous", "discrete"]
 
 
-def test_load_private_imports_a_module_or_package_once(fmu, tmp_path):
-    load = fmu.base.load_private
-    (tmp_path / "one.py").write_text("N = 1\n")
-    pkg = tmp_path / "pkg"
-    pkg.mkdir()
-    (pkg / "__init__.py").write_text("from . import sub\n")
-    (pkg / "sub.py").write_text("X = 42\n")
-    (tmp_path / "bad.py").write_text("raise RuntimeError('broken')\n")
-    names = ["_AdapterTest_one", "_AdapterTest_pkg", "_AdapterTest_pkg.sub", "_AdapterTest_bad"]
-    try:
-        one = load(names[0], str(tmp_path / "one.py"))
-        assert sys.modules[names[0]] is one and one.__name__ == names[0] and one.N == 1
-        assert not hasattr(one, "__path__")                                 # a module, no package
-        assert load(names[0], str(tmp_path / "other.py")) is one          # once per interpreter
-        pkg_mod = load(names[1], str(pkg))
-        assert pkg_mod.sub.X == 42 and sys.modules[names[2]] is pkg_mod.sub
-        assert pkg_mod.__path__ == [str(pkg)]
-        with pytest.raises(RuntimeError, match="broken"):
-            load(names[3], str(tmp_path / "bad.py"))
-        assert names[3] not in sys.modules                               # a failed import leaves nothing
-    finally:
-        for n in names:
-            sys.modules.pop(n, None)
+def test_sources_use_the_prefix_of_the_model_and_the_hosts_pythonfmu(fmu):
+    """Imported from the sources the adapter's private prefix is _LegController (an FMU's has
+    the build's hash: tests/test_fmu_semantics.py) and its base runs on the host's pythonfmu."""
+    import pythonfmu
 
-
-def test_load_base_takes_the_bundled_copy_or_the_sources(fmu, tmp_path):
-    alias = "_AdapterTest_fmu_base"
-    try:
-        module = fmu._load_base(alias)
-        assert Path(module.__file__).resolve() == (ROOT / "fmu_src" / "fmu_base.py").resolve()
-        assert module.__name__ == alias and sys.modules[alias] is module and module is not fmu.base
-        assert fmu._load_base(alias) is module
-    finally:
-        sys.modules.pop(alias, None)
+    assert fmu.PREFIX == "_LegController" and fmu.MODEL_NAME == "LegController"
+    assert fmu.base.PREFIX is None and fmu.base.Fmi2Slave is pythonfmu.Fmi2Slave

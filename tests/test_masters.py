@@ -89,7 +89,9 @@ def test_plant_fmu_describes_its_interface(built, plant_md):
     assert md.coSimulation.modelIdentifier == "QuadrupedPlant"
     assert "pybullet" in md.description
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
-    assert not md.coSimulation.canHandleVariableCommunicationStepSize
+    assert md.coSimulation.canHandleVariableCommunicationStepSize        # whole multiples of comm_step
+    assert float(md.defaultExperiment.stepSize) == float(next(v.start for v in md.modelVariables
+                                                              if v.name == "comm_step"))
     by_causality = {}
     for v in md.modelVariables:
         by_causality.setdefault(v.causality, []).append(v.name)
@@ -109,15 +111,17 @@ def test_plant_fmu_describes_its_interface(built, plant_md):
 def test_plant_fmu_bundles_the_plant_under_private_names(built):
     with zipfile.ZipFile(built["plant"]) as z:
         names = z.namelist()
-        assert z.read("resources/slavemodule.txt").decode().strip() == "quadruped_plant_fmu"
+        slave = z.read("resources/slavemodule.txt").decode().strip()
+    prefix = slave[:-len("_quadruped_plant_fmu")]
+    assert re.fullmatch(r"_QuadrupedPlant_[0-9a-f]{10}", prefix), slave
     for f in ("plant.py", "sensor.py", "robot.py"):
-        assert f"resources/_QuadrupedPlant_cosim/{f}" in names
+        assert f"resources/{prefix}_cosim/{f}" in names
     assert "resources/urdf/quadruped.urdf" in names
-    assert not [n for n in names if n.startswith(("resources/cosim/", "resources/lc_core/"))]
+    # every Python file under the private prefix, none shared with the controller FMU
+    assert all(n.startswith(f"resources/{prefix}_") for n in names if n.endswith(".py")), names
     with zipfile.ZipFile(built["controller"]) as z:
         controller = z.namelist()
-    assert not set(n for n in names if n.startswith("resources/") and n.endswith(".py")
-                   and not n.startswith("resources/pythonfmu/")) & set(controller)
+    assert not set(n for n in names if n.endswith(".py")) & set(controller)
 
 
 def test_one_physics_client_per_instance_from_instantiate_to_free(plant_md, plant_dir):

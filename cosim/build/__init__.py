@@ -8,7 +8,8 @@
     cosim build --ssp [--out DIR]      # all three, QuadrupedWalk.ssp and QuadrupedWalkCoordinated.ssp
 
 The default folder is fmus/ of a checkout, else the user's cache folder (cosim.paths).
-fmus.py holds the FMU builders (and the loader's compilation), ssp.py the SSP writer.
+fmus.py holds the FMU builder (and the loader's compilation), which builds what each model
+folder's fmu_src/<Model>/build.py declares; fmi3.py the FMI 3.0 route; ssp.py the SSP writer.
 """
 
 import argparse
@@ -17,19 +18,17 @@ from pathlib import Path
 
 from .. import paths
 from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, INNER_BINARY, LINUX_BINARY,  # noqa: F401
-                   MODEL_IDENTIFIER, PLANT_CORE, PLANT_IDENTIFIER, PLANT_PACKAGE, PYTHONFMU_VERSION, RUNTIME_FILE,
-                   base_resource, build, build_controller3, build_coordination, build_plant, compile_loader,
-                   controller3_source_files, coordination_source_files, plant_source_files, python_runtime,
-                   source_files)
-from .fmi3 import IDENTIFIER as MODEL_IDENTIFIER3  # noqa: F401
+                   MODEL_IDENTIFIER, MODEL_IDENTIFIER3, PLANT_IDENTIFIER, PYTHONFMU_VERSION, RUNTIME_FILE,
+                   build, build_controller3, build_coordination, build_fmu, build_plant, compile_loader,
+                   licensing, python_runtime, source_files)
 from .ssp import COORDINATED_SSP_NAME, SSP_NAME, build_ssp, ssp_parameter_sets  # noqa: F401
 
 
-_KINDS = {   # kind -> (file name, sources function, builder function)
-    "controller": (f"{MODEL_IDENTIFIER}.fmu", "source_files", "build"),
-    "plant": (f"{PLANT_IDENTIFIER}.fmu", "plant_source_files", "build_plant"),
-    "coordination": (f"{COORDINATION_IDENTIFIER}.fmu", "coordination_source_files", "build_coordination"),
-    "controller3": (f"{MODEL_IDENTIFIER3}.fmu", "controller3_source_files", "build_controller3"),
+_KINDS = {   # kind -> modelIdentifier (fmu_src/*/build.py)
+    "controller": MODEL_IDENTIFIER,
+    "plant": PLANT_IDENTIFIER,
+    "coordination": COORDINATION_IDENTIFIER,
+    "controller3": MODEL_IDENTIFIER3,
 }
 
 
@@ -44,14 +43,15 @@ def ensure(kind, path=None, log=print) -> Path:
 
     from . import fmus
 
-    name, sources_fn, builder = _KINDS[kind]
+    ident = _KINDS[kind]
+    name = f"{ident}.fmu"
     if path is not None:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"FMU {path} does not exist (build it with: cosim build --out DIR)")
         return path
     path = paths.fmu_dir() / name
-    sources = getattr(fmus, sources_fn)()
+    sources = fmus.source_files(ident)
 
     def stale():
         return not path.is_file() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
@@ -74,10 +74,11 @@ def build_in_fresh_process(kind, out_dir) -> Path:
     RuntimeError with the child's stderr if the build fails."""
     import subprocess
 
-    name, _, builder = _KINDS[kind]
+    name = f"{_KINDS[kind]}.fmu"
     out_dir = Path(out_dir)
-    proc = subprocess.run([sys.executable, "-c", f"import sys; from cosim.build import fmus; "
-                           f"fmus.{builder}(sys.argv[1])", str(out_dir.resolve())], capture_output=True,
+    proc = subprocess.run([sys.executable, "-c", "import sys; from cosim.build import fmus; "
+                           "fmus.build_fmu(sys.argv[1], sys.argv[2])", _KINDS[kind], str(out_dir.resolve())],
+                          capture_output=True,
                           text=True, cwd=str(Path(__file__).resolve().parents[2]))
     if proc.returncode != 0:
         raise RuntimeError(f"building {out_dir / name} failed:\n{proc.stderr}")

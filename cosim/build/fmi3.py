@@ -1,28 +1,27 @@
-"""LegController3.fmu: the leg controller as an FMI 3.0 co-simulation FMU, from the same core
-and the same adapter as LegController.fmu (`cosim build --fmi 3`).
+"""The FMI 3.0 route: an FMI 2.0 adapter built by pythonfmu 0.7 made an FMI 3.0 co-simulation
+FMU (LegController3.fmu, declared in fmu_src/LegController/build.py: `cosim build --fmi 3`).
 
-The route (docs/fmu-in-other-tools.md, "FMI 3.0"): pythonfmu 0.7 builds the FMU from
-fmu_src/leg_controller3_fmu.py (the FMI 2.0 adapter under this FMU's private names) as it
-builds LegController.fmu; then this module
+The route (docs/fmu-in-other-tools.md, "FMI 3.0"): pythonfmu builds the FMU from the FMI 3.0
+script (fmu_src/LegController/leg_controller3_fmu.py, the FMI 2.0 adapter under this FMU's
+private names) as it builds the FMI 2.0 FMUs; then `add_loader` here
 
 - writes the FMI 3.0 modelDescription from the FMI 2.0 one that fmu_base's writer produced
   (one table of variables for both): the scalars x[1]..x[n] become one Float64 (or Boolean)
-  array x with a Dimension, with the units, start values, causality, variability and
-  initial of the scalars; an independent variable `time`; ModelStructure Output and
-  InitialUnknown with the dependencies of the FMI 2.0 Outputs and InitialUnknowns, per
-  array (an array depends on what any of its elements depends on);
+  array x with a Dimension, with the units, display units, ranges, start values,
+  causality, variability and initial of the scalars; an independent variable `time`;
+  ModelStructure Output and InitialUnknown with the dependencies of the FMI 2.0 Outputs
+  and InitialUnknowns, per array (an array depends on what any of its elements depends on);
 - generates lc_fmi3_vars.h, the value-reference map of the binary (FMI 3.0 variable ->
   its FMI 2.0 value references), and compiles fmu_src/loader/lc_fmi3.c (the FMI 3.0
   functions over the FMI 2.0 loader, compiled into the same binary, against the standard's
-  FMI 3.0 headers that fmpy ships) into binaries/x86_64-linux/LegController3.so, exporting
-  only the fmi3 functions; pythonfmu's binary goes next to it as pythonfmu_export.so;
+  FMI 3.0 headers that fmpy ships) into binaries/x86_64-linux/<modelIdentifier>.so,
+  exporting only the fmi3 functions; pythonfmu's binary goes next to it as
+  pythonfmu_export.so;
 - drops pythonfmu's win64 binary (an FMI 2.0 one): the FMU is for x86_64-linux only.
 The archive is then made reproducible as the FMI 2.0 FMUs are (fmus._normalise).
 """
 
 import re
-import shutil
-import tempfile
 from pathlib import Path
 from xml.dom import minidom
 from xml.etree import ElementTree
@@ -30,20 +29,12 @@ from xml.etree.ElementTree import Element, SubElement
 
 from . import fmus
 
-IDENTIFIER = "LegController3"
-SCRIPT = fmus.SRC / "leg_controller3_fmu.py"
-ADAPTER_RESOURCE = f"resources/_{IDENTIFIER}_leg_controller_fmu.py"   # fmu_src/leg_controller_fmu.py
 PLATFORM = "x86_64-linux"
-LINUX_BINARY = f"binaries/{PLATFORM}/{IDENTIFIER}.so"
 INNER_BINARY = f"binaries/{PLATFORM}/{fmus.INNER_BINARY.rsplit('/', 1)[1]}"
 GENERATION_TOOL = "quadruped-lc-cosim cosim/build/fmi3.py (pythonfmu 0.7.0, FMI 3.0 interface fmu_src/loader/lc_fmi3.c)"
+RANGE = ("unit", "displayUnit", "min", "max")         # the type attributes an FMI 3.0 variable takes over
 TYPES = {"Real": "Float64", "Boolean": "Boolean"}     # the FMI 2.0 types the interface maps
 MAX_VALUES = 256                                      # values per get/set call in the binary
-
-
-def source_files():
-    """The files LegController3.fmu is built from."""
-    return fmus._sources(SCRIPT, fmus.SCRIPT)
 
 
 def _fmpy_headers() -> Path:
@@ -72,10 +63,11 @@ def _arrays(md2):
                 raise ValueError(f"{sv.get('name')}: array {name} does not start at [1]")
             groups.append((name, [sv], index is not None))
     for name, svs, _ in groups:
-        kinds = {(sv.get("causality"), sv.get("variability"), sv.get("initial"), sv[0].tag, sv[0].get("unit"),
-                  sv[0].get("min")) for sv in svs}
+        kinds = {(sv.get("causality"), sv.get("variability"), sv.get("initial"), sv[0].tag,
+                  *(sv[0].get(k) for k in RANGE)) for sv in svs}
         if len(kinds) != 1:
-            raise ValueError(f"the elements of {name} differ in causality, variability, initial, type, unit or min")
+            raise ValueError(f"the elements of {name} differ in causality, variability, initial, type, unit, "
+                             "display unit, min or max")
         if svs[0][0].tag not in TYPES:
             raise ValueError(f"{name}: type {svs[0][0].tag} has no FMI 3.0 mapping in lc_fmi3.c")
     return [(name, svs, is_array) for name, svs, is_array in groups]
@@ -96,6 +88,7 @@ def model_description(md2_xml: bytes):
     root = Element("fmiModelDescription", dict(
         fmiVersion="3.0", modelName=md2.get("modelName"), instantiationToken=md2.get("guid"),
         description=md2.get("description"), author=md2.get("author"), version=md2.get("version"),
+        copyright=md2.get("copyright"), license=md2.get("license"),
         generationTool=GENERATION_TOOL, variableNamingConvention="structured"))
     SubElement(root, "CoSimulation", dict(
         modelIdentifier=cs2.get("modelIdentifier"), needsExecutionTool=cs2.get("needsExecutionTool"),
@@ -125,7 +118,7 @@ def model_description(md2_xml: bytes):
                      causality=sv.get("causality"), variability=sv.get("variability"))
         if sv.get("initial"):
             attrs["initial"] = sv.get("initial")
-        for key in ("unit", "min"):
+        for key in RANGE:
             if typ.get(key) is not None:
                 attrs[key] = typ.get(key)
         starts = [s[0].get("start") for s in svs]
@@ -169,8 +162,10 @@ def model_description(md2_xml: bytes):
     return xml, header
 
 
-def _add_loader(entries: dict, build_dir: Path, ident: str = IDENTIFIER, pool: bool = True) -> dict:
-    """pythonfmu's FMU (FMI 2.0) -> the FMI 3.0 FMU (see the module docstring)."""
+def add_loader(entries: dict, build_dir: Path, fmu, prefix: str) -> dict:
+    """pythonfmu's FMU (FMI 2.0) -> the FMI 3.0 FMU (see the module docstring); fmu: the
+    fmus.Fmu, prefix: its private prefix."""
+    ident = fmu.identifier
     built = f"binaries/linux64/{ident}.so"
     if built not in entries:
         raise RuntimeError(f"pythonfmu wrote no {built}")
@@ -182,30 +177,9 @@ def _add_loader(entries: dict, build_dir: Path, ident: str = IDENTIFIER, pool: b
     build_dir = Path(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
     (build_dir / "fmi3.map").write_text("{ global: fmi3*; local: *; };\n", encoding="utf-8")
-    entries[LINUX_BINARY] = fmus.compile_loader(
-        build_dir, md3, ident, pool, source="lc_fmi3.c", headers={"lc_fmi3_vars.h": header},
-        include_dirs=(str(_fmpy_headers()),), link_flags=("-Wl,--version-script=fmi3.map",))
+    entries[f"binaries/{PLATFORM}/{ident}.so"] = fmus.compile_loader(
+        build_dir, md3, ident, fmu.pool, source="lc_fmi3.c", headers={"lc_fmi3_vars.h": header},
+        include_dirs=(str(_fmpy_headers()),), link_flags=("-Wl,--version-script=fmi3.map",),
+        base_module=f"{prefix}_fmu_base")
     entries[f"resources/{fmus.RUNTIME_FILE}"] = fmus._runtime_text(fmus.python_runtime(), ident)
-    entries[f"resources/{fmus.base_resource(ident)}"] = fmus.BASE.read_bytes()
-    if ADAPTER_RESOURCE not in entries:
-        raise RuntimeError(f"pythonfmu wrote no {ADAPTER_RESOURCE}")
     return entries
-
-
-def build(out_dir: Path) -> Path:
-    """Build LegController3.fmu into out_dir and return its path.
-
-    The script imports the FMI 2.0 adapter by its name in the FMU's resources, so the build
-    runs from a staging folder with that layout: the script, the adapter under that name,
-    lc_core, and fmu_base.py (which the adapter loads at build time; the FMU gets its own
-    copy from _add_loader)."""
-    with tempfile.TemporaryDirectory(prefix="lc_fmi3_stage_") as stage:
-        stage = Path(stage)
-        shutil.copyfile(SCRIPT, stage / SCRIPT.name)
-        adapter = stage / ADAPTER_RESOURCE.split("/", 1)[1]
-        shutil.copyfile(fmus.SCRIPT, adapter)
-        shutil.copyfile(fmus.BASE, stage / fmus.BASE.name)
-        core = stage / fmus.CORE.name
-        shutil.copytree(fmus.CORE, core, ignore=shutil.ignore_patterns("__pycache__"))
-        return fmus._build(stage / SCRIPT.name, IDENTIFIER, out_dir, project_files=[core, adapter],
-                           add_loader=_add_loader)

@@ -1,21 +1,27 @@
-"""The FMU builders: LegController.fmu, QuadrupedPlant.fmu and Coordination.fmu from
-fmu_src/ with pythonfmu, each with the project's loader (fmu_src/loader/) as its binary.
+"""The FMU builders: every FMU of fmu_src/<Model>/ (its build.py declares them: FMUS) with
+pythonfmu, each with the project's loader (fmu_src/loader/) as its binary.
 
-QuadrupedPlant.fmu is built the same way from fmu_src/quadruped_plant_fmu.py, with
-cosim/plant.py, sensor.py and robot.py bundled as the private package _QuadrupedPlant_cosim
-and urdf/quadruped.urdf in its resources; its loader does not pool instances (each holds a
-PyBullet client, released at fmi2FreeInstance).  QuadrupedWalk.ssp (SSP 1.0) holds the five
-FMUs, their connections, the scenario's parameter values (one SSV parameter set per
-component) and the communication step (see docs/ssp-and-masters.md).
+One folder per model, as Reference-FMUs has: fmu_src/LegController/ (LegController.fmu and
+the FMI 3.0 LegController3.fmu), fmu_src/QuadrupedPlant/, fmu_src/Coordination/, each with its
+adapters, a README and its build.py (an `Fmu` per FMU: the adapter, the folder's other
+modules, the extra resources, whether the loader pools instances, an FMI 3.0 finish); the
+shared part beside them: fmu_base.py (every adapter's base), lc_core/ (the controller core,
+bundled in every FMU) and loader/.
 
-pythonfmu packs the adapter script, the bundled controller core and its own runtime.
+The private names (fmu_src/fmu_base.py): every Python module goes into resources/ as
+<prefix>_<name>, the prefix _<modelIdentifier>_<hash of the bundled files>, so that neither
+another FMU nor another build of this one shares a module with it in one interpreter.  The
+build runs from a staging folder with that layout (pythonfmu imports the adapter there by
+its file name), then the archive is edited: pythonfmu's own copy of itself goes, its
+run-time part only (no builder.py, csvbuilder.py, deploy.py, __main__.py) comes in as
+<prefix>_pythonfmu with its MIT licence in documentation/licenses/.
+
 pythonfmu's linux64 binary needs a Python process around it, so the builder compiles
 the loader fmu_src/loader/ (with the system's C compiler, $CC or gcc) into
-binaries/linux64/LegController.so, ships pythonfmu's binary next to it as
+binaries/linux64/<modelIdentifier>.so, ships pythonfmu's binary next to it as
 pythonfmu_export.so, and records the CPython running the build in
 resources/python_runtime.txt: a host without Python (a C program, an FMI Library based
-tool) then loads that interpreter at fmi2Instantiate, which must stay installed at the
-same place.  See docs/fmu-in-other-tools.md.
+tool) then loads that interpreter at fmi2Instantiate.  See docs/fmu-in-other-tools.md.
 
 The archive is then rewritten reproducibly: sorted entries, fixed timestamps and
 permissions, no __pycache__, and a GUID derived from the content; the loader is compiled
@@ -24,6 +30,8 @@ sources with the same interpreter and compiler gives the same bytes.
 """
 
 import hashlib
+import importlib.metadata
+import importlib.util
 import io
 import os
 import platform
@@ -35,6 +43,7 @@ import tempfile
 import uuid
 import zipfile
 from pathlib import Path
+from typing import Callable, NamedTuple, Optional
 from xml.etree import ElementTree
 
 from .. import paths
@@ -42,42 +51,76 @@ from .. import paths
 # the builder's own sources: a change in them rebuilds the FMUs
 BUILDER_SOURCES = tuple(sorted(Path(__file__).resolve().parent.glob("*.py")))
 SRC = paths.FMU_SRC
-SCRIPT = SRC / "leg_controller_fmu.py"
 CORE = paths.LC_CORE
-BASE = SRC / "fmu_base.py"      # the adapters' shared base, bundled as resources/_<ident>_fmu_base.py
+BASE = SRC / "fmu_base.py"      # the adapters' shared base, bundled as resources/<prefix>_fmu_base.py
 LOADER = paths.LOADER
 GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
-MODEL_IDENTIFIER = "LegController"
+MODEL_IDENTIFIER = "LegController"                   # (the folders' names, fmu_src/<this>/)
+MODEL_IDENTIFIER3 = MODEL_IDENTIFIER + "3"            # the FMI 3.0 one (fmu_src/LegController/build.py)
+PLANT_IDENTIFIER = "QuadrupedPlant"
+COORDINATION_IDENTIFIER = "Coordination"
 LINUX_BINARY = f"binaries/linux64/{MODEL_IDENTIFIER}.so"   # the loader
 INNER_BINARY = "binaries/linux64/pythonfmu_export.so"      # pythonfmu's binary, renamed
 RUNTIME_FILE = "python_runtime.txt"                        # under resources/
 PYTHONFMU_VERSION = "0.7.0"  # the loader's status mapping was checked against this binary
-
-# The plant FMU
-PLANT_SCRIPT = SRC / "quadruped_plant_fmu.py"
-PLANT_IDENTIFIER = "QuadrupedPlant"
-PLANT_PACKAGE = "_QuadrupedPlant_cosim"                    # resources/<this>/ in the plant FMU
-PLANT_CORE = "_QuadrupedPlant_lc_core"                     # resources/<this>/: lc_core, under a private name
-PLANT_MODULES = [paths.PACKAGE / n for n in ("plant.py", "sensor.py", "robot.py", "paths.py")]
-URDF = paths.DEFAULT_URDF                    # -> resources/urdf/quadruped.urdf
-
-# The coordination FMU (fmu_src/coordination_fmu.py over lc_core.coordination) and the walk with it
-COORDINATION_SCRIPT = SRC / "coordination_fmu.py"
-COORDINATION_IDENTIFIER = "Coordination"
+# pythonfmu's run-time part, bundled as resources/<prefix>_pythonfmu/ (its __init__.py imports the builder)
+PYTHONFMU_RUNTIME = ("_version.py", "default_experiment.py", "enums.py", "fmi2slave.py", "logmsg.py", "variables.py")
+PYTHONFMU_LICENSE = "documentation/licenses/pythonfmu-LICENSE.txt"
+HASH_LENGTH = 10                # hex digits of the bundled files' hash in the private prefix
 
 
-def _sources(script, *extra):
-    """The files an FMU is built from: its adapter, the base, the builder, lc_core, extra
-    files and the loader (the masters rebuild an FMU older than any of them)."""
-    return [script, BASE, *BUILDER_SOURCES, *sorted(CORE.glob("*.py")), *extra,
+class Fmu(NamedTuple):
+    """One FMU, as its folder's build.py declares it (fmu_src/<folder>/build.py: FMUS)."""
+    script: str                  # the adapter in the folder, pythonfmu's slave module
+    identifier: Optional[str] = None       # the modelIdentifier; None: the folder's name
+    modules: tuple = ()          # more Python files of the folder, bundled beside it
+    pool: bool = True            # the loader keeps freed instances for reuse (LC_POOL_MAX)
+    resources: Optional[Callable] = None   # prefix -> {archive name: bytes}: more files (the plant's)
+    sources: tuple = ()          # more files it is built from (a change rebuilds it)
+    add_loader: Optional[Callable] = None  # (entries, build_dir, fmu, prefix) -> entries (default _add_loader)
+    folder: Optional[Path] = None          # set when read from the folder
+
+
+def models() -> dict:
+    """{modelIdentifier: Fmu} of every folder of fmu_src/ with a build.py."""
+    out = {}
+    for build_py in sorted(SRC.glob("*/build.py")):
+        name = f"cosim.build._models.{build_py.parent.name}"
+        module = sys.modules.get(name)
+        if module is None:
+            spec = importlib.util.spec_from_file_location(name, build_py)
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[name]
+                raise
+        for fmu in module.FMUS:
+            fmu = fmu._replace(identifier=fmu.identifier or build_py.parent.name)
+            if fmu.identifier in out:
+                raise RuntimeError(f"{build_py}: FMU {fmu.identifier} is declared twice")
+            out[fmu.identifier] = fmu._replace(folder=build_py.parent)
+    return out
+
+
+def model(identifier: str) -> Fmu:
+    try:
+        return models()[identifier]
+    except KeyError:
+        raise KeyError(f"no fmu_src/*/build.py declares an FMU {identifier!r} "
+                       f"(known: {', '.join(sorted(models()))})") from None
+
+
+def source_files(identifier: str = MODEL_IDENTIFIER) -> list:
+    """The files FMU `identifier` is built from: its folder's files, the base, the builder,
+    lc_core, its extra sources and the loader (the masters rebuild an FMU older than any)."""
+    fmu = model(identifier)
+    own = [fmu.folder / n for n in (fmu.script, *fmu.modules, "build.py")]
+    return [*own, BASE, *BUILDER_SOURCES, *sorted(CORE.glob("*.py")), *fmu.sources,
             *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
-
-
-def source_files():
-    """The files LegController.fmu is built from."""
-    return _sources(SCRIPT)
 
 
 # ------------------------------------------------------------------ the interpreter
@@ -125,11 +168,6 @@ def python_runtime() -> dict:
             "site": os.pathsep.join(_site_dirs())}
 
 
-def plant_source_files():
-    """The files QuadrupedPlant.fmu is built from."""
-    return _sources(PLANT_SCRIPT, *PLANT_MODULES, URDF)
-
-
 def _runtime_text(rt: dict, ident: str = MODEL_IDENTIFIER) -> bytes:
     lines = [f"# The CPython that built this FMU; binaries/linux64/{ident}.so loads it in a host",
              "# without Python (written by build_fmu.py), with the site-packages of the environment",
@@ -140,11 +178,12 @@ def _runtime_text(rt: dict, ident: str = MODEL_IDENTIFIER) -> bytes:
 
 
 # ------------------------------------------------------------------ the loader
-def _model_header(md_xml: bytes, expected: str = MODEL_IDENTIFIER, pool: bool = True) -> str:
+def _model_header(md_xml: bytes, expected: str = MODEL_IDENTIFIER, pool: bool = True, base_module=None) -> str:
     """lc_model.h: what the loader needs to know of the modelDescription.
 
     pool = False: the loader frees the model's instances at fmi2FreeInstance instead of
-    keeping them, reset, for reuse (LC_POOL_MAX 0)."""
+    keeping them, reset, for reuse (LC_POOL_MAX 0).  base_module: the private name of the
+    FMU's fmu_base.py (LC_BASE_MODULE: the loader asks it for the fast path)."""
     root = ElementTree.fromstring(md_xml)
     ident = root.find("CoSimulation").get("modelIdentifier")
     if ident != expected:
@@ -168,7 +207,8 @@ def _model_header(md_xml: bytes, expected: str = MODEL_IDENTIFIER, pool: bool = 
             f"#define LC_N_INTEGER {counts['Integer'] + counts['Enumeration']}\n"
             f"#define LC_N_STRING {counts['String']}\n"
             f"static const char *const LC_LOG_CATEGORIES[] = {{{cat_list}, 0}};\n"
-            + ("" if pool else "#define LC_POOL_MAX 0\n"))
+            + ("" if pool else "#define LC_POOL_MAX 0\n")
+            + ("" if base_module is None else f'#define LC_BASE_MODULE "{base_module}"\n'))
 
 
 def _compiler() -> str:
@@ -180,7 +220,8 @@ def _compiler() -> str:
 
 
 def compile_loader(build_dir: Path, md_xml: bytes, ident: str = MODEL_IDENTIFIER, pool: bool = True,
-                   source: str = "lc_loader.c", headers=None, include_dirs=(), link_flags=()) -> bytes:
+                   source: str = "lc_loader.c", headers=None, include_dirs=(), link_flags=(),
+                   base_module=None) -> bytes:
     """Compile fmu_src/loader/ into <ident>.so (LegController.so), deterministically, and return its bytes.
 
     source, headers ({name: text} generated next to lc_model.h), include_dirs (mapped to
@@ -192,7 +233,7 @@ def compile_loader(build_dir: Path, md_xml: bytes, ident: str = MODEL_IDENTIFIER
                            "interpreter's headers (install its development files)")
     build_dir = Path(build_dir)
     (build_dir / "gen").mkdir(parents=True, exist_ok=True)
-    (build_dir / "gen" / "lc_model.h").write_text(_model_header(md_xml, ident, pool), encoding="utf-8")
+    (build_dir / "gen" / "lc_model.h").write_text(_model_header(md_xml, ident, pool, base_module), encoding="utf-8")
     for name, text in (headers or {}).items():
         (build_dir / "gen" / name).write_text(text, encoding="utf-8")
     cmd = [_compiler(), "-std=gnu11", "-O2", "-fPIC", "-shared", "-g0", "-fvisibility=hidden",
@@ -211,25 +252,18 @@ def compile_loader(build_dir: Path, md_xml: bytes, ident: str = MODEL_IDENTIFIER
     return (build_dir / f"{ident}.so").read_bytes()
 
 
-def _add_loader(entries: dict, build_dir: Path, ident: str = MODEL_IDENTIFIER, pool: bool = True) -> dict:
+def _add_loader(entries: dict, build_dir: Path, fmu: Fmu, prefix: str) -> dict:
     """Put the loader in place of pythonfmu's linux64 binary, which moves next to it."""
+    ident = fmu.identifier
     linux_binary = f"binaries/linux64/{ident}.so"
     if linux_binary not in entries:
         raise RuntimeError(f"pythonfmu wrote no {linux_binary}")
     entries = dict(entries)
     entries[INNER_BINARY] = entries.pop(linux_binary)
-    entries[linux_binary] = compile_loader(build_dir, entries["modelDescription.xml"], ident, pool)
+    entries[linux_binary] = compile_loader(build_dir, entries["modelDescription.xml"], ident, fmu.pool,
+                                           base_module=f"{prefix}_fmu_base")
     entries[f"resources/{RUNTIME_FILE}"] = _runtime_text(python_runtime(), ident)
-    # the adapters' shared base, under this FMU's private name (two FMUs in one interpreter
-    # never share a bundled file name)
-    entries[f"resources/{base_resource(ident)}"] = BASE.read_bytes()
     return entries
-
-
-def base_resource(ident: str) -> str:
-    """The file name of fmu_src/fmu_base.py in the resources of FMU `ident`; the adapter loads
-    it as the module of the same name (its loader _load_base)."""
-    return f"_{ident}_fmu_base.py"
 
 
 # ------------------------------------------------------------------ the archive
@@ -281,71 +315,106 @@ def _write_atomic(target: Path, data: bytes) -> Path:
     return target
 
 
-def _build(script, ident, out_dir, project_files=(), pool=True, resources=None, add_loader=None) -> Path:
-    """Build one FMU with pythonfmu, put the loader in front of its binary, add `resources`
-    ({archive name: bytes}), rewrite it reproducibly into out_dir/<ident>.fmu.
+def _pythonfmu_runtime() -> dict:
+    """{name: bytes}: pythonfmu's run-time modules, an __init__.py importing only them, and
+    {PYTHONFMU_LICENSE: its licence text} (MIT)."""
+    import pythonfmu   # (here, not at the top: see _check_pythonfmu)
 
-    add_loader(entries, build_dir, ident, pool) -> entries: how the loader goes in
-    (default _add_loader; the FMI 3.0 FMU: cosim/build/fmi3.py)."""
+    here = Path(pythonfmu.__file__).resolve().parent
+    files = {f"pythonfmu/{n}": (here / n).read_bytes() for n in PYTHONFMU_RUNTIME}
+    files["pythonfmu/__init__.py"] = (
+        f'"""pythonfmu {PYTHONFMU_VERSION}\'s run-time part (MIT, {PYTHONFMU_LICENSE}), bundled under this '
+        'FMU\'s private name\n(by cosim/build/fmus.py; builder.py, csvbuilder.py, deploy.py, __main__.py left '
+        'out)."""\n'
+        "from ._version import __version__  # noqa: F401\n"
+        "from .enums import Fmi2Causality, Fmi2Initial, Fmi2Variability  # noqa: F401\n"
+        "from .fmi2slave import Fmi2Slave  # noqa: F401\n"
+        "from .variables import Boolean, Integer, Real, String  # noqa: F401\n"
+        "from .default_experiment import DefaultExperiment  # noqa: F401\n").encode("utf-8")
+    licences = [f for f in importlib.metadata.distribution("pythonfmu").files or ()
+                if f.name.upper().startswith(("LICENSE", "LICENCE", "COPYING"))]
+    if not licences:
+        raise RuntimeError("the installed pythonfmu carries no licence file to bundle with its code")
+    files[PYTHONFMU_LICENSE] = Path(licences[0].locate()).read_bytes()
+    return files
+
+
+def _bundle(fmu: Fmu) -> dict:
+    """{name: bytes} of the Python files staged for the build, with {P} for the prefix."""
+    files = {f"{{P}}_{n}": (fmu.folder / n).read_bytes() for n in (fmu.script, *fmu.modules)}
+    files["{P}_fmu_base.py"] = BASE.read_bytes()
+    for path in sorted(CORE.glob("*.py")):
+        files[f"{{P}}_lc_core/{path.name}"] = path.read_bytes()
+    return files
+
+
+def private_prefix(fmu: Fmu, bundle: dict, runtime: dict) -> str:
+    """_<modelIdentifier>_<hash>: the hash of every file bundled (fmu_base.py, "Private names")."""
+    digest = hashlib.sha256()
+    extra = fmu.resources("{P}") if fmu.resources else {}
+    for name, data in sorted({**bundle, **runtime, **extra}.items()):
+        digest.update(name.encode() + b"\0" + data + b"\0")
+    return f"_{fmu.identifier}_{digest.hexdigest()[:HASH_LENGTH]}"
+
+
+def build_fmu(identifier: str, out_dir: Path) -> Path:
+    """Build FMU `identifier` (declared in fmu_src/*/build.py) into out_dir/<identifier>.fmu:
+    staged under its private names, built with pythonfmu, pythonfmu's run-time part and its
+    licence in, the loader in front of pythonfmu's binary, rewritten reproducibly."""
     from pythonfmu import FmuBuilder
 
     _check_pythonfmu()
+    fmu = model(identifier)
+    bundle, runtime = _bundle(fmu), _pythonfmu_runtime()
+    prefix = private_prefix(fmu, bundle, runtime)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="lc_build_") as tmp:
+        stage = Path(tmp) / "stage"
+        for name, data in bundle.items():
+            path = stage / name.replace("{P}", prefix)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+        script = stage / f"{prefix}_{fmu.script}"
+        project = sorted({stage / Path(n.replace("{P}", prefix)).parts[0] for n in bundle} - {script})
+
         def edit(entries):
-            entries = (add_loader or _add_loader)(entries, Path(tmp) / "loader", ident, pool=pool)
-            entries.update(resources or {})
+            entries = {k: v for k, v in entries.items() if not k.startswith("resources/pythonfmu/")}
+            for name, data in runtime.items():
+                entries[name if name.startswith("documentation/") else f"resources/{prefix}_{name}"] = data
+            entries = (fmu.add_loader or _add_loader)(entries, Path(tmp) / "loader", fmu, prefix)
+            if fmu.resources:
+                entries.update(fmu.resources(prefix))
             return entries
 
-        built = FmuBuilder.build_FMU(script, dest=tmp, project_files=list(project_files))
+        built = FmuBuilder.build_FMU(script, dest=tmp, project_files=project)
         data = _normalise(Path(built).read_bytes(), edit=edit)
-    return _write_atomic(out_dir / f"{ident}.fmu", data)
+    return _write_atomic(out_dir / f"{identifier}.fmu", data)
+
+
+def licensing(fmu_path) -> dict:
+    """{author, copyright, license} of a built FMU's modelDescription (fmu_base.LICENSING):
+    what an SSP packing it declares."""
+    with zipfile.ZipFile(fmu_path) as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    return {k: root.get(k) for k in ("author", "copyright", "license")}
 
 
 def build(out_dir: Path) -> Path:
     """Build LegController.fmu into out_dir and return its path."""
-    return _build(SCRIPT, MODEL_IDENTIFIER, out_dir, project_files=[CORE])
-
-
-def controller3_source_files():
-    """The files LegController3.fmu (FMI 3.0, cosim/build/fmi3.py) is built from."""
-    from . import fmi3
-    return fmi3.source_files()
+    return build_fmu(MODEL_IDENTIFIER, out_dir)
 
 
 def build_controller3(out_dir: Path) -> Path:
     """Build LegController3.fmu, the FMI 3.0 FMU (cosim/build/fmi3.py), into out_dir."""
-    from . import fmi3
-    return fmi3.build(out_dir)
-
-
-def coordination_source_files():
-    """The files Coordination.fmu is built from."""
-    return _sources(COORDINATION_SCRIPT)
+    return build_fmu("LegController3", out_dir)
 
 
 def build_coordination(out_dir: Path) -> Path:
-    """Build Coordination.fmu into out_dir and return its path (lc_core bundled as
-    resources/lc_core, which the adapter loads under the private name _Coordination_lc_core)."""
-    return _build(COORDINATION_SCRIPT, COORDINATION_IDENTIFIER, out_dir, project_files=[CORE])
-
-
-def _plant_resources() -> dict:
-    """The plant's bundled files: {archive name: bytes}."""
-    pkg = f"resources/{PLANT_PACKAGE}"
-    init = (f'"""cosim/plant.py, sensor.py and robot.py of quadruped-lc-cosim, bundled in {PLANT_IDENTIFIER}.fmu '
-            f'under a private name\n(written by build_fmu.py)."""\n').encode("utf-8")
-    files = {f"{pkg}/__init__.py": init}
-    for path in PLANT_MODULES:
-        files[f"{pkg}/{path.name}"] = path.read_bytes()
-    files["resources/urdf/quadruped.urdf"] = URDF.read_bytes()
-    for path in sorted(CORE.glob("*.py")):   # the legs and the default gains (lc_core.interface, .params)
-        files[f"resources/{PLANT_CORE}/{path.name}"] = path.read_bytes()
-    return files
+    """Build Coordination.fmu into out_dir and return its path."""
+    return build_fmu(COORDINATION_IDENTIFIER, out_dir)
 
 
 def build_plant(out_dir: Path) -> Path:
-    """Build QuadrupedPlant.fmu (the PyBullet plant) into out_dir and return its path; its
-    loader does not pool instances (each holds a PyBullet client)."""
-    return _build(PLANT_SCRIPT, PLANT_IDENTIFIER, out_dir, pool=False, resources=_plant_resources())
+    """Build QuadrupedPlant.fmu (the PyBullet plant) into out_dir and return its path."""
+    return build_fmu(PLANT_IDENTIFIER, out_dir)

@@ -1,10 +1,10 @@
 """Coordination: a thin pythonfmu (FMI 2.0 co-simulation) adapter over lc_core.coordination.
 
 The rules (ascending, ipsilateral, in the spirit of Cruse's rules 1 and 2; an optional
-swing speed-up and contralateral term) live in the bundled package lc_core, loaded under
-the private name _Coordination_lc_core; the shared FMU part (set/get and their checks, the
-doStep preamble, the never-raise discipline, the modelDescription writer, the FMU state
-envelope) is fmu_base.py, loaded as _Coordination_fmu_base.  This module keeps the
+swing speed-up and contralateral term) live in the bundled package lc_core, bundled as
+<prefix>_lc_core; the shared FMU part (set/get and their checks, the doStep preamble, the
+never-raise discipline, the modelDescription writer, the FMU state envelope) is fmu_base.py,
+bundled as <prefix>_fmu_base (the private names: fmu_base.py).  This module keeps the
 variables: per leg XX in LEGS the inputs XX.stance, XX.phi (the leg controllers' outputs)
 and the outputs XX.omega_mod, XX.chi_mod (the leg controllers' inputs, eq. 4.3 and
 Section 4.4.3), and the rules' parameters.
@@ -24,31 +24,16 @@ non-finite phi, a bad parameter (at exitInitializationMode or a tunable one late
 fixed parameter set after initialization: fmi2Error with the problem logged.
 """
 
+import importlib
 import math
-import os
-import sys
 
-
-def _load_base(alias="_Coordination_fmu_base"):
-    """fmu_base.py as the module {alias}: in the FMU resources/{alias}.py (build_fmu.py), in
-    the sources fmu_src/fmu_base.py."""
-    if alias not in sys.modules:
-        import importlib.util
-        here = os.path.dirname(os.path.abspath(__file__))
-        path = os.path.join(here, alias + ".py")
-        spec = importlib.util.spec_from_file_location(
-            alias, path if os.path.isfile(path) else os.path.join(here, "fmu_base.py"))
-        sys.modules[alias] = module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    return sys.modules[alias]
-
-
-base = _load_base()
-_here = os.path.dirname(os.path.abspath(__file__))
-base.load_private("_Coordination_lc_core", os.path.join(_here, "lc_core"))
-from _Coordination_lc_core import coordination as _coordination  # noqa: E402
-from _Coordination_lc_core import interface as _interface  # noqa: E402
-from _Coordination_lc_core import params as _params  # noqa: E402
+# This FMU's private prefix (fmu_base.py, "Private names"): in the FMU this module is
+# <prefix>_coordination_fmu, the prefix _Coordination_<hash>; in the sources _Coordination.
+PREFIX = __name__[:-len("_coordination_fmu")] if __name__.startswith("_") else "_Coordination"
+base = importlib.import_module(PREFIX + "_fmu_base")
+_coordination = importlib.import_module(PREFIX + "_lc_core.coordination")
+_interface = importlib.import_module(PREFIX + "_lc_core.interface")
+_params = importlib.import_module(PREFIX + "_lc_core.params")
 
 LEGS = _interface.LEGS
 CoordinationCore = _coordination.Coordination
@@ -69,8 +54,7 @@ _OUT_TEXT = {
 
 
 def _parameter_var(p):
-    variability = "fixed" if p.name in FIXED else "tunable"
-    return base.Var(p.name, p.kind, "parameter", variability, "exact", p.unit, p.start, p.description)
+    return base.core_parameter(p, "fixed" if p.name in FIXED else "tunable")
 
 
 def _input_var(leg, name):
@@ -91,7 +75,6 @@ _PARAM_NAMES = [VARIABLES[i].name for i in _PARAM_VRS]
 _VR = {v.name: i for i, v in enumerate(VARIABLES)}
 _STANCE_VRS = [_VR[f"{leg}.stance"] for leg in LEGS]
 _PHI_VRS = [_VR[f"{leg}.phi"] for leg in LEGS]
-_RANGES = {p.name: p for p in _coordination.PARAMETERS}
 
 
 def feedthrough(output):
@@ -212,17 +195,9 @@ class Coordination(base.FmuModel):
         return feedthrough(name) + parameter_dependencies(name)
 
     def to_xml(self, model_options=None):
-        """The base's modelDescription with the parameters' ranges (min/max) and the
-        outputs' dependency kind: `dependent` (piecewise, on Booleans: no constant factor)."""
+        """The base's modelDescription with the outputs' dependency kind: `dependent`
+        (piecewise, on Booleans: no constant factor)."""
         root = super().to_xml(model_options)
-        for sv in root.iter("ScalarVariable"):
-            p = _RANGES.get(sv.get("name"))
-            if p is not None and p.kind == "Real":
-                real = sv.find("Real")
-                if math.isfinite(p.lo):
-                    real.set("min", repr(float(p.lo)))
-                if math.isfinite(p.hi):
-                    real.set("max", repr(float(p.hi)))
         for u in root.find("ModelStructure").find("Outputs"):
             deps = (u.get("dependencies") or "").split()
             if deps:

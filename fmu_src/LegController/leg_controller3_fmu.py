@@ -7,13 +7,16 @@ through pythonfmu's binary as it runs LegController.fmu.  So the model is the FM
 adapter (leg_controller_fmu.py over lc_core) itself, with its statuses, its checks and its
 FMU state; only its names are this FMU's own: pythonfmu imports an FMU's script by file
 name in one interpreter, so this FMU's bundled modules are private to it
-(_LegController3_leg_controller_fmu, _LegController3_fmu_base, _LegController3_lc_core)
-and a LegController.fmu in the same process never shares them.
+(_LegController3_<hash>_leg_controller_fmu, ..._fmu_base, ..._lc_core: fmu_base.py) and a
+LegController.fmu in the same process never shares them.
 """
 
-# leg_controller_fmu.py, bundled as resources/_LegController3_leg_controller_fmu.py (pythonfmu
-# puts resources/ on sys.path; cosim/build/fmi3.py stages the same layout for the build)
-import _LegController3_leg_controller_fmu as _adapter  # noqa: E402
+import importlib
+
+# leg_controller_fmu.py, bundled beside this module as <prefix>_leg_controller_fmu.py (this one
+# is <prefix>_leg_controller3_fmu; pythonfmu puts resources/ on sys.path, and the build stages
+# the same layout)
+_adapter = importlib.import_module(__name__[:-len("_leg_controller3_fmu")] + "_leg_controller_fmu")
 # pythonfmu 0.7's binary executes this file again at every fmi2Instantiate (its findClass, in
 # this module's namespace) and then releases a reference to the namespace that it never took
 # (PyModule_GetDict's is borrowed).  The FMI 2.0 adapter's namespace outlives that through the

@@ -1,10 +1,11 @@
 """LegController: a thin pythonfmu (FMI 2.0 co-simulation) adapter over lc_core.
 
-All the controller lives in the bundled package lc_core (plain Python, stdlib math), loaded
-under the private name _LegController_lc_core; everything an FMU adapter shares (set/get
-and their checks, the doStep preamble, the never-raise discipline, the modelDescription
-writer, the FMU state envelope) is fmu_base.py, loaded as _LegController_fmu_base.  This
-module keeps the controller's variables and its step.
+All the controller lives in the bundled package lc_core (plain Python, stdlib math), bundled
+as <prefix>_lc_core; everything an FMU adapter shares (set/get and their checks, the doStep
+preamble, the never-raise discipline, the modelDescription writer, the FMU state envelope)
+is fmu_base.py, bundled as <prefix>_fmu_base (the private names: fmu_base.py).  This module
+keeps the controller's variables (the parameters with the core's ranges as min/max) and its
+step.
 
 Statuses (the loader fmu_src/loader/ in front of pythonfmu's binary on linux64):
 - non-finite input in setReal: the value is rejected (the previous one is kept), an error
@@ -20,35 +21,16 @@ next doStep fmi2Discard.
 """
 
 import importlib
-import os
-import sys
 
-
-def _load_base(alias):
-    """fmu_base.py as the module {alias}: in the FMU resources/{alias}.py (build_fmu.py), in
-    the sources fmu_src/fmu_base.py."""
-    if alias not in sys.modules:
-        import importlib.util
-        here = os.path.dirname(os.path.abspath(__file__))
-        path = os.path.join(here, alias + ".py")
-        spec = importlib.util.spec_from_file_location(
-            alias, path if os.path.isfile(path) else os.path.join(here, "fmu_base.py"))
-        sys.modules[alias] = module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    return sys.modules[alias]
-
-
-# The modelIdentifier of the FMU this file runs in, which names its private modules:
-# LegController, or LegController3 when the FMI 3.0 FMU's script (leg_controller3_fmu.py)
-# loads this file as _LegController3_leg_controller_fmu.
-MODEL_NAME = (__name__[1:-len("_leg_controller_fmu")]
-              if __name__.startswith("_") and __name__.endswith("_leg_controller_fmu") else "LegController")
-base = _load_base(f"_{MODEL_NAME}_fmu_base")
-_here = os.path.dirname(os.path.abspath(__file__))
-base.load_private(f"_{MODEL_NAME}_lc_core", os.path.join(_here, "lc_core"))
-_controller = importlib.import_module(f"_{MODEL_NAME}_lc_core.controller")
-_interface = importlib.import_module(f"_{MODEL_NAME}_lc_core.interface")
-_params = importlib.import_module(f"_{MODEL_NAME}_lc_core.params")
+# This FMU's private prefix (fmu_base.py, "Private names"): in the FMU this module is
+# <prefix>_leg_controller_fmu, the prefix _LegController_<hash> (or _LegController3_<hash> when
+# the FMI 3.0 FMU's leg_controller3_fmu.py imports it); in the sources _LegController.
+PREFIX = __name__[:-len("_leg_controller_fmu")] if __name__.startswith("_") else "_LegController"
+MODEL_NAME = PREFIX[1:].split("_")[0]
+base = importlib.import_module(PREFIX + "_fmu_base")
+_controller = importlib.import_module(PREFIX + "_lc_core.controller")
+_interface = importlib.import_module(PREFIX + "_lc_core.interface")
+_params = importlib.import_module(PREFIX + "_lc_core.params")
 
 LegControllerCore = _controller.LegController
 StepError = _controller.StepError
@@ -88,7 +70,7 @@ OUTPUTS = [
 _GET = {name: g for name, _, _, _, g in OUTPUTS}
 
 # Value references: parameters, then inputs, then outputs (the XML order).
-VARIABLES = ([base.parameter(p.name, p.kind, p.unit, p.start, p.description) for p in _params.PARAMETERS]
+VARIABLES = ([base.core_parameter(p) for p in _params.PARAMETERS]
              + [base.input_var(n, "Real", _INPUT_TEXT[n][0], _U0[i], _INPUT_TEXT[n][1])
                 for i, n in enumerate(_interface.INPUT_NAMES)]
              + [base.output(name, typ, unit, desc) for name, typ, unit, desc, _ in OUTPUTS])

@@ -1,14 +1,14 @@
 """QuadrupedPlant: the PyBullet quadruped as an FMI 2.0 co-simulation FMU (pythonfmu adapter).
 
 The physics is the project's plant, unchanged: cosim/plant.py, sensor.py and robot.py are
-bundled in the FMU's resources as the private package `_QuadrupedPlant_cosim` (so that a
-`cosim` package of the host, or another FMU's module, is never used in its place), with
+bundled in the FMU's resources as the private package `<prefix>_cosim` (so that a `cosim`
+package of the host, or another FMU's module, is never used in its place), with
 urdf/quadruped.urdf next to it.  This module keeps the plant's variables and its step on
 cosim.plant.Plant (whose to_state/from_state give the FMU state); everything an adapter
 shares (set/get and their checks, the doStep preamble, the never-raise discipline, the
-modelDescription writer, the FMU state envelope) is fmu_base.py, bundled and loaded as
-_QuadrupedPlant_fmu_base, and the legs and the default gains come from the bundled lc_core
-(_QuadrupedPlant_lc_core: lc_core.interface and lc_core.params).
+modelDescription writer, the FMU state envelope) is fmu_base.py, bundled as
+<prefix>_fmu_base, and the legs and the default gains come from the bundled lc_core
+(<prefix>_lc_core: lc_core.interface and lc_core.params; the private names: fmu_base.py).
 
 Interface (controller convention of cosim/plant.py: per leg, theta1 femur from the
 downward vertical, theta2/theta3 interior angles, pi = straight):
@@ -30,13 +30,18 @@ downward vertical, theta2/theta3 interior angles, pi = straight):
 Lifecycle.  The PyBullet client (DIRECT mode, one per instance) is created at
 fmi2Instantiate and released at fmi2FreeInstance (the C loader does not pool this FMU's
 instances; it also keeps each host thread's Python thread state, for every FMU it serves:
-fmu_src/loader/lc_loader.c).  In Initialization Mode the outputs are those of the robot placed in the start
-pose (f_n = 0, at rest).  fmi2ExitInitializationMode places the robot again with the final
-parameter values and, if settle > 0, runs the settling; the outputs at the start time are
-then those of the settled robot.  Every fmi2DoStep must have the step size comm_step
-(within relative 1e-9); a sliver step below 1e-6 comm_step that ends on the stop time of
-fmi2SetupExperiment (an accumulated t += h grid) is taken without a physics step, status
-OK; any other step size is refused with fmi2Discard, the state intact.
+fmu_src/loader/lc_loader.c).  In Initialization Mode the outputs are those of the robot
+placed in the start pose (f_n = 0, at rest).  fmi2ExitInitializationMode places the robot
+again with the final parameter values and, if settle > 0, runs the settling; the outputs at
+the start time are then those of the settled robot.  (So leaving Initialization Mode changes
+the outputs when settle > 0: the controllers are initialized from the start pose, as the
+native master's are, and step from the settled robot; a plant showing the settled robot in
+Initialization Mode would give a master that propagates initial values there, libcosim,
+controllers started from the settled pose instead.)  Every fmi2DoStep has the step size
+comm_step or a whole multiple n of it (within relative 1e-9: n communication steps with the
+inputs held); a step below 1e-6 comm_step (the rounding sliver of an accumulated t += h grid,
+as OMSimulator's at t = 1.9999999999999 s) is a no-op with status OK; any other step size is
+refused with fmi2Discard, the state intact.
 
 Requirements: the Python packages pybullet and numpy in the interpreter that runs the FMU
 (the host's Python; a host without Python gets the interpreter recorded in
@@ -45,35 +50,22 @@ a venv's included).  Without them
 fmi2Instantiate fails with a message saying so.
 """
 
+import importlib
 import operator
 import os
 import sys
 import weakref
 
-
-def _load_base(alias="_QuadrupedPlant_fmu_base"):
-    """fmu_base.py as the module {alias}: in the FMU resources/{alias}.py (build_fmu.py), in
-    the sources fmu_src/fmu_base.py."""
-    if alias not in sys.modules:
-        import importlib.util
-        here = os.path.dirname(os.path.abspath(__file__))
-        path = os.path.join(here, alias + ".py")
-        spec = importlib.util.spec_from_file_location(
-            alias, path if os.path.isfile(path) else os.path.join(here, "fmu_base.py"))
-        sys.modules[alias] = module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-    return sys.modules[alias]
-
-
-base = _load_base()
-_here = os.path.dirname(os.path.abspath(__file__))   # the FMU's resources, or fmu_src/ when building
-base.load_private("_QuadrupedPlant_lc_core", os.path.join(_here, "_QuadrupedPlant_lc_core")
-                  if os.path.isdir(os.path.join(_here, "_QuadrupedPlant_lc_core")) else os.path.join(_here, "lc_core"))
-from _QuadrupedPlant_lc_core import controller as _controller  # noqa: E402
-from _QuadrupedPlant_lc_core.interface import LEGS, PARAMETER_DEFAULTS  # noqa: E402
+# This FMU's private prefix (fmu_base.py, "Private names"): in the FMU this module is
+# <prefix>_quadruped_plant_fmu, the prefix _QuadrupedPlant_<hash>; in the sources _QuadrupedPlant.
+PREFIX = __name__[:-len("_quadruped_plant_fmu")] if __name__.startswith("_") else "_QuadrupedPlant"
+base = importlib.import_module(PREFIX + "_fmu_base")
+_controller = importlib.import_module(PREFIX + "_lc_core.controller")
+_interface = importlib.import_module(PREFIX + "_lc_core.interface")
+LEGS, PARAMETER_DEFAULTS = _interface.LEGS, _interface.PARAMETER_DEFAULTS
 
 MODEL_NAME = "QuadrupedPlant"
-PACKAGE = "_QuadrupedPlant_cosim"          # resources/_QuadrupedPlant_cosim/{plant,sensor,robot}.py
+PACKAGE = PREFIX + "_cosim"                # resources/<prefix>_cosim/{plant,sensor,robot,paths}.py
 URDF_RESOURCE = ("urdf", "quadruped.urdf")  # resources/urdf/quadruped.urdf
 BUILD_INSTANCE = "dummyInstance"           # the instance pythonfmu's builder creates for to_xml
 
@@ -81,13 +73,15 @@ THETA_DEFAULT = tuple(_controller.LegController(PARAMETER_DEFAULTS).theta)  # = 
 KP_DEFAULT = tuple(PARAMETER_DEFAULTS[f"Kp[{j}]"] for j in (1, 2, 3))     # = the LC's default gains
 KD_DEFAULT = tuple(PARAMETER_DEFAULTS[f"Kd[{j}]"] for j in (1, 2, 3))
 JOINTS = ("hip", "knee", "ankle")
+COMM_STEP = 0.001                           # [s] comm_step's start value, the DefaultExperiment's stepSize
 
 
 # ------------------------------------------------------------------ the variables
 def _parameters():
     P = base.parameter
     rows = [
-        P("comm_step", "Real", "s", 0.001, "Communication step size h: every fmi2DoStep must have this step size"),
+        P("comm_step", "Real", "s", COMM_STEP,
+          "Communication step size h: every fmi2DoStep has this step size or a whole multiple of it"),
         P("substeps", "Integer", None, 1, "Physics steps per communication step (physics step = comm_step / substeps)",
           1),
         base.calculated_parameter("physics_step", "Real", "s", "Fixed physics step of PyBullet, comm_step / substeps"),
@@ -194,8 +188,6 @@ def _load_bundle(resources):
             f"interpreter that runs the FMU, Python {sys.version.split()[0]} at {sys.prefix}: {e}. "
             "Install them there (python -m pip install pybullet numpy), or run the FMU from a Python "
             "host (fmpy, libcosimpy) whose interpreter has them") from None
-    base.load_private(PACKAGE, os.path.join(resources, PACKAGE))
-    import importlib
     return importlib.import_module(PACKAGE + ".plant"), importlib.import_module(PACKAGE + ".sensor")
 
 
@@ -216,7 +208,8 @@ class QuadrupedPlant(base.FmuModel):
                    "in; foot forces (sensor model), joint states in the leg controller's convention, feet and "
                    "trunk out. Needs the Python packages pybullet and numpy in the interpreter that runs it "
                    "(the host's Python, or in a host without Python the environment that built the FMU)")
-    variable_step = False
+    variable_step = True      # any whole multiple of comm_step (and a rounding sliver); other steps: fmi2Discard
+    default_experiment = dict(base.FmuModel.default_experiment, stepSize=repr(COMM_STEP))
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -66,7 +66,9 @@ enum {
 #define M_TERMINATE (ST_STEP_COMPLETE | ST_STEP_FAILED)
 #define M_RESET ST_LIVE
 #define M_GET (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
-#define M_SET (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
+/* and stepFailed: the models' fmi2Discard refuses a step with the state intact, and hosts
+ * (OMSimulator) set the inputs again after it */
+#define M_SET (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED)
 #define M_FMU_STATE ST_LIVE
 #define M_DIRECTIONAL (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
 #define M_SET_INPUT_DER (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
@@ -335,7 +337,7 @@ static void *alloc_zero(size_t n, size_t size) { return calloc(n ? n : 1, size ?
  * the method looked up by name, the value-reference list built anew, the log queue's strings,
  * the C++ layers.  The bound methods and the log queue are looked up once, after the inner
  * binary created the Python instance (fmi2Instantiate, fmi2Reset, pooling): the adapters' base
- * (fmu_base.py, loaded as _<modelIdentifier>_fmu_base) hands them over in loader_fast_path();
+ * (fmu_base.py, loaded as LC_BASE_MODULE, its private name) hands them over in loader_fast_path();
  * the value-reference lists are kept per call site (the last FAST_KEYS vr arrays of each kind).
  * The GIL is taken per call with PyGILState_Ensure, as pythonfmu does.  The model's log
  * messages go to inner_logger as pythonfmu sends them, after the call.  Every other function
@@ -442,6 +444,10 @@ static void fast_detach(Slot *s)
     py.PyGILState_Release(gil);
 }
 
+#ifndef LC_BASE_MODULE /* the FMU's fmu_base.py under its private name (lc_model.h, cosim/build/fmus.py) */
+#define LC_BASE_MODULE "_" LC_MODEL_IDENTIFIER "_fmu_base"
+#endif
+
 /* Just after the inner binary created the slot's Python instance (g_fast_lock held). */
 static void fast_attach(Slot *s)
 {
@@ -449,7 +455,7 @@ static void fast_attach(Slot *s)
     if (py.loaded != 1 || python_gone()) return;
     PyGILState_STATE gil = py.PyGILState_Ensure();
     fast_drop(s);
-    PyObject *mod = py.PyImport_ImportModule("_" LC_MODEL_IDENTIFIER "_fmu_base");
+    PyObject *mod = py.PyImport_ImportModule(LC_BASE_MODULE);
     PyObject *fn = mod ? py.PyObject_GetAttrString(mod, "loader_fast_path") : NULL;
     PyObject *arg = fn ? py.PyUnicode_FromString(s->inner_name) : NULL;
     PyObject *r = arg ? py.PyObject_Vectorcall(fn, &arg, 1, NULL) : NULL;
