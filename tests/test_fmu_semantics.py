@@ -247,3 +247,36 @@ def test_the_bundled_python_runs_unchanged_on_cpython_3_9_to_3_13(ident, minor):
     assert got["version"] == [3, minor]
     assert got["outputs"] == ref["outputs"]
     assert len(got["pythonfmu"]) == 1 and got["pythonfmu"][0].startswith(f"_{ident}_")
+
+
+def test_the_prefix_is_the_hash_of_what_is_bundled():
+    from cosim.build import fmus
+
+    fmu = fmus.model("LegController")
+    bundle, runtime = fmus._bundle(fmu), fmus._pythonfmu_runtime()
+    prefix = fmus.private_prefix(fmu, bundle, runtime)
+    assert re.fullmatch(r"_LegController_[0-9a-f]{10}", prefix)
+    assert fmus.private_prefix(fmu, dict(bundle), dict(runtime)) == prefix
+    changed = {**bundle, "{P}_lc_core/params.py": bundle["{P}_lc_core/params.py"] + b"\n"}
+    assert fmus.private_prefix(fmu, changed, runtime) != prefix          # another build, other names
+
+
+_HOST = r"""
+import sys
+import fmpy
+for path in sys.argv[1:]:
+    fmpy.simulate_fmu(path, stop_time=0.01, step_size=0.001)
+plain = sorted(n for n in sys.modules if n.split(".")[0] in ("pythonfmu", "lc_core", "fmu_base", "cosim")
+               or n.endswith(("leg_controller_fmu", "coordination_fmu")) and not n.startswith("_"))
+print(plain)
+"""
+
+
+def test_a_host_loading_the_fmus_gets_no_module_under_a_plain_name():
+    """After running LegController.fmu and Coordination.fmu, a fresh fmpy host has imported no
+    pythonfmu, lc_core, fmu_base or adapter under its plain name (so its own, or another
+    FMU's, is never replaced)."""
+    proc = subprocess.run([sys.executable, "-c", _HOST, str(cs.fmu_file("LegController")),
+                           str(cs.fmu_file("Coordination"))], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]", proc.stdout

@@ -20,7 +20,7 @@ from .. import paths
 from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, INNER_BINARY, LINUX_BINARY,  # noqa: F401
                    MODEL_IDENTIFIER, MODEL_IDENTIFIER3, PLANT_IDENTIFIER, PYTHONFMU_VERSION, RUNTIME_FILE,
                    build, build_controller3, build_coordination, build_fmu, build_plant, compile_loader,
-                   licensing, python_runtime, source_files)
+                   LICENSING, python_runtime, source_files)
 from .ssp import COORDINATED_SSP_NAME, SSP_NAME, build_ssp, ssp_parameter_sets  # noqa: F401
 
 

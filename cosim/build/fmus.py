@@ -29,6 +29,7 @@ deterministically (-g0, stripped, source paths mapped), so building twice from t
 sources with the same interpreter and compiler gives the same bytes.
 """
 
+import ast
 import hashlib
 import importlib.metadata
 import importlib.util
@@ -69,6 +70,18 @@ PYTHONFMU_VERSION = "0.7.0"  # the loader's status mapping was checked against t
 PYTHONFMU_RUNTIME = ("_version.py", "default_experiment.py", "enums.py", "fmi2slave.py", "logmsg.py", "variables.py")
 PYTHONFMU_LICENSE = "documentation/licenses/pythonfmu-LICENSE.txt"
 HASH_LENGTH = 10                # hex digits of the bundled files' hash in the private prefix
+
+
+def _base_constant(name):
+    """A constant of fmu_src/fmu_base.py (a literal), read without importing the file."""
+    for node in ast.parse(BASE.read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == [name]:
+            return ast.literal_eval(node.value)
+    raise RuntimeError(f"{BASE} defines no constant {name}")
+
+
+# {author, copyright, license} of every FMU (fmu_base.LICENSING), for the SSPs that pack them
+LICENSING = _base_constant("LICENSING")
 
 
 class Fmu(NamedTuple):
@@ -390,14 +403,6 @@ def build_fmu(identifier: str, out_dir: Path) -> Path:
         built = FmuBuilder.build_FMU(script, dest=tmp, project_files=project)
         data = _normalise(Path(built).read_bytes(), edit=edit)
     return _write_atomic(out_dir / f"{identifier}.fmu", data)
-
-
-def licensing(fmu_path) -> dict:
-    """{author, copyright, license} of a built FMU's modelDescription (fmu_base.LICENSING):
-    what an SSP packing it declares."""
-    with zipfile.ZipFile(fmu_path) as z:
-        root = ElementTree.fromstring(z.read("modelDescription.xml"))
-    return {k: root.get(k) for k in ("author", "copyright", "license")}
 
 
 def build(out_dir: Path) -> Path:
