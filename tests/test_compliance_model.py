@@ -259,7 +259,8 @@ def test_output_dependencies_match_direct_feedthrough(lc):
 def _core_module(name):
     """A module of the controller core as shipped in the FMU (for phi_AEP and the like)."""
     import importlib.util
-    path = cs.fmu_dir(cs.MODEL_IDENTIFIER) / "resources" / "lc_core"
+    resources = cs.fmu_dir(cs.MODEL_IDENTIFIER) / "resources"
+    path = next(resources.glob("_*_lc_core"))           # <prefix>_lc_core, its private name
     pkg = "_compliance_lc_core"
     import sys
     if pkg not in sys.modules:
