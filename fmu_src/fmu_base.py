@@ -1,13 +1,11 @@
 """The shared part of the project's pythonfmu adapters (FMI 2.0 co-simulation).
 
-Every FMU of the project (LegController, QuadrupedPlant, and any later one) is one class on
-`FmuModel`, which keeps only its variables and its step.  This module holds the rest:
+Every FMU of the project (LegController, QuadrupedPlant, Coordination, and any later one) is
+one class on `FmuModel`, which keeps only its variables and its step.  This module holds the
+rest, with its two parts beside it: model_description.py (`Var`, the rows' helpers and the
+modelDescription writer) and never_raise.py (the never-raise discipline: no FMI entry point
+raises into pythonfmu, an exception is logged as an error and the loader returns fmi2Error):
 
-- `Var`, one row shape for every variable, and the helpers that make rows;
-- the modelDescription writer (`FmuModel.to_xml`): header, CoSimulation capabilities,
-  UnitDefinitions (the units the model uses), LogCategories, DefaultExperiment,
-  ModelVariables, ModelStructure (Outputs with their direct feedthrough, InitialUnknowns);
-  pythonfmu 0.7 writes neither units nor InitialUnknowns, hence a writer of our own;
 - set/get with their checks (type, causality, finiteness, fixed parameters after
   initialization), the per-step fast paths, and the pending problems that the next doStep
   reports;
@@ -16,11 +14,6 @@ Every FMU of the project (LegController, QuadrupedPlant, and any later one) is o
   multiple of its step (within relative 1e-9 and the rounding of an accumulated time grid:
   that many steps, the inputs held; any other size is refused with fmi2Discard, the state
   intact);
-- the never-raise discipline (`never_raises`): pythonfmu 0.7 turns a Python exception into
-  fmi2Fatal and releases its references to the instance, then again at fmi2FreeInstance,
-  which corrupts the interpreter.  So after instantiation no FMI entry point raises: an
-  exception is logged as an error and the call returns its fallback; the loader
-  (fmu_src/loader/lc_loader.c) returns fmi2Error for a call that logged an error;
 - the FMU state envelope (model name, version, the common fields) and its JSON bytes.
 
 Statuses: fmi2OK for everything that went as documented, including the seed's documented
@@ -36,7 +29,8 @@ module), this file `<prefix>_fmu_base.py`, the core `<prefix>_lc_core/`, pythonf
 part `<prefix>_pythonfmu/`.  An adapter finds its prefix in its own module name
 (`private_prefix`, in each adapter: it must run before this module is found) and imports the
 others by name; another FMU, or another build of this one, in the same process has other
-names.  In the sources (fmu_src/, the in-process tests) the prefix is `_<modelIdentifier>`.
+names.  In the sources (fmu_src/, the in-process tests) the prefix is `_<modelIdentifier>`;
+this module's parts are found by the same rule (`_part`).
 This file is also the Python side of the loader's runtime record (`add_build_site_packages`).
 
 Runs unchanged on CPython 3.9-3.13 (no newer syntax or library), as does the rest of the
@@ -44,15 +38,12 @@ controller and coordination FMUs' Python code.
 """
 
 import base64
-import functools
 import importlib
 import json
 import math
 import os
 import sys
 import weakref
-from typing import NamedTuple, Optional
-from xml.etree.ElementTree import Element, SubElement
 
 # This FMU's prefix (see "Private names"): in an FMU the module is <prefix>_fmu_base
 PREFIX = __name__[:-len("_fmu_base")] if __name__.startswith("_") and __name__.endswith("_fmu_base") else None
@@ -60,92 +51,31 @@ _HERE = os.path.dirname(os.path.abspath(__file__))
 if PREFIX and os.path.isdir(os.path.join(_HERE, PREFIX + "_pythonfmu")):
     _pythonfmu = importlib.import_module(PREFIX + "_pythonfmu")    # the FMU's own copy of pythonfmu
 else:
-    import pythonfmu as _pythonfmu    # building (pythonfmu's builder needs its own Fmi2Slave), the sources
+    import pythonfmu as _pythonfmu  # building (pythonfmu's builder needs its own Fmi2Slave), the sources
 Fmi2Slave = _pythonfmu.Fmi2Slave
 Fmi2Status = _pythonfmu.enums.Fmi2Status
 
-# Every FMU's and SSP's author, copyright and licence (the SSPs take them from the FMUs)
-LICENSING = {"author": "The quadruped-lc-cosim authors", "copyright": "Copyright 2026 The quadruped-lc-cosim authors",
-             "license": "MIT"}
-GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"   # build_fmu.py puts the content's GUID here
-GENERATION_TOOL = "quadruped-lc-cosim build_fmu.py (pythonfmu 0.7.0)"
+
+def _part(name):
+    """fmu_src/<name>.py, the other parts of this base: <prefix>_<name> beside this module in
+    an FMU (and its build), fmu_src.<name> in the sources."""
+    package = __name__.rpartition(".")[0]
+    return importlib.import_module(f"{PREFIX}_{name}" if PREFIX else f"{package}.{name}" if package else name)
+
+
+_description = _part("model_description")
+_never = _part("never_raise")
+# the rows, the writer and the discipline, as the adapters use them (base.parameter, base.ModelError, ...)
+Var, parameter, core_parameter = _description.Var, _description.parameter, _description.core_parameter
+calculated_parameter, input_var, output = _description.calculated_parameter, _description.input_var, _description.output
+LOG_CATEGORIES, UNITS, DISPLAY_UNITS = _description.LOG_CATEGORIES, _description.UNITS, _description.DISPLAY_UNITS
+ModelError, never_raises, guarded_inline = _never.ModelError, _never.never_raises, _never.guarded_inline
+raised, FMI_NAMES, NONE, NAN_LIST, FALSE = _never.raised, _never.FMI_NAMES, _never.NONE, _never.NAN_LIST, _never.FALSE
+
 RUNTIME_FILE = "python_runtime.txt"      # resources/<this>: the interpreter that built the FMU
 STEP_RTOL = 1e-9                         # a communication step within this of the fixed step is that step
 SLIVER_RTOL = 1e-6                       # a step below this fraction of the fixed step is a rounding sliver
 SLIVER = 1e-9                            # [s] a step below this of a variable-step model is a rounding sliver
-
-DISPLAY_UNITS = {  # unit: (display unit, factor): the unit users read (UnitDefinitions and displayUnit)
-    "rad": ("deg", 180.0 / math.pi),
-    "rad/s": ("deg/s", 180.0 / math.pi),
-}
-
-UNITS = {  # name: SI base-unit exponents (UnitDefinitions lists those a model uses, in this order)
-    "1": {},
-    "m": {"m": 1},
-    "s": {"s": 1},
-    "rad": {"rad": 1},
-    "m/s": {"m": 1, "s": -1},
-    "rad/s": {"rad": 1, "s": -1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
-}
-
-# Every model has these; a model adds its own descriptions of logEvents (and may add more).
-LOG_CATEGORIES = {
-    "logEvents": "Events of the model (status OK)",
-    "logReadings": "The seed's documented readings and clamps as they are applied (status OK)",
-    "logStatusWarning": "Warnings",
-    "logStatusDiscard": "Refused steps: the step was not taken, the state is intact (fmi2Discard)",
-    "logStatusError": "Errors: rejected inputs or parameters, invalid calls, failures of the model",
-    "logStatusFatal": "Fatal errors: the instance is unusable",
-    "logAll": "All messages",
-}
-
-
-class Var(NamedTuple):
-    """One variable of a model; its value reference is its index in the model's list."""
-    name: str
-    type: str                   # Real, Integer, Boolean
-    causality: str              # parameter, calculatedParameter, input, output
-    variability: str
-    initial: Optional[str]
-    unit: Optional[str]
-    start: object
-    description: str
-    min: object = None
-    max: object = None
-
-
-def parameter(name, typ, unit, start, description, vmin=None, vmax=None, variability="fixed"):
-    return Var(name, typ, "parameter", variability, "exact", unit, start, description, vmin, vmax)
-
-
-def core_parameter(p, variability="fixed"):
-    """The Var of a parameter of the core (lc_core.params.Param and the coordination's): its
-    range lo/hi as min/max (FMI's are closed; an open end is declared as its limit), an
-    infinite end left out."""
-    finite = (lambda x: x if p.kind == "Real" and math.isfinite(x) else None)
-    return parameter(p.name, p.kind, p.unit, p.start, p.description, finite(p.lo), finite(p.hi), variability)
-
-
-def calculated_parameter(name, typ, unit, description):
-    return Var(name, typ, "calculatedParameter", "fixed", "calculated", unit, None, description)
-
-
-def input_var(name, typ, unit, start, description):
-    return Var(name, typ, "input", "continuous", None, unit, start, description)
-
-
-def output(name, typ, unit, description):
-    return Var(name, typ, "output", "discrete" if typ == "Boolean" else "continuous", "calculated",
-               unit, None, description)
-
-
-class ModelError(Exception):
-    """An expected failure of a model's hook (bad parameters, a step it cannot take): logged as
-    an error naming what was wrong; the call does nothing else."""
 
 
 # ------------------------------------------------------------------ the runtime record
@@ -177,52 +107,6 @@ def add_build_site_packages(resources):
     site._fmu_added = True
 
 
-# ------------------------------------------------------------------ never raise
-def _raised(self, name, fallback, e, args):
-    """What an FMI entry point that raised e returns (see never_raises)."""
-    what = str(e) if isinstance(e, ModelError) else f"{type(e).__name__}: {e}"
-    try:
-        if isinstance(self, type):     # a classmethod (pythonfmu calls it on the class)
-            return fallback(self, *args)
-        self.error(f"{_FMI_NAMES.get(name, name)}: {what}")
-        return fallback(self, *args)
-    except Exception:  # noqa: BLE001
-        return None
-
-
-def never_raises(fallback):
-    """Wrap an FMI entry point so that it never raises into pythonfmu: an exception is logged
-    as an error (the loader then returns fmi2Error) and the call returns fallback(self, *args).
-    (The per-step entry points set_real, get_real and do_step have the same try/except inline,
-    without the wrapper's extra call, and are marked with guarded_inline.)"""
-    def wrap(method):
-        @functools.wraps(method)
-        def guarded(self, *args):
-            try:
-                return method(self, *args)
-            except Exception as e:  # noqa: BLE001  (see the module docstring)
-                return _raised(self, method.__name__, fallback, e, args)
-        guarded.never_raises = True
-        return guarded
-    return wrap
-
-
-def guarded_inline(method):
-    """Mark an entry point whose body is try: ... except Exception as e: return _raised(...)."""
-    method.never_raises = True
-    return method
-
-
-_FMI_NAMES = {"setup_experiment": "setupExperiment", "enter_initialization_mode": "enterInitializationMode",
-              "exit_initialization_mode": "exitInitializationMode", "do_step": "doStep", "terminate": "terminate",
-              "get_real": "getReal", "get_integer": "getInteger", "get_boolean": "getBoolean",
-              "get_string": "getString", "set_real": "setReal", "set_integer": "setInteger",
-              "set_boolean": "setBoolean", "set_string": "setString", "_get_fmu_state": "getFMUstate",
-              "_set_fmu_state": "setFMUstate", "_fmu_state_to_bytes": "serializeFMUstate",
-              "_fmu_state_from_bytes": "deSerializeFMUstate"}
-_NONE = (lambda self, *a: None)
-_NAN_LIST = (lambda self, vrs: [float("nan")] * len(vrs))
-_FALSE = (lambda self, t, h: False)
 _NAN = {"Real": float("nan"), "Integer": 0, "Boolean": False, "String": ""}
 
 
@@ -255,7 +139,7 @@ def loader_fast_path(instance_name):
 
 
 # ------------------------------------------------------------------ the base class
-class FmuModel(Fmi2Slave):
+class FmuModel(_description.ModelDescription, Fmi2Slave):
     """A pythonfmu slave with the project's conventions.  A model sets the class attributes
     MODEL_NAME, VARIABLES (list of Var), EVENTS and READINGS (what its logEvents and
     logReadings hold),
@@ -267,7 +151,7 @@ class FmuModel(Fmi2Slave):
     EVENTS = "Events of the model (status OK)"
     READINGS = LOG_CATEGORIES["logReadings"]
     STATE_VERSION = 1
-    author = LICENSING["author"]
+    author = _description.LICENSING["author"]
     description = ""
     version = "0.1.0"
     variable_step = True          # canHandleVariableCommunicationStepSize
@@ -275,7 +159,7 @@ class FmuModel(Fmi2Slave):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        for name in _FMI_NAMES:
+        for name in FMI_NAMES:
             if not getattr(getattr(cls, name), "never_raises", False):
                 raise TypeError(f"{cls.__name__}.{name} overrides an FMI entry point of FmuModel; "
                                 "implement the hook instead")
@@ -456,17 +340,17 @@ class FmuModel(Fmi2Slave):
                 return
             self._set(vrs, values, "Real")
         except Exception as e:  # noqa: BLE001  (see never_raises)
-            return _raised(self, "set_real", _NONE, e, (vrs, values))
+            return raised(self, "set_real", NONE, e, (vrs, values))
 
-    @never_raises(_NONE)
+    @never_raises(NONE)
     def set_integer(self, vrs, values):
         self._set(vrs, values, "Integer")
 
-    @never_raises(_NONE)
+    @never_raises(NONE)
     def set_boolean(self, vrs, values):
         self._set(vrs, values, "Boolean")
 
-    @never_raises(_NONE)
+    @never_raises(NONE)
     def set_string(self, vrs, values):
         self._set(vrs, values, "String")
 
@@ -524,7 +408,7 @@ class FmuModel(Fmi2Slave):
                     return read()
             return [float(x) for x in self._get(vrs, "Real")]
         except Exception as e:  # noqa: BLE001  (see never_raises)
-            return _raised(self, "get_real", _NAN_LIST, e, (vrs,))
+            return raised(self, "get_real", NAN_LIST, e, (vrs,))
 
     @never_raises(lambda self, vrs: [0] * len(vrs))
     def get_integer(self, vrs):
@@ -539,16 +423,16 @@ class FmuModel(Fmi2Slave):
         return [str(x) for x in self._get(vrs, "String")]
 
     # ------------------------------------------------------------- lifecycle
-    @never_raises(_NONE)
+    @never_raises(NONE)
     def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
         self.start_time = float(start_time)
         self.stop_time = None if stop_time is None else float(stop_time)
 
-    @never_raises(_NONE)
+    @never_raises(NONE)
     def enter_initialization_mode(self):
         pass
 
-    @never_raises(_NONE)
+    @never_raises(NONE)
     def exit_initialization_mode(self):
         self.initialize()
         self.initialized = True
@@ -556,7 +440,7 @@ class FmuModel(Fmi2Slave):
         self._readers = {}
         self._last_get = (None, None)
 
-    @never_raises(_NONE)
+    @never_raises(NONE)
     def terminate(self):
         pass
 
@@ -601,7 +485,7 @@ class FmuModel(Fmi2Slave):
                 return False
             return True
         except Exception as e:  # noqa: BLE001  (see never_raises)
-            return _raised(self, "do_step", _FALSE, e, (current_time, step_size))
+            return raised(self, "do_step", FALSE, e, (current_time, step_size))
 
     # ------------------------------------------------------------- FMU state
     @never_raises(lambda self: {"model": None, "error": "getFMUstate failed"})
@@ -610,7 +494,7 @@ class FmuModel(Fmi2Slave):
                 "initialized": self.initialized, "start_time": self.start_time, "stop_time": self.stop_time,
                 "pending": list(self.pending), "model_state": self.model_state()}
 
-    @never_raises(_NONE)
+    @never_raises(NONE)
     def _set_fmu_state(self, state):
         if (not isinstance(state, dict) or state.get("model") != self.MODEL_NAME
                 or state.get("version") != self.STATE_VERSION):
@@ -649,85 +533,3 @@ class FmuModel(Fmi2Slave):
         except Exception:  # noqa: BLE001  (a foreign state is refused by setFMUstate, not here)
             return {"model": None, "error": f"the bytes are not a serialized FMU state of {cls.MODEL_NAME}"}
         return s
-
-    # ------------------------------------------------------------- modelDescription
-    def output_dependencies(self, name):
-        """Knowns an output depends on directly during simulation (ModelStructure/Outputs, kind fixed)."""
-        return ()
-
-    def initial_dependencies(self, name):
-        """Knowns an initial unknown depends on in Initialization Mode."""
-        return ()
-
-    def to_xml(self, model_options=None):
-        cls = type(self)
-        variables = cls.VARIABLES
-        root = Element("fmiModelDescription", dict(
-            fmiVersion="2.0", modelName=cls.MODEL_NAME, guid=GUID_PLACEHOLDER,
-            description=cls.description, author=LICENSING["author"], version=cls.version,
-            copyright=LICENSING["copyright"], license=LICENSING["license"], generationTool=GENERATION_TOOL, variableNamingConvention="structured", numberOfEventIndicators="0"))
-        SubElement(root, "CoSimulation", dict(
-            modelIdentifier=cls.MODEL_NAME, needsExecutionTool="true",
-            canHandleVariableCommunicationStepSize="true" if cls.variable_step else "false",
-            canInterpolateInputs="false", canBeInstantiatedOnlyOncePerProcess="false",
-            canNotUseMemoryManagementFunctions="true", canGetAndSetFMUstate="true", canSerializeFMUstate="true",
-            providesDirectionalDerivative="false"))
-        used = {v.unit for v in variables}
-        units = SubElement(root, "UnitDefinitions")
-        for name, exps in UNITS.items():
-            if name in used:
-                u = SubElement(units, "Unit", dict(name=name))
-                SubElement(u, "BaseUnit", {k: str(v) for k, v in exps.items()})
-                if name in DISPLAY_UNITS:
-                    display, factor = DISPLAY_UNITS[name]
-                    SubElement(u, "DisplayUnit", dict(name=display, factor=repr(factor)))
-        missing = used - set(UNITS) - {None}
-        if missing:
-            raise ValueError(f"{cls.MODEL_NAME}: units {sorted(missing)} are not in fmu_base.UNITS")
-        cats = SubElement(root, "LogCategories")
-        for name, desc in cls.log_categories.items():
-            SubElement(cats, "Category", dict(name=name, description=desc))
-        SubElement(root, "DefaultExperiment", dict(cls.default_experiment))
-        mv = SubElement(root, "ModelVariables")
-        for vr, v in enumerate(variables):
-            attrs = dict(name=v.name, valueReference=str(vr), description=v.description,
-                         causality=v.causality, variability=v.variability)
-            if v.initial:
-                attrs["initial"] = v.initial
-            sv = SubElement(mv, "ScalarVariable", attrs)
-            tattrs = {}
-            if v.unit:
-                tattrs["unit"] = v.unit
-                if v.unit in DISPLAY_UNITS:
-                    tattrs["displayUnit"] = DISPLAY_UNITS[v.unit][0]
-            if v.min is not None:
-                tattrs["min"] = _xml_value(v.type, v.min)
-            if v.max is not None:
-                tattrs["max"] = _xml_value(v.type, v.max)
-            if v.start is not None:
-                tattrs["start"] = _xml_value(v.type, v.start)
-            SubElement(sv, v.type, tattrs)
-        ms = SubElement(root, "ModelStructure")
-        index = {v.name: i + 1 for i, v in enumerate(variables)}
-        outs = SubElement(ms, "Outputs")
-        for v in variables:
-            if v.causality == "output":
-                deps = self.output_dependencies(v.name)
-                attrs = dict(index=str(index[v.name]), dependencies=" ".join(str(index[d]) for d in deps))
-                if deps:
-                    attrs["dependenciesKind"] = " ".join("fixed" for _ in deps)
-                SubElement(outs, "Unknown", attrs)
-        inits = SubElement(ms, "InitialUnknowns")
-        for v in variables:
-            if v.causality in ("output", "calculatedParameter"):
-                deps = sorted({index[d] for d in self.initial_dependencies(v.name)})
-                SubElement(inits, "Unknown", dict(index=str(index[v.name]), dependencies=" ".join(map(str, deps))))
-        return root
-
-
-def _xml_value(typ, x):
-    if typ == "Boolean":
-        return "true" if x else "false"
-    if typ == "Integer":
-        return str(int(x))
-    return repr(float(x))

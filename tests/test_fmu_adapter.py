@@ -20,14 +20,13 @@ from pathlib import Path
 
 import pytest
 from pythonfmu.enums import Fmi2Status
+from test_fmu import SEED, theta_at, thetas
+from test_fmu import drive as fmu_drive
 
 import lc_core
 from lc_core import LegController as Core
 from lc_core import params as P
 from lc_core.interface import INPUT_NAMES, REAL_OUTPUTS, STEP_OUTPUTS, TAU_NAMES
-
-from test_fmu import SEED, theta_at, thetas
-from test_fmu import drive as fmu_drive
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = "LegController"

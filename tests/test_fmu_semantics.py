@@ -13,9 +13,9 @@ import sys
 import zipfile
 from pathlib import Path
 
+import compliance_support as cs
 import pytest
 
-import compliance_support as cs
 from lc_core import coordination as core_coordination
 from lc_core import params as core_params
 

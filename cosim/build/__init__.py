@@ -17,12 +17,27 @@ import sys
 from pathlib import Path
 
 from .. import paths
-from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, INNER_BINARY, LINUX_BINARY,  # noqa: F401
-                   MODEL_IDENTIFIER, MODEL_IDENTIFIER3, PLANT_IDENTIFIER, PYTHONFMU_VERSION, RUNTIME_FILE,
-                   build, build_controller3, build_coordination, build_fmu, build_plant, compile_loader,
-                   LICENSING, python_runtime, source_files)
+from .fmus import (  # noqa: F401
+    COORDINATION_IDENTIFIER,
+    GUID_PLACEHOLDER,
+    INNER_BINARY,
+    LICENSING,
+    LINUX_BINARY,
+    MODEL_IDENTIFIER,
+    MODEL_IDENTIFIER3,
+    PLANT_IDENTIFIER,
+    PYTHONFMU_VERSION,
+    RUNTIME_FILE,
+    build,
+    build_controller3,
+    build_coordination,
+    build_fmu,
+    build_plant,
+    compile_loader,
+    python_runtime,
+    source_files,
+)
 from .ssp import COORDINATED_SSP_NAME, SSP_NAME, build_ssp, ssp_parameter_sets  # noqa: F401
-
 
 _KINDS = {   # kind -> modelIdentifier (fmu_src/*/build.py)
     "controller": MODEL_IDENTIFIER,

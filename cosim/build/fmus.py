@@ -54,6 +54,7 @@ BUILDER_SOURCES = tuple(sorted(Path(__file__).resolve().parent.glob("*.py")))
 SRC = paths.FMU_SRC
 CORE = paths.LC_CORE
 BASE = SRC / "fmu_base.py"      # the adapters' shared base, bundled as resources/<prefix>_fmu_base.py
+SHARED = (BASE, SRC / "model_description.py", SRC / "never_raise.py")   # it and its parts, each <prefix>_<name>
 LOADER = paths.LOADER
 GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)
@@ -72,16 +73,16 @@ PYTHONFMU_LICENSE = "documentation/licenses/pythonfmu-LICENSE.txt"
 HASH_LENGTH = 10                # hex digits of the bundled files' hash in the private prefix
 
 
-def _base_constant(name):
-    """A constant of fmu_src/fmu_base.py (a literal), read without importing the file."""
-    for node in ast.parse(BASE.read_text(encoding="utf-8")).body:
+def _constant(path, name):
+    """A constant (a literal) of a file of fmu_src/, read without importing the file."""
+    for node in ast.parse(path.read_text(encoding="utf-8")).body:
         if isinstance(node, ast.Assign) and [getattr(t, "id", None) for t in node.targets] == [name]:
             return ast.literal_eval(node.value)
-    raise RuntimeError(f"{BASE} defines no constant {name}")
+    raise RuntimeError(f"{path} defines no constant {name}")
 
 
-# {author, copyright, license} of every FMU (fmu_base.LICENSING), for the SSPs that pack them
-LICENSING = _base_constant("LICENSING")
+# {author, copyright, license} of every FMU (model_description.LICENSING), for the SSPs that pack them
+LICENSING = _constant(SHARED[1], "LICENSING")
 
 
 class Fmu(NamedTuple):
@@ -132,7 +133,7 @@ def source_files(identifier: str = MODEL_IDENTIFIER) -> list:
     lc_core, its extra sources and the loader (the masters rebuild an FMU older than any)."""
     fmu = model(identifier)
     own = [fmu.folder / n for n in (fmu.script, *fmu.modules, "build.py")]
-    return [*own, BASE, *BUILDER_SOURCES, *sorted(CORE.glob("*.py")), *fmu.sources,
+    return [*own, *SHARED, *BUILDER_SOURCES, *sorted(CORE.glob("*.py")), *fmu.sources,
             *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
 
 
@@ -331,7 +332,7 @@ def _write_atomic(target: Path, data: bytes) -> Path:
 def _pythonfmu_runtime() -> dict:
     """{name: bytes}: pythonfmu's run-time modules, an __init__.py importing only them, and
     {PYTHONFMU_LICENSE: its licence text} (MIT)."""
-    import pythonfmu   # (here, not at the top: see _check_pythonfmu)
+    import pythonfmu  # (here, not at the top: see _check_pythonfmu)
 
     here = Path(pythonfmu.__file__).resolve().parent
     files = {f"pythonfmu/{n}": (here / n).read_bytes() for n in PYTHONFMU_RUNTIME}
@@ -355,7 +356,8 @@ def _pythonfmu_runtime() -> dict:
 def _bundle(fmu: Fmu) -> dict:
     """{name: bytes} of the Python files staged for the build, with {P} for the prefix."""
     files = {f"{{P}}_{n}": (fmu.folder / n).read_bytes() for n in (fmu.script, *fmu.modules)}
-    files["{P}_fmu_base.py"] = BASE.read_bytes()
+    for path in SHARED:
+        files[f"{{P}}_{path.name}"] = path.read_bytes()
     for path in sorted(CORE.glob("*.py")):
         files[f"{{P}}_lc_core/{path.name}"] = path.read_bytes()
     return files
