@@ -465,7 +465,7 @@ class FmuModel(_description.ModelDescription, Fmi2Slave):
                 return True
             n = 1
             if h is not None:
-                n = round(step_size / h)
+                n = round(step_size / h) if math.isfinite(step_size) else 0
                 # n fixed steps within STEP_RTOL, or within the rounding an accumulated t += h grid
                 # can have gathered by t (t / h additions of at most eps t each)
                 if n < 1 or abs(step_size - n * h) > (STEP_RTOL * step_size

@@ -640,6 +640,7 @@ def test_fixed_step_model(fmu):
     assert m.do_step(0.03, 0.03) and m.get_real([2]) == [6.0]
     assert m.do_step(0.06, 0.02 * (1 + 0.5e-9)) and m.get_real([2]) == [8.0]
     assert not m.do_step(0.08, 0.025) and m.get_real([2]) == [8.0]
+    assert not any([m.do_step(0.08, x) for x in (float("nan"), float("inf"), -0.01, 0.0)]) and not errors()
     m.set_real([1], [-1.0])
     assert not m.do_step(0.03, 0.01)
     assert errors() == ["doStep at t = 0.03 s: x < 0; discarded"]
