@@ -51,9 +51,8 @@ def ensure(kind, path=None, log=print) -> Path:
     """The path of a built FMU (kind: controller, plant, coordination or controller3, the FMI 3.0 one).
 
     A given path must exist.  Without one, the FMU in paths.fmu_dir() is built first when
-    it is missing or older than its sources: in a fresh interpreter (once an FMU made with
-    pythonfmu has been loaded, `pythonfmu` in this process is its bundled copy, which cannot
-    build) and under a file lock (the workers of a sweep may all ask at once)."""
+    it is missing or older than its sources: in a fresh interpreter (see
+    build_in_fresh_process) and under a file lock (the workers of a sweep may all ask at once)."""
     import fcntl
 
     from . import fmus
@@ -83,8 +82,9 @@ def ensure(kind, path=None, log=print) -> Path:
 
 def build_in_fresh_process(kind, out_dir) -> Path:
     """Build one FMU (kind as for ensure) into out_dir in a fresh interpreter and return its
-    path: once an FMU made with pythonfmu has been loaded in a process, `pythonfmu` there is
-    the FMU's bundled copy, which cannot build.  The child imports this same cosim (it runs
+    path: once an FMU made with pythonfmu that bundles it under its plain name (another
+    tool's, or ours before the private names) has been loaded in a process, `pythonfmu` there
+    is that FMU's copy, which cannot build.  The child imports this same cosim (it runs
     in the folder that holds it) and inherits os.environ (e.g. LC_LOADER_FAST_PATH).
     RuntimeError with the child's stderr if the build fails."""
     import subprocess
