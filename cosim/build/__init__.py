@@ -8,7 +8,8 @@
     cosim build --ssp [--out DIR]      # all three, QuadrupedWalk.ssp and QuadrupedWalkCoordinated.ssp
 
 The default folder is fmus/ of a checkout, else the user's cache folder (cosim.paths).
-fmus.py holds the FMU builders (and the loader's compilation), ssp.py the SSP writer.
+fmus.py holds the FMU builder (and the loader's compilation), which builds what each model
+folder's fmu_src/<Model>/build.py declares; fmi3.py the FMI 3.0 route; ssp.py the SSP writer.
 """
 
 import argparse
@@ -16,20 +17,33 @@ import sys
 from pathlib import Path
 
 from .. import paths
-from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, INNER_BINARY, LINUX_BINARY,  # noqa: F401
-                   MODEL_IDENTIFIER, PLANT_CORE, PLANT_IDENTIFIER, PLANT_PACKAGE, PYTHONFMU_VERSION, RUNTIME_FILE,
-                   base_resource, build, build_controller3, build_coordination, build_plant, compile_loader,
-                   controller3_source_files, coordination_source_files, plant_source_files, python_runtime,
-                   source_files)
-from .fmi3 import IDENTIFIER as MODEL_IDENTIFIER3  # noqa: F401
+from .fmus import (  # noqa: F401
+    COORDINATION_IDENTIFIER,
+    GUID_PLACEHOLDER,
+    INNER_BINARY,
+    LICENSING,
+    LINUX_BINARY,
+    MODEL_IDENTIFIER,
+    MODEL_IDENTIFIER3,
+    PLANT_IDENTIFIER,
+    PYTHONFMU_VERSION,
+    RUNTIME_FILE,
+    build,
+    build_controller3,
+    build_coordination,
+    build_fmu,
+    build_plant,
+    compile_loader,
+    python_runtime,
+    source_files,
+)
 from .ssp import COORDINATED_SSP_NAME, SSP_NAME, build_ssp, ssp_parameter_sets  # noqa: F401
 
-
-_KINDS = {   # kind -> (file name, sources function, builder function)
-    "controller": (f"{MODEL_IDENTIFIER}.fmu", "source_files", "build"),
-    "plant": (f"{PLANT_IDENTIFIER}.fmu", "plant_source_files", "build_plant"),
-    "coordination": (f"{COORDINATION_IDENTIFIER}.fmu", "coordination_source_files", "build_coordination"),
-    "controller3": (f"{MODEL_IDENTIFIER3}.fmu", "controller3_source_files", "build_controller3"),
+_KINDS = {   # kind -> modelIdentifier (fmu_src/*/build.py)
+    "controller": MODEL_IDENTIFIER,
+    "plant": PLANT_IDENTIFIER,
+    "coordination": COORDINATION_IDENTIFIER,
+    "controller3": MODEL_IDENTIFIER3,
 }
 
 
@@ -37,21 +51,21 @@ def ensure(kind, path=None, log=print) -> Path:
     """The path of a built FMU (kind: controller, plant, coordination or controller3, the FMI 3.0 one).
 
     A given path must exist.  Without one, the FMU in paths.fmu_dir() is built first when
-    it is missing or older than its sources: in a fresh interpreter (once an FMU made with
-    pythonfmu has been loaded, `pythonfmu` in this process is its bundled copy, which cannot
-    build) and under a file lock (the workers of a sweep may all ask at once)."""
+    it is missing or older than its sources: in a fresh interpreter (see
+    build_in_fresh_process) and under a file lock (the workers of a sweep may all ask at once)."""
     import fcntl
 
     from . import fmus
 
-    name, sources_fn, builder = _KINDS[kind]
+    ident = _KINDS[kind]
+    name = f"{ident}.fmu"
     if path is not None:
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"FMU {path} does not exist (build it with: cosim build --out DIR)")
         return path
     path = paths.fmu_dir() / name
-    sources = getattr(fmus, sources_fn)()
+    sources = fmus.source_files(ident)
 
     def stale():
         return not path.is_file() or path.stat().st_mtime < max(f.stat().st_mtime for f in sources)
@@ -68,16 +82,18 @@ def ensure(kind, path=None, log=print) -> Path:
 
 def build_in_fresh_process(kind, out_dir) -> Path:
     """Build one FMU (kind as for ensure) into out_dir in a fresh interpreter and return its
-    path: once an FMU made with pythonfmu has been loaded in a process, `pythonfmu` there is
-    the FMU's bundled copy, which cannot build.  The child imports this same cosim (it runs
+    path: once an FMU made with pythonfmu that bundles it under its plain name (another
+    tool's, or ours before the private names) has been loaded in a process, `pythonfmu` there
+    is that FMU's copy, which cannot build.  The child imports this same cosim (it runs
     in the folder that holds it) and inherits os.environ (e.g. LC_LOADER_FAST_PATH).
     RuntimeError with the child's stderr if the build fails."""
     import subprocess
 
-    name, _, builder = _KINDS[kind]
+    name = f"{_KINDS[kind]}.fmu"
     out_dir = Path(out_dir)
-    proc = subprocess.run([sys.executable, "-c", f"import sys; from cosim.build import fmus; "
-                           f"fmus.{builder}(sys.argv[1])", str(out_dir.resolve())], capture_output=True,
+    proc = subprocess.run([sys.executable, "-c", "import sys; from cosim.build import fmus; "
+                           "fmus.build_fmu(sys.argv[1], sys.argv[2])", _KINDS[kind], str(out_dir.resolve())],
+                          capture_output=True,
                           text=True, cwd=str(Path(__file__).resolve().parents[2]))
     if proc.returncode != 0:
         raise RuntimeError(f"building {out_dir / name} failed:\n{proc.stderr}")
