@@ -56,11 +56,12 @@ def test_archive_is_normalised_and_carries_the_loader(two_builds):
         assert names == sorted(names)
         assert all(i.date_time == (1980, 1, 1, 0, 0, 0) for i in infos)
         assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
-        for n in (f"binaries/linux64/{ident}.so", "binaries/linux64/pythonfmu_export.so", RUNTIME):
+        for n in (f"binaries/linux64/{ident}.so", "sources/lc_loader.c", "sources/lc_model.h", RUNTIME):
             assert n in names
+        # the loader is the only binary: no pythonfmu binary (linux64 or win64)
+        assert [n for n in names if n.startswith("binaries/")] == [f"binaries/linux64/{ident}.so"]
         loader = z.read(f"binaries/linux64/{ident}.so")
-        inner = z.read("binaries/linux64/pythonfmu_export.so")
-    assert loader[:4] == b"\x7fELF" and loader != inner
+    assert loader[:4] == b"\x7fELF"
     assert b"fmi2Instantiate" in loader
 
 

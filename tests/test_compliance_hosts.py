@@ -4,8 +4,8 @@ that built them.
 - a C host (tests/c_host/fmi2_host.c, compiled here against the official FMI 2.0 headers that
   fmpy ships) under an empty environment: no PYTHONHOME, no PYTHONPATH, no LD_PRELOAD, no
   PATH; its outputs are bit-identical to the same run through fmpy;
-- the loader's failure when the recorded interpreter is gone: instantiation fails with a
-  logged message naming it;
+- the recorded interpreter gone: the loader's search finds another and logs it; an
+  unusable interpreter named by QUADRUPED_FMU_PYTHON: instantiation fails with what was tried;
 - a strict importer's time grid (accumulated t += h, then a sliver step onto the stop time):
   fmi2OK throughout; a changed step size: fmi2Discard with the state intact for a fixed-step
   model, fmi2OK for one that handles variable steps;
@@ -95,7 +95,7 @@ def test_python_host_with_a_static_interpreter_gets_no_second_libpython(lc):
 
 def test_c_host_is_not_python(m):
     """The host really has never heard of Python: no libpython among its dependencies, and the
-    interpreter comes from the loader, which reads the recorded runtime."""
+    interpreter comes from the loader (here the recorded one, which still exists)."""
     exe = cs.c_host()
     out = subprocess.run(["ldd", str(exe)], capture_output=True, text=True).stdout
     assert "libpython" not in out
@@ -147,25 +147,45 @@ def rewrite_runtime(directory, **changes):
     p.write_text("\n".join(lines) + "\n")
 
 
-def test_missing_interpreter_fails_instantiation_with_a_clear_message(m, tmp_path):
+def test_a_gone_build_interpreter_is_replaced_by_the_search(m, tmp_path):
+    """The interpreter recorded at build time is one candidate: gone (or no record at all), the
+    loader searches the host (here Debian's python3 on the default path, or a pyenv one) and
+    logs what it passed over and what it took."""
     d = copy_fmu_dir(tmp_path, m)
     gone = tmp_path / "gone" / "lib" / "libpython3.11.so.1.0"
     rewrite_runtime(d, libpython=gone, home=tmp_path / "gone")
-    run = cs.run_c_host([*cs.header(m), "instantiate 1 again " + m.guid + " 0"], directory=d).check()
-    assert run.statuses("instantiate") == ["null", "null"]
-    assert re.search(r"\[Error\] leg logStatusError: fmi2Instantiate: the Python runtime this FMU was built "
-                     r"with is missing: " + re.escape(str(gone)), run.stderr), run.stderr
-    # the standard library gone, libpython still there
+    run = cs.run_c_host(cs.header(m, logging=1), directory=d).check()
+    assert run.statuses("instantiate") == ["ok"], run.stderr
+    assert f"the build's interpreter: {gone} does not exist" in run.stderr
+    assert re.search(r"\[OK\] leg logAll: fmi2Instantiate: Python: CPython 3\.\d+\.\d+.* from \S+libpython3\.\d+"
+                     r"\.so\.1\.0 \(home \S+\), found as: ", run.stderr), run.stderr
     d2 = copy_fmu_dir(tmp_path / "b", m)
-    rewrite_runtime(d2, stdlib=tmp_path / "nostdlib")
-    run = cs.run_c_host(cs.header(m), directory=d2).check()
+    (d2 / "resources" / "python_runtime.txt").unlink()
+    run = cs.run_c_host(cs.header(m, logging=1), directory=d2).check()
+    assert "the build's interpreter: no resources/python_runtime.txt" in run.stderr
+    if "LC_REQUIRED_MODULES" in (m.dir / "sources" / "lc_model.h").read_text():
+        # the plant: no record, so not the build's site-packages, and no interpreter here has pybullet
+        assert run.statuses("instantiate") == ["null"]
+        assert "no usable CPython 3.9+ found in which pybullet and numpy import. Tried: " in run.stderr
+        assert "has no pybullet in its site-packages" in run.stderr
+    else:
+        assert run.statuses("instantiate") == ["ok"], run.stderr
+
+
+def test_an_unusable_named_interpreter_fails_instantiation_with_what_was_tried(m, tmp_path):
+    missing = tmp_path / "nowhere" / "python3"
+    run = cs.run_c_host([*cs.header(m), "instantiate 1 again " + m.guid + " 0"],
+                        env={"QUADRUPED_FMU_PYTHON": str(missing)}).check()
+    assert run.statuses("instantiate") == ["null", "null"]
+    assert re.search(r"\[Error\] leg logStatusError: fmi2Instantiate: no usable CPython named by "
+                     r"QUADRUPED_FMU_PYTHON.*Tried: QUADRUPED_FMU_PYTHON: " + re.escape(str(missing)) +
+                     r" does not exist\. Set the environment variable QUADRUPED_FMU_PYTHON to a python executable "
+                     r"or a libpython file", run.stderr), run.stderr
+    not_python = tmp_path / "libpython3.12.so.1.0"
+    not_python.write_bytes(b"not a library")
+    run = cs.run_c_host(cs.header(m), env={"QUADRUPED_FMU_PYTHON": str(not_python)}).check()
     assert run.statuses("instantiate") == ["null"]
-    assert "standard library of the Python runtime" in run.stderr and str(tmp_path / "nostdlib") in run.stderr
-    # no record at all
-    d3 = copy_fmu_dir(tmp_path / "c", m)
-    (d3 / "resources" / "python_runtime.txt").unlink()
-    run = cs.run_c_host(cs.header(m), directory=d3).check()
-    assert run.statuses("instantiate") == ["null"] and "python_runtime.txt" in run.stderr
+    assert "no standard library (lib/python3.12/os.py) above " + str(not_python) in run.stderr, run.stderr
 
 
 def test_instantiation_checks_guid_and_type(m):

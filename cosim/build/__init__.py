@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 
 from .. import paths
-from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, INNER_BINARY, LINUX_BINARY,  # noqa: F401
+from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, LINUX_BINARY,  # noqa: F401
                    MODEL_IDENTIFIER, PLANT_CORE, PLANT_IDENTIFIER, PLANT_PACKAGE, PYTHONFMU_VERSION, RUNTIME_FILE,
                    base_resource, build, build_controller3, build_coordination, build_plant, compile_loader,
                    controller3_source_files, coordination_source_files, plant_source_files, python_runtime,

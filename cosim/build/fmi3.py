@@ -15,8 +15,8 @@ builds LegController.fmu; then this module
   its FMI 2.0 value references), and compiles fmu_src/loader/lc_fmi3.c (the FMI 3.0
   functions over the FMI 2.0 loader, compiled into the same binary, against the standard's
   FMI 3.0 headers that fmpy ships) into binaries/x86_64-linux/LegController3.so, exporting
-  only the fmi3 functions; pythonfmu's binary goes next to it as pythonfmu_export.so;
-- drops pythonfmu's win64 binary (an FMI 2.0 one): the FMU is for x86_64-linux only.
+  only the fmi3 functions, the FMU's only binary (pythonfmu's go), with its sources in
+  sources/ and sources/buildDescription.xml (cosim/build/loader.py).
 The archive is then made reproducible as the FMI 2.0 FMUs are (fmus._normalise).
 """
 
@@ -28,14 +28,13 @@ from xml.dom import minidom
 from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
 
-from . import fmus
+from . import fmus, loader
 
 IDENTIFIER = "LegController3"
 SCRIPT = fmus.SRC / "leg_controller3_fmu.py"
 ADAPTER_RESOURCE = f"resources/_{IDENTIFIER}_leg_controller_fmu.py"   # fmu_src/leg_controller_fmu.py
 PLATFORM = "x86_64-linux"
 LINUX_BINARY = f"binaries/{PLATFORM}/{IDENTIFIER}.so"
-INNER_BINARY = f"binaries/{PLATFORM}/{fmus.INNER_BINARY.rsplit('/', 1)[1]}"
 GENERATION_TOOL = "quadruped-lc-cosim cosim/build/fmi3.py (pythonfmu 0.7.0, FMI 3.0 interface fmu_src/loader/lc_fmi3.c)"
 TYPES = {"Real": "Float64", "Boolean": "Boolean"}     # the FMI 2.0 types the interface maps
 MAX_VALUES = 256                                      # values per get/set call in the binary
@@ -175,16 +174,17 @@ def _add_loader(entries: dict, build_dir: Path, ident: str = IDENTIFIER, pool: b
     if built not in entries:
         raise RuntimeError(f"pythonfmu wrote no {built}")
     md3, header = model_description(entries["modelDescription.xml"])
-    inner = entries[built]
     entries = {k: v for k, v in entries.items() if not k.startswith("binaries/")}
     entries["modelDescription.xml"] = md3
-    entries[INNER_BINARY] = inner
     build_dir = Path(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
     (build_dir / "fmi3.map").write_text("{ global: fmi3*; local: *; };\n", encoding="utf-8")
-    entries[LINUX_BINARY] = fmus.compile_loader(
-        build_dir, md3, ident, pool, source="lc_fmi3.c", headers={"lc_fmi3_vars.h": header},
+    headers = {"lc_fmi3_vars.h": header}
+    entries[LINUX_BINARY] = loader.compile_loader(
+        build_dir, md3, ident, pool, source=loader.FMI3_SOURCE, headers=headers,
         include_dirs=(str(_fmpy_headers()),), link_flags=("-Wl,--version-script=fmi3.map",))
+    entries.update(loader.sources_entries(md3, ident, pool, source=loader.FMI3_SOURCE, headers=headers))
+    entries[f"{loader.SOURCES_DIR}/buildDescription.xml"] = loader.build_description(ident)
     entries[f"resources/{fmus.RUNTIME_FILE}"] = fmus._runtime_text(fmus.python_runtime(), ident)
     entries[f"resources/{fmus.base_resource(ident)}"] = fmus.BASE.read_bytes()
     if ADAPTER_RESOURCE not in entries:
