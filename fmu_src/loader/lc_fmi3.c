@@ -346,7 +346,7 @@ EXPORT fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference
     {                                                                                                       \
         (void)values, (void)nValues;                                                                        \
         BEGIN3("fmi3" #Type, mask);                                                                         \
-        return (fmi3Status)no_variables(c, "fmi3" #Type, #Type + 3, vr, nvr);                               \
+        return (fmi3Status)no_variables(c, "fmi3" #Type, &(#Type)[3], vr, nvr);                           \
     }
 #define NO_TYPE_PAIR(Name, CType)                                                                           \
     NO_TYPE(Get##Name, CType, M_GET, )                                                                      \

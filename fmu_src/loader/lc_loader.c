@@ -472,8 +472,9 @@ static int ensure_python(LC *c, const char *resources)
         if (missing)
             return python_fail(c, 1, "the host process's Python interpreter has no %s (CPython 3.%d or newer is "
                                "needed)", missing, LC_MIN_MINOR);
-        lc_log(c, fmi2OK, "fmi2Instantiate: Python: the host process's own interpreter, CPython %.40s",
-               py.Py_GetVersion());
+        const char *v = py.Py_GetVersion();
+        lc_log(c, fmi2OK, "fmi2Instantiate: Python: the host process's own interpreter, CPython %.*s",
+               (int)strcspn(v, " "), v);
         return python_ready();
     }
     Candidate k;
@@ -499,8 +500,9 @@ static int ensure_python(LC *c, const char *resources)
         return python_fail(c, 1, "CPython 3.%d (%s, home %s; found as: %s) cannot run the model: %s. Set %s to "
                            "another CPython 3.%d+%s%s%s", k.minor, k.lib, k.home, k.why, why, LC_ENV_PYTHON,
                            LC_MIN_MINOR, *req ? " in which " : "", req, *req ? " import" : "");
-    lc_log(c, fmi2OK, "fmi2Instantiate: Python: CPython %.20s from %s (home %s), found as: %s%s%s", py.Py_GetVersion(),
-           k.lib, k.home, k.why, k.build_site ? "; with the build environment's site-packages" : "",
+    const char *v = py.Py_GetVersion();
+    lc_log(c, fmi2OK, "fmi2Instantiate: Python: CPython %.*s from %s (home %s), found as: %s%s%s", (int)strcspn(v, " "),
+           v, k.lib, k.home, k.why, k.build_site ? "; with the build environment's site-packages" : "",
            g_tried[0] ? "; passed over before it: " : "");
     if (g_tried[0]) lc_log(c, fmi2OK, "%s", g_tried);
     return python_ready();
