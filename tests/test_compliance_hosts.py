@@ -166,7 +166,9 @@ def test_a_gone_build_interpreter_is_replaced_by_the_search(m, tmp_path):
     if "LC_REQUIRED_MODULES" in (m.dir / "sources" / "lc_model.h").read_text():
         # the plant: no record, so not the build's site-packages, and no interpreter here has pybullet
         assert run.statuses("instantiate") == ["null"]
-        assert "no usable CPython 3.9+ found in which pybullet and numpy import. Tried: " in run.stderr
+        assert ("no usable CPython 3.9+ found in which pybullet and numpy import. Set the environment variable "
+                "QUADRUPED_FMU_PYTHON to ") in run.stderr
+        assert "in which pybullet and numpy import. Tried: the build's interpreter: " in run.stderr
         assert "has no pybullet in its site-packages" in run.stderr
     else:
         assert run.statuses("instantiate") == ["ok"], run.stderr
@@ -178,9 +180,9 @@ def test_an_unusable_named_interpreter_fails_instantiation_with_what_was_tried(m
                         env={"QUADRUPED_FMU_PYTHON": str(missing)}).check()
     assert run.statuses("instantiate") == ["null", "null"]
     assert re.search(r"\[Error\] leg logStatusError: fmi2Instantiate: no usable CPython named by "
-                     r"QUADRUPED_FMU_PYTHON.*Tried: QUADRUPED_FMU_PYTHON: " + re.escape(str(missing)) +
-                     r" does not exist\. Set the environment variable QUADRUPED_FMU_PYTHON to a python executable "
-                     r"or a libpython file", run.stderr), run.stderr
+                     r"QUADRUPED_FMU_PYTHON( in which pybullet and numpy import)?\. Set the environment variable QUADRUPED_FMU_PYTHON to a python executable "
+                     r"or a libpython file .*\. Tried: QUADRUPED_FMU_PYTHON: " + re.escape(str(missing)) +
+                     r" does not exist$", run.stderr, re.M), run.stderr
     not_python = tmp_path / "libpython3.12.so.1.0"
     not_python.write_bytes(b"not a library")
     run = cs.run_c_host(cs.header(m), env={"QUADRUPED_FMU_PYTHON": str(not_python)}).check()

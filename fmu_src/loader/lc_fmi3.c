@@ -90,7 +90,7 @@ static void logger3(fmi2ComponentEnvironment env, fmi2String instanceName, fmi2S
     (void)instanceName;
     Host3 *h = env;
     if (!h || h->magic != LC3_ENV_MAGIC || !h->log) return;
-    char text[4096], out[4096 + 512];
+    char text[8192], out[8192 + 512];
     va_list ap;
     va_start(ap, message);
     vsnprintf(text, sizeof text, message ? message : "", ap);

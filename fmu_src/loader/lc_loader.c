@@ -115,7 +115,7 @@ typedef struct {
 
 static lc_mutex g_lock = LC_MUTEX_INIT;
 static int g_python = 0;            /* 0: not checked yet, 1: usable, -1: broken for good */
-static char g_python_error[2048];   /* why g_python == -1 */
+static char g_python_error[8192];   /* why g_python == -1 */
 static volatile int g_exiting = 0;  /* set by the loader's atexit handler */
 
 /* No FMI call may reach the model (PyGILState_Ensure) once the interpreter is finalized. */
@@ -260,7 +260,7 @@ static void note_error(LC *c, const char *text)
 
 __attribute__((format(printf, 3, 4))) static void lc_log(LC *c, fmi2Status status, const char *fmt, ...)
 {
-    char text[2048];
+    char text[8192]; /* the interpreter search's failure lists what it tried */
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(text, sizeof text, fmt, ap);
@@ -490,11 +490,11 @@ static int ensure_python(LC *c, const char *resources)
     }
     const char *req = required_list();
     if (found != 0)
-        return python_fail(c, 0, "no usable CPython %s%s%s%s. Tried: %s. Set the environment variable %s to a "
-                           "python executable or a libpython file of a CPython 3.%d or newer with a shared "
-                           "library%s%s%s", env_failed ? "named by " LC_ENV_PYTHON : "3.9+ found",
-                           *req ? " in which " : "", req, *req ? " import" : "", g_tried, LC_ENV_PYTHON,
-                           LC_MIN_MINOR, *req ? " in which " : "", req, *req ? " import" : "");
+        return python_fail(c, 0, "no usable CPython %s%s%s%s. Set the environment variable %s to a python "
+                           "executable or a libpython file of a CPython 3.%d or newer with a shared library%s%s%s. "
+                           "Tried: %s", env_failed ? "named by " LC_ENV_PYTHON : "3.9+ found", *req ? " in which " : "",
+                           req, *req ? " import" : "", LC_ENV_PYTHON, LC_MIN_MINOR, *req ? " in which " : "", req,
+                           *req ? " import" : "", g_tried);
     char why[1536];
     if (start_python(&k, &rt, why, sizeof why) != 0)
         return python_fail(c, 1, "CPython 3.%d (%s, home %s; found as: %s) cannot run the model: %s. Set %s to "

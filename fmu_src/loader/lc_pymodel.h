@@ -364,8 +364,10 @@ static fmi2Status model_set(Model *m, int kind, const char *name, int method, co
     int fresh;
     PyObject *vrs = vr_list(m, kind, vr, nvr, &fresh), *vals = vrs ? py.PyList_New((Py_ssize_t)nvr) : NULL, *r = NULL;
     size_t i = 0;
-    for (; vals && i < nvr; i++)
-        if (py.PyList_SetItem(vals, (Py_ssize_t)i, make(values, i)) < 0) break;
+    for (; vals && i < nvr; i++) {
+        PyObject *x = make(values, i);
+        if (!x || py.PyList_SetItem(vals, (Py_ssize_t)i, x) < 0) break;
+    }
     if (vals && i == nvr) {
         PyObject *args[2] = {vrs, vals};
         r = call_method(m->inst, method >= 0 ? m->kept[method] : NULL, name, args, 2);

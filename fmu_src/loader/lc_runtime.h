@@ -132,22 +132,41 @@ static void dirname_of(char *p)
     else if (s) s[1] = 0;
 }
 
+static const char *base_name(const char *p)
+{
+    const char *s = strrchr(p, '/');
+#ifdef _WIN32
+    const char *b = strrchr(p, '\\');
+    if (b > s) s = b;
+#endif
+    return s ? s + 1 : p;
+}
+
 /* ---------------------------------------------------------------- packages */
-/* module `mod` in folder `dir`: a package, a module, or an extension (mod.*.so, .pyd) */
-static int has_module(const char *dir, const char *mod)
+/* module `mod` for CPython 3.<minor> in folder `dir`: a package, a module, or an extension
+ * built for that version (mod.cpython-3X-<platform>.so, mod.abi3.so, mod.so; .pyd on Windows) */
+static int has_module(const char *dir, const char *mod, int minor)
 {
     char p[PATH_MAX + 300];
-    snprintf(p, sizeof p, "%s/%s", dir, mod);
-    if (lc_is_dir(p)) return 1;
+    snprintf(p, sizeof p, "%s/%s/__init__.py", dir, mod);
+    if (lc_is_file(p)) return 1;
     snprintf(p, sizeof p, "%s/%s.py", dir, mod);
     if (lc_is_file(p)) return 1;
-    static char names[1024][256];
-    int n = lc_list_dir(dir, names, 1024);
-    size_t l = strlen(mod);
-    for (int i = 0; i < n; i++)
-        if (strncmp(names[i], mod, l) == 0 && names[i][l] == '.' &&
-            (strstr(names[i] + l, ".so") || strstr(names[i] + l, ".pyd")))
-            return 1;
+#if defined(_WIN32)
+    const char *const ext[] = {".cp3%d-win_amd64.pyd", ".pyd"};
+#elif defined(__APPLE__)
+    const char *const ext[] = {".cpython-3%d-darwin.so", ".abi3.so", ".so"};
+#elif defined(__aarch64__)
+    const char *const ext[] = {".cpython-3%d-aarch64-linux-gnu.so", ".abi3.so", ".so"};
+#else
+    const char *const ext[] = {".cpython-3%d-x86_64-linux-gnu.so", ".abi3.so", ".so"};
+#endif
+    for (size_t i = 0; i < sizeof ext / sizeof ext[0]; i++) {
+        char suffix[64];
+        snprintf(suffix, sizeof suffix, ext[i], minor);
+        snprintf(p, sizeof p, "%s/%s%s", dir, mod, suffix);
+        if (lc_is_file(p)) return 1;
+    }
     return 0;
 }
 
@@ -173,7 +192,7 @@ static int has_required(Candidate *k, const Runtime *rt, char *missing, size_t n
     }
     for (int m = 0; REQUIRED_MODULES[m]; m++) {
         int found = 0;
-        for (int d = 0; d < nd && !found; d++) found = has_module(dirs[d], REQUIRED_MODULES[m]);
+        for (int d = 0; d < nd && !found; d++) found = has_module(dirs[d], REQUIRED_MODULES[m], k->minor);
         if (!found) {
             snprintf(missing, n, "%s", REQUIRED_MODULES[m]);
             return 0;
@@ -201,8 +220,7 @@ static int from_lib(Candidate *k, const char *lib, const char *why)
             if (strcmp(g_seen[i], real) == 0) return -1;
         if (g_n_seen < LC_MAX_SEEN) snprintf(g_seen[g_n_seen++], PATH_MAX, "%s", real);
     }
-    const char *base = strrchr(lib, '/');
-    base = base ? base + 1 : lib;
+    const char *base = base_name(lib);
     if (sscanf(base, "libpython3.%d", &k->minor) != 1 && sscanf(base, "python3%d.dll", &k->minor) != 1) {
         tried("%s: %s is not named like a CPython 3 library (libpython3.X)", why, lib);
         return -1;
@@ -286,8 +304,7 @@ static int from_exe(Candidate *k, const char *exe, const char *why)
 
 static int looks_like_lib(const char *p)
 {
-    const char *base = strrchr(p, '/');
-    base = base ? base + 1 : p;
+    const char *base = base_name(p);
     return strstr(base, "libpython") || strstr(base, ".so") || strstr(base, ".dylib") || strstr(base, ".dll");
 }
 
