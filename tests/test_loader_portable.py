@@ -287,6 +287,29 @@ def test_shipped_binary_needs_glibc_2_17_at_most_and_no_libstdcxx(ident):
     assert needed <= NEEDED_OK, needed
 
 
+def test_the_python_table_is_the_limited_api_of_3_9():
+    """Every function of lc_python_abi.h's table (and Py_None, Py_SetPythonHome,
+    Py_SetProgramName) is declared by Python.h with Py_LIMITED_API = 3.9 (CPython 3.9's
+    headers where pyenv has them, else the building interpreter's)."""
+    import sysconfig
+    text = (loader.LOADER / "lc_python_abi.h").read_text()
+    names = re.findall(r"^\s+X\([^,]+,\s*(\w+),", text, re.M)
+    assert len(names) > 40
+    prefix = pyenv_prefix(9)
+    include = next(prefix.glob("include/python3.9*"), None) if prefix else None
+    include = include or Path(sysconfig.get_paths()["include"])
+    if not (include / "Python.h").is_file():
+        pytest.skip(f"no Python.h in {include}")
+    probe = cs.work_dir() / "limited_api_probe.c"
+    probe.write_text("#define Py_LIMITED_API 0x03090000\n#include <Python.h>\nvoid *probe[] = {\n" +
+                     ",\n".join(f"(void *)&{n}" for n in [*names, "_Py_NoneStruct", "Py_SetPythonHome",
+                                                          "Py_SetProgramName"]) + "};\n")
+    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+    proc = subprocess.run([cc, "-std=c11", "-c", "-Werror", "-Wno-deprecated-declarations", f"-I{include}", str(probe),
+                           "-o", str(probe.with_suffix(".o"))], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+
+
 # ------------------------------------------------------------------ cross-compile check
 CROSS_TARGETS = ["x86_64-windows-gnu", "x86_64-macos", "x86_64-linux-gnu.2.17", "aarch64-linux-gnu.2.17"]
 

@@ -152,20 +152,19 @@ static void keep_thread_state(void)
 /* ----------------------------------------------------------------------- instances */
 struct LC;
 
-/* One instance of the inner binary.  pythonfmu 0.7 re-executes the model's module at every
- * fmi2Instantiate and never frees it (~47 kB per instance), while its fmi2Reset is clean: so
- * fmi2FreeInstance resets the inner instance and keeps it in a pool, and fmi2Instantiate
- * takes one from the pool when it can.  Memory then grows with the number of instances alive
- * at the same time, not with the number of instantiations. */
+/* One instance of the model (lc_pymodel.h: its Python instance).  fmi2FreeInstance resets it
+ * (a new Python instance, as fmi2Reset) and keeps it in a pool, and fmi2Instantiate takes one
+ * from the pool when it can (pythonfmu 0.7's binary, which the loader used to forward to,
+ * leaked ~47 kB per instantiation; the pool stays: an instantiation then costs one reset).
+ * Memory grows with the number of instances alive at the same time, not with the number of
+ * instantiations. */
 typedef struct Slot {
     fmi2Component inner;
     struct LC *owner;               /* the instance using it, NULL while pooled */
     char *resources;                /* the resources folder and GUID it was created with */
     char *guid;
-    fmi2CallbackFunctions callbacks; /* what the inner binary gets: our logger, calloc/free */
+    fmi2CallbackFunctions callbacks; /* what the model gets: our logger, calloc/free */
     struct Slot *next;              /* pool link */
-    char *inner_name;               /* the instance name the inner binary was given */
-    struct Fast *fast;              /* the fast path into its Python instance, NULL: none */
 } Slot;
 
 #ifndef LC_POOL_MAX /* lc_model.h sets 0 for a model whose instances must really be freed (QuadrupedPlant) */
@@ -269,9 +268,9 @@ __attribute__((format(printf, 3, 4))) static void lc_log(LC *c, fmi2Status statu
     emit(c, status, category_of(status), text);
 }
 
-/* The logger the inner binary calls.  pythonfmu passes the model's message as the format
- * with no arguments, so it is used as a literal.  pythonfmu labels every Python exception
- * "fatal": the instance survives it (the Python object is intact), so it is an error here. */
+/* The logger the model's calls (lc_pymodel.h) send to: the message is a literal.  A Python
+ * exception comes as "fatal" (as pythonfmu labelled it): the instance survives it (the Python
+ * object is intact), so it is an error here. */
 static void inner_logger(fmi2ComponentEnvironment env, fmi2String instanceName, fmi2Status status,
                          fmi2String category, fmi2String message, ...)
 {
@@ -602,8 +601,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         slot->owner = c;
     } else {
         slot = calloc(1, sizeof *slot);
-        if (!slot || !(slot->resources = strdup(resources)) || !(slot->guid = strdup(fmuGUID ? fmuGUID : "")) ||
-            !(slot->inner_name = strdup(instanceName))) {
+        if (!slot || !(slot->resources = strdup(resources)) || !(slot->guid = strdup(fmuGUID ? fmuGUID : ""))) {
             if (slot) free(slot->resources), free(slot->guid);
             free(slot);
             lc_log(c, fmi2Error, "fmi2Instantiate: out of memory");
@@ -615,14 +613,13 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         slot->callbacks.freeMemory = free;
         slot->callbacks.stepFinished = NULL;
         slot->callbacks.componentEnvironment = slot;
-        /* always loggingOn for the inner binary: it drops every message otherwise; we filter */
+        /* the model always logs; the loader filters (emit) */
         slot->inner = g_api.Instantiate(instanceName, fmi2CoSimulation, fmuGUID, resources, &slot->callbacks, visible,
                                         fmi2True);
         if (!slot->inner || c->logged >= fmi2Error) {
             if (slot->inner) g_api.FreeInstance(slot->inner);
             free(slot->resources);
             free(slot->guid);
-            free(slot->inner_name);
             free(slot);
             lc_log(c, fmi2Error, "fmi2Instantiate: the Python model could not be instantiated (see the messages "
                    "above)");
@@ -669,7 +666,6 @@ EXPORT void fmi2FreeInstance(fmi2Component comp)
             g_api.FreeInstance(slot->inner);
             free(slot->resources);
             free(slot->guid);
-            free(slot->inner_name);
             free(slot);
         }
     }
@@ -861,7 +857,7 @@ EXPORT fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
     } else if (!(w = as_state(c, "fmi2GetFMUstate", w))) {
         return fmi2Error;
     } else if (w->inner) {
-        g_api.FreeFMUstate(c->inner, &w->inner); /* pythonfmu would overwrite (leak) it */
+        g_api.FreeFMUstate(c->inner, &w->inner); /* a new one is made: the old one is released */
         w->inner = NULL;
     }
     int state = c->state;
@@ -971,9 +967,7 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte ser
         return fmi2Error;
     }
     /* Both models serialize their state as one JSON object.  A payload that is not even shaped
-     * like one is refused here: handing it to the model would make it raise, and pythonfmu 0.7
-     * answers a Python exception by releasing its references to the instance, a second time
-     * at fmi2FreeInstance (heap corruption). */
+     * like one is refused here, with a message naming the FMU, before the model sees it. */
     {
         const fmi2Byte *p = serializedState + SER_HEADER, *e = serializedState + size;
         while (p < e && (*p == ' ' || *p == '\n' || *p == '\r' || *p == '\t')) p++;
