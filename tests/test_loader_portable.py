@@ -30,6 +30,7 @@ import pytest
 
 import compliance_support as cs
 from cosim.build import loader
+from test_fmi3 import host3  # noqa: F401  (the FMI 3.0 C host, a fixture)
 
 SIM_TIME = 0.1            # [s] of each matrix case
 ENV_VAR = "QUADRUPED_FMU_PYTHON"
@@ -81,13 +82,19 @@ def namespaces():
         pytest.skip(f"mount namespaces are not available here: {probe.stderr.strip()}")
 
 
-def hidden_run(lines, directory, hide, env):
-    """The C host under env -i (plus `env`), in a mount namespace with each folder of `hide` under a tmpfs."""
-    script = cs.write_script(lines, "hidden")
+def hidden(argv, hide, env, stdin=None):
+    """argv under env -i (plus `env`), in a mount namespace with each folder of `hide` under a
+    tmpfs, standard input from the file `stdin`."""
     mounts = "".join(f"mount -t tmpfs tmpfs {shlex.quote(str(p))} && " for p in hide)
     assign = " ".join(shlex.quote(f"{k}={v}") for k, v in env.items())
-    cmd = f"{mounts}exec env -i {assign} {shlex.quote(str(cs.c_host()))} {shlex.quote(str(directory))} {script}"
-    return cs.Run(subprocess.run(["unshare", "-m", "sh", "-c", cmd], capture_output=True, text=True, timeout=120))
+    redirect = f" < {shlex.quote(str(stdin))}" if stdin else ""
+    cmd = f"{mounts}exec env -i {assign} {' '.join(shlex.quote(str(a)) for a in argv)}{redirect}"
+    return subprocess.run(["unshare", "-m", "sh", "-c", cmd], capture_output=True, text=True, timeout=120)
+
+
+def hidden_run(lines, directory, hide, env):
+    """The FMI 2.0 C host (tests/c_host/fmi2_host.c) running `lines`, hidden as above."""
+    return cs.Run(hidden([cs.c_host(), directory, cs.write_script(lines, "hidden")], hide, env))
 
 
 def short_script(m):
@@ -163,6 +170,36 @@ def test_plant_refuses_an_interpreter_without_pybullet_with_a_clear_message():
     assert run.statuses("instantiate") == ["null"]
     assert f"{ENV_VAR} ({exe}): CPython 3." in run.stderr and "has no pybullet in its site-packages" in run.stderr
     assert "in which pybullet and numpy import" in run.stderr
+
+
+def test_fmi3_binary_runs_on_another_cpython_with_the_building_one_hidden(namespaces, host3):
+    """LegController3.fmu in the FMI 3.0 C host (tests/c_host/fmi3_host.c) on pyenv's 3.12 (or
+    3.13, 3.10), the building interpreter and venv hidden: the outputs of the same run with the
+    building interpreter, bit for bit."""
+    from fmpy import read_model_description
+    from test_fmi3 import Vars, nominal_script
+
+    d = cs.extract(fmu3(), cs.work_dir() / "extracted" / IDENT3)
+    v = Vars(read_model_description(str(d)))
+    lines = [ln.replace(f"instantiate leg {v.token} 0", f"instantiate leg {v.token} 1")
+             for ln in nominal_script(v, n=round(SIM_TIME / cs.STEP))]
+    script = cs.write_script(lines, "fmi3")
+    rt = runtime(d)
+    prefix = next((p for p in (pyenv_prefix(x) for x in (12, 13, 10)) if p), None)
+    if prefix is None:
+        pytest.skip("no pyenv CPython 3.12, 3.13 or 3.10 here")
+    lib = next(prefix.glob("lib/libpython3.*.so.1.0"))
+    moved = hidden([host3, d, IDENT3], [os.path.realpath(rt["home"]), os.path.realpath(rt["prefix"])],
+                   {ENV_VAR: str(lib)}, stdin=script)
+    assert moved.returncode == 0, moved.stderr
+    assert f"fmi3InstantiateCoSimulation: Python: CPython 3.{lib.name.split('.')[1]}" in moved.stderr
+    assert "found as: QUADRUPED_FMU_PYTHON" in moved.stderr
+    with open(script) as f:
+        here = subprocess.run([str(host3), str(d), IDENT3], stdin=f, capture_output=True, text=True, timeout=120,
+                              env={})
+    assert here.returncode == 0, here.stderr
+    outputs = [ln for ln in moved.stdout.splitlines() if ln.startswith("get_")]
+    assert len(outputs) > 100 and outputs == [ln for ln in here.stdout.splitlines() if ln.startswith("get_")]
 
 
 # ------------------------------------------------------------------ fmpy under another CPython
