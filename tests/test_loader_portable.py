@@ -202,6 +202,30 @@ def test_fmi3_binary_runs_on_another_cpython_with_the_building_one_hidden(namesp
     assert len(outputs) > 100 and outputs == [ln for ln in here.stdout.splitlines() if ln.startswith("get_")]
 
 
+def test_a_venv_python_brings_its_site_packages(tmp_path):
+    """QUADRUPED_FMU_PYTHON = a venv's python: the loader asks it for its prefix and
+    site-packages, counts them for the plant's packages and adds them to sys.path.  Shown with
+    a venv of pyenv's 3.12 whose pybullet and numpy are empty packages: they are found and
+    import (the loader's own check), and the plant then fails on what they lack."""
+    m = cs.model(PLANT)
+    prefix = next((p for p in (pyenv_prefix(x) for x in (12, 13, 10)) if p), None)
+    if prefix is None:
+        pytest.skip("no pyenv CPython 3.12, 3.13 or 3.10 here")
+    base = next(prefix.glob("bin/python3.*[0-9]"))
+    venv = tmp_path / "venv"
+    subprocess.run([str(base), "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
+    site = next(venv.glob("lib/python3.*/site-packages"))
+    for name in ("pybullet", "numpy"):
+        (site / name).mkdir()
+        (site / name / "__init__.py").write_text('"""an empty stand-in (tests/test_loader_portable.py)"""\n')
+    run = cs.run_c_host(cs.header(m, logging=1), env={ENV_VAR: str(venv / "bin" / base.name)}).check()
+    version, used, home, why = taken(run)
+    assert why == f"{ENV_VAR} ({venv / 'bin' / base.name})" and Path(used).parent == prefix / "lib"
+    assert f"with its environment's site-packages {site}" in run.stderr
+    assert run.statuses("instantiate") == ["null"]          # the stand-ins have no pybullet.connect
+    assert "does not import" not in run.stderr
+
+
 # ------------------------------------------------------------------ fmpy under another CPython
 @pytest.fixture(scope="module")
 def other_fmpy():

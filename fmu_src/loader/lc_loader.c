@@ -500,9 +500,9 @@ static int ensure_python(LC *c, const char *resources)
                            "another CPython 3.%d+%s%s%s", k.minor, k.lib, k.home, k.why, why, LC_ENV_PYTHON,
                            LC_MIN_MINOR, *req ? " in which " : "", req, *req ? " import" : "");
     const char *v = py.Py_GetVersion();
-    lc_log(c, fmi2OK, "fmi2Instantiate: Python: CPython %.*s from %s (home %s), found as: %s%s%s", (int)strcspn(v, " "),
-           v, k.lib, k.home, k.why, k.build_site ? "; with the build environment's site-packages" : "",
-           g_tried[0] ? "; passed over before it: " : "");
+    lc_log(c, fmi2OK, "fmi2Instantiate: Python: CPython %.*s from %s (home %s), found as: %s%s%s%s%s", (int)strcspn(v, " "),
+           v, k.lib, k.home, k.why, k.env_site[0] ? "; with its environment's site-packages " : "", k.env_site,
+           k.build_site ? "; with the build environment's site-packages" : "", g_tried[0] ? "; passed over before it: " : "");
     if (g_tried[0]) lc_log(c, fmi2OK, "%s", g_tried);
     return python_ready();
 }

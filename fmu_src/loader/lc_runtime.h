@@ -19,6 +19,7 @@
  * numpy) takes only a candidate whose site-packages hold them, counting the build
  * environment's site-packages for a candidate of the build's minor version; these are then
  * added to its sys.path, and the modules must import.
+ * An executable in a venv brings the venv's site-packages (checked, then added) too.
  * A started interpreter: Py_SetPythonHome (the prefix holding lib/python3.X/os.py),
  * Py_InitializeEx(0) (no signal handlers), the normal site import.
  *
@@ -44,6 +45,7 @@ typedef struct {
     char lib[PATH_MAX], home[PATH_MAX], exe[PATH_MAX];
     int minor;
     int build_site; /* add the build environment's site-packages (same minor, the model needs packages) */
+    char env_site[4096]; /* an executable's environment's site-packages (a venv's), when not its base's */
     char why[160];  /* which rule found it */
 } Candidate;
 
@@ -170,6 +172,18 @@ static int has_module(const char *dir, const char *mod, int minor)
     return 0;
 }
 
+/* The folders of a path list ("a:b:c") into dirs[0..max); their number. */
+static int split_dirs(const char *list, char (*dirs)[PATH_MAX], int max)
+{
+    int n = 0;
+    for (const char *s = list, *e; s && *s && n < max; s = e ? e + 1 : NULL) {
+        e = strchr(s, LC_PATH_SEP);
+        size_t l = e ? (size_t)(e - s) : strlen(s);
+        if (l && l < PATH_MAX) snprintf(dirs[n++], PATH_MAX, "%.*s", (int)l, s);
+    }
+    return n;
+}
+
 /* Whether the candidate's site-packages (and the build's, for the same minor) hold every
  * required module; the first one missing into `missing`. */
 static int has_required(Candidate *k, const Runtime *rt, char *missing, size_t n)
@@ -180,16 +194,9 @@ static int has_required(Candidate *k, const Runtime *rt, char *missing, size_t n
     const char *own[] = {"%s/lib/python3.%d/site-packages", "%s/lib/python3.%d/dist-packages",
                          "%s/local/lib/python3.%d/dist-packages", "%s/lib/python3/dist-packages"};
     for (int i = 0; i < 4; i++) snprintf(dirs[nd++], PATH_MAX, own[i], k->home, k->minor);
+    nd += split_dirs(k->env_site, dirs + nd, 16 - nd);
     int builds = rt->present && minor_of(rt->version) == k->minor;
-    if (builds) {
-        char site[sizeof rt->site];
-        snprintf(site, sizeof site, "%s", rt->site);
-        for (char *s = site, *e; s && *s && nd < 16; s = e) {
-            e = strchr(s, LC_PATH_SEP);
-            if (e) *e++ = 0;
-            snprintf(dirs[nd++], PATH_MAX, "%s", s);
-        }
-    }
+    if (builds) nd += split_dirs(rt->site, dirs + nd, 16 - nd);
     for (int m = 0; REQUIRED_MODULES[m]; m++) {
         int found = 0;
         for (int d = 0; d < nd && !found; d++) found = has_module(dirs[d], REQUIRED_MODULES[m], k->minor);
@@ -249,7 +256,8 @@ static int from_lib(Candidate *k, const char *lib, const char *why)
     return -1;
 }
 
-/* A python executable: asked for its libpython and prefix. */
+/* A python executable: asked (isolated, -I; site on, which sets a venv's prefix) for its libpython,
+ * prefix and site-packages. */
 static int from_exe(Candidate *k, const char *exe, const char *why)
 {
     memset(k, 0, sizeof *k);
@@ -266,18 +274,19 @@ static int from_exe(Candidate *k, const char *exe, const char *why)
         return -1;
     }
     char cmd[PATH_MAX + 400];
-    snprintf(cmd, sizeof cmd, "'%s' -E -S -c \"import sys, sysconfig; v = sysconfig.get_config_var; "
+    snprintf(cmd, sizeof cmd, "'%s' -I -c \"import sys, sysconfig; v = sysconfig.get_config_var; "
              "print(sys.version_info[1]); print(sys.base_prefix); print(v('LIBDIR') or ''); "
-             "print(v('MULTIARCH') or ''); print(v('INSTSONAME') or ''); print(v('LDLIBRARY') or '')\" "
+             "print(v('MULTIARCH') or ''); print(v('INSTSONAME') or ''); print(v('LDLIBRARY') or ''); "
+             "p = sysconfig.get_paths(); print(sys.prefix); print(p['purelib']); print(p['platlib'])\" "
              "2>/dev/null", exe);
     FILE *p = lc_popen(cmd, "r");
     char out[4 * PATH_MAX] = "";
     size_t n = p ? fread(out, 1, sizeof out - 1, p) : 0;
     out[n] = 0;
     int rc = p ? lc_pclose(p) : -1;
-    char *rest = out, *f[6] = {0};
-    for (int i = 0; i < 6; i++) f[i] = next_line(&rest);
-    if (rc != 0 || !f[5]) {
+    char *rest = out, *f[9] = {0};
+    for (int i = 0; i < 9; i++) f[i] = next_line(&rest);
+    if (rc != 0 || !f[8]) {
         tried("%s: %s did not answer as a CPython 3 (exit status %d)", why, exe, rc);
         return -1;
     }
@@ -298,6 +307,8 @@ static int from_exe(Candidate *k, const char *exe, const char *why)
     if (from_lib(k, lib, label) != 0) return -1;
     snprintf(k->home, sizeof k->home, "%s", f[1]);
     snprintf(k->exe, sizeof k->exe, "%s", exe);
+    if (strcmp(f[6], f[1]) != 0) /* a venv: its own site-packages */
+        snprintf(k->env_site, sizeof k->env_site, strcmp(f[7], f[8]) ? "%s%c%s" : "%s", f[7], LC_PATH_SEP, f[8]);
     return 0;
 #endif
 }
@@ -454,20 +465,17 @@ static void py_exception_text(char *out, size_t n)
     if (py.PyErr_Occurred()) py.PyErr_Clear();
 }
 
-/* Call site.addsitedir(d) for each existing folder of the build's site-packages (GIL held). */
-static void add_build_site(const Runtime *rt)
+/* Call site.addsitedir(d) for each existing folder of a path list (GIL held). */
+static void add_site_dirs(const char *list)
 {
     PyObject *site = py.PyImport_ImportModule("site");
     PyObject *add = site ? py.PyObject_GetAttrString(site, "addsitedir") : NULL;
-    char dirs[sizeof rt->site];
-    snprintf(dirs, sizeof dirs, "%s", rt->site);
-    for (char *s = dirs, *e; add && s && *s; s = e) {
-        e = strchr(s, LC_PATH_SEP);
-        if (e) *e++ = 0;
-        if (!lc_is_dir(s)) continue;
+    char dirs[16][PATH_MAX];
+    for (int i = 0, n = split_dirs(list, dirs, 16); add && i < n; i++) {
+        if (!lc_is_dir(dirs[i])) continue;
         PyObject *args = py.PyTuple_New(1);
         if (!args) break;
-        py.PyTuple_SetItem(args, 0, py.PyUnicode_FromString(s));
+        py.PyTuple_SetItem(args, 0, py.PyUnicode_FromString(dirs[i]));
         py_xdecref(py.PyObject_CallObject(add, args));
         py.Py_DecRef(args);
     }
@@ -514,7 +522,8 @@ static int start_python(const Candidate *k, const Runtime *rt, char *why, size_t
             snprintf(why, n, "Py_InitializeEx of %s failed", k->lib);
             return -1;
         }
-        if (k->build_site) add_build_site(rt);
+        add_site_dirs(k->env_site);
+        if (k->build_site) add_site_dirs(rt->site);
         int bad = import_required(why, n);
         py.PyEval_SaveThread(); /* the calls take the GIL with PyGILState_Ensure */
         return bad;
