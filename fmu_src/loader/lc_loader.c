@@ -471,9 +471,9 @@ static int ensure_python(LC *c, const char *resources)
         if (missing)
             return python_fail(c, 1, "the host process's Python interpreter has no %s (CPython 3.%d or newer is "
                                "needed)", missing, LC_MIN_MINOR);
-        const char *v = py.Py_GetVersion();
-        lc_log(c, fmi2OK, "fmi2Instantiate: Python: the host process's own interpreter, CPython %.*s",
-               (int)strcspn(v, " "), v);
+        const char *v = py.Py_GetVersion(), *named = getenv(LC_ENV_PYTHON);
+        lc_log(c, fmi2OK, "fmi2Instantiate: Python: the host process's own interpreter, CPython %.*s%s",
+               (int)strcspn(v, " "), v, named && *named ? " (" LC_ENV_PYTHON " applies to hosts without Python only)" : "");
         return python_ready();
     }
     Candidate k;
