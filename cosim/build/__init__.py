@@ -20,7 +20,6 @@ from .. import paths
 from .fmus import (  # noqa: F401
     COORDINATION_IDENTIFIER,
     GUID_PLACEHOLDER,
-    INNER_BINARY,
     LICENSING,
     LINUX_BINARY,
     MODEL_IDENTIFIER,
