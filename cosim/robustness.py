@@ -17,7 +17,9 @@ and three criteria, each with its own bisection (a walk passes or fails each):
 
     no_fall     the walk ends without falling;
     no_stall    and without stalling (it walks to the end);
-    locked      and its pattern comes back: after a push (summary pushes[0]) or after the
+    on_course   and at MIN_SPEED_RATIO of the nominal speed or more, its heading changing by
+                at most MAX_HEADING deg per 60 s;
+    locked      and (no fall, no stall) its pattern comes back: after a push (summary pushes[0]) or after the
                 trunk reaches a step (summary terrain) within RELOCK_CYCLES cycles, else
                 (slope, rough, payload) its last END_WINDOW cycles are locked; in both cases
                 in the pattern of the undisturbed walk (value 0).
@@ -45,10 +47,13 @@ PUSH_DURATION = 0.1      # s
 TERRAIN_AT = 0.5         # m ahead: where a step or the rough ground begins
 ROUGH_LENGTH = 3.0       # m
 ROUNDS = 5               # bisection steps: resolution = range / 2**ROUNDS
-CRITERIA = ("no_fall", "no_stall", "locked")
+CRITERIA = ("no_fall", "no_stall", "on_course", "locked")
+MIN_SPEED_RATIO = 0.7    # on_course: mean speed at least this share of the nominal L_str (1 - beta) / (beta T_sw)
+MAX_HEADING = 5.0        # on_course: |heading change| at most this [deg per 60 s]
 BASELINE = " (timed baseline)"
 CSV_COLUMNS = ("label", "margin", "value", "status", "fell", "stalled", "pattern", "locked_after",
-               "cycles_to_relock", "speed_ratio", "heading_deg_per_60s", "no_fall", "no_stall", "locked")
+               "cycles_to_relock", "speed_ratio", "heading_deg_per_60s", "no_fall", "no_stall", "on_course",
+               "locked")
 
 
 @dataclass(frozen=True)
@@ -110,10 +115,14 @@ def judge(summary, base_pattern):
         after, k = (summary["end_pattern"] if summary["end_locked"] else None), None
         locked = summary["end_locked"] and after == base_pattern
     nominal = summary["nominal_speed_mps"]
+    speed = summary["mean_speed_mps"] / nominal if nominal else None
+    heading = summary.get("heading_change_deg_per_60s")
+    walks = not fell and not stalled
+    on_course = walks and speed is not None and speed >= MIN_SPEED_RATIO and heading is not None \
+        and abs(heading) <= MAX_HEADING
     return {"fell": fell, "stalled": stalled, "pattern": summary["end_pattern"], "locked_after": after,
-            "cycles_to_relock": k, "speed_ratio": summary["mean_speed_mps"] / nominal if nominal else None,
-            "heading_deg_per_60s": summary.get("heading_change_deg_per_60s"),
-            "no_fall": not fell, "no_stall": not fell and not stalled, "locked": not fell and not stalled and locked}
+            "cycles_to_relock": k, "speed_ratio": speed, "heading_deg_per_60s": heading,
+            "no_fall": not fell, "no_stall": walks, "on_course": on_course, "locked": walks and locked}
 
 
 class Bisection:

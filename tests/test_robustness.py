@@ -58,9 +58,14 @@ def test_judge_reads_the_criteria_from_the_summary():
     assert R.judge(summary(), ds)["locked"] and not R.judge(summary(end=(ds, False)), ds)["locked"]
     assert not R.judge(summary(), "trot")["locked"]
     j = R.judge(summary(fell=True), ds)
-    assert (j["no_fall"], j["no_stall"], j["locked"]) == (False, False, False)
+    assert (j["no_fall"], j["no_stall"], j["on_course"], j["locked"]) == (False, False, False, False)
     j = R.judge(summary(stalled=True), ds)
-    assert (j["no_fall"], j["no_stall"], j["locked"]) == (True, False, False)
+    assert (j["no_fall"], j["no_stall"], j["on_course"], j["locked"]) == (True, False, False, False)
+    assert R.judge(summary(), ds)["on_course"]
+    turning = {**summary(), "heading_change_deg_per_60s": -5.1}
+    assert not R.judge(turning, ds)["on_course"] and R.judge(turning, ds)["locked"]
+    slow = {**summary(), "mean_speed_mps": 0.069}
+    assert not R.judge(slow, ds)["on_course"]
 
 
 @pytest.mark.parametrize("name", list(R.MARGINS))
