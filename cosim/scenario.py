@@ -488,6 +488,7 @@ def default_tables():
     coordination = {k: lc_coordination.DEFAULTS[k] for k in COORDINATION_KEYS}
     _merge(coordination, tables.get("coordination", {}), "coordination.", problems)
     tables["plant"] = {**dataclasses.asdict(SensorParams()), **tables.get("plant", {})}
+    tables["terrain"] = {**terrain.DEFAULTS, **tables.get("terrain", {})}
     if problems:
         raise ScenarioError(problems)
     tables["controller"], tables["robot"], tables["coordination"] = ctrl, robot, coordination

@@ -29,13 +29,15 @@ import math
 import random
 from pathlib import Path
 
-import pybullet as p
-
 KINDS = ("flat", "slope", "step", "stairs", "rough", "heightfield")
 DIRECTIONS = ("up", "down")
 GRAVITY = 9.81          # m/s^2
 GROUND_FRICTION = 1.0   # lateral friction of the ground (PyBullet multiplies it with the foot pad's)
-FLAT = {"kind": "flat", "friction": GROUND_FRICTION}
+# The scenario's [terrain] defaults (cosim/default_scenario.toml) and the plant FMU's start values
+DEFAULTS = {"kind": "flat", "friction": GROUND_FRICTION, "direction": "up", "angle_deg": 0.0, "position": 1.0,
+            "height": 0.0, "rise": 0.0, "run": 0.3, "count": 0, "cell": 0.05, "height_range": 0.0, "length": 3.0,
+            "seed": 0, "file": "", "scale": 1.0}
+FLAT = DEFAULTS
 FAR = 50.0              # m, how far a step's or a landing's box reaches (the walk never gets there)
 HALF_WIDTH = 5.0        # m, half the width of the boxes (y)
 HEIGHTFIELD_WIDTH = 3.0  # m, width (y) of a rough patch
@@ -114,7 +116,7 @@ def rough_heights(terrain):
     return [[rng.uniform(0.0, hr) for _ in range(ny)] for _ in range(nx)]
 
 
-def _box(client, x0, x1, z_top, friction):
+def _box(p, client, x0, x1, z_top):
     half = [(x1 - x0) / 2.0, HALF_WIDTH, z_top / 2.0]
     col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
     vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.5, 0.45, 1.0],
@@ -122,7 +124,7 @@ def _box(client, x0, x1, z_top, friction):
     return p.createMultiBody(0.0, col, vis, [(x0 + x1) / 2.0, 0.0, z_top / 2.0], physicsClientId=client)
 
 
-def _heightfield(client, rows, cell, x0):
+def _heightfield(p, client, rows, cell, x0):
     """A static heightfield whose first row lies at x = x0, centred on y = 0, its heights
     absolute (PyBullet centres the shape on its AABB: the body sits at the mid height)."""
     nx, ny = len(rows), len(rows[0])
@@ -138,6 +140,8 @@ def _heightfield(client, rows, cell, x0):
 def build(client, terrain, ground):
     """The terrain's static bodies besides the plane `ground` (a list, the plane first) and
     the gravity vector; every body gets the terrain's friction."""
+    import pybullet as p            # pybullet: only to build the bodies (the plant FMU reads DEFAULTS without it)
+
     kind = terrain["kind"]
     if kind not in KINDS:
         raise TerrainError(f"terrain.kind {kind!r}: expected one of {', '.join(KINDS)}")
@@ -147,19 +151,19 @@ def build(client, terrain, ground):
     up = terrain.get("direction", "up") == "up"
     if kind == "step":
         h = float(terrain["height"])
-        bodies.append(_box(client, x, FAR, h, friction) if up else _box(client, -FAR, x, h, friction))
+        bodies.append(_box(p, client, x, FAR, h) if up else _box(p, client, -FAR, x, h))
     elif kind == "stairs":
         n, rise, run = int(terrain["count"]), float(terrain["rise"]), float(terrain["run"])
         for k in range(n):
             if up:
-                bodies.append(_box(client, x + k * run, FAR, (k + 1) * rise, friction))
+                bodies.append(_box(p, client, x + k * run, FAR, (k + 1) * rise))
             else:
-                bodies.append(_box(client, -FAR, x + k * run, (n - k) * rise, friction))
+                bodies.append(_box(p, client, -FAR, x + k * run, (n - k) * rise))
     elif kind == "rough":
-        bodies.append(_heightfield(client, rough_heights(terrain), float(terrain["cell"]), x))
+        bodies.append(_heightfield(p, client, rough_heights(terrain), float(terrain["cell"]), x))
     elif kind == "heightfield":
         rows = heights_from_file(terrain["file"], float(terrain["scale"]))
-        bodies.append(_heightfield(client, rows, float(terrain["cell"]), x))
+        bodies.append(_heightfield(p, client, rows, float(terrain["cell"]), x))
     for b in bodies:
         p.changeDynamics(b, -1, lateralFriction=friction, restitution=0.0, rollingFriction=0.0,
                          spinningFriction=0.0, physicsClientId=client)

@@ -28,6 +28,7 @@ DISPLAY_UNITS = {  # unit: (display unit, factor): the unit users read (UnitDefi
 UNITS = {  # name: SI base-unit exponents (UnitDefinitions lists those a model uses, in this order)
     "1": {},
     "m": {"m": 1},
+    "kg": {"kg": 1},
     "s": {"s": 1},
     "rad": {"rad": 1},
     "m/s": {"m": 1, "s": -1},
@@ -81,7 +82,7 @@ def calculated_parameter(name, typ, unit, description):
 
 
 def input_var(name, typ, unit, start, description):
-    return Var(name, typ, "input", "continuous", None, unit, start, description)
+    return Var(name, typ, "input", "continuous" if typ == "Real" else "discrete", None, unit, start, description)
 
 
 def output(name, typ, unit, description):

@@ -118,7 +118,7 @@ def test_a_whole_multiple_of_the_plants_step_is_that_many_steps():
         try:
             fmu.setupExperiment(startTime=0.0)
             fmu.enterInitializationMode()
-            tau = [v.valueReference for v in variables.values() if v.causality == "input"]
+            tau = [v.valueReference for v in variables.values() if v.causality == "input" and ".tau[" in v.name]
             fmu.setReal(tau, [0.05 * (k % 3 - 1) for k in range(len(tau))])
             fmu.exitInitializationMode()
             t = 0.0

@@ -104,8 +104,12 @@ def test_plant_fmu_describes_its_interface(built, plant_md):
     by_causality = {}
     for v in md.modelVariables:
         by_causality.setdefault(v.causality, []).append(v.name)
-    assert len(by_causality["input"]) == 12 and all(n.endswith(("tau[1]", "tau[2]", "tau[3]"))
-                                                    for n in by_causality["input"])
+    pushes = [f"push.{n}[{j}]" for n in ("force", "point") for j in (1, 2, 3)] + ["push.trunk_frame"]
+    assert len(by_causality["input"]) == 12 + 7 and all(n.endswith(("tau[1]", "tau[2]", "tau[3]"))
+                                                        for n in by_causality["input"][:12])
+    assert by_causality["input"][12:] == pushes
+    for name in ("terrain.kind", "terrain.down", "terrain.angle", "terrain.height", "payload.mass"):
+        assert name in by_causality["parameter"]
     assert len(by_causality["output"]) == 4 * 12 + 12
     for name in ("comm_step", "substeps", "filter_tau", "release_floor", "settle", "LF.theta_start[1]"):
         assert name in by_causality["parameter"]

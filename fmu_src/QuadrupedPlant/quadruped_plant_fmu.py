@@ -51,6 +51,7 @@ fmi2Instantiate fails with a message saying so.
 """
 
 import importlib
+import math
 import operator
 import os
 import sys
@@ -71,17 +72,30 @@ BUILD_INSTANCE = "dummyInstance"           # the instance pythonfmu's builder cr
 
 
 
-def _sensor_module():
-    """The foot force sensor model (cosim/sensor.py, stdlib only; bundled as PACKAGE.sensor):
-    its SensorParams defaults are the start values of filter_tau and release_floor, so the
-    FMU and the native master's scenario defaults are one value."""
+def _bundled(name):
+    """A module of the plant that imports without pybullet (cosim/sensor.py, terrain.py; bundled
+    as PACKAGE.name): the sensor's and the terrain's defaults are this FMU's start values, so
+    the FMU and the native master's scenario defaults are one value."""
     try:
-        return importlib.import_module(PACKAGE + ".sensor")     # in the FMU: stdlib only, no pybullet
+        return importlib.import_module(f"{PACKAGE}.{name}")     # in the FMU
     except ImportError:
-        return importlib.import_module("cosim.sensor")          # building from the checkout
+        return importlib.import_module(f"cosim.{name}")         # building from the checkout
 
 
-SENSOR_DEFAULTS = _sensor_module().SensorParams()
+SENSOR_DEFAULTS = _bundled("sensor").SensorParams()
+TERRAIN = _bundled("terrain")
+TERRAIN_KINDS = TERRAIN.KINDS[:-1]            # a heightfield from a file: the native master only
+# the terrain's Real parameters: (name, unit, description)
+TERRAIN_REALS = (("friction", "1", "Ground friction (PyBullet multiplies it with the foot pad's)"),
+                 ("position", "m", "Where a step, stairs or rough ground begin, ahead of the start (x)"),
+                 ("height", "m", "Step height (terrain.kind 2)"),
+                 ("rise", "m", "Stairs: rise of each step (terrain.kind 3)"),
+                 ("run", "m", "Stairs: run of each step (terrain.kind 3)"),
+                 ("cell", "m", "Rough ground: cell size (terrain.kind 4)"),
+                 ("height_range", "m", "Rough ground: vertex heights uniform in [0, height_range] (terrain.kind 4)"),
+                 ("length", "m", "Rough ground: length of the patch along x (terrain.kind 4)"))
+TERRAIN_INTEGERS = (("count", "Stairs: number of steps (terrain.kind 3)"),
+                    ("seed", "Rough ground: random seed (terrain.kind 4)"))
 THETA_DEFAULT = tuple(_controller.LegController(PARAMETER_DEFAULTS).theta)  # = the LC's input start values
 KP_DEFAULT = tuple(PARAMETER_DEFAULTS[f"Kp[{j}]"] for j in (1, 2, 3))     # = the LC's default gains
 KD_DEFAULT = tuple(PARAMETER_DEFAULTS[f"Kd[{j}]"] for j in (1, 2, 3))
@@ -106,7 +120,20 @@ def _parameters():
           "Start height of the trunk frame's origin; 0 = the lowest foot just touches the ground", 0.0),
         P("settle", "Real", "s", 0.0,
           "Settling before the start time (at exitInitializationMode) under the PD hold law; 0 = none", 0.0),
+        P("terrain.kind", "Integer", None, TERRAIN_KINDS.index(TERRAIN.DEFAULTS["kind"]),
+          "The ground: " + ", ".join(f"{i} {k}" for i, k in enumerate(TERRAIN_KINDS)) + " (cosim/terrain.py)",
+          0, len(TERRAIN_KINDS) - 1),
+        P("terrain.down", "Boolean", None, TERRAIN.DEFAULTS["direction"] == "down",
+          "Slope, step, stairs: down (true) or up (false)"),
     ]
+    rows.append(P("terrain.angle", "Real", "rad", math.radians(TERRAIN.DEFAULTS["angle_deg"]),
+                  "Slope angle (terrain.kind 1: gravity tilted about y)", 0.0, math.pi / 6))
+    rows += [P(f"terrain.{n}", "Real", u, TERRAIN.DEFAULTS[n], d, 0.0) for n, u, d in TERRAIN_REALS]
+    rows += [P(f"terrain.{n}", "Integer", None, TERRAIN.DEFAULTS[n], d, 0) for n, d in TERRAIN_INTEGERS]
+    rows += [P("payload.mass", "Real", "kg", 0.0, "Payload fixed to the trunk from payload.time on (0: none)", 0.0),
+             P("payload.time", "Real", "s", 0.0, "When the payload is attached", 0.0)]
+    rows += [P(f"payload.position[{j + 1}]", "Real", "m", 0.0, f"Payload position {ax} in the trunk frame")
+             for j, ax in enumerate("xyz")]
     rows += [P(f"settle_Kp[{j + 1}]", "Real", "N.m/rad", KP_DEFAULT[j],
                f"Proportional gain of the settling PD hold law, {JOINTS[j]} joints") for j in range(3)]
     rows += [P(f"settle_Kd[{j + 1}]", "Real", "N.m.s/rad", KD_DEFAULT[j],
@@ -122,10 +149,20 @@ def _parameters():
 
 
 def _inputs():
-    return [base.input_var(f"{leg}.tau[{j + 1}]", "Real", "N.m", 0.0,
+    rows = [base.input_var(f"{leg}.tau[{j + 1}]", "Real", "N.m", 0.0,
                            f"Torque tau{j + 1} of leg {leg}'s {JOINTS[j]} joint (controller convention), held over "
                            "the step and clipped to the URDF's effort limit")
             for leg in LEGS for j in range(3)]
+    rows += [base.input_var(f"push.force[{j + 1}]", "Real", "N", 0.0,
+                            f"Push on the trunk, {ax} (world frame, or the trunk's with push.trunk_frame), held over "
+                            "the step")
+             for j, ax in enumerate("xyz")]
+    rows += [base.input_var(f"push.point[{j + 1}]", "Real", "m", 0.0,
+                            f"Where the push acts, {ax} in the trunk frame from the trunk's centre of mass")
+             for j, ax in enumerate("xyz")]
+    rows.append(base.input_var("push.trunk_frame", "Boolean", None, False,
+                               "push.force is in the trunk frame (true) or the world frame (false)"))
+    return rows
 
 
 def _outputs():
@@ -216,7 +253,7 @@ class QuadrupedPlant(base.FmuModel):
     MODEL_NAME = MODEL_NAME
     VARIABLES = VARIABLES
     EVENTS = "Initialization: the placement of the robot and the result of its settling; sliver steps"
-    STATE_VERSION = 2
+    STATE_VERSION = 3
     description = ("PyBullet plant of the emergent-gait quadruped (urdf/quadruped.urdf, bundled): joint torques "
                    "in; foot forces (sensor model), joint states in the leg controller's convention, feet and "
                    "trunk out. Needs the Python packages pybullet and numpy in the interpreter that runs it "
@@ -252,17 +289,29 @@ class QuadrupedPlant(base.FmuModel):
 
     def _plant_config(self):
         v = self.value
-        return (float(v("comm_step")), int(v("substeps")), float(v("filter_tau")), float(v("release_floor")))
+        return (float(v("comm_step")), int(v("substeps")), float(v("filter_tau")), float(v("release_floor")),
+                self._terrain())
+
+    def _terrain(self):
+        """The terrain parameters as cosim.terrain takes them (a tuple of items: hashable)."""
+        v = self.value
+        t = dict(TERRAIN.DEFAULTS, kind=TERRAIN_KINDS[int(v("terrain.kind"))],
+                 direction="down" if v("terrain.down") else "up")
+        t.update({n: float(v(f"terrain.{n}")) for n, _, _ in TERRAIN_REALS})
+        t["angle_deg"] = math.degrees(float(v("terrain.angle")))
+        t.update({n: int(v(f"terrain.{n}")) for n, _ in TERRAIN_INTEGERS})
+        return tuple(t.items())
 
     def _build_plant(self, config):
-        comm_step, substeps, filter_tau, release_floor = config
+        comm_step, substeps, filter_tau, release_floor, terrain = config
         sensor = self._sensor_mod.SensorParams(filter_tau=filter_tau, release_floor=release_floor)
         old = self._holder["plant"]
         if old is not None:
             old.close()
             self._holder["plant"] = None
         self._holder["plant"] = self._mod.Plant(urdf=self.urdf, comm_step=comm_step, substeps=substeps,
-                                                sensor=sensor)
+                                                sensor=sensor, terrain=dict(terrain))
+        self._payload_on = False
         self._built_with = config
         self._placed = None
         self._fresh = 0
@@ -290,9 +339,15 @@ class QuadrupedPlant(base.FmuModel):
         n = v("substeps")
         if not 1 <= n <= 1000:
             raise base.ModelError(f"parameter substeps = {n!r} must lie in [1, 1000]")
-        for name in ("filter_tau", "release_floor", "base_height", "settle"):
+        for name in ("filter_tau", "release_floor", "base_height", "settle", "payload.mass", "payload.time", "terrain.angle",
+                     *(f"terrain.{n}" for n, _, _ in TERRAIN_REALS)):
             if v(name) < 0.0:
                 raise base.ModelError(f"parameter {name} = {v(name)!r} must be >= 0")
+        if not 0 <= v("terrain.kind") < len(TERRAIN_KINDS):
+            raise base.ModelError(f"parameter terrain.kind = {v('terrain.kind')!r} must be one of "
+                                  + ", ".join(f"{i} ({k})" for i, k in enumerate(TERRAIN_KINDS)))
+        if not v("terrain.friction") > 0.0:
+            raise base.ModelError(f"parameter terrain.friction = {v('terrain.friction')!r} must be > 0")
 
     def _settle(self):
         """The settling before the start time: `settle` seconds under the PD hold law."""
@@ -416,12 +471,21 @@ class QuadrupedPlant(base.FmuModel):
         tau = (vals[a:a + 3], vals[a + 3:a + 6], vals[a + 6:a + 9], vals[a + 9:a + 12])     # LEGS order
         try:
             self.plant.set_torques(tau)
+            self._perturb(t, vals[a + 12:a + 15], vals[a + 15:a + 18], vals[a + 18])
             self.plant.step()
         except Exception as e:   # noqa: BLE001  (a PyBullet failure: lost connection, ...)
             raise base.ModelError(f"the physics failed: {type(e).__name__}: {e}") from None
         finally:
             self._fresh = 0
         self.time = t + h
+
+    def _perturb(self, t, force, point, trunk_frame):
+        """The push inputs over this step, and the payload once its time has come."""
+        self.plant.set_external_force(force if any(force) else None, point, "trunk" if trunk_frame else "world")
+        if not self._payload_on and self.value("payload.mass") > 0.0 and t >= self.value("payload.time"):
+            self.plant.attach_payload(self.value("payload.mass"),
+                                      tuple(self.value(f"payload.position[{j + 1}]") for j in range(3)))
+            self._payload_on = True
 
     def sliver_step(self, t, h):
         self.time = t + h
@@ -436,7 +500,7 @@ class QuadrupedPlant(base.FmuModel):
         if self.plant is None:
             raise base.ModelError(f"{MODEL_NAME}: no physics in this instance")
         c = state["built_with"]
-        config = (float(c[0]), int(c[1]), float(c[2]), float(c[3]))
+        config = (float(c[0]), int(c[1]), float(c[2]), float(c[3]), tuple(tuple(kv) for kv in c[4]))
         if config != self._built_with:
             self._build_plant(config)
         self.plant.from_state(state["plant"])
