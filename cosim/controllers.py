@@ -19,14 +19,24 @@ FMUCoordination (Coordination.fmu via fmpy, raw ctypes calls) and DirectCoordina
 """
 
 import ctypes
+import gc
 import shutil
 import struct
 import tempfile
 from pathlib import Path
 
-from lc_core.interface import COORDINATION_INPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEG_INPUTS, \
-    STEP_OUTPUTS
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                       fmi2CallbackLoggerTYPE)
+
+from lc_core import LegController
+from lc_core.coordination import Coordination
+from lc_core.interface import COORDINATION_INPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, \
+    FMI_STATUS_LABELS, LEG_INPUTS, STEP_OUTPUTS
 from lc_core.oscillator import phi_AEP
+
+from .thirdparty import fmi_function
 
 
 class ControllerError(RuntimeError):
@@ -36,16 +46,10 @@ class ControllerError(RuntimeError):
 def logger_callbacks(messages):
     """fmi2CallbackFunctions whose logger keeps each instance's warnings and errors (the last
     50) in messages[instance name] (see FMUBank._make_callbacks); the caller keeps them alive."""
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-    from fmpy import calloc, free
-
-    labels = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
-
     def log(env, name, status, category, message):
         if status >= 1:  # warnings and worse; events (status OK) are not kept
             store = messages.setdefault(name.decode("utf-8", "replace") if name else "?", [])
-            store.append(f"[{labels[status]}] {message.decode('utf-8', 'replace')}")
+            store.append(f"[{FMI_STATUS_LABELS[status]}] {message.decode('utf-8', 'replace')}")
             del store[:-50]
 
     cb = fmi2CallbackFunctions()
@@ -62,11 +66,18 @@ def bare_function(fmu, name):
     fmi2DoStep keeps its scalar argtypes (Python floats to doubles).  The call keeps the GIL
     (PYFUNCTYPE): the FMU runs its Python model in this interpreter and takes the GIL at
     once (PyGILState_Ensure) instead of after a hand-over in each direction."""
-    address = ctypes.cast(fmu._functions[name], ctypes.c_void_p).value
+    address = ctypes.cast(fmi_function(fmu, name), ctypes.c_void_p).value
     if name == "fmi2DoStep":
         return ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
                                  ctypes.c_int)(address)
     return ctypes.PYFUNCTYPE(ctypes.c_int)(address)
+
+
+def release_freed_instances():
+    """Collect the freed FMU instances now: a pythonfmu slave object is part of reference
+    cycles (its getters close over it), so after fmi2FreeInstance the plant's PyBullet client
+    is released only when the cyclic garbage collector next runs, not at the end of the walk."""
+    gc.collect()
 
 
 class FMUBank:
@@ -79,8 +90,6 @@ class FMUBank:
     TMP_PREFIX = "lc_fmu_"
 
     def __init__(self, fmu_path, legs, params, unzipdir=None):
-        from fmpy import extract, read_model_description
-
         self.legs = tuple(legs)
         fmu_path = Path(fmu_path)
         if not fmu_path.is_file():
@@ -107,8 +116,6 @@ class FMUBank:
         """Reject a model description this bank cannot drive (none for FMI 2.0)."""
 
     def _instantiate(self, leg):
-        from fmpy.fmi2 import FMU2Slave
-
         fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=leg)
         fmu.instantiate(loggingOn=True, callbacks=self._make_callbacks(leg))
@@ -147,8 +154,6 @@ class FMUBank:
 
     def initialize(self, t0, inputs):
         """Set parameters and the initial inputs, run initialization (outputs valid after)."""
-        from fmpy.fmi1 import FMICallException
-
         self.t = t0
         for i, fmu in enumerate(self.fmus):
             leg = self.legs[i]
@@ -246,8 +251,6 @@ class DirectBank:
     """The same controller cores called in-process (no FMI)."""
 
     def __init__(self, legs, params):
-        from lc_core import LegController
-
         self.legs = tuple(legs)
         self.cores = [LegController(params[leg]) for leg in self.legs]
         self.phi = [0.0] * len(self.legs)
@@ -300,9 +303,6 @@ class FMUCoordination:
     stance and phase: set, then read, at every communication point)."""
 
     def __init__(self, fmu_path, legs, params, unzipdir=None):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
         self.legs = tuple(legs)
         fmu_path = Path(fmu_path)
         if not fmu_path.is_file():
@@ -340,8 +340,6 @@ class FMUCoordination:
 
     def initialize(self, t0, stance, phi):
         """Parameters, the legs' initial stance and phase; returns the initial outputs."""
-        from fmpy.fmi1 import FMICallException
-
         self.t = t0
         fmu = self.fmu
         try:
@@ -404,8 +402,6 @@ class DirectCoordination:
     """The coordination rules (lc_core.coordination) in-process, without FMI."""
 
     def __init__(self, legs, params):
-        from lc_core.coordination import Coordination
-
         self.legs = tuple(legs)
         self.core = Coordination(params)
         self.omega_mod = [0.0] * len(self.legs)

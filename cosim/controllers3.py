@@ -12,9 +12,13 @@ import ctypes
 import math
 import re
 
-from lc_core.interface import COORDINATION_INPUTS, LEG_INPUTS, STEP_OUTPUTS
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave
 
-from .controllers import FMUBank
+from lc_core.interface import COORDINATION_INPUTS, FMI_STATUS_LABELS, LEG_INPUTS, STEP_OUTPUTS
+
+from .controllers import ControllerError, FMUBank
+from .thirdparty import fmi_function
 
 
 def _variables(names):
@@ -39,8 +43,6 @@ class FMU3Bank(FMUBank):
         self.size = {v.name: (int(v.dimensions[0].start) if v.dimensions else 1) for v in self.md.modelVariables}
 
     def _instantiate(self, leg):
-        from fmpy.fmi3 import FMU3Slave
-
         fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
                         modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=leg)
         fmu.instantiate(loggingOn=True, logMessage=self._make_logger(leg))
@@ -67,12 +69,11 @@ class FMU3Bank(FMUBank):
 
     def _make_logger(self, leg):
         """A logMessage callback keeping this leg's warnings and errors (the last 50)."""
-        labels = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL"]
         store = self.messages[leg]
 
         def log(env, status, category, message):
             if status >= 1:
-                store.append(f"[{labels[min(status, 4)]}] {message.decode('utf-8', 'replace')}")
+                store.append(f"[{FMI_STATUS_LABELS[min(status, 4)]}] {message.decode('utf-8', 'replace')}")
                 del store[:-50]
 
         self._callbacks[leg] = log
@@ -92,8 +93,6 @@ class FMU3Bank(FMUBank):
 
     def initialize(self, t0, inputs):
         """Set parameters and the initial inputs, run initialization (outputs valid after)."""
-        from fmpy.fmi1 import FMICallException
-
         self.t = t0
         for i, fmu in enumerate(self.fmus):
             leg = self.legs[i]
@@ -117,10 +116,10 @@ class FMU3Bank(FMUBank):
         self._stepped = False
 
     def _raw(self):
-        self._set = [f._functions["fmi3SetFloat64"] for f in self.fmus]
-        self._get = [f._functions["fmi3GetFloat64"] for f in self.fmus]
-        self._get_bool = [f._functions["fmi3GetBoolean"] for f in self.fmus]
-        self._do_step = [f._functions["fmi3DoStep"] for f in self.fmus]
+        self._set = [fmi_function(f, "fmi3SetFloat64") for f in self.fmus]
+        self._get = [fmi_function(f, "fmi3GetFloat64") for f in self.fmus]
+        self._get_bool = [fmi_function(f, "fmi3GetBoolean") for f in self.fmus]
+        self._do_step = [fmi_function(f, "fmi3DoStep") for f in self.fmus]
         self._comp = [f.component for f in self.fmus]
 
     def _call(self, i, what, fn, *args):
@@ -147,7 +146,6 @@ class FMU3Bank(FMUBank):
             self._call(i, "fmi3SetFloat64", self._set[i], vr, nvr, val, n)
 
     def check_stance(self):
-        from .controllers import ControllerError
 
         for i in range(len(self.fmus)):
             self._call(i, "fmi3GetBoolean", self._get_bool[i], self._st_vr, 1, self._st_val, 1)

@@ -39,7 +39,7 @@ POS_TOL_JACOBI = 1e-5        # [m] fmpy-ssp vs libcosim, each on its own time gr
 def built(tmp_path_factory):
     """LegController.fmu, QuadrupedPlant.fmu (built in a fresh interpreter: once a pythonfmu FMU
     is loaded, `pythonfmu` in a process is that FMU's bundled copy) and the 2 s walk's SSP."""
-    from cosim import build as build_fmu
+    from cosim import ssp_pack as build_fmu
     from cosim.scenario import Scenario
 
     out = tmp_path_factory.mktemp("fmus")
@@ -72,7 +72,7 @@ def _connections():
 
 def _instance(md, unzipdir, name="plant"):
     from fmpy.fmi2 import FMU2Slave
-    from cosim.ssp_masters import _fmpy_logger
+    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
 
     _fmpy_logger()     # a logger that outlives every FMUBank (fmpy routes all messages to the last one)
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="QuadrupedPlant", instanceName=name)
@@ -169,7 +169,7 @@ def test_initial_dependencies_and_no_feedthrough(plant_md, plant_dir):
 
 def test_bad_input_gives_fmi2Error_with_a_message(plant_md, plant_dir):
     from fmpy.fmi1 import FMICallException
-    from cosim.ssp_masters import _fmpy_logger
+    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
 
     vr = {v.name: v.valueReference for v in plant_md.modelVariables}
     cases = [  # (in Initialization Mode?, call, message)
@@ -288,7 +288,8 @@ def walks(built):
 def _ssp_walks(sc, ssp):
     """The SSP masters on one SSP: fmpy-ssp in native's order and in Jacobi (its own time grid
     and libcosim's), and libcosim."""
-    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
+    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
+    from cosim.ssp_masters import run_walk_ssp
 
     _fmpy_logger()
     return {"fmpy-ssp gauss-seidel": run_walk_ssp(sc, "fmpy-ssp", coupling="gauss-seidel", ssp_path=ssp),
@@ -333,7 +334,7 @@ def test_fmpy_ssp_and_libcosim_jacobi_agree(walks):
 
 
 def test_cli_walk_with_an_ssp_master(tmp_path, built, monkeypatch):
-    import cosim.ssp_masters as sm
+    import cosim.ssp_pack as sm
     from cosim.cli import main
     from cosim.results import read_csv
 
@@ -358,7 +359,7 @@ COORDINATED = 1.0          # [s] the coordinated walk's duration
 @pytest.fixture(scope="module")
 def coordinated(built):
     """The coordinated 1 s walk with every master, and its SSP."""
-    from cosim import build as build_fmu
+    from cosim import ssp_pack as build_fmu
     from cosim.master import run_walk
     from cosim.scenario import Scenario
 
@@ -513,7 +514,8 @@ def test_fmpy_ssp_stops_when_a_controllers_stance_disagrees_with_its_phase(built
     stops at a record with a status naming RH; with the declared start true it runs."""
     from fmpy import read_model_description
 
-    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
+    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
+    from cosim.ssp_masters import run_walk_ssp
 
     _fmpy_logger()
     md = read_model_description(str(built["controller"]))
@@ -535,7 +537,8 @@ def test_fmpy_ssp_phase_rule_takes_the_beta_that_holds_of_one_given_twice(built,
     """An SSV that gives RH's beta twice, a wrong value first: the parameters are set in order, so
     the FMU runs on the last one, and so must the master's phase rule (with the first one its
     stance check stops the walk, as in the test above)."""
-    from cosim.ssp_masters import _fmpy_logger, run_walk_ssp
+    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
+    from cosim.ssp_masters import run_walk_ssp
 
     _fmpy_logger()
     entries = _zip_entries(built["ssp"])

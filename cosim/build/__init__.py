@@ -8,21 +8,25 @@
     cosim build --ssp [--out DIR]      # all three, QuadrupedWalk.ssp and QuadrupedWalkCoordinated.ssp
 
 The default folder is fmus/ of a checkout, else the user's cache folder (cosim.paths).
-fmus.py holds the FMU builders (and the loader's compilation), ssp.py the SSP writer.
+fmus.py holds the FMU builders (and the loader's compilation), ssp.py the SSP writer (the SSV values
+come from cosim.ssp_pack, which places the robot in the plant).
 """
 
 import argparse
+import fcntl
+import subprocess
 import sys
 from pathlib import Path
 
 from .. import paths
+from . import fmus
 from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, INNER_BINARY, LINUX_BINARY,  # noqa: F401
                    MODEL_IDENTIFIER, PLANT_CORE, PLANT_IDENTIFIER, PLANT_PACKAGE, PYTHONFMU_VERSION, RUNTIME_FILE,
                    base_resource, build, build_controller3, build_coordination, build_plant, compile_loader,
                    controller3_source_files, coordination_source_files, plant_source_files, python_runtime,
                    source_files)
 from .fmi3 import IDENTIFIER as MODEL_IDENTIFIER3  # noqa: F401
-from .ssp import COORDINATED_SSP_NAME, SSP_NAME, build_ssp, ssp_parameter_sets  # noqa: F401
+from .ssp import COORDINATED_SSP_NAME, SSP_NAME, pack_ssp  # noqa: F401
 
 
 _KINDS = {   # kind -> (file name, sources function, builder function)
@@ -40,10 +44,6 @@ def ensure(kind, path=None, log=print) -> Path:
     it is missing or older than its sources: in a fresh interpreter (once an FMU made with
     pythonfmu has been loaded, `pythonfmu` in this process is its bundled copy, which cannot
     build) and under a file lock (the workers of a sweep may all ask at once)."""
-    import fcntl
-
-    from . import fmus
-
     name, sources_fn, builder = _KINDS[kind]
     if path is not None:
         path = Path(path)
@@ -72,8 +72,6 @@ def build_in_fresh_process(kind, out_dir) -> Path:
     the FMU's bundled copy, which cannot build.  The child imports this same cosim (it runs
     in the folder that holds it) and inherits os.environ (e.g. LC_LOADER_FAST_PATH).
     RuntimeError with the child's stderr if the build fails."""
-    import subprocess
-
     name, _, builder = _KINDS[kind]
     out_dir = Path(out_dir)
     proc = subprocess.run([sys.executable, "-c", f"import sys; from cosim.build import fmus; "
@@ -112,6 +110,8 @@ def run(args) -> int:
         plant = build_plant(out)
         print(f"wrote {plant}")
         if args.ssp:
+            # pybullet (the SSV values hold the start pose read back from the plant): only for --ssp
+            from ..ssp_pack import build_ssp
             print(f"wrote {build_ssp(out, controller_fmu=path, plant_fmu=plant)}")
             coordinated = build_ssp(out, controller_fmu=path, plant_fmu=plant, coordinated=True,
                                     coordination_fmu=coordination)

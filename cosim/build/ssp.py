@@ -40,91 +40,6 @@ def _plant_leg_outputs(leg):
             *((f"{leg}.p_foot[{j}]", "m") for j in (1, 2, 3)), *((f"{leg}.r_foot[{j}]", "m") for j in (1, 2)))
 
 
-def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
-    """{component: {variable: value}}: the scenario's values for the SSP's five components
-    (coordinated: six, with the coordination's rule values, `enabled` true, and as start
-    values of its inputs the controllers' initial stance and phase; the controllers then get
-    its initial outputs as start values of their omega_mod, chi_mod).
-
-    The controllers get their parameters and, as start values of their inputs, the plant's
-    outputs in Initialization Mode (the robot placed in the start pose: joint angles as
-    PyBullet reads them back, at rest, f_n = 0), which a master without an initial exchange
-    (fmpy) would not pass them.  The plant gets the step, sub-steps, sensor, start pose and
-    the settling: the PD hold law of the native master's settle phase, i.e. the controllers'
-    gains and their initial references (computed here with lc_core from that start pose)."""
-    import math
-
-    from cosim.plant import Plant
-    from cosim.robot import load_robot
-    from cosim.scenario import Scenario, ScenarioError
-    from lc_core import LegController, kinematics
-
-    robot = load_robot(urdf)
-    if scenario is None:
-        scenario = Scenario.load(None, (), robot.l)
-    l = robot.l
-    scenario.validate(l)
-    pl, c = scenario.plant, scenario.controller
-    # the plant's settle law has one set of gains: per-leg gains would settle differently than native
-    if any((cl.Kp, cl.Kd) != (c.Kp, c.Kd) for cl in scenario.controllers.values()):
-        raise ScenarioError("the SSP's plant settles with one set of gains Kp, Kd for the four legs: "
-                            "per-leg controller.LEG.Kp / Kd need the native master")
-    theta0 = {}
-    for leg in LEGS:   # as cosim.master.run_walk places the robot
-        rc, _, _ = kinematics.clamp_to_workspace(scenario.start_foot(leg), (0.0, 0.0), *l)
-        theta0[leg] = kinematics.inverse(rc, (0.0, 0.0), *l)[0]
-    with Plant(urdf=robot.urdf, comm_step=scenario.comm_step) as plant:
-        plant.reset(theta0)
-        read = plant.read_legs()
-    sets = {}
-    plant_set = {"comm_step": scenario.comm_step, "substeps": pl.substeps,
-                 "filter_tau": pl.filter_tau, "release_floor": pl.release_floor,
-                 "base_height": 0.0, "settle": scenario.sim.settle}
-    for j in range(3):
-        plant_set[f"settle_Kp[{j + 1}]"] = c.Kp[j]
-        plant_set[f"settle_Kd[{j + 1}]"] = c.Kd[j]
-    for leg in LEGS:
-        params = scenario.controller_params(leg, l)
-        th, dth, fn = read[leg]
-        core = LegController(params)
-        core.set_inputs(f_n=fn, theta=th, dtheta=dth)
-        core.reset(0.0)
-        comp = dict(params)
-        comp.update(zip(CONTROLLER_INPUTS, (fn, *th, *dth)))
-        sets[LEG_COMPONENT.format(leg)] = comp
-        for j in range(3):
-            plant_set[f"{leg}.theta_start[{j + 1}]"] = float(theta0[leg][j])
-            plant_set[f"{leg}.settle_theta_ref[{j + 1}]"] = float(core.theta_ref[j])
-            plant_set[f"{leg}.settle_dtheta_ref[{j + 1}]"] = float(core.dtheta_ref[j])
-    sets[PLANT_COMPONENT] = plant_set
-    if coordinated:
-        sets[COORDINATION_COMPONENT] = _coordination_set(scenario, sets)
-    for comp in sets.values():
-        for k, v in comp.items():
-            if isinstance(v, float) and not math.isfinite(v):
-                raise ValueError(f"SSP parameter {k} = {v!r} is not finite")
-    return sets
-
-
-def _coordination_set(scenario, sets) -> dict:
-    """The coordination's SSV values; adds the controllers' omega_mod/chi_mod start values."""
-    from lc_core.coordination import Coordination
-
-    params = {**scenario.coordination_params(), "enabled": True}
-    legs = {leg: sets[LEG_COMPONENT.format(leg)] for leg in LEGS}
-    # the controllers' outputs at initialization: stance_start, phi_start
-    stance = {leg: bool(legs[leg]["stance_start"]) for leg in LEGS}
-    phi = {leg: float(legs[leg]["phi_start"]) for leg in LEGS}
-    core = Coordination(params)
-    core.set_inputs(stance=stance, phi=phi)
-    for out, by_leg in zip(COORDINATION_LEG_OUTPUTS, core.outputs()):
-        for leg in LEGS:
-            legs[leg][out] = by_leg[leg]
-    stance_in, phi_in = COORDINATION_LEG_INPUTS
-    return {**params, **{f"{leg}.{stance_in}": stance[leg] for leg in LEGS},
-            **{f"{leg}.{phi_in}": phi[leg] for leg in LEGS}}
-
-
 def _xml(root) -> bytes:
     ElementTree.indent(root, space="  ")
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(root, encoding="utf-8") + b"\n"
@@ -251,11 +166,12 @@ def _ssd(scenario, name: str, coordinated: bool = False) -> bytes:
     return _xml(root)
 
 
-def build_ssp(out_dir: Path, scenario=None, urdf=None, controller_fmu=None, plant_fmu=None,
-              name: str = None, coordinated: bool = False, coordination_fmu=None) -> Path:
-    """Write QuadrupedWalk.ssp for a scenario (default: cosim/default_scenario.toml) into out_dir;
-    coordinated: QuadrupedWalkCoordinated.ssp, the same with the coordination (its `enabled`
-    true whatever the scenario's coordination.enabled, its rules' values the scenario's).
+def pack_ssp(out_dir: Path, scenario, sets: dict, controller_fmu=None, plant_fmu=None,
+             name: str = None, coordinated: bool = False, coordination_fmu=None) -> Path:
+    """Write QuadrupedWalk.ssp into out_dir: the scenario's system (its step and duration)
+    with the SSV parameter sets `sets` ({component: {variable: value}},
+    cosim.ssp_pack.ssp_parameter_sets); coordinated: QuadrupedWalkCoordinated.ssp, the same
+    with the coordination.
 
     controller_fmu / plant_fmu / coordination_fmu: the FMUs to pack (default: built into
     out_dir first)."""
@@ -268,11 +184,6 @@ def build_ssp(out_dir: Path, scenario=None, urdf=None, controller_fmu=None, plan
     if coordinated:
         coordination_fmu = Path(coordination_fmu) if coordination_fmu else build_coordination(out_dir)
     name = name or (COORDINATED_SSP_NAME if coordinated else SSP_NAME)
-    if scenario is None:
-        from cosim.robot import load_robot
-        from cosim.scenario import Scenario
-        scenario = Scenario.load(None, (), load_robot(urdf).l)
-    sets = ssp_parameter_sets(scenario, urdf, coordinated)
     system_name = Path(name).stem
     entries = {"SystemStructure.ssd": _ssd(scenario, system_name, coordinated),
                "resources/LegController.fmu": controller_fmu.read_bytes(),

@@ -4,25 +4,18 @@ import argparse
 import sys
 from pathlib import Path
 
+from lc_core.interface import LEGS
+
+from ..results import new_run_dir
+from ..scenario import START_SETS
+from . import __doc__ as package_doc
 from .grid import SETTLE_STEP, SweepError, parse_grid
 from .run import run_sweep
-
-
-def _package_doc():
-    from . import __doc__ as doc
-    return doc
-
-
-def _out_dir(arg):
-    from ..results import new_run_dir
-    return new_run_dir("sweep", arg)
 
 
 def start_set_columns(n, names):
     """--start-sets N: the lockstep columns start.LF ... start.RH of the first N sets of
     scenario.START_SETS (the basin check's start phase sets)."""
-    from ..scenario import LEGS, START_SETS
-
     if not 1 <= n <= len(START_SETS):
         raise SweepError(f"--start-sets {n}: must be between 1 and {len(START_SETS)} (scenario.START_SETS)")
     clash = [x for x in names if x.startswith("start.")]
@@ -43,7 +36,7 @@ def cmd_sweep(args):
     overrides = list(args.set or [])
     if args.duration is not None:
         overrides.append(f"sim.duration={args.duration!r}")
-    out = _out_dir(args.out)
+    out = new_run_dir("sweep", args.out)
     log = (lambda *a, **k: None) if args.quiet else print
     rep = run_sweep(grid, out, scenario_file=args.scenario, overrides=overrides, repeats=args.repeats,
                     scheduler=args.scheduler, workers=args.workers, progress=not args.quiet, log=log,
@@ -64,7 +57,7 @@ def cmd_sweep(args):
 def add_parser(sub):
     """Register the `sweep` subcommand on the cli's subparsers."""
     s = sub.add_parser("sweep", help="run a grid of walks on Dask (local cluster by default)",
-                       description=_package_doc().split("\n\n")[0],
+                       description=package_doc.split("\n\n")[0],
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     s.add_argument("--grid", action="append", metavar="NAME=SPEC",
                    help="a swept value: NAME as in walk --set (dy_AEP, Kp[1], sim.settle); SPEC a list "

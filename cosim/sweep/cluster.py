@@ -14,6 +14,10 @@ import socket
 import tempfile
 from pathlib import Path
 
+from dask.distributed import Client, LocalCluster
+from fmpy import extract
+
+from ..master import ensure_fmu, run_walk
 from ..scenario import Scenario
 from .grid import SweepError
 
@@ -25,8 +29,6 @@ def connect(scheduler=None, workers=None, wait=True):
     (tcp://HOST:PORT; cluster None), else of a new LocalCluster of `workers` single-threaded
     worker processes (default one per core), waited for when wait is true.  The caller
     closes both.  Raises SweepError if the scheduler cannot be reached."""
-    from dask.distributed import Client, LocalCluster
-
     if scheduler:
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT)
@@ -43,16 +45,9 @@ def connect(scheduler=None, workers=None, wait=True):
     return client, cluster
 
 
-def _connect(scheduler, workers):
-    """connect() without waiting for the workers (the name cosim.tune uses)."""
-    return connect(scheduler, workers, wait=False)
-
-
 def fmu_payload(fmu_path=None, log=print):
     """(sha256, bytes) of the LegController FMU to broadcast to the workers (built first by
     ensure_fmu when it is the default one and missing or stale); run_point takes both."""
-    from ..master import ensure_fmu
-
     data = Path(ensure_fmu(fmu_path, log=log)).read_bytes()
     return hashlib.sha256(data).hexdigest(), data
 
@@ -74,8 +69,6 @@ def worker_fmu(sha, data):
     """(fmu file, extracted dir) for the FMU with this sha256, written and extracted
     once per process into a process-local temporary directory."""
     if sha not in _FMU_CACHE:
-        from fmpy import extract
-
         if hashlib.sha256(data).hexdigest() != sha:
             raise RuntimeError("FMU bytes do not match their sha256")
         tmp = Path(tempfile.mkdtemp(prefix="cosim_sweep_fmu_"))
@@ -93,8 +86,6 @@ def run_point(pid, scenario_tables, fmu_sha, fmu_data):
     fmu_data: fmu_payload()'s (fmu_data may be a scattered future)."""
     worker = f"{socket.gethostname()}:{os.getpid()}"
     try:
-        from ..master import run_walk
-
         fmu_file, unzipdir = worker_fmu(fmu_sha, fmu_data)
         sc = scenario_tables if isinstance(scenario_tables, Scenario) else Scenario.from_tables(scenario_tables)
         result = run_walk(sc, fmu_path=fmu_file, unzipdir=unzipdir)

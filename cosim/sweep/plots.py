@@ -8,6 +8,7 @@ from pathlib import Path
 
 from lc_core.interface import LEGS
 
+from ..plots import hildebrand_plot, plt  # (pyplot with the Agg backend cosim.plots selects)
 from .store import value
 
 # (label, leading leg, following leg): offset = phase by which the second leg's
@@ -80,10 +81,6 @@ def _series(groups, keys, get, circular=False):
 
 def make_plots(out, grid, points, rows):
     """figures.png (1 grid variable) or heatmaps.png (2), and phase_offsets.png."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = Path(out)
     groups = _groups(grid, points, rows)
     names = [n for n, _ in grid]
@@ -197,7 +194,7 @@ def make_plots(out, grid, points, rows):
     fig.savefig(out / "phase_offsets.png", dpi=100)
     plt.close(fig)
     written.append(out / "phase_offsets.png")
-    from ..plots import hildebrand_plot     # limb phase vs hind duty factor, one point per walk
+    # limb phase vs hind duty factor, one point per walk
     hildebrand_plot([{"limb_phase": value(r.get("limb_phase")), "duty_factor": value(r.get("duty_factor_hind")),
                       "coherence": value(r.get("limb_phase_coherence")),
                       "label": ", ".join(f"{n}={r.get(n)}" for n in names)}

@@ -7,10 +7,11 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..robot import load_robot
 from .cluster import connect, fmu_payload, run_point
 from .grid import plan
 from .plots import make_plots
-from .store import _done_rows, _prepare_csv, _Writer, _write_point, make_row, read_rows
+from .store import done_rows, prepare_csv, RowWriter, write_point, make_row, read_rows
 
 
 @dataclass
@@ -45,14 +46,12 @@ def run_sweep(grid, out, scenario_file=None, overrides=(), repeats=1, scheduler=
     dask.distributed.Client to use (else one is made from scheduler/workers, only if
     there is a walk to run).  Nothing is written before the grid, the scenario and the
     connection are known to be good."""
-    from ..robot import load_robot
-
     out = Path(out)
     csv_path = out / "sweep.csv"
     points = plan(grid, scenario_file, overrides, repeats, load_robot().l, zipped)
     names = [n for n, _ in grid] + [n for n, _ in zipped]
     report = SweepReport(out=out, points=len(points))
-    done = set(_done_rows(*read_rows(csv_path)))
+    done = set(done_rows(*read_rows(csv_path)))
     todo = [p for p in points if p.id not in done]
     walks = [p for p in todo if p.error is None]
     report.skipped = len(points) - len(todo)
@@ -69,14 +68,14 @@ def run_sweep(grid, out, scenario_file=None, overrides=(), repeats=1, scheduler=
             report.cluster_start_s = time.perf_counter() - t0
 
         out.mkdir(parents=True, exist_ok=True)
-        header, kept = _prepare_csv(csv_path, names)
+        header, kept = prepare_csv(csv_path, names)
         for p in points:
             if p.id in kept:
                 report.rows[p.id] = kept[p.id]
-        writer = _Writer(csv_path, header)
+        writer = RowWriter(csv_path, header)
 
         def record(point, summary, status, worker=""):
-            _write_point(out, point, summary, status, worker)
+            write_point(out, point, summary, status, worker)
             row = make_row(point, summary, status, worker)
             writer.write(row)
             report.rows[point.id] = row

@@ -9,6 +9,8 @@ from pathlib import Path
 
 from lc_core.interface import LEGS
 
+from ..results import write_summary
+
 SUMMARY_COLUMNS = ("distance_m", "mean_speed_mps", "fell", "status", "lateral_drift_m",
                    "heading_change_deg", "realtime_factor", "gait", "footfall_order",
                    "limb_phase", "limb_phase_coherence", "duty_factor_hind")
@@ -67,7 +69,7 @@ def value(text):
         return text
 
 
-class _Writer:
+class RowWriter:
     """Appends rows to sweep.csv, one flushed (fsync'd) line per finished point."""
 
     def __init__(self, path, header):
@@ -84,7 +86,7 @@ class _Writer:
         self.f.close()
 
 
-def _done_rows(header, rows):
+def done_rows(header, rows):
     """{point id: row} of the complete rows that are not "error: ..." (a row cut short
     by a crash has missing cells and is dropped: its point runs again)."""
     done = {}
@@ -95,12 +97,12 @@ def _done_rows(header, rows):
     return done
 
 
-def _prepare_csv(path, grid_names):
+def prepare_csv(path, grid_names):
     """Read sweep.csv, drop "error:" rows (they are retried) and duplicate ids, widen the
     header to the current grid; rewrite atomically if anything changed.
     Returns (header, {point id: row})."""
     old_header, rows = read_rows(path)
-    kept = _done_rows(old_header, rows)
+    kept = done_rows(old_header, rows)
     header = columns(grid_names)
     if old_header:
         old_grid = [c for c in old_header if c not in header and c not in columns([])]
@@ -117,9 +119,7 @@ def _prepare_csv(path, grid_names):
     return header, kept
 
 
-def _write_point(out, point, summary, status, worker):
-    from ..results import write_summary
-
+def write_point(out, point, summary, status, worker):
     d = Path(out) / "points" / point.id
     d.mkdir(parents=True, exist_ok=True)
     if summary is not None:

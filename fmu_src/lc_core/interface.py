@@ -33,3 +33,7 @@ BOOLEAN_OUTPUTS = ("stance",)
 # inputs are the leg controllers' outputs and its outputs the controllers' inputs.
 COORDINATION_LEG_INPUTS = ("stance", "phi")
 COORDINATION_LEG_OUTPUTS = COORDINATION_INPUTS
+
+# The FMI status names by value: fmi2Status 0..5 (fmi3Status has the first five), as FMU
+# messages are labelled by the hosts (cosim.controllers, cosim.controllers3, cosim.fmpy_ssp).
+FMI_STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
