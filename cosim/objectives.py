@@ -40,8 +40,9 @@ so the tuner looks for one pattern that every start falls into.
 
 import math
 
-from .analysis import GAIT_TEMPLATES, circular_distance
-from .scenario import LEGS
+from lc_core.interface import LEGS
+
+from .analysis import GAIT_TEMPLATES, circular_distance, moving_mean_min
 
 COHERENCE_MIN = 0.95
 UNLOADING_MIN = 0.8
@@ -122,7 +123,6 @@ def fidelity_terms(summary, records=None):
         terms["heading"] = _clip((abs(rate) - HEADING_MAX_DEG) / HEADING_SCALE_DEG)
     m = _num(summary.get("min_speed_moving_mean_mps"))
     if m is None and records is not None:
-        from .analysis import moving_mean_min
         m = moving_mean_min(records["time"], records["speed"], float(p.get("sim.warmup", 0.0)))
     if m is None or not v_nom:
         missing.append("min_speed_moving_mean_mps")

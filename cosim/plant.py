@@ -17,18 +17,8 @@ Segment directions (angle from the downward vertical, positive towards +x):
     foot = l1 (sin a1, cos a1) + l2 (sin a2, cos a2) + l3 (sin a3, cos a3)
 (with theta3 = theta2 this is lc_core.kinematics.forward).
 
-URDF <-> controller mapping.  In the URDF (x forward, y left, z up) all three joints
-of a leg turn about the axis (0, -1, 0), so a positive joint angle q turns a
-downward-hanging segment towards +x; the segments hang straight down at q = 0 and q is
-the angle of a segment relative to its parent.  Hence a1 = q_hip, a2 = a1 + q_knee,
-a3 = a2 + q_ankle, and
-    q_hip   = theta1          dq_hip   = dtheta1        tau_hip   = tau1
-    q_knee  = theta2 - pi     dq_knee  = dtheta2        tau_knee  = tau2
-    q_ankle = pi - theta3     dq_ankle = -dtheta3       tau_ankle = -tau3
-(the torque mapping follows from equal power, tau . dtheta = tau_q . dq).  The pure
-functions controller_to_joint, joint_to_controller and torque_to_joint implement it.
-A foot position (x, y) in the controller's hip frame is (x, -z) of the URDF offset from
-the hip, in the trunk frame.
+URDF <-> controller mapping: cosim.robot (controller_to_joint, joint_to_controller,
+torque_to_joint), re-exported here.
 
 Simulation.  Fixed physics step h = comm_step / substeps (a communication step is
 exactly `substeps` physics steps), gravity 9.81 m/s^2 along -z, a static plane
@@ -69,14 +59,17 @@ from __future__ import annotations
 import math
 import os
 import sys
+import tempfile
 from pathlib import Path
 from collections.abc import Mapping   # (isinstance on typing.Mapping costs three times as much)
 from typing import NamedTuple
 
 import numpy as np
 import pybullet as p
+import pybullet_data
 
-from .robot import DEFAULT_URDF, JOINT_KINDS, LEGS, RobotSpec, load_robot
+from .robot import (DEFAULT_URDF, JOINT_KINDS, LEGS, RobotSpec, controller_to_joint, general_fk,  # noqa: F401
+                    joint_to_controller, joint_torque_to_controller, load_robot, torque_to_joint)
 from .sensor import ForceSensor, SensorParams, update_all
 
 GRAVITY = 9.81          # [m/s^2]
@@ -87,46 +80,6 @@ _FLOATS_12 = (float,) * 12      # the types of twelve joint torques that need no
 
 __all__ = ["Plant", "LEGS", "TrunkState", "SensorParams", "controller_to_joint",
            "joint_to_controller", "torque_to_joint", "joint_torque_to_controller", "general_fk"]
-
-
-# ---------------------------------------------------------------- mapping (pure functions)
-def controller_to_joint(theta):
-    """Controller angles (theta1, theta2, theta3) -> URDF joint angles (q_hip, q_knee, q_ankle).
-
-    Works on a 3-sequence (returns a tuple of floats) or an array of shape (..., 3)."""
-    if isinstance(theta, np.ndarray):
-        return np.stack([theta[..., 0], theta[..., 1] - PI, PI - theta[..., 2]], axis=-1)
-    t1, t2, t3 = theta
-    return (float(t1), t2 - PI, PI - t3)
-
-
-def joint_to_controller(q, dq):
-    """URDF joint angles and speeds -> controller (theta, dtheta); inverse of controller_to_joint."""
-    if isinstance(q, np.ndarray) or isinstance(dq, np.ndarray):
-        q, dq = np.asarray(q, float), np.asarray(dq, float)
-        return (np.stack([q[..., 0], q[..., 1] + PI, PI - q[..., 2]], axis=-1),
-                np.stack([dq[..., 0], dq[..., 1], -dq[..., 2]], axis=-1))
-    return ((float(q[0]), q[1] + PI, PI - q[2]), (float(dq[0]), float(dq[1]), -dq[2]))
-
-
-def torque_to_joint(tau):
-    """Controller torques (tau1, tau2, tau3) -> URDF joint torques (tau1, tau2, -tau3)."""
-    if isinstance(tau, np.ndarray):
-        return np.stack([tau[..., 0], tau[..., 1], -tau[..., 2]], axis=-1)
-    return (float(tau[0]), float(tau[1]), -float(tau[2]))
-
-
-joint_torque_to_controller = torque_to_joint   # the mapping is its own inverse
-
-
-def general_fk(theta, l):
-    """Foot (x, y) in the controller's hip frame for any (theta1, theta2, theta3), lengths l."""
-    t1, t2, t3 = theta
-    a1 = t1
-    a2 = t1 + t2 - PI
-    a3 = a2 + PI - t3
-    return (l[0] * math.sin(a1) + l[1] * math.sin(a2) + l[2] * math.sin(a3),
-            l[0] * math.cos(a1) + l[1] * math.cos(a2) + l[2] * math.cos(a3))
 
 
 class TrunkState(NamedTuple):
@@ -198,7 +151,6 @@ class Plant:
         col = p.createCollisionShape(p.GEOM_PLANE, planeNormal=[0, 0, 1], physicsClientId=cid)
         vis = -1
         try:
-            import pybullet_data
             mesh = Path(pybullet_data.getDataPath()) / "plane100.obj"
             if mesh.exists():
                 vis = p.createVisualShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=cid)
@@ -401,7 +353,6 @@ class Plant:
     def to_state(self) -> dict:
         """The complete state (the PyBullet world as saveBullet bytes, the held torques, the
         sensors): from_state() of a Plant built with the same parameters continues exactly."""
-        import tempfile
         fd, path = tempfile.mkstemp(prefix="plant_state_", suffix=".bullet")
         os.close(fd)
         try:
@@ -415,7 +366,6 @@ class Plant:
 
     def from_state(self, state: Mapping) -> None:
         """Restore a state of to_state()."""
-        import tempfile
         fd, path = tempfile.mkstemp(prefix="plant_state_", suffix=".bullet")
         try:
             with os.fdopen(fd, "wb") as f:

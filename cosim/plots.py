@@ -8,6 +8,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from lc_core.interface import LEGS  # noqa: E402
 
+from .analysis import COHERENCE_MIN, TROT_PACE_BAND  # noqa: E402
+
 
 def gait_diagram(rec, summary, path, window=5.0):
     """Stance (black bars) of each leg over the last `window` seconds."""
@@ -140,8 +142,6 @@ def hildebrand_plot(rows, path, title=None):
     lateral-sequence (0-50 %) and diagonal-sequence (50-100 %) walks (duty factor >= 50 %)
     or runs, with lateral couplets towards 0 / 100 % and diagonal couplets towards 50 %;
     trot (50 %) and pace (0 / 100 %) bands of +-analysis.TROT_PACE_BAND."""
-    from .analysis import COHERENCE_MIN, TROT_PACE_BAND
-
     pts = [r for r in rows if r.get("limb_phase") is not None and r.get("duty_factor") is not None]
     fig, ax = plt.subplots(figsize=(7, 5.5))
     band = 100.0 * TROT_PACE_BAND

@@ -6,7 +6,12 @@ import math
 from pathlib import Path
 
 import numpy as np
+
 from lc_core.interface import LEGS
+
+from .analysis import TRANSITION_FIELDS, classify_transitions, leg_parameter
+from .plots import gait_diagram, loads_plot, trunk_plot
+from .robot import DEFAULT_URDF
 
 
 def new_run_dir(kind, given=None):
@@ -50,8 +55,6 @@ def write_summary(path, summary):
 
 def write_transitions(path, events):
     """transitions.csv: one row per swing/stance transition (cosim.analysis.TRANSITION_FIELDS)."""
-    from .analysis import TRANSITION_FIELDS
-
     lines = [",".join(TRANSITION_FIELDS)]
     for e in events:
         lines.append(",".join("" if e[k] is None else (f"{e[k]:.9g}" if isinstance(e[k], float) else str(e[k]))
@@ -62,19 +65,15 @@ def write_transitions(path, events):
 def write_all(out_dir, result, plots=True):
     """Write results.csv, summary.json, transitions.csv, robot.urdf (the URDF simulated) and
     (plots=True) gait.png, trunk.png and loads.png into out_dir."""
-    from .analysis import classify_transitions, leg_parameter
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "results.csv", result.records)
     write_summary(out / "summary.json", result.summary)
-    from .robot import DEFAULT_URDF
     (out / "robot.urdf").write_bytes(Path(getattr(result, "urdf", None) or DEFAULT_URDF).read_bytes())
     params = result.summary.get("parameters") or {}
     events = classify_transitions(result.transitions, {leg: leg_parameter(params, leg, "beta") for leg in LEGS})
     write_transitions(out / "transitions.csv", events)
     if plots and len(result.records):
-        from .plots import gait_diagram, loads_plot, trunk_plot
         gait_diagram(result.records, result.summary, out / "gait.png")
         trunk_plot(result.records, out / "trunk.png")
         loads_plot(result.records, events, result.summary, out / "loads.png")

@@ -21,6 +21,19 @@ XX_metatarsus), all about the axis (0, -1, 0), and a fixed joint XX_foot_joint
 The segment lengths are the lengths of the knee, ankle and foot joint origins; the
 segments must hang straight down (origins along -z, no rotation) at q = 0, which is
 what the plant's joint <-> controller mapping assumes.  All four legs must be identical.
+
+URDF <-> controller mapping.  In the URDF (x forward, y left, z up) all three joints
+of a leg turn about the axis (0, -1, 0), so a positive joint angle q turns a
+downward-hanging segment towards +x; the segments hang straight down at q = 0 and q is
+the angle of a segment relative to its parent.  Hence a1 = q_hip, a2 = a1 + q_knee,
+a3 = a2 + q_ankle, and
+    q_hip   = theta1          dq_hip   = dtheta1        tau_hip   = tau1
+    q_knee  = theta2 - pi     dq_knee  = dtheta2        tau_knee  = tau2
+    q_ankle = pi - theta3     dq_ankle = -dtheta3       tau_ankle = -tau3
+(the torque mapping follows from equal power, tau . dtheta = tau_q . dq).  The pure
+functions controller_to_joint, joint_to_controller and torque_to_joint implement it.
+A foot position (x, y) in the controller's hip frame is (x, -z) of the URDF offset from
+the hip, in the trunk frame.
 """
 
 from __future__ import annotations
@@ -31,6 +44,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping
+
+import numpy as np
 
 from .paths import DEFAULT_URDF  # noqa: F401  (urdf/quadruped.urdf, or the installed copy)
 
@@ -237,3 +252,43 @@ def _maxdiff(a, b):
     if isinstance(a, tuple):
         return max(abs(x - y) for x, y in zip(a, b))
     return abs(a - b)
+
+
+# ---------------------------------------------------------------- the joint mapping (pure functions)
+def controller_to_joint(theta):
+    """Controller angles (theta1, theta2, theta3) -> URDF joint angles (q_hip, q_knee, q_ankle).
+
+    Works on a 3-sequence (returns a tuple of floats) or an array of shape (..., 3)."""
+    if isinstance(theta, np.ndarray):
+        return np.stack([theta[..., 0], theta[..., 1] - math.pi, math.pi - theta[..., 2]], axis=-1)
+    t1, t2, t3 = theta
+    return (float(t1), t2 - math.pi, math.pi - t3)
+
+
+def joint_to_controller(q, dq):
+    """URDF joint angles and speeds -> controller (theta, dtheta); inverse of controller_to_joint."""
+    if isinstance(q, np.ndarray) or isinstance(dq, np.ndarray):
+        q, dq = np.asarray(q, float), np.asarray(dq, float)
+        return (np.stack([q[..., 0], q[..., 1] + math.pi, math.pi - q[..., 2]], axis=-1),
+                np.stack([dq[..., 0], dq[..., 1], -dq[..., 2]], axis=-1))
+    return ((float(q[0]), q[1] + math.pi, math.pi - q[2]), (float(dq[0]), float(dq[1]), -dq[2]))
+
+
+def torque_to_joint(tau):
+    """Controller torques (tau1, tau2, tau3) -> URDF joint torques (tau1, tau2, -tau3)."""
+    if isinstance(tau, np.ndarray):
+        return np.stack([tau[..., 0], tau[..., 1], -tau[..., 2]], axis=-1)
+    return (float(tau[0]), float(tau[1]), -float(tau[2]))
+
+
+joint_torque_to_controller = torque_to_joint   # the mapping is its own inverse
+
+
+def general_fk(theta, l):
+    """Foot (x, y) in the controller's hip frame for any (theta1, theta2, theta3), lengths l."""
+    t1, t2, t3 = theta
+    a1 = t1
+    a2 = t1 + t2 - math.pi
+    a3 = a2 + math.pi - t3
+    return (l[0] * math.sin(a1) + l[1] * math.sin(a2) + l[2] * math.sin(a3),
+            l[0] * math.cos(a1) + l[1] * math.cos(a2) + l[2] * math.cos(a3))

@@ -39,7 +39,9 @@ from lc_core.interface import LEGS
 
 from .analysis import GAIT_TEMPLATES
 from .objectives import ObjectiveError, template_key
-from .scenario import ScenarioError
+from .robot import load_robot
+from .robot_model import urdf_for
+from .scenario import Scenario, ScenarioError
 
 PATTERNS = tuple(GAIT_TEMPLATES)
 SAMPLES = 400                    # moments per cycle
@@ -155,10 +157,6 @@ def stance_report(pattern, beta, L_str, robot, chi, samples=SAMPLES):
 
 
 def cmd_statics(args):
-    from .robot import load_robot
-    from .robot_model import urdf_for
-    from .scenario import Scenario
-
     patterns, unknown = [], []
     for x in args.pattern or PATTERNS:
         try:

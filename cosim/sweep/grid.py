@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..robot import load_robot
 from ..scenario import Scenario, ScenarioError
 
 SETTLE_STEP = 0.01  # s, added to sim.settle per repeat index
@@ -118,7 +119,6 @@ def plan(grid, scenario_file=None, overrides=(), repeats=1, segment_lengths=None
     SweepError for an unknown grid name or an invalid base scenario; a value the scenario
     rejects gives a Point with .error."""
     if segment_lengths is None:
-        from ..robot import load_robot
         segment_lengths = load_robot().l
     if not grid and not zipped:
         raise SweepError("no --grid or --zip given")

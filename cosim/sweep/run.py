@@ -7,11 +7,14 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from dask.distributed import as_completed
+from tqdm import tqdm
+
 from ..robot import load_robot
 from .cluster import connect, fmu_payload, run_point
 from .grid import plan
 from .plots import make_plots
-from .store import done_rows, prepare_csv, RowWriter, write_point, make_row, read_rows
+from .store import RowWriter, done_rows, make_row, prepare_csv, read_rows, write_point
 
 
 @dataclass
@@ -88,14 +91,11 @@ def run_sweep(grid, out, scenario_file=None, overrides=(), repeats=1, scheduler=
                 bar.set_postfix(fell=report.fell, errors=report.errors, refresh=False)
 
         if progress:
-            from tqdm import tqdm
             bar = tqdm(total=len(points), initial=report.skipped, unit="walk", desc="sweep", dynamic_ncols=True)
         for p in todo:
             if p.error is not None:
                 record(p, None, f"error: {p.error}")
         if walks:
-            from dask.distributed import as_completed
-
             data_f = client.scatter(data, broadcast=True, hash=False)  # a fresh key per sweep
             by_key = {}
             t_submit = time.perf_counter()
