@@ -10,6 +10,7 @@ from pathlib import Path
 
 from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution, distribution_to_json
 
+from .. import named_scenarios
 from ..objectives import Objective, ObjectiveError
 from ..robot import load_robot
 from ..scenario import LEGACY_START_ORDER, START_SETS, TUNE_START_ORDER, Scenario, ScenarioError
@@ -105,7 +106,7 @@ class Problem:
     start_order: tuple = TUNE_START_ORDER   # indices into scenario.START_SETS
 
     def definition(self):
-        text = Path(self.scenario_file).read_text() if self.scenario_file is not None else None
+        text = named_scenarios.path_of(self.scenario_file).read_text() if self.scenario_file is not None else None
         d = {"space": {n: json.loads(distribution_to_json(d)) for n, d in self.space.items()},
              "objective": self.objective.spec,
              "base": {"scenario_sha256": hashlib.sha256(text.encode()).hexdigest() if text else None,
