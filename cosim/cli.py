@@ -6,25 +6,26 @@ sweep and tune say theirs in their help; build exits 0 when every FMU was writte
 """
 
 import argparse
+import runpy
 import sys
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
+from . import paths
+from .build import add_parser as add_build_parser
+from .master import run_walk
 from .named_scenarios import add_parser as add_scenarios_parser
-from .scenario import ScenarioError
+from .results import new_run_dir, write_all
+from .robot import load_robot
+from .scenario import Scenario, ScenarioError
+from .ssp_masters import MASTERS, run_walk_ssp
+from .statics import add_parser as add_statics_parser
+from .sweep import add_parser as add_sweep_parser
+from .tune import add_parser as add_tune_parser
 from .verdict import verdict_line
 
 
-def _out_dir(arg):
-    from .results import new_run_dir
-    return new_run_dir("walk", arg)
-
-
 def cmd_walk(args):
-    from .master import run_walk
-    from .results import write_all
-    from .robot import load_robot
-    from .scenario import Scenario
-
     robot = load_robot(args.urdf)
     overrides = list(args.set or [])
     if args.duration is not None:
@@ -32,7 +33,7 @@ def cmd_walk(args):
     if args.comm_step is not None:
         overrides.append(f"sim.comm_step={args.comm_step}")
     scenario = Scenario.load(args.scenario, overrides, robot.l)
-    out = _out_dir(args.out)
+    out = new_run_dir("walk", args.out)
     frames = []
     fps = 25
     frame_every = None
@@ -42,7 +43,6 @@ def cmd_walk(args):
     master = getattr(args, "master", "native")
     if master != "native":
         # the walk as an SSP (QuadrupedWalk.ssp) run by fmpy's SSP support or libcosim
-        from .ssp_masters import run_walk_ssp
         for flag, used in (("--gif", args.gif), ("--gui", args.gui), ("--backend direct", args.backend != "fmu"),
                            ("--fmi 3", getattr(args, "fmi", 2) == 3)):
             if used:
@@ -53,7 +53,7 @@ def cmd_walk(args):
                           gui=args.gui, frame_every=frame_every, on_frame=frames.append, fmi=getattr(args, "fmi", 2))
     write_all(out, result)
     if frames:
-        import imageio.v2 as imageio
+        import imageio.v2 as imageio    # imageio: only for --gif
         imageio.mimsave(out / "walk.gif", frames, duration=1.0 / fps, loop=0)
     s = result.summary
     print(f"{out}: {s['status']}; {s['duration_s']:.2f} s simulated in {s['wall_time_s']:.1f} s "
@@ -68,10 +68,6 @@ def cmd_walk(args):
 
 def cmd_bench(args):
     """benchmarks/run.py of the checkout, with the arguments after `bench`."""
-    import runpy
-
-    from . import paths
-
     if paths.BENCHMARKS is None or not (paths.BENCHMARKS / "run.py").is_file():
         raise ScenarioError("the benchmarks live in the source checkout (benchmarks/run.py); "
                             "this installed package has none")
@@ -84,7 +80,6 @@ def cmd_bench(args):
 
 
 def _version():
-    from importlib.metadata import PackageNotFoundError, version
     try:
         return version("quadruped-lc-cosim")
     except PackageNotFoundError:
@@ -111,25 +106,21 @@ def build_parser():
     w.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of the controller FMUs (backend fmu): 2 LegController.fmu (default), "
                         "3 LegController3.fmu through fmpy's FMI 3 API")
-    w.add_argument("--master", choices=("native", "fmpy-ssp", "libcosim"), default="native",
+    w.add_argument("--master", choices=MASTERS, default="native",
                    help="native: cosim.master with PyBullet in-process (default); fmpy-ssp / libcosim: "
                         "QuadrupedWalk.ssp (plant FMU + four controller FMUs) run by fmpy's SSP support or "
                         "libcosim, Jacobi coupling (docs/ssp-and-masters.md)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_walk)
     # sweep: a grid of walks on Dask; arguments and command in cosim/sweep/cli.py
-    from .sweep import add_parser as add_sweep_parser
     add_sweep_parser(sub)
-    # tune: an optuna study of walks on the same cluster; arguments and command in cosim/tune.py
-    from .tune import add_parser as add_tune_parser
+    # tune: an optuna study of walks on the same cluster; arguments and command in cosim/tune/
     add_tune_parser(sub)
     # statics: the static leg loads of the nominal patterns (cosim/statics.py)
-    from .statics import add_parser as add_statics_parser
     add_statics_parser(sub)
     # scenarios: the named scenarios shipped with the package (cosim/named_scenarios.py)
     add_scenarios_parser(sub)
     # build: the FMUs and SSPs; arguments in cosim/build/__init__.py
-    from .build import add_parser as add_build_parser
     add_build_parser(sub)
     b = sub.add_parser("bench", help="run the benchmarks (benchmarks/run.py of a checkout; "
                                      "`cosim bench -- --help` for theirs)")

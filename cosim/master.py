@@ -11,63 +11,34 @@ exchange and the steps: the controllers' stance and phase at t_k -> the coordina
 (Coordination.fmu, or its core with backend "direct"; direct feedthrough) -> omega_mod,
 chi_mod at t_k -> each controller's inputs, used by its doStep(t_k); the coordination
 steps after the controllers.  The controllers are a bank: FMUBank (the shipped
-configuration, fmpy) or DirectBank (the cores in-process, for comparison).
+configuration, fmpy) or DirectBank (the cores in-process, for comparison).  The records'
+layout and the summary are cosim.walk_result's.
 """
 
 import math
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from lc_core import kinematics
-
-from .analysis import gait_figures, mechanism_figures
-from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBank, FMUCoordination
-from .robot import load_robot
-from .robot_model import RobotValueError, urdf_for
-from .verdict import verdict_fields
 from lc_core.interface import LEGS
 
+from .build import ensure, ensure_coordination_fmu, ensure_fmu
+from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBank, FMUCoordination
+from .controllers3 import FMU3Bank
+from .plant import Plant
+from .progress import progress_bar
+from .robot import load_robot
+from .robot_model import RobotValueError, urdf_for
 from .scenario import Scenario, ScenarioError
-
-def ensure_fmu(path=None, log=print):
-    """LegController.fmu: the given path, or the default one built first if missing or stale."""
-    from .build import ensure
-    return ensure("controller", path, log)
-
-
-def ensure_coordination_fmu(path=None, log=print):
-    """Coordination.fmu: the given path, or the default one built first if missing or stale."""
-    from .build import ensure
-    return ensure("coordination", path, log)
-
-
-def record_dtype():
-    fields = [("time", "f8"), ("x", "f8"), ("y", "f8"), ("z", "f8"), ("roll", "f8"), ("pitch", "f8"),
-              ("yaw", "f8"), ("speed", "f8")]
-    for leg in LEGS:
-        fields += [(f"{leg}_f_n", "f8"), (f"{leg}_stance", "i1"), (f"{leg}_phi", "f8")]
-        fields += [(f"{leg}_tau{j}", "f8") for j in (1, 2, 3)]
-        fields += [(f"{leg}_theta{j}", "f8") for j in (1, 2, 3)]
-        fields += [(f"{leg}_chi", "f8")]      # unloading threshold chi_hat + chi_mod (4.4.3)
-        fields += [(f"{leg}_omega_mod", "f8")]  # swing speed modulation omega_mod (eq. 4.3)
-    return np.dtype(fields)
+from .sensor import SensorParams
+from .walk_result import WalkResult, record_dtype, summarize
 
 
 def _seen(now, i):
     """Leg i's (f_n, phi, chi) of a step's (inputs, phases, chi) (run_walk's `now`)."""
     inputs, phi, chi = now
     return (inputs[i][0], phi[i], chi[i])
-
-
-@dataclass
-class WalkResult:
-    records: np.ndarray
-    summary: dict
-    transitions: list = field(default_factory=list)
-    urdf: Path = None       # the URDF simulated (None: urdf/quadruped.urdf, as the plant FMU bundles)
 
 
 def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progress=False,
@@ -85,9 +56,6 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     "fmu" (default fmus/Coordination.fmu, built when missing or stale).
     fmi: 2 (LegController.fmu) or 3 (LegController3.fmu, FMI 3.0: cosim/controllers3.py).
     """
-    from .plant import Plant
-    from .sensor import SensorParams
-
     try:    # the URDF of the scenario's robot values, or the explicit `urdf`
         robot = load_robot(urdf_for(scenario.robot, urdf))
     except RobotValueError as e:
@@ -122,8 +90,6 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     try:
         plant.reset(theta0)
         if backend == "fmu" and fmi == 3:
-            from .build import ensure
-            from .controllers3 import FMU3Bank
             bank = FMU3Bank(ensure("controller3", fmu_path), LEGS, params, unzipdir=unzipdir)
         elif backend == "fmu":
             bank = FMUBank(ensure_fmu(fmu_path), LEGS, params, unzipdir=unzipdir)
@@ -151,10 +117,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         omega_mod = [0.0] * len(LEGS)
         # (inputs, phases, chi) at t_{k-1} and t_{k-2}: per leg (f_n, phi, chi) (_seen)
         seen = seen_before = None
-        bar = None
-        if progress:
-            from tqdm import tqdm
-            bar = tqdm(total=n_steps, unit="step", unit_scale=True, desc="walk", leave=False)
+        bar = progress_bar(progress, n_steps)
         fall_status = scenario.fall.status
         taus = [None] * len(LEGS)
         exchange = bank.exchange
@@ -225,50 +188,3 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     rec = records[:n_rec]
     summary = summarize(rec, transitions, scenario, t, wall, fell, status, x0, y0, yaw0, robot=robot)
     return WalkResult(rec, summary, transitions, urdf=robot.urdf)
-
-
-def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw0, robot=None):
-    """The walk's summary (summary.json); robot: the RobotSpec walked (default: the default URDF's)."""
-    h = scenario.comm_step
-    duration = float(t_end)
-    if len(rec):
-        dx, dy = rec["x"][-1] - x0, rec["y"][-1] - y0
-        c, s = math.cos(yaw0), math.sin(yaw0)
-        distance = dx * c + dy * s
-        lateral = -dx * s + dy * c
-        dyaw = (rec["yaw"][-1] - yaw0 + math.pi) % (2 * math.pi) - math.pi
-        min_h = float(rec["z"].min())
-        max_roll = float(np.degrees(np.abs(rec["roll"]).max()))
-        max_pitch = float(np.degrees(np.abs(rec["pitch"]).max()))
-    else:
-        distance = lateral = dyaw = 0.0
-        min_h = max_roll = max_pitch = float("nan")
-    legs, order, gait, gait_dist = gait_figures(transitions, scenario.sim.warmup, duration,
-                                                beta={leg: scenario.controllers[leg].beta for leg in LEGS})
-    c = scenario.controller
-    beta, T_sw, L_str = c.beta, c.T_sw, c.L_str
-    nominal_speed = L_str * (1 - beta) / (beta * T_sw)
-    return {
-        "duration_s": duration,
-        "comm_step_s": h,
-        "distance_m": float(distance),
-        "lateral_drift_m": float(abs(lateral)),
-        "lateral_displacement_m": float(lateral),
-        "heading_change_deg": float(math.degrees(dyaw)),
-        "mean_speed_mps": float(distance / duration) if duration > 0 else 0.0,
-        "nominal_speed_mps": nominal_speed,
-        "fell": bool(fell),
-        "min_trunk_height_m": min_h,
-        "max_abs_roll_deg": max_roll,
-        "max_abs_pitch_deg": max_pitch,
-        "wall_time_s": wall,
-        "realtime_factor": duration / wall if wall > 0 else None,
-        "status": status,
-        "legs": legs,
-        "footfall_order": order,
-        "gait": gait,
-        "gait_template_distance": gait_dist,
-        **verdict_fields(legs, gait, scenario, robot or load_robot()),
-        **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
-        "parameters": scenario.flat(),
-    }

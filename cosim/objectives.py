@@ -28,7 +28,7 @@ the template analysis.GAIT_TEMPLATES[NAME], times 2 (so in [0, 1]; 1 if an offse
 missing), plus fidelity; a fall is 1 + 7.  NAME is a template key, spaces or hyphens
 ("lateral-sequence-walk" or "lateral-sequence walk").
 
-Over several start phase sets (`cosim tune --starts N`, scenario.START_SETS): the mean of
+Over several start phase sets (`cosim tune --start-sets N`, scenario.START_SETS): the mean of
 the objective over the N walks (a fall counts as its worst value), plus
 
   same_pattern  the largest circular distance of an offset (RF, LH, RH vs LF) from the

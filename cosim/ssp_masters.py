@@ -6,7 +6,7 @@
 Each run packs the scenario into an SSP (cosim.ssp_pack: the four LegController FMUs, the
 QuadrupedPlant FMU, their connections, one SSV parameter set per component, the
 communication step), runs it (cosim.fmpy_ssp, cosim.libcosim_ssp), and returns a
-cosim.master.WalkResult like run_walk's, from the same conversion
+cosim.walk_result.WalkResult like run_walk's, from the same conversion
 (cosim.ssp_series.walk_result_from_series: the time series of the plant's and the
 controllers' outputs at each communication point into the records (results.csv), the
 swing/stance transitions and the summary).

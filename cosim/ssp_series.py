@@ -4,14 +4,14 @@ A series holds one row per communication point k (series_dtype): the plant's out
 t_k, the controllers' phase and stance at t_k, the torques the plant applies over
 [t_k, t_k + h], and the coordination's outputs the controllers step from at t_k (0 without
 it).  walk_result_from_series() turns it into the records (results.csv), the swing/stance
-transitions and the summary, as cosim.master.run_walk does (cosim.master.summarize).
+transitions and the summary, as cosim.master.run_walk does (cosim.walk_result.summarize).
 """
 
 import numpy as np
 
 from lc_core.interface import COORDINATION_LEG_OUTPUTS, LEGS
 
-from .master import WalkResult, record_dtype, summarize
+from .walk_result import WalkResult, record_dtype, summarize
 
 def series_dtype():
     """One row per communication point: plant outputs, controller outputs, applied torques."""

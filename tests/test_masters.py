@@ -344,7 +344,7 @@ def test_cli_walk_with_an_ssp_master(tmp_path, built, monkeypatch):
     assert main(["walk", "--master", "libcosim", "--duration", "0.2", "--out", str(out), "--quiet"]) == 0
     assert _connections() == n0          # libcosim freed the plant's instance: its client is released
     rec = read_csv(out / "results.csv")
-    from cosim.master import record_dtype
+    from cosim.walk_result import record_dtype
     assert rec.dtype.names == record_dtype().names and len(rec) == 41
     import json
     summary = json.loads((out / "summary.json").read_text())

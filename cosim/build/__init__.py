@@ -66,6 +66,16 @@ def ensure(kind, path=None, log=print) -> Path:
     return path
 
 
+def ensure_fmu(path=None, log=print) -> Path:
+    """LegController.fmu: the given path, or the default one built first if missing or stale."""
+    return ensure("controller", path, log)
+
+
+def ensure_coordination_fmu(path=None, log=print) -> Path:
+    """Coordination.fmu: the given path, or the default one built first if missing or stale."""
+    return ensure("coordination", path, log)
+
+
 def build_in_fresh_process(kind, out_dir) -> Path:
     """Build one FMU (kind as for ensure) into out_dir in a fresh interpreter and return its
     path: once an FMU made with pythonfmu has been loaded in a process, `pythonfmu` there is

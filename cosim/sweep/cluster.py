@@ -17,7 +17,8 @@ from pathlib import Path
 from dask.distributed import Client, LocalCluster
 from fmpy import extract
 
-from ..master import ensure_fmu, run_walk
+from ..build import ensure_fmu
+from ..master import run_walk
 from ..scenario import Scenario
 from .grid import SweepError
 
