@@ -120,7 +120,8 @@ def run(args) -> int:
         plant = build_plant(out)
         print(f"wrote {plant}")
         if args.ssp:
-            # pybullet (the SSV values hold the start pose read back from the plant): only for --ssp
+            # the simulator (pybullet: the SSV values hold the start pose read back from the plant),
+            # only for --ssp: the builders never import it
             from ..ssp_pack import build_ssp
             print(f"wrote {build_ssp(out, controller_fmu=path, plant_fmu=plant)}")
             coordinated = build_ssp(out, controller_fmu=path, plant_fmu=plant, coordinated=True,
