@@ -31,7 +31,8 @@ import numpy as np
 
 from lc_core.coordination import CONTRA_OF
 from lc_core.interface import LEGS
-from lc_core.oscillator import TWO_PI, phi_AEP as phase_at_AEP
+from lc_core.oscillator import TWO_PI
+from lc_core.oscillator import phi_AEP as phase_at_AEP
 
 # Phase offsets of RF, LH, RH relative to LF for the classic patterns.
 GAIT_TEMPLATES = {

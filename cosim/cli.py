@@ -53,7 +53,7 @@ def cmd_walk(args):
                           gui=args.gui, frame_every=frame_every, on_frame=frames.append, fmi=getattr(args, "fmi", 2))
     write_all(out, result)
     if frames:
-        import imageio.v2 as imageio    # imageio: only for --gif
+        import imageio.v2 as imageio  # imageio: only for --gif
         imageio.mimsave(out / "walk.gif", frames, duration=1.0 / fps, loop=0)
     s = result.summary
     print(f"{out}: {s['status']}; {s['duration_s']:.2f} s simulated in {s['wall_time_s']:.1f} s "

@@ -27,13 +27,24 @@ from pathlib import Path
 
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 
 from lc_core import LegController
 from lc_core.coordination import Coordination
-from lc_core.interface import COORDINATION_INPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, \
-    FMI_STATUS_LABELS, LEG_INPUTS, STEP_OUTPUTS
+from lc_core.interface import (
+    COORDINATION_INPUTS,
+    COORDINATION_LEG_INPUTS,
+    COORDINATION_LEG_OUTPUTS,
+    FMI_STATUS_LABELS,
+    LEG_INPUTS,
+    STEP_OUTPUTS,
+)
 from lc_core.oscillator import phi_AEP
 
 from .thirdparty import fmi_function

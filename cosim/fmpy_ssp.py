@@ -277,7 +277,8 @@ def run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                      for c in legs] if coord is not None else []
         y, yb = values.y, values.yb
         y_at, yb_at = memoryview(y), memoryview(yb)        # their values as Python numbers
-        iz, iroll, ipitch = (values.index(con[PLANT_COMPONENT][v]) for v in ("trunk.r[3]", "trunk.rpy[1]", "trunk.rpy[2]"))
+        iz, iroll, ipitch = (values.index(con[PLANT_COMPONENT][v])
+                             for v in ("trunk.r[3]", "trunk.rpy[1]", "trunk.rpy[2]"))
         _, od0, od1 = values.blocks[(PLANT_COMPONENT, "real on demand")]
         phi_rule = [(values.index(con[c.name]["phi"]), a) for c, a in zip(legs, phi_aep)]
         st_idx = [values.index(c) for c in stance_cons]

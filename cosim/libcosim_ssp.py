@@ -21,6 +21,7 @@ from .progress import progress_bar
 from .ssp_series import CONTROLLER_REAL, COORDINATION_FIELDS, PLANT_FIELDS, series_dtype, walk_result_from_series
 from .thirdparty import libcosim_last_error, libcosim_observer_pointer, libcosim_real_samples
 
+
 def run_libcosim(scenario, ssp_path, progress, block=500):
     """libcosim's fixed-step algorithm on the SSP (its own step size: the SSP's
     osp:FixedStepAlgorithm baseStepSize).  The outputs are recorded by a time series

@@ -60,16 +60,26 @@ import math
 import os
 import sys
 import tempfile
+from collections.abc import Mapping  # (isinstance on typing.Mapping costs three times as much)
 from pathlib import Path
-from collections.abc import Mapping   # (isinstance on typing.Mapping costs three times as much)
 from typing import NamedTuple
 
 import numpy as np
 import pybullet as p
 import pybullet_data
 
-from .robot import (DEFAULT_URDF, JOINT_KINDS, LEGS, RobotSpec, controller_to_joint, general_fk,  # noqa: F401
-                    joint_to_controller, joint_torque_to_controller, load_robot, torque_to_joint)
+from .robot import (  # noqa: F401
+    DEFAULT_URDF,
+    JOINT_KINDS,
+    LEGS,
+    RobotSpec,
+    controller_to_joint,
+    general_fk,
+    joint_to_controller,
+    joint_torque_to_controller,
+    load_robot,
+    torque_to_joint,
+)
 from .sensor import ForceSensor, SensorParams, update_all
 
 GRAVITY = 9.81          # [m/s^2]
@@ -102,8 +112,9 @@ class Plant:
     Attributes: spec (RobotSpec), client (PyBullet client id), robot, ground (body ids),
     time [s] since reset, dt (physics step) [s]."""
 
-    def __init__(self, urdf=None, comm_step=1e-3, substeps=1, sensor=SensorParams(), gui=False,
+    def __init__(self, urdf=None, comm_step=1e-3, substeps=1, sensor=None, gui=False,
                  fixed_base=False):
+        sensor = SensorParams() if sensor is None else sensor
         if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
             raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:

@@ -6,6 +6,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
 from lc_core.interface import LEGS  # noqa: E402
 
 from .analysis import COHERENCE_MIN, TROT_PACE_BAND  # noqa: E402
@@ -105,7 +106,8 @@ def loads_plot(rec, events, summary, path, window=3.0):
         ax.grid(alpha=0.3)
         lo = summary.get("legs", {}).get(leg, {}).get("liftoff_trigger") or {}
         if lo.get("n"):
-            pct = lambda k: 100.0 * (lo.get(k) or 0.0)  # noqa: E731
+            def pct(k, lo=lo):
+                return 100.0 * (lo.get(k) or 0.0)
             ax.set_title(f"{leg} lift-offs after the warm-up (n = {lo['n']}): {pct('load'):.0f} % by unloading "
                          f"({pct('load_at_phase_end'):.0f} % at the stance's end), {pct('phase'):.0f} % by the "
                          f"phase gate, {pct('both'):.0f} % both", fontsize=7, loc="left", pad=2)

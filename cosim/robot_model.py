@@ -132,7 +132,8 @@ def _p(name, default, unit, lo, hi, description):
 
 ROBOT_PARAMETERS = (
     # hips: symmetric, (+-hip_x, +-hip_y, hip_z) in the trunk frame (x forward, y left, z up)
-    _p("hip_x", 0.15530239306806054, "m", 0.05, 0.40, "fore/hind hip position: hips at x = +-hip_x from the trunk centre"),
+    _p("hip_x", 0.15530239306806054, "m", 0.05, 0.40,
+       "fore/hind hip position: hips at x = +-hip_x from the trunk centre"),
     _p("hip_y", 0.1635080199062427, "m", 0.03, 0.30, "left/right hip position: hips at y = +-hip_y"),
     _p("hip_z", -0.01, "m", -0.10, 0.10, "hip height relative to the trunk's centre plane"),
     # trunk
@@ -146,7 +147,8 @@ ROBOT_PARAMETERS = (
        "0 gives a uniform box's inertia"),
     _p("trunk_inertia_scale", 1.0, "1", 0.1, 10.0,
        "factor on the trunk's inertia tensor derived from the core box and pods"),
-    _p("com_x", -0.004074201155016463, "m", -0.10, 0.10, "trunk centre of mass offset from the trunk centre, x (forward)"),
+    _p("com_x", -0.004074201155016463, "m", -0.10, 0.10,
+       "trunk centre of mass offset from the trunk centre, x (forward)"),
     _p("com_y", 0.0, "m", -0.05, 0.05, "trunk centre of mass offset, y (left)"),
     _p("com_z", 0.0, "m", -0.05, 0.05, "trunk centre of mass offset, z (up)"),
     # legs (four identical)

@@ -38,10 +38,23 @@ from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 
 from . import named_scenarios
 from .robot_model import ROBOT_PARAMETERS
-from .scenario_sections import (ARRAY_PARAMS, CONTROLLER_KEYS, COORDINATION_KEYS, NOT_SCENARIO, SECTIONS, Controller,
-                                Coordination, Fall, PlantSection, Robot, Sim, Start, build_controller, build_section,
-                                controller_defaults)
-from .scenario_sections import LEGACY_START_ORDER, START_SETS, TUNE_START_ORDER  # noqa: F401  (re-exported)
+from .scenario_sections import (
+    ARRAY_PARAMS,
+    CONTROLLER_KEYS,
+    COORDINATION_KEYS,
+    NOT_SCENARIO,
+    SECTIONS,
+    Controller,
+    Coordination,
+    Fall,
+    PlantSection,
+    Robot,
+    Sim,
+    Start,
+    build_controller,
+    build_section,
+    controller_defaults,
+)
 from .sensor import SensorParams
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "default_scenario.toml"
@@ -288,7 +301,8 @@ class Scenario:
         for leg in LEGS:
             own = ctrl_table.get(leg, {})
             controllers[leg], _ = build_controller(
-                {**common, **own}, lambda k: f"controller.{leg}" if k in own else "controller", problems)
+                {**common, **own}, lambda k, leg=leg, own=own: f"controller.{leg}" if k in own else "controller",
+                problems)
         problems = list(dict.fromkeys(problems))      # a common value's problem once, not per leg
         if segment_lengths is not None:               # (bad values replaced by defaults above)
             problems += _controller_problems(controllers, sections["start"], segment_lengths)

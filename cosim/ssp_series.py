@@ -13,6 +13,7 @@ from lc_core.interface import COORDINATION_LEG_OUTPUTS, LEGS
 
 from .walk_result import WalkResult, record_dtype, summarize
 
+
 def series_dtype():
     """One row per communication point: plant outputs, controller outputs, applied torques."""
     fields = [("time", "f8")]
@@ -82,7 +83,7 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
             s0, s1 = prev[f"{leg}_stance"], cur[f"{leg}_stance"]
             if s0 != s1:
                 # (f_n, phi, chi) at t_{k-1} (the deciding step) and t_{k-2}, as run_walk's
-                def seen(r):
+                def seen(r, leg=leg):
                     return float(r[f"{leg}_f_n"]), float(r[f"{leg}_phi"]), chi_hat[leg] + float(r[f"{leg}_chi_mod"])
                 transitions.append((float(cur["time"]) - h, leg, "touchdown" if s1 else "liftoff",
                                     (float(cur[f"{leg}_foot_x"]), float(cur[f"{leg}_foot_y"])),

@@ -176,7 +176,10 @@ def cmd_statics(args):
           f"CoM at ({com[0] * 1000:+.1f}, {com[1] * 1000:+.1f}) mm")
     print("per leg: min / mean load over the stance, min once the gate is open [N]; cut = stance fraction at "
           "which the load first falls below chi_hat with the gate open (1 = never)")
-    f = (lambda v: "    -" if v is None else f"{v:5.1f}")
+
+    def f(v):
+        return "    -" if v is None else f"{v:5.1f}"
+
     for name in patterns:
         legs, dynamic = stance_report(name, beta, L_str, robot, chi)
         print(f"{name} (on two feet or fewer {dynamic:.0%} of the cycle):")

@@ -78,6 +78,8 @@ def _header(v, parameters):
     omega = math.sqrt(k / m_quarter)
     c_crit = 2.0 * math.sqrt(k * m_quarter)
     values = "\n".join(f"    {p.name:<24} {_n(v[p.name]):>10} {p.unit}" for p in parameters)
+    trunk_share = _n(round(100 * v["trunk_mass"] / total, 1))
+    total_mass, leg_mass = _n(round(total, 6)), _n(round(leg, 6))
     return f"""<?xml version="1.0"?>
 <!--
   Quadruped for the load-switched leg-controller co-simulation.
@@ -94,7 +96,7 @@ def _header(v, parameters):
   Robot values:
 {values}
 
-  Mass {_n(round(total, 6))} kg (trunk {_n(v["trunk_mass"])} kg, {_n(round(100 * v["trunk_mass"] / total, 1))} %; each leg {_n(round(leg, 6))} kg), weight {weight:.1f} N,
+  Mass {total_mass} kg (trunk {_n(v["trunk_mass"])} kg, {trunk_share} %; each leg {leg_mass} kg), weight {weight:.1f} N,
   a quarter of it {weight / 4:.2f} N.  Legs LF, RF, LH, RH: hip, knee, ankle revolute about
   (0, -1, 0), segments hanging straight down at q = 0 (femur {_n(v["l1"])}, tibia {_n(v["l2"])},
   metatarsus {_n(v["l3"])} m to the foot pad's centre).  Foot pad contact: standing, a foot
@@ -122,8 +124,10 @@ def _trunk(v):
     scale = v["trunk_inertia_scale"]
     sc = "" if scale == 1.0 else f"{_n(scale)} x "
     comment = (
-        f"  <!-- Trunk, {_n(v['trunk_mass'])} kg: a core box {_n(lx)} x {_n(core_ly)} x {_n(lz)} m ({_n(round(m_core, 9))} kg) and\n"
-        f"       two side pods {_n(lx)} x {_n(wp)} x {_n(lz)} m centred at y = +-{_n(d)} m ({_n(round(m_pod, 9))} kg each);\n"
+        f"  <!-- Trunk, {_n(v['trunk_mass'])} kg: a core box {_n(lx)} x {_n(core_ly)} x {_n(lz)} m "
+        f"({_n(round(m_core, 9))} kg) and\n"
+        f"       two side pods {_n(lx)} x {_n(wp)} x {_n(lz)} m centred at y = +-{_n(d)} m "
+        f"({_n(round(m_pod, 9))} kg each);\n"
         f"       roll inertia {ratio:.2f} times that of the core box with the whole trunk mass.\n"
         f"       Inertia about the centre of mass (robot_model.trunk_inertia), core + 2 pods:\n"
         f"         Ixx = {sc}({core[0]:.7f} + 2 x {pod[0]:.7f}) = {total[0]:.7f}\n"

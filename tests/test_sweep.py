@@ -125,7 +125,7 @@ def test_zip_varies_its_names_in_lockstep_as_one_dimension_after_the_grid():
 
 
 def test_start_sets_are_lockstep_columns_of_the_scenarios_start_sets():
-    from cosim.scenario import START_SETS
+    from cosim.scenario_sections import START_SETS
     from cosim.sweep.cli import start_set_columns
 
     cols = start_set_columns(3, ["dy_AEP"])

@@ -316,7 +316,7 @@ def test_rejected_values_are_errored_trials_and_the_study_goes_on(client, fmu_pa
 
 
 def test_a_study_over_start_sets_walks_each_trial_from_each_set(client, fmu_path, tmp_path):
-    from cosim.scenario import START_SETS, TUNE_START_ORDER
+    from cosim.scenario_sections import START_SETS, TUNE_START_ORDER
 
     out = tmp_path / "starts"
     problem = tune.make_problem(SPACE[:1], "fidelity", None, SHORT, L, starts=2)

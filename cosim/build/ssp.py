@@ -9,12 +9,18 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from lc_core.interface import BOOLEAN_OUTPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS
+from lc_core.interface import BOOLEAN_OUTPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS, STEP_OUTPUTS
 from lc_core.interface import LEG_INPUTS as CONTROLLER_INPUTS
-from lc_core.interface import STEP_OUTPUTS
 
-from .fmus import (COORDINATION_IDENTIFIER, PLANT_IDENTIFIER, ZIP_DATE, _write_atomic, build, build_coordination,
-                   build_plant)
+from .fmus import (
+    COORDINATION_IDENTIFIER,
+    PLANT_IDENTIFIER,
+    ZIP_DATE,
+    _write_atomic,
+    build,
+    build_coordination,
+    build_plant,
+)
 
 SSP_NAME = "QuadrupedWalk.ssp"
 COORDINATED_SSP_NAME = "QuadrupedWalkCoordinated.ssp"

@@ -38,8 +38,7 @@ kept: rerun the same command to resume).
 """
 
 from .cli import add_parser, cmd_sweep  # noqa: F401
-from .cluster import (CONNECT_TIMEOUT, EXTRACTIONS, connect, fmu_payload,  # noqa: F401
-                      run_point, worker_fmu)
+from .cluster import CONNECT_TIMEOUT, EXTRACTIONS, connect, fmu_payload, run_point, worker_fmu  # noqa: F401
 from .grid import SETTLE_STEP, Point, SweepError, dimensions, parse_grid, plan, point_id  # noqa: F401
 from .plots import PAIRS, make_plots, pair_offsets  # noqa: F401
 from .run import SweepReport, run_sweep  # noqa: F401

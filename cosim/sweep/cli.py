@@ -7,7 +7,7 @@ from pathlib import Path
 from lc_core.interface import LEGS
 
 from ..results import new_run_dir
-from ..scenario import START_SETS
+from ..scenario_sections import START_SETS
 from . import __doc__ as package_doc
 from .grid import SETTLE_STEP, SweepError, parse_grid
 from .run import run_sweep

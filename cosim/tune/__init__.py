@@ -3,10 +3,11 @@
 An optuna study (TPE sampler, SQLite storage DIR/study.db) over named scenario values,
 each trial one walk (or, with --start-sets N, N walks from the first N start phase sets of
 scenario.START_SETS in the order scenario.TUNE_START_ORDER, recorded in study.toml as
-start_order, scored together: the basin of the pattern): the same code path as `cosim sweep` (Scenario.load(scenario_file,
-overrides, robot.l) on the client, sweep.run_point on a worker with the worker's cached
-FMU extraction), on the same cluster (a LocalCluster of one single-threaded worker
-process per core by default, --workers N, or --scheduler tcp://HOST:PORT).
+start_order, scored together: the basin of the pattern): the same code path as `cosim sweep`
+(Scenario.load(scenario_file, overrides, robot.l) on the client, sweep.run_point on a worker
+with the worker's cached FMU extraction), on the same cluster (a LocalCluster of one
+single-threaded worker process per core by default, --workers N, or --scheduler
+tcp://HOST:PORT).
 
 - NAME is a scenario value as in `walk --set`: an FMU parameter name (beta, T_sw, Kp[1])
   or a dotted path (plant.filter_tau, sim.comm_step, robot.hip_y where the scenario has
@@ -54,7 +55,8 @@ store.py (trials.csv, best.toml, each walk's figures), plots.py, cli.py (the com
 the key `starts`.
 """
 
-from ..scenario import LEGACY_START_ORDER, TUNE_START_ORDER, ScenarioError  # noqa: F401
+from ..scenario import ScenarioError  # noqa: F401
+from ..scenario_sections import LEGACY_START_ORDER, TUNE_START_ORDER  # noqa: F401
 from .cli import SPEC_FILE, add_parser, apply_spec, cmd_tune, spec_text  # noqa: F401
 from .plots import make_plots  # noqa: F401
 from .problem import Problem, TuneError, make_problem, overrides_for, parse_param  # noqa: F401

@@ -8,7 +8,7 @@ import tomllib
 import warnings
 from pathlib import Path
 
-from ..scenario import LEGACY_START_ORDER, TUNE_START_ORDER
+from ..scenario_sections import LEGACY_START_ORDER, TUNE_START_ORDER
 from . import __doc__ as package_doc
 from .problem import TuneError, make_problem
 from .run import run_tune
@@ -142,7 +142,8 @@ def add_parser(sub):
     """Register the `tune` subcommand on the cli's subparsers."""
     s = sub.add_parser("tune", help="optimize scenario values with optuna on Dask (local cluster by default)",
                        description=package_doc.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    s.add_argument("--study", type=Path, metavar="DIR", help="the study folder (DIR/study.db); its first run writes DIR/study.toml (the "
+    s.add_argument("--study", type=Path, metavar="DIR",
+                   help="the study folder (DIR/study.db); its first run writes DIR/study.toml (the "
                         "inputs), so `--study DIR` alone resumes it")
     s.add_argument("--param", action="append", metavar="NAME=SPEC",
                    help="a tuned value: NAME as in walk --set (beta, Kp[1], plant.filter_tau); SPEC lo:hi, "

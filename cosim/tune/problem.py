@@ -13,7 +13,8 @@ from optuna.distributions import CategoricalDistribution, FloatDistribution, Int
 from .. import named_scenarios
 from ..objectives import Objective, ObjectiveError
 from ..robot import load_robot
-from ..scenario import LEGACY_START_ORDER, START_SETS, TUNE_START_ORDER, Scenario, ScenarioError
+from ..scenario import Scenario, ScenarioError
+from ..scenario_sections import LEGACY_START_ORDER, START_SETS, TUNE_START_ORDER
 
 
 class TuneError(ScenarioError):
