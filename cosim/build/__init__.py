@@ -20,31 +20,14 @@ from pathlib import Path
 
 from .. import paths
 from . import fmus
+from .fmus import (COORDINATION_IDENTIFIER, GUID_PLACEHOLDER, INNER_BINARY, LINUX_BINARY,  # noqa: F401
+                   MODEL_IDENTIFIER, PLANT_CORE, PLANT_IDENTIFIER, PLANT_PACKAGE, PYTHONFMU_VERSION, RUNTIME_FILE,
+                   base_resource, build, build_controller3, build_coordination, build_plant, compile_loader,
+                   controller3_source_files, coordination_source_files, plant_source_files, python_runtime,
+                   source_files)
 from .fmi3 import IDENTIFIER as MODEL_IDENTIFIER3  # noqa: F401
-from .fmus import (  # noqa: F401
-    COORDINATION_IDENTIFIER,
-    GUID_PLACEHOLDER,
-    INNER_BINARY,
-    LINUX_BINARY,
-    MODEL_IDENTIFIER,
-    PLANT_CORE,
-    PLANT_IDENTIFIER,
-    PLANT_PACKAGE,
-    PYTHONFMU_VERSION,
-    RUNTIME_FILE,
-    base_resource,
-    build,
-    build_controller3,
-    build_coordination,
-    build_plant,
-    compile_loader,
-    controller3_source_files,
-    coordination_source_files,
-    plant_source_files,
-    python_runtime,
-    source_files,
-)
 from .ssp import COORDINATED_SSP_NAME, SSP_NAME, pack_ssp  # noqa: F401
+
 
 _KINDS = {   # kind -> (file name, sources function, builder function)
     "controller": (f"{MODEL_IDENTIFIER}.fmu", "source_files", "build"),
