@@ -15,6 +15,7 @@ configuration, fmpy) or DirectBank (the cores in-process, for comparison).  The 
 layout and the summary are cosim.walk_result's.
 """
 
+import dataclasses
 import math
 import time
 
@@ -26,12 +27,15 @@ from lc_core.interface import LEGS
 from .build import ensure, ensure_coordination_fmu, ensure_fmu
 from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBank, FMUCoordination
 from .controllers3 import FMU3Bank
+from .disturbance import Disturbances
 from .plant import Plant
 from .progress import progress_bar
 from .robot import load_robot
 from .robot_model import RobotValueError, urdf_for
 from .scenario import Scenario, ScenarioError
 from .sensor import SensorParams
+from .terrain import ground_height
+from .timed_baseline import phi_aeps, timed_inputs
 from .walk_result import WalkResult, record_dtype, summarize
 
 
@@ -82,7 +86,10 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     fell = False
     wall0 = time.perf_counter()
     plant = (plant_type or Plant)(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
-                  sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui)
+                  sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui,
+                  terrain=dataclasses.asdict(scenario.terrain))
+    disturb = Disturbances(scenario)
+    timed = phi_aeps(scenario, LEGS) if scenario.ablation.timed_transitions else None
     bank = coord = None
     k = 0
     t = 0.0
@@ -126,6 +133,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
             inputs = plant.read_inputs()
             if input_hook is not None:
                 inputs = [input_hook(t, leg, inp) for leg, inp in zip(LEGS, inputs)]
+            if timed is not None:
+                inputs = timed_inputs(inputs, bank.stance, bank.phi, timed)
             for i in range(4):
                 taus[i] = exchange(i, inputs[i])
             if coord is not None:
@@ -161,13 +170,19 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                 n_rec += 1
                 if frame_every and on_frame and (n_rec - 1) % frame_every == 0:
                     on_frame(plant.camera_image(*frame_size))
-                fallen = fall_status(t, pos[2], rpy[0], rpy[1])
+                fallen = fall_status(t, pos[2] - ground_height(plant.terrain, pos[0]), rpy[0], rpy[1])
                 if fallen is not None:
                     fell, status = True, fallen
+                    break
+                stalled = disturb.stall(t, (pos[0] - x0) * math.cos(yaw0) + (pos[1] - y0) * math.sin(yaw0),
+                                        len(transitions))
+                if stalled is not None:
+                    status = stalled
                     break
             if k == n_steps:
                 break
             plant.set_torques(taus)
+            disturb.apply(plant, t)
             plant.step()
             bank.step(t, h)
             if coord is not None:

@@ -22,9 +22,11 @@ torque_to_joint), re-exported here.
 
 Simulation.  Fixed physics step h = comm_step / substeps (a communication step is
 exactly `substeps` physics steps), gravity 9.81 m/s^2 along -z, a static plane
-z = 0 (GEOM_PLANE) with lateral friction GROUND_FRICTION = 1.0 (PyBullet multiplies the
+z = 0 (GEOM_PLANE) with lateral friction terrain.GROUND_FRICTION = 1.0 (PyBullet multiplies the
 frictions of the two bodies, so the foot's lateral_friction of the URDF is the friction
-coefficient), restitution 0.  The robot is loaded with
+coefficient), restitution 0; the scenario's terrain (cosim/terrain.py: slope as tilted
+gravity, steps, stairs, rough ground, heightfields) adds static bodies and sets the
+friction of all.  The robot is loaded with
 URDF_USE_INERTIA_FROM_FILE (the URDF's inertia tensors), without self-collision
 (PyBullet's default), and PyBullet's default link damping (0.04) is set to 0, so the
 only dissipation is in the contacts, the controller and the URDF's joint damping
@@ -40,11 +42,14 @@ applied_torques() returns what was applied (controller convention).  Position li
 are enforced by PyBullet (joint-limit constraints of the URDF); the velocity limits
 are not (PyBullet ignores them in torque control): they are informative.
 
-Foot force.  At every sub-step one getContactPoints(robot, ground) call; the normal
+Foot force.  At every sub-step one getContactPoints(robot, body) call per terrain body
+(the plane alone on flat ground); the normal
 forces of the contact points on each foot link are summed per leg, averaged over the
 sub-steps of the communication step, and fed with a contact flag to one
 cosim.sensor.ForceSensor per leg (see that module: low-pass + exact release to 0).
 Contacts of other links (trunk, segments) with the ground are not foot force.
+
+Perturbations (cosim.plant_perturbations): set_external_force, attach_payload.
 After reset() every f_n is 0 until the first step() (no contact force has been
 computed yet); a master that starts the controllers in stance should let the robot
 settle first (e.g. hold the reset pose with a PD for a few hundred steps).
@@ -68,6 +73,7 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
+from .plant_perturbations import Perturbations
 from .robot import (  # noqa: F401
     DEFAULT_URDF,
     JOINT_KINDS,
@@ -81,9 +87,8 @@ from .robot import (  # noqa: F401
     torque_to_joint,
 )
 from .sensor import ForceSensor, SensorParams, update_all
-
-GRAVITY = 9.81          # [m/s^2]
-GROUND_FRICTION = 1.0   # lateral friction of the floor (multiplied with the foot's)
+from .terrain import FLAT, start_height
+from .terrain import build as build_terrain
 
 PI = math.pi
 _FLOATS_12 = (float,) * 12      # the types of twelve joint torques that need no conversion
@@ -100,7 +105,7 @@ class TrunkState(NamedTuple):
 
 
 # ---------------------------------------------------------------- the plant
-class Plant:
+class Plant(Perturbations):
     """The quadruped in PyBullet, stepped at a fixed communication step (see the module doc).
 
     urdf: robot file (default cosim.robot.DEFAULT_URDF); comm_step [s]: communication
@@ -113,7 +118,7 @@ class Plant:
     time [s] since reset, dt (physics step) [s]."""
 
     def __init__(self, urdf=None, comm_step=1e-3, substeps=1, sensor=None, gui=False,
-                 fixed_base=False):
+                 fixed_base=False, terrain=None):
         sensor = SensorParams() if sensor is None else sensor
         if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
             raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
@@ -128,6 +133,7 @@ class Plant:
         self.dt = self.comm_step / substeps
         self.sensor_params = sensor
         self.fixed_base = bool(fixed_base)
+        self.terrain = dict(terrain) if terrain is not None else dict(FLAT)
         self.time = 0.0
         self.client = -1
 
@@ -152,7 +158,6 @@ class Plant:
 
     def _build(self):
         cid = self.client
-        p.setGravity(0.0, 0.0, -GRAVITY, physicsClientId=cid)
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
                                     deterministicOverlappingPairs=1, physicsClientId=cid)
         if self.gui:
@@ -168,8 +173,10 @@ class Plant:
         except Exception:           # no visual is fine: physics does not depend on it
             vis = -1
         self.ground = p.createMultiBody(0.0, col, vis, [0, 0, 0], physicsClientId=cid)
-        p.changeDynamics(self.ground, -1, lateralFriction=GROUND_FRICTION, restitution=0.0,
-                         rollingFriction=0.0, spinningFriction=0.0, physicsClientId=cid)
+        # the terrain's other bodies, the friction of all, the gravity (tilted on a slope)
+        self.terrain_bodies, g = build_terrain(cid, self.terrain, self.ground)
+        p.setGravity(*g, physicsClientId=cid)
+        self._external = None           # (force, point, frame) applied at every physics step
 
         self.robot = p.loadURDF(str(self.urdf), [0, 0, 1.0], [0, 0, 0, 1],
                                 useFixedBase=self.fixed_base,
@@ -278,7 +285,7 @@ class Plant:
             states = p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
                                      physicsClientId=cid)
             lowest = min(s[4][2] for s in states) - self.spec.foot_radius
-            base_height = z0 - lowest
+            base_height = z0 - lowest + start_height(self.terrain)
         self._set_trunk_frame((0.0, 0.0, float(base_height)))
         self.time = 0.0
         self._tau = [0.0] * 12
@@ -328,6 +335,8 @@ class Plant:
         n = self.substeps
         if n == 1:      # the default: the sums themselves (what the loop below gives for n = 1)
             p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
+            if self._external is not None:
+                self._apply_external()
             p.stepSimulation(physicsClientId=cid)
             s0, s1, s2, s3 = self._foot_force_sums()
             contact = [s0 > 0.0, s1 > 0.0, s2 > 0.0, s3 > 0.0]
@@ -338,6 +347,8 @@ class Plant:
             contact = [False, False, False, False]
             for _ in range(n):
                 p.setJointMotorControlArray(robot, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
+                if self._external is not None:
+                    self._apply_external()
                 p.stepSimulation(physicsClientId=cid)
                 s = self._foot_force_sums()
                 for k in range(4):
@@ -351,13 +362,14 @@ class Plant:
         self.time += self.comm_step
 
     def _foot_force_sums(self):
-        """Per leg the sum of the normal forces of the foot's contact points with the ground."""
+        """Per leg the sum of the normal forces of the foot's contact points with the terrain."""
         foot = self._foot_index
         s = [0.0, 0.0, 0.0, 0.0]
-        for c in p.getContactPoints(bodyA=self.robot, bodyB=self.ground, physicsClientId=self.client):
-            k = foot.get(c[3])
-            if k is not None:
-                s[k] += c[9]
+        for body in self.terrain_bodies:
+            for c in p.getContactPoints(bodyA=self.robot, bodyB=body, physicsClientId=self.client):
+                k = foot.get(c[3])
+                if k is not None:
+                    s[k] += c[9]
         return s
 
     # ------------------------------------------------------------ state

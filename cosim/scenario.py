@@ -44,14 +44,19 @@ from .scenario_sections import (
     COORDINATION_KEYS,
     NOT_SCENARIO,
     SECTIONS,
+    Ablation,
     Controller,
     Coordination,
     Fall,
+    Payload,
     PlantSection,
     Robot,
     Sim,
+    Stall,
     Start,
+    Terrain,
     build_controller,
+    build_pushes,
     build_section,
     controller_defaults,
 )
@@ -216,6 +221,9 @@ def _set(tables, name, raw, problems):
                 problems.append(own[0].replace(f"controller.{leg}.", f"controller.{path[1]}.", 1))
                 return
         return
+    if path == ["push"]:                        # --set 'push=[{time = 10, duration = 0.1, force = [0, 20, 0]}]'
+        tables["push"] = value
+        return
     if len(path) == 1:
         path = ["controller", name]
     *parents, last = path
@@ -258,6 +266,11 @@ def _set(tables, name, raw, problems):
     arr[index] = value
 
 
+def _plain(table):
+    """A section's table with its vectors as lists (TOML)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in table.items()}
+
+
 # ------------------------------------------------------------------ the scenario
 @dataclass(frozen=True)
 class Scenario:
@@ -269,6 +282,11 @@ class Scenario:
     controllers: dict                       # leg -> Controller (common values + the leg's overrides)
     robot: Robot
     coordination: Coordination
+    terrain: Terrain
+    payload: Payload
+    stall: Stall
+    ablation: Ablation
+    pushes: tuple = ()                      # Push, in time order
 
     @classmethod
     def load(cls, path=None, overrides=(), segment_lengths=None):
@@ -294,6 +312,7 @@ class Scenario:
         """A scenario from complete nested tables (as to_tables() gives them)."""
         problems = list(problems or [])
         sections = {name: build_section(sc, name, tables.get(name, {}), problems) for name, sc in SECTIONS.items()}
+        pushes = build_pushes(tables.get("push", []), problems)
         ctrl_table = tables.get("controller", {})
         common = {k: v for k, v in ctrl_table.items() if k not in LEGS}
         controller, ok = build_controller(common, lambda k: "controller", problems)
@@ -308,13 +327,14 @@ class Scenario:
             problems += _controller_problems(controllers, sections["start"], segment_lengths)
         if problems:
             raise ScenarioError(problems)
-        return cls(controller=controller, controllers=controllers, **sections)
+        return cls(controller=controller, controllers=controllers, pushes=pushes, **sections)
 
     def to_tables(self):
         """The scenario as nested tables (plain dicts, lists for Kp/Kd); from_tables inverts it."""
         out = {}
         for name in SECTIONS:
-            out[name] = dataclasses.asdict(getattr(self, name))
+            out[name] = _plain(dataclasses.asdict(getattr(self, name)))
+        out["push"] = [_plain(dataclasses.asdict(p)) for p in self.pushes]
         ctrl = {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self.controller).items()}
         for leg, c in self.controllers.items():
             diff = {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(c).items()
@@ -396,4 +416,7 @@ class Scenario:
         for name in SECTIONS:
             for k, v in dataclasses.asdict(getattr(self, name)).items():
                 out[f"{name}.{k}"] = v
+        for i, push in enumerate(self.pushes):
+            for k, v in dataclasses.asdict(push).items():
+                out[f"push.{i + 1}.{k}"] = v
         return out

@@ -16,6 +16,7 @@ from lc_core import coordination as lc_coordination
 from lc_core import params as lc_params
 from lc_core.interface import PARAMETER_DEFAULTS, PARAMETERS
 
+from . import terrain
 from .robot_model import PARAMETERS_BY_NAME
 
 # FMU parameters the scenario does not set: l[j] come from the URDF, the start phase from [start]
@@ -23,13 +24,33 @@ NOT_SCENARIO = ("l[1]", "l[2]", "l[3]", "phi_start", "stance_start")
 
 
 # ------------------------------------------------------------------ checked fields
-def check(lo=None, hi=None, lo_open=False, integer=False):
-    """A section field's check: a finite number in [lo, hi] (lo excluded with lo_open)."""
-    return field(metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "integer": integer})
+def check(lo=None, hi=None, lo_open=False, integer=False, length=None):
+    """A section field's check: a finite number in [lo, hi] (lo excluded with lo_open); with
+    length, a list of that many finite numbers (a vector)."""
+    return field(metadata={"lo": lo, "hi": hi, "lo_open": lo_open, "integer": integer, "length": length})
+
+
+def choice(*choices):
+    """A string field's check: one of choices (none given: any string)."""
+    return field(metadata={"choices": choices})
 
 
 def convert(path, v, typ, meta, problems):
     """The value of a field as its type, or None with a message appended to problems."""
+    if typ is str:
+        choices = meta.get("choices")
+        if not isinstance(v, str) or (choices and v not in choices):
+            problems.append(f"scenario value {path} = {v!r} must be "
+                            + (f"one of {', '.join(choices)}" if choices else "a string"))
+            return None
+        return v
+    if typ is tuple:
+        n = meta["length"]
+        if not isinstance(v, (list, tuple)) or len(v) != n:
+            problems.append(f"scenario value {path} = {v!r} must be a list of {n} numbers")
+            return None
+        out = tuple(convert(f"{path}[{i + 1}]", x, float, {}, problems) for i, x in enumerate(v))
+        return None if None in out else out
     if typ is bool:
         if not isinstance(v, bool):
             problems.append(f"scenario value {path} = {v!r} must be true or false")
@@ -225,8 +246,89 @@ class Robot:
     joint_damping: float = robot_check("joint_damping")
 
 
+@dataclass(frozen=True)
+class Terrain:
+    """The ground (cosim/terrain.py builds it): kind and the values of that kind."""
+    kind: str = choice(*terrain.KINDS)
+    friction: float = check(0.0, 5.0, lo_open=True)     # ground friction (times the foot pad's)
+    direction: str = choice(*terrain.DIRECTIONS)        # slope, step, stairs: up or down
+    angle_deg: float = check(0.0, 30.0)                 # slope [deg]
+    position: float = check(0.0)                        # m ahead of the start: where a step, stairs, rough patch begin
+    height: float = check(0.0, 0.2)                     # step height [m]
+    rise: float = check(0.0, 0.2)                       # stairs: rise [m] of each step
+    run: float = check(0.0, 2.0)                        # stairs: run [m] of each step
+    count: int = check(0, 100, integer=True)            # stairs: number of steps
+    cell: float = check(0.0, 1.0, lo_open=True)         # rough, heightfield: cell size [m]
+    height_range: float = check(0.0, 0.2)               # rough: vertex heights uniform in [0, height_range] [m]
+    length: float = check(0.0, 20.0)                    # rough: patch length along x [m]
+    seed: int = check(0, 2**31 - 1, integer=True)       # rough: random seed
+    file: str = choice()                                # heightfield: CSV or PNG file ("" none)
+    scale: float = check(0.0)                           # heightfield: m per CSV unit / per full grey level
+
+    def problems(self):
+        out = []
+        needs = {"slope": ("angle_deg",), "step": ("height", "position"), "stairs": ("rise", "run", "count"),
+                 "rough": ("height_range", "length", "position"), "heightfield": ("scale", "position")}
+        for name in needs.get(self.kind, ()):
+            if not getattr(self, name) > 0:
+                out.append(f"scenario value terrain.{name} = {getattr(self, name)!r} must be > 0 for "
+                           f"terrain.kind = {self.kind!r}")
+        if self.kind == "heightfield" and not self.file:
+            out.append("terrain.kind = 'heightfield' needs terrain.file (a CSV or PNG file of heights)")
+        if self.kind == "heightfield" and self.file:
+            try:
+                terrain.heights_from_file(self.file, self.scale)
+            except terrain.TerrainError as e:
+                out.append(str(e))
+        return out
+
+
+@dataclass(frozen=True)
+class Push:
+    """A push on the trunk: `force` [N] held from `time` [s] for `duration` [s], its vector
+    in the world or the trunk frame, at `point` [m] of the trunk frame from its CoM."""
+    time: float = check(0.0)
+    duration: float = check(0.0, 10.0, lo_open=True)
+    force: tuple = check(length=3)
+    frame: str = choice("world", "trunk")
+    point: tuple = check(length=3)
+
+    @property
+    def impulse(self):
+        """|force| duration [N.s]."""
+        return math.sqrt(sum(f * f for f in self.force)) * self.duration
+
+
+PUSH_DEFAULTS = {"frame": "world", "point": [0.0, 0.0, 0.0]}
+
+
+@dataclass(frozen=True)
+class Payload:
+    """A mass fixed to the trunk from `time` on (mass 0: none)."""
+    mass: float = check(0.0, 50.0)                      # kg
+    position: tuple = check(length=3)                   # m, in the trunk link's frame
+    time: float = check(0.0)                            # s
+
+
+@dataclass(frozen=True)
+class Stall:
+    """The walk stalls when, for window_s, the trunk advances less than min_progress_m and no
+    leg switches phase (window_s = 0: never)."""
+    window_s: float = check(0.0)
+    min_progress_m: float = check(0.0)
+
+
+@dataclass(frozen=True)
+class Ablation:
+    """Ablations: switched off by default, never part of the seed's controller.
+    timed_transitions: the baseline whose phases are timed by the oscillator alone (swing to
+    stance at phi_AEP, stance to swing at 2 pi, f_n ignored; cosim/timed_baseline.py)."""
+    timed_transitions: bool = field(metadata={})
+
+
 SECTIONS = {"sim": Sim, "plant": PlantSection, "fall": Fall, "start": Start, "robot": Robot,
-            "coordination": Coordination}
+            "coordination": Coordination, "terrain": Terrain, "payload": Payload, "stall": Stall,
+            "ablation": Ablation}
 
 
 # ------------------------------------------------------------------ the controller
@@ -305,3 +407,20 @@ def build_controller(table, path_of, problems):
             v = tuple(defaults[k]) if k in ARRAY_PARAMS else defaults[k]
         values[k] = v
     return Controller(**values), ok
+
+
+def build_pushes(value, problems):
+    """The [[push]] tables as Push sections in time order (frame and point optional); None
+    entries for bad ones (their problems in problems)."""
+    if not isinstance(value, (list, tuple)) or not all(isinstance(t, dict) for t in value):
+        problems.append(f"scenario value push = {value!r} must be a list of tables ([[push]])")
+        return ()
+    out = []
+    for i, table in enumerate(value):
+        unknown = set(table) - {f.name for f in dataclasses.fields(Push)}
+        if unknown:
+            problems.append(f"unknown scenario key(s) push.{i + 1}.{', '.join(sorted(unknown))}")
+        push = build_section(Push, f"push.{i + 1}", {**PUSH_DEFAULTS, **table}, problems)
+        if push is not None:
+            out.append(push)
+    return tuple(sorted(out, key=lambda p: p.time))

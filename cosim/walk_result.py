@@ -11,6 +11,8 @@ import numpy as np
 from lc_core.interface import LEGS
 
 from .analysis import gait_figures, mechanism_figures
+from .disturbance import STALLED
+from .recovery import push_figures, terrain_figures
 from .robot import load_robot
 from .verdict import verdict_fields
 
@@ -77,6 +79,9 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
         "gait": gait,
         "gait_template_distance": gait_dist,
         **verdict_fields(legs, gait, scenario, robot or load_robot()),
+        "stalled": status.startswith(STALLED),
+        "terrain": terrain_figures(scenario, rec, x0),
+        "pushes": push_figures(scenario, transitions),
         **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
         "parameters": scenario.flat(),
     }
