@@ -9,6 +9,7 @@ import numpy as np
 
 from lc_core.interface import LEGS
 
+from . import provenance
 from .analysis import TRANSITION_FIELDS, classify_transitions, leg_parameter
 from .plots import gait_diagram, loads_plot, trunk_plot
 from .robot import DEFAULT_URDF
@@ -50,6 +51,7 @@ def _clean(obj):
 
 
 def write_summary(path, summary):
+    summary = summary if "provenance" in summary else {**summary, "provenance": provenance.record()}
     Path(path).write_text(json.dumps(_clean(summary), indent=2) + "\n")
 
 

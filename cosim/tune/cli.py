@@ -8,6 +8,7 @@ import tomllib
 import warnings
 from pathlib import Path
 
+from .. import provenance
 from ..scenario_sections import LEGACY_START_ORDER, TUNE_START_ORDER
 from . import __doc__ as package_doc
 from .problem import TuneError, make_problem
@@ -58,7 +59,7 @@ def spec_text(args):
         lines.append(f"duration = {float(args.duration)!r}")
     if args.scenario is not None:
         lines.append(f"scenario = {q(os.path.relpath(Path(args.scenario).resolve()))}")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + provenance.toml_lines()) + "\n"
 
 
 def apply_spec(args):
@@ -71,7 +72,7 @@ def apply_spec(args):
     except tomllib.TOMLDecodeError as e:
         raise TuneError(f"{path} is not valid TOML: {e}") from None
     unknown = set(spec) - {"param", "set", "objective", "trials", "seed", "duration", "scenario", "starts",
-                           "start_order"}
+                           "start_order", "provenance"}
     if unknown:
         raise TuneError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
     if not args.param:

@@ -1,0 +1,118 @@
+"""Every committed study input loads with today's code: each scenario TOML under studies/
+(scenario.toml, best.toml) through cosim.scenario.Scenario.load with the robot's segment
+lengths, each study.toml through the tuner's reader into the problem its study.db was made
+with; and each trials.csv is what its study.db holds (studies/regenerate.py rewrites it).
+A schema change that breaks a committed study breaks a test here."""
+
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from cosim import tune
+from cosim.cli import build_parser
+from cosim.robot import load_robot
+from cosim.scenario import Scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDIES = ROOT / "studies"
+TOMLS = sorted(STUDIES.rglob("*.toml"))
+SCENARIOS = [p for p in TOMLS if p.name != tune.SPEC_FILE]
+SPECS = [p for p in TOMLS if p.name == tune.SPEC_FILE]
+# the scenarios other parts of the project (the named scenarios, the docs) take their values from
+REFERENCED = ("ds-sensor/scenario.toml", "trot-sensor/scenario.toml", "coordination-ls-gait/best.toml")
+
+
+def rel(p):
+    return p.relative_to(ROOT).as_posix()
+
+
+def regenerate_module():
+    spec = importlib.util.spec_from_file_location("studies_regenerate", STUDIES / "regenerate.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_studies_are_found():
+    assert len(SCENARIOS) >= 18 and len(SPECS) >= 15, (len(SCENARIOS), len(SPECS))
+    for name in REFERENCED:
+        assert STUDIES.joinpath(name) in SCENARIOS, name
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=rel)
+def test_every_scenario_toml_loads(path):
+    sc = Scenario.load(path, [], load_robot().l)
+    assert sc.sim.duration > 0 and sc.comm_step > 0
+
+
+def problem_of(spec, monkeypatch):
+    """The tuner's problem from spec (study.toml) as `cosim tune --study DIR` builds it (paths
+    in a study.toml are relative to the checkout)."""
+    monkeypatch.chdir(ROOT)
+    args = build_parser().parse_args(["tune", "--study", str(spec.parent)])
+    assert tune._apply_spec(args)
+    overrides = list(args.set or [])
+    if args.duration is not None:
+        overrides.append(f"sim.duration={float(args.duration)!r}")
+    order = tuple(int(k) for k in (getattr(args, "start_order", None) or tune.TUNE_START_ORDER))
+    starts = int(args.starts) if args.starts is not None else 1
+    return tune.make_problem(args.param, args.objective or "fidelity", args.scenario, overrides, starts=starts,
+                             start_order=order)
+
+
+# These study.toml files name `scenario = "seed-values"` (the named scenario of the former
+# defaults, on which they were made), while their study.db stored the base as "no scenario
+# file" (scenario_sha256 None, the defaults of the time): `cosim tune --study DIR` refuses to
+# resume them ("made with another base") rather than walk the current defaults.
+RENAMED_BASE = 'scenario = "seed-values"'
+OLD_BASE = [s for s in SPECS if RENAMED_BASE in s.read_text()]
+
+
+def _check_trials_csv(spec, tmp_path):
+    """The definition its study.db stored; its trials.csv is what the db holds, byte for byte."""
+    study, tmp = regenerate_module().load_study(spec.parent)
+    try:
+        tune.write_trials_csv(study, tmp_path / "trials.csv")
+        definition = study.user_attrs["definition"]
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    assert (tmp_path / "trials.csv").read_bytes() == (spec.parent / "trials.csv").read_bytes(), \
+        f"{rel(spec.parent)}/trials.csv is not what its study.db holds: python studies/regenerate.py {rel(spec.parent)}"
+    return definition
+
+
+@pytest.mark.parametrize("spec", [s for s in SPECS if s not in OLD_BASE], ids=rel)
+def test_every_study_toml_gives_the_problem_of_its_study(spec, monkeypatch, tmp_path):
+    problem = problem_of(spec, monkeypatch)
+    assert _check_trials_csv(spec, tmp_path) == json.loads(json.dumps(problem.definition()))
+
+
+@pytest.mark.parametrize("spec", OLD_BASE, ids=rel)
+def test_a_study_of_the_former_defaults_differs_only_by_its_recorded_base(spec, monkeypatch, tmp_path):
+    """Everything but the base matches; the stored base is the no-file defaults of its time,
+    so a resume is refused instead of walking today's defaults."""
+    problem = problem_of(spec, monkeypatch)
+    stored = _check_trials_csv(spec, tmp_path)
+    now = json.loads(json.dumps(problem.definition()))
+    assert stored["base"]["scenario_sha256"] is None and now["base"]["scenario_sha256"] is not None
+    assert {k: v for k, v in stored.items() if k != "base"} == {k: v for k, v in now.items() if k != "base"}
+    assert stored["base"]["overrides"] == now["base"]["overrides"]
+    with pytest.raises(tune.TuneError, match="another base"):
+        _resume(spec, problem, tmp_path)
+
+
+def _resume(spec, problem, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(spec.parent, copy)
+    tune.open_study(copy, problem)
+
+
+def test_regenerate_writes_the_tables_and_plots(tmp_path):
+    spec = STUDIES / "ds-sensor-fore" / tune.SPEC_FILE
+    written = regenerate_module().regenerate(spec.parent, out=tmp_path, log=lambda *a: None)
+    names = {p.name for p in written}
+    assert {"trials.csv", "history.png"} <= names
+    assert (tmp_path / "trials.csv").read_bytes() == (spec.parent / "trials.csv").read_bytes()
