@@ -18,6 +18,7 @@ from .master import run_walk
 from .named_scenarios import add_parser as add_scenarios_parser
 from .results import new_run_dir, write_all
 from .robot import load_robot
+from .robustness_run import add_parser as add_robustness_parser
 from .scenario import Scenario, ScenarioError
 from .ssp_masters import MASTERS, run_walk_ssp
 from .statics import add_parser as add_statics_parser
@@ -126,6 +127,8 @@ def build_parser():
     add_tune_parser(sub)
     # statics: the static leg loads of the nominal patterns (cosim/statics.py)
     add_statics_parser(sub)
+    # robustness: the margins against terrain, pushes and payloads (cosim/robustness*.py)
+    add_robustness_parser(sub)
     # scenarios: the named scenarios shipped with the package (cosim/named_scenarios.py)
     add_scenarios_parser(sub)
     # build: the FMUs and SSPs; arguments in cosim/build/__init__.py

@@ -77,6 +77,6 @@ def write_all(out_dir, result, plots=True):
     write_transitions(out / "transitions.csv", events)
     if plots and len(result.records):
         gait_diagram(result.records, result.summary, out / "gait.png")
-        trunk_plot(result.records, out / "trunk.png")
+        trunk_plot(result.records, out / "trunk.png", result.summary)
         loads_plot(result.records, events, result.summary, out / "loads.png")
     return out
