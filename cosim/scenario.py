@@ -45,6 +45,7 @@ from .scenario_sections import (
     NOT_SCENARIO,
     SECTIONS,
     Ablation,
+    Adaptation,
     Controller,
     Coordination,
     Fall,
@@ -286,6 +287,7 @@ class Scenario:
     payload: Payload
     stall: Stall
     ablation: Ablation
+    adaptation: Adaptation
     pushes: tuple = ()                      # Push, in time order
 
     @classmethod
