@@ -24,7 +24,6 @@ from . import fmus
 from .fmus import (  # noqa: F401
     COORDINATION_IDENTIFIER,
     GUID_PLACEHOLDER,
-    INNER_BINARY,
     LICENSING,
     LINUX_BINARY,
     MODEL_IDENTIFIER,
