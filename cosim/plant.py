@@ -17,18 +17,8 @@ Segment directions (angle from the downward vertical, positive towards +x):
     foot = l1 (sin a1, cos a1) + l2 (sin a2, cos a2) + l3 (sin a3, cos a3)
 (with theta3 = theta2 this is lc_core.kinematics.forward).
 
-URDF <-> controller mapping.  In the URDF (x forward, y left, z up) all three joints
-of a leg turn about the axis (0, -1, 0), so a positive joint angle q turns a
-downward-hanging segment towards +x; the segments hang straight down at q = 0 and q is
-the angle of a segment relative to its parent.  Hence a1 = q_hip, a2 = a1 + q_knee,
-a3 = a2 + q_ankle, and
-    q_hip   = theta1          dq_hip   = dtheta1        tau_hip   = tau1
-    q_knee  = theta2 - pi     dq_knee  = dtheta2        tau_knee  = tau2
-    q_ankle = pi - theta3     dq_ankle = -dtheta3       tau_ankle = -tau3
-(the torque mapping follows from equal power, tau . dtheta = tau_q . dq).  The pure
-functions controller_to_joint, joint_to_controller and torque_to_joint implement it.
-A foot position (x, y) in the controller's hip frame is (x, -z) of the URDF offset from
-the hip, in the trunk frame.
+URDF <-> controller mapping: cosim.robot (controller_to_joint, joint_to_controller,
+torque_to_joint), re-exported here.
 
 Simulation.  Fixed physics step h = comm_step / substeps (a communication step is
 exactly `substeps` physics steps), gravity 9.81 m/s^2 along -z, a static plane
@@ -59,9 +49,7 @@ sub-steps of the communication step, and fed with a contact flag to one
 cosim.sensor.ForceSensor per leg (see that module: low-pass + exact release to 0).
 Contacts of other links (trunk, segments) with the ground are not foot force.
 
-Perturbations.  set_external_force(force, point, frame) applies a force [N] to the trunk at
-a point of the trunk frame, held at every physics step until changed (a push);
-attach_payload(mass, position) fixes a mass to the trunk.
+Perturbations (cosim.plant_perturbations): set_external_force, attach_payload.
 After reset() every f_n is 0 until the first step() (no contact force has been
 computed yet); a master that starts the controllers in stance should let the robot
 settle first (e.g. hold the reset pose with a PD for a few hundred steps).
@@ -76,64 +64,37 @@ from __future__ import annotations
 import math
 import os
 import sys
+import tempfile
+from collections.abc import Mapping  # (isinstance on typing.Mapping costs three times as much)
 from pathlib import Path
-from collections.abc import Mapping   # (isinstance on typing.Mapping costs three times as much)
 from typing import NamedTuple
 
 import numpy as np
 import pybullet as p
+import pybullet_data
 
-from .robot import DEFAULT_URDF, JOINT_KINDS, LEGS, RobotSpec, load_robot
+from .plant_perturbations import Perturbations
+from .robot import (  # noqa: F401
+    DEFAULT_URDF,
+    JOINT_KINDS,
+    LEGS,
+    RobotSpec,
+    controller_to_joint,
+    general_fk,
+    joint_to_controller,
+    joint_torque_to_controller,
+    load_robot,
+    torque_to_joint,
+)
 from .sensor import ForceSensor, SensorParams, update_all
 from .terrain import FLAT, start_height
 from .terrain import build as build_terrain
-
 
 PI = math.pi
 _FLOATS_12 = (float,) * 12      # the types of twelve joint torques that need no conversion
 
 __all__ = ["Plant", "LEGS", "TrunkState", "SensorParams", "controller_to_joint",
            "joint_to_controller", "torque_to_joint", "joint_torque_to_controller", "general_fk"]
-
-
-# ---------------------------------------------------------------- mapping (pure functions)
-def controller_to_joint(theta):
-    """Controller angles (theta1, theta2, theta3) -> URDF joint angles (q_hip, q_knee, q_ankle).
-
-    Works on a 3-sequence (returns a tuple of floats) or an array of shape (..., 3)."""
-    if isinstance(theta, np.ndarray):
-        return np.stack([theta[..., 0], theta[..., 1] - PI, PI - theta[..., 2]], axis=-1)
-    t1, t2, t3 = theta
-    return (float(t1), t2 - PI, PI - t3)
-
-
-def joint_to_controller(q, dq):
-    """URDF joint angles and speeds -> controller (theta, dtheta); inverse of controller_to_joint."""
-    if isinstance(q, np.ndarray) or isinstance(dq, np.ndarray):
-        q, dq = np.asarray(q, float), np.asarray(dq, float)
-        return (np.stack([q[..., 0], q[..., 1] + PI, PI - q[..., 2]], axis=-1),
-                np.stack([dq[..., 0], dq[..., 1], -dq[..., 2]], axis=-1))
-    return ((float(q[0]), q[1] + PI, PI - q[2]), (float(dq[0]), float(dq[1]), -dq[2]))
-
-
-def torque_to_joint(tau):
-    """Controller torques (tau1, tau2, tau3) -> URDF joint torques (tau1, tau2, -tau3)."""
-    if isinstance(tau, np.ndarray):
-        return np.stack([tau[..., 0], tau[..., 1], -tau[..., 2]], axis=-1)
-    return (float(tau[0]), float(tau[1]), -float(tau[2]))
-
-
-joint_torque_to_controller = torque_to_joint   # the mapping is its own inverse
-
-
-def general_fk(theta, l):
-    """Foot (x, y) in the controller's hip frame for any (theta1, theta2, theta3), lengths l."""
-    t1, t2, t3 = theta
-    a1 = t1
-    a2 = t1 + t2 - PI
-    a3 = a2 + PI - t3
-    return (l[0] * math.sin(a1) + l[1] * math.sin(a2) + l[2] * math.sin(a3),
-            l[0] * math.cos(a1) + l[1] * math.cos(a2) + l[2] * math.cos(a3))
 
 
 class TrunkState(NamedTuple):
@@ -144,7 +105,7 @@ class TrunkState(NamedTuple):
 
 
 # ---------------------------------------------------------------- the plant
-class Plant:
+class Plant(Perturbations):
     """The quadruped in PyBullet, stepped at a fixed communication step (see the module doc).
 
     urdf: robot file (default cosim.robot.DEFAULT_URDF); comm_step [s]: communication
@@ -156,8 +117,9 @@ class Plant:
     Attributes: spec (RobotSpec), client (PyBullet client id), robot, ground (body ids),
     time [s] since reset, dt (physics step) [s]."""
 
-    def __init__(self, urdf=None, comm_step=1e-3, substeps=1, sensor=SensorParams(), gui=False,
+    def __init__(self, urdf=None, comm_step=1e-3, substeps=1, sensor=None, gui=False,
                  fixed_base=False, terrain=None):
+        sensor = SensorParams() if sensor is None else sensor
         if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
             raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
         if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
@@ -205,7 +167,6 @@ class Plant:
         col = p.createCollisionShape(p.GEOM_PLANE, planeNormal=[0, 0, 1], physicsClientId=cid)
         vis = -1
         try:
-            import pybullet_data
             mesh = Path(pybullet_data.getDataPath()) / "plane100.obj"
             if mesh.exists():
                 vis = p.createVisualShape(p.GEOM_MESH, fileName=str(mesh), physicsClientId=cid)
@@ -411,58 +372,10 @@ class Plant:
                     s[k] += c[9]
         return s
 
-    # ------------------------------------------------------------ perturbations
-    def set_external_force(self, force=None, point=(0.0, 0.0, 0.0), frame="world"):
-        """A force [N] on the trunk at `point` [m] (trunk frame, from its centre of mass),
-        the force's vector in the world or the trunk frame; applied at every physics step
-        until the next call; None removes it."""
-        if force is None or not any(force):
-            self._external = None
-            return
-        if frame not in ("world", "trunk"):
-            raise ValueError(f"set_external_force: frame {frame!r} must be 'world' or 'trunk'")
-        vals = tuple(float(v) for v in force) + tuple(float(v) for v in point)
-        if len(vals) != 6 or not all(math.isfinite(v) for v in vals):
-            raise ValueError(f"set_external_force: force {force!r} and point {point!r} must be 3 finite numbers each")
-        self._external = (vals[:3], vals[3:], frame)
-
-    def _apply_external(self):
-        force, point, frame = self._external
-        cid = self.client
-        com, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=cid)
-        rot = p.getMatrixFromQuaternion(orn)
-        turn = (lambda v: tuple(rot[3 * i] * v[0] + rot[3 * i + 1] * v[1] + rot[3 * i + 2] * v[2]
-                                for i in range(3)))
-        f = turn(force) if frame == "trunk" else force
-        at = tuple(c + d for c, d in zip(com, turn(point)))
-        p.applyExternalForce(self.robot, -1, f, at, p.WORLD_FRAME, physicsClientId=cid)
-
-    def attach_payload(self, mass, position=(0.0, 0.0, 0.0)):
-        """Fix a payload of `mass` [kg] (a 5 cm cube, no collisions) to the trunk at `position`
-        [m] of the trunk link's frame; returns its body id."""
-        if not (isinstance(mass, (int, float)) and math.isfinite(mass) and mass > 0):
-            raise ValueError(f"attach_payload: mass = {mass!r} must be a finite number > 0")
-        cid = self.client
-        frame_pos, frame_orn = self._trunk_frame()
-        at, _ = p.multiplyTransforms(frame_pos, frame_orn, [float(v) for v in position], [0, 0, 0, 1])
-        side = 0.05
-        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[side / 2] * 3, physicsClientId=cid)
-        body = p.createMultiBody(float(mass), col, -1, at, frame_orn, physicsClientId=cid)
-        p.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=cid)
-        p.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=cid)
-        # the constraint's parent frame is the trunk's inertial frame (PyBullet's base frame)
-        inv_pos, inv_orn = p.invertTransform(*p.getBasePositionAndOrientation(self.robot, physicsClientId=cid))
-        rel_pos, rel_orn = p.multiplyTransforms(inv_pos, inv_orn, at, frame_orn)
-        c = p.createConstraint(self.robot, -1, body, -1, p.JOINT_FIXED, [0, 0, 0], rel_pos, [0, 0, 0],
-                               parentFrameOrientation=rel_orn, physicsClientId=cid)
-        p.changeConstraint(c, maxForce=1.0e5, physicsClientId=cid)
-        return body
-
     # ------------------------------------------------------------ state
     def to_state(self) -> dict:
         """The complete state (the PyBullet world as saveBullet bytes, the held torques, the
         sensors): from_state() of a Plant built with the same parameters continues exactly."""
-        import tempfile
         fd, path = tempfile.mkstemp(prefix="plant_state_", suffix=".bullet")
         os.close(fd)
         try:
@@ -476,7 +389,6 @@ class Plant:
 
     def from_state(self, state: Mapping) -> None:
         """Restore a state of to_state()."""
-        import tempfile
         fd, path = tempfile.mkstemp(prefix="plant_state_", suffix=".bullet")
         try:
             with os.fdopen(fd, "wb") as f:

@@ -106,13 +106,13 @@ import dataclasses
 import hashlib
 import math
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from lc_core.interface import LEGS as _LEG_NAMES
-
 from .robot import DEFAULT_URDF
+from .urdf_text import METATARSUS_PAD_GAP, trunk_inertia, urdf_text  # noqa: F401  (trunk_inertia: the URDF names it)
 
 
 @dataclass(frozen=True)
@@ -132,7 +132,8 @@ def _p(name, default, unit, lo, hi, description):
 
 ROBOT_PARAMETERS = (
     # hips: symmetric, (+-hip_x, +-hip_y, hip_z) in the trunk frame (x forward, y left, z up)
-    _p("hip_x", 0.15530239306806054, "m", 0.05, 0.40, "fore/hind hip position: hips at x = +-hip_x from the trunk centre"),
+    _p("hip_x", 0.15530239306806054, "m", 0.05, 0.40,
+       "fore/hind hip position: hips at x = +-hip_x from the trunk centre"),
     _p("hip_y", 0.1635080199062427, "m", 0.03, 0.30, "left/right hip position: hips at y = +-hip_y"),
     _p("hip_z", -0.01, "m", -0.10, 0.10, "hip height relative to the trunk's centre plane"),
     # trunk
@@ -146,7 +147,8 @@ ROBOT_PARAMETERS = (
        "0 gives a uniform box's inertia"),
     _p("trunk_inertia_scale", 1.0, "1", 0.1, 10.0,
        "factor on the trunk's inertia tensor derived from the core box and pods"),
-    _p("com_x", -0.004074201155016463, "m", -0.10, 0.10, "trunk centre of mass offset from the trunk centre, x (forward)"),
+    _p("com_x", -0.004074201155016463, "m", -0.10, 0.10,
+       "trunk centre of mass offset from the trunk centre, x (forward)"),
     _p("com_y", 0.0, "m", -0.05, 0.05, "trunk centre of mass offset, y (left)"),
     _p("com_z", 0.0, "m", -0.05, 0.05, "trunk centre of mass offset, z (up)"),
     # legs (four identical)
@@ -181,19 +183,6 @@ class RobotValueError(ValueError):
 def defaults() -> dict:
     """{name: default} of all robot values, in ROBOT_PARAMETERS order."""
     return {p.name: p.default for p in ROBOT_PARAMETERS}
-
-
-G = 9.81                        # m/s^2, as in cosim.robot.RobotSpec.weight
-FEMUR_RADIUS = 0.012            # m, collision/visual rods of the segments
-TIBIA_RADIUS = 0.008
-METATARSUS_RADIUS = 0.006
-METATARSUS_PAD_GAP = 0.005      # m, metatarsus collision rod ends this far above the pad
-HIP_LIMIT = 1.2                 # rad, |q_hip|
-THETA_MIN, THETA_MAX_GAP = 0.4, 0.1     # rad, interior knee/ankle angles in [0.4, pi - 0.1]
-JOINT_VELOCITY = 30.0           # rad/s (informative)
-LEG_COLOURS = ("leg_blue", "leg_orange", "leg_blue")
-# each leg with the signs of its hip position: x (fore +), y (left +), from its name
-LEGS = tuple((leg, 1 if leg[1] == "F" else -1, 1 if leg[0] == "L" else -1) for leg in _LEG_NAMES)
 
 
 def _as_dict(values):
@@ -279,210 +268,13 @@ def urdf_for(values=None, urdf=None) -> Path:
     return path
 
 
-def _n(x):
-    """A number as URDF text: up to 10 significant digits, no '-0'."""
-    s = f"{x:.10g}"
-    return "0" if s in ("-0", "0") else s
-
-
-def _i6(x):
-    return "0" if x == 0 else f"{x:.6g}"
-
-
-def _inertial(xyz, mass, ixx, iyy, izz, fmt=_n):
-    return (f'    <inertial>\n'
-            f'      <origin xyz="{xyz}" rpy="0 0 0"/>\n'
-            f'      <mass value="{_n(mass)}"/>\n'
-            f'      <inertia ixx="{fmt(ixx)}" ixy="0" ixz="0" iyy="{fmt(iyy)}" iyz="0" izz="{fmt(izz)}"/>\n'
-            f'    </inertial>\n')
-
-
-def _geom(tag, xyz, geometry, material=None):
-    mat = f'      <material name="{material}"/>\n' if material else ""
-    return (f'    <{tag}>\n'
-            f'      <origin xyz="{xyz}" rpy="0 0 0"/>\n'
-            f'      <geometry>{geometry}</geometry>\n'
-            f'{mat}'
-            f'    </{tag}>\n')
-
-
-def _box(m, lx, ly, lz):
-    return (m * (ly * ly + lz * lz) / 12.0, m * (lx * lx + lz * lz) / 12.0, m * (lx * lx + ly * ly) / 12.0)
-
-
-def trunk_inertia(v) -> tuple:
-    """(core, pod, total) inertia triples (Ixx, Iyy, Izz) [kg.m^2] of the trunk, about its
-    centre of mass; pod includes its own m d^2 term; total = (core + 2 pod) * scale."""
-    m_pod = v["trunk_mass"] * v["trunk_pod_mass_share"] / 2.0
-    m_core = v["trunk_mass"] - 2.0 * m_pod
-    core_ly = v["trunk_ly"] - 2.0 * v["trunk_pod_ly"]
-    d = (v["trunk_ly"] - v["trunk_pod_ly"]) / 2.0
-    core = _box(m_core, v["trunk_lx"], core_ly, v["trunk_lz"])
-    own = _box(m_pod, v["trunk_lx"], v["trunk_pod_ly"], v["trunk_lz"])
-    pod = (own[0] + m_pod * d * d, own[1], own[2] + m_pod * d * d)
-    total = tuple(v["trunk_inertia_scale"] * (c + 2.0 * q) for c, q in zip(core, pod))
-    return core, pod, total
-
-
-def _rod(m, r, length):
-    ixx = m * (3.0 * r * r + length * length) / 12.0
-    return ixx, ixx, m * r * r / 2.0
-
-
-def _header(v):
-    leg = v["femur_mass"] + v["tibia_mass"] + v["metatarsus_mass"] + v["foot_mass"]
-    total = v["trunk_mass"] + 4.0 * leg
-    weight = total * G
-    m_quarter = total / 4.0
-    k, c = v["foot_contact_stiffness"], v["foot_contact_damping"]
-    omega = math.sqrt(k / m_quarter)
-    c_crit = 2.0 * math.sqrt(k * m_quarter)
-    values = "\n".join(f"    {p.name:<24} {_n(v[p.name]):>10} {p.unit}" for p in ROBOT_PARAMETERS)
-    return f"""<?xml version="1.0"?>
-<!--
-  Quadruped for the load-switched leg-controller co-simulation.
-
-  GENERATED by cosim/robot_model.py (python -m cosim.robot_model > urdf/quadruped.urdf);
-  do not edit: change the robot values there or in a scenario (robot.NAME).  The
-  reasons behind the default values are in that module's docstring.  cosim/robot.py
-  reads segment lengths (joint origins), masses, hip positions and the foot radius
-  back from this file; PyBullet loads it with URDF_USE_INERTIA_FROM_FILE, so the
-  inertia tensors below (of the solid shapes, about each link's centre of mass) are
-  the ones simulated.  Frames: x forward, y left, z up; the trunk link's origin is the
-  trunk's geometric centre.
-
-  Robot values:
-{values}
-
-  Mass {_n(round(total, 6))} kg (trunk {_n(v["trunk_mass"])} kg, {_n(round(100 * v["trunk_mass"] / total, 1))} %; each leg {_n(round(leg, 6))} kg), weight {weight:.1f} N,
-  a quarter of it {weight / 4:.2f} N.  Legs LF, RF, LH, RH: hip, knee, ankle revolute about
-  (0, -1, 0), segments hanging straight down at q = 0 (femur {_n(v["l1"])}, tibia {_n(v["l2"])},
-  metatarsus {_n(v["l3"])} m to the foot pad's centre).  Foot pad contact: standing, a foot
-  sinks {1000 * weight / 4 / k:.1f} mm; with a quarter of the mass, its natural frequency is
-  {omega:.0f} rad/s ({omega / (2 * math.pi):.0f} Hz) and its damping {c / c_crit:.2f} of critical ({c_crit:.0f} N.s/m).
--->
-<robot name="quadruped">
-
-  <material name="trunk_grey"><color rgba="0.55 0.58 0.62 1"/></material>
-  <material name="leg_blue"><color rgba="0.15 0.30 0.60 1"/></material>
-  <material name="leg_orange"><color rgba="0.90 0.50 0.10 1"/></material>
-  <material name="rubber"><color rgba="0.08 0.08 0.08 1"/></material>
-
-"""
-
-
-def _trunk(v):
-    core, pod, total = trunk_inertia(v)
-    m_pod = v["trunk_mass"] * v["trunk_pod_mass_share"] / 2.0
-    m_core = v["trunk_mass"] - 2.0 * m_pod
-    lx, ly, lz, wp = v["trunk_lx"], v["trunk_ly"], v["trunk_lz"], v["trunk_pod_ly"]
-    core_ly = ly - 2.0 * wp
-    d = (ly - wp) / 2.0
-    ratio = total[0] / _box(v["trunk_mass"], lx, core_ly, lz)[0]
-    scale = v["trunk_inertia_scale"]
-    sc = "" if scale == 1.0 else f"{_n(scale)} x "
-    comment = (
-        f"  <!-- Trunk, {_n(v['trunk_mass'])} kg: a core box {_n(lx)} x {_n(core_ly)} x {_n(lz)} m ({_n(round(m_core, 9))} kg) and\n"
-        f"       two side pods {_n(lx)} x {_n(wp)} x {_n(lz)} m centred at y = +-{_n(d)} m ({_n(round(m_pod, 9))} kg each);\n"
-        f"       roll inertia {ratio:.2f} times that of the core box with the whole trunk mass.\n"
-        f"       Inertia about the centre of mass (robot_model.trunk_inertia), core + 2 pods:\n"
-        f"         Ixx = {sc}({core[0]:.7f} + 2 x {pod[0]:.7f}) = {total[0]:.7f}\n"
-        f"         Iyy = {sc}({core[1]:.7f} + 2 x {pod[1]:.7f}) = {total[1]:.7f}\n"
-        f"         Izz = {sc}({core[2]:.7f} + 2 x {pod[2]:.7f}) = {total[2]:.7f}\n")
-    comment += "  -->\n"
-    com = f"{_n(v['com_x'])} {_n(v['com_y'])} {_n(v['com_z'])}"
-    return (comment
-            + '  <link name="trunk">\n'
-            + _inertial(com, v["trunk_mass"], *total, fmt=_i6)
-            + _geom("visual", "0 0 0", f'<box size="{_n(lx)} {_n(core_ly)} {_n(lz)}"/>', "trunk_grey")
-            + _geom("visual", f"0 {_n(d)} 0", f'<box size="{_n(lx)} {_n(wp)} {_n(lz)}"/>', "rubber")
-            + _geom("visual", f"0 {_n(-d)} 0", f'<box size="{_n(lx)} {_n(wp)} {_n(lz)}"/>', "rubber")
-            + _geom("collision", "0 0 0", f'<box size="{_n(lx)} {_n(ly)} {_n(lz)}"/>')
-            + '  </link>\n\n')
-
-
-def _joint(name, parent, child, xyz, lower, upper, v):
-    return (f'  <joint name="{name}" type="revolute">\n'
-            f'    <parent link="{parent}"/>\n'
-            f'    <child link="{child}"/>\n'
-            f'    <origin xyz="{xyz}" rpy="0 0 0"/>\n'
-            f'    <axis xyz="0 -1 0"/>\n'
-            f'    <limit lower="{_n(lower)}" upper="{_n(upper)}" effort="{_n(v["joint_effort"])}" '
-            f'velocity="{_n(JOINT_VELOCITY)}"/>\n'
-            f'    <dynamics damping="{_n(v["joint_damping"])}" friction="0"/>\n'
-            f'  </joint>\n\n')
-
-
-def _segment(link, what, length, radius, mass, colour, collision_length=None, note=""):
-    half = f"0 0 {_n(-length / 2.0)}"
-    rod = f'<cylinder radius="{_n(radius)}" length="{_n(length)}"/>'
-    if collision_length is None:
-        collision = _geom("collision", half, rod)
-    else:
-        collision = _geom("collision", f"0 0 {_n(-collision_length / 2.0)}",
-                          f'<cylinder radius="{_n(radius)}" length="{_n(collision_length)}"/>')
-        collision = collision.replace("    <collision>\n", f"    <collision>\n{note}", 1)
-    return (f"  <!-- {what}: rod {_n(length)} m long, radius {_n(radius)} m, {_n(mass)} kg, "
-            f"centre of mass at mid-length. -->\n"
-            f'  <link name="{link}">\n'
-            + _inertial(half, mass, *_rod(mass, radius, length))
-            + _geom("visual", half, rod, colour)
-            + collision
-            + '  </link>\n\n')
-
-
-def _leg(leg, sx, sy, v):
-    pi = math.pi
-    hip = f"{_n(sx * v['hip_x'])} {_n(sy * v['hip_y'])} {_n(v['hip_z'])}"
-    l1, l2, l3, r = v["l1"], v["l2"], v["l3"], v["foot_radius"]
-    above = r + METATARSUS_PAD_GAP
-    note = (f"      <!-- ends {_n(round(1000 * above, 6))} mm above the foot centre "
-            f"({_n(round(1000 * METATARSUS_PAD_GAP, 6))} mm above the pad): only the foot pad\n"
-            f"           touches the ground -->\n")
-    mf = v["foot_mass"]
-    i_foot = 2.0 * mf * r * r / 5.0
-    return (
-        f"  <!-- ===================== leg {leg} ===================== -->\n"
-        + _joint(f"{leg}_hip", "trunk", f"{leg}_femur", hip, -HIP_LIMIT, HIP_LIMIT, v)
-        + _segment(f"{leg}_femur", "Femur", l1, FEMUR_RADIUS, v["femur_mass"], LEG_COLOURS[0])
-        + _joint(f"{leg}_knee", f"{leg}_femur", f"{leg}_tibia", f"0 0 {_n(-l1)}",
-                 THETA_MIN - pi, -THETA_MAX_GAP, v)
-        + _segment(f"{leg}_tibia", "Tibia", l2, TIBIA_RADIUS, v["tibia_mass"], LEG_COLOURS[1])
-        + _joint(f"{leg}_ankle", f"{leg}_tibia", f"{leg}_metatarsus", f"0 0 {_n(-l2)}",
-                 THETA_MAX_GAP, pi - THETA_MIN, v)
-        + _segment(f"{leg}_metatarsus", "Metatarsus", l3, METATARSUS_RADIUS, v["metatarsus_mass"],
-                   LEG_COLOURS[2], collision_length=l3 - above, note=note)
-        + f'  <joint name="{leg}_foot_joint" type="fixed">\n'
-          f'    <parent link="{leg}_metatarsus"/>\n'
-          f'    <child link="{leg}_foot"/>\n'
-          f'    <origin xyz="0 0 {_n(-l3)}" rpy="0 0 0"/>\n'
-          f'  </joint>\n\n'
-        + f"  <!-- Foot pad: sphere of radius {_n(r)} m, {_n(mf)} kg, I = 2 m r^2 / 5; frame = sphere centre. -->\n"
-          f'  <link name="{leg}_foot">\n'
-          f'    <contact>\n'
-          f'      <lateral_friction value="{_n(v["foot_lateral_friction"])}"/>\n'
-          f'      <spinning_friction value="{_n(v["foot_spinning_friction"])}"/>\n'
-          f'      <rolling_friction value="{_n(v["foot_rolling_friction"])}"/>\n'
-          f'      <restitution value="{_n(v["foot_restitution"])}"/>\n'
-          f'      <stiffness value="{_n(v["foot_contact_stiffness"])}"/>\n'
-          f'      <damping value="{_n(v["foot_contact_damping"])}"/>\n'
-          f'    </contact>\n'
-        + _inertial("0 0 0", mf, i_foot, i_foot, i_foot)
-        + _geom("visual", "0 0 0", f'<sphere radius="{_n(r)}"/>', "rubber")
-        + _geom("collision", "0 0 0", f'<sphere radius="{_n(r)}"/>')
-        + '  </link>\n\n')
-
-
 def generate_urdf(values: dict | None = None) -> str:
     """The quadruped's URDF text for the robot values (defaults for any not given)."""
-    v = robot_values(values)
-    return (_header(v) + _trunk(v) + "".join(_leg(leg, sx, sy, v) for leg, sx, sy in LEGS)
-            + "</robot>\n")
+    return urdf_text(robot_values(values), ROBOT_PARAMETERS)
 
 
 def main(argv=None):
     """python -m cosim.robot_model [NAME=VALUE ...]: print the URDF (defaults, or these values)."""
-    import sys
     values = {}
     for arg in (sys.argv[1:] if argv is None else argv):
         name, sep, text = arg.partition("=")

@@ -39,7 +39,9 @@ from lc_core.interface import LEGS
 
 from .analysis import GAIT_TEMPLATES
 from .objectives import ObjectiveError, template_key
-from .scenario import ScenarioError
+from .robot import load_robot
+from .robot_model import urdf_for
+from .scenario import Scenario, ScenarioError
 
 PATTERNS = tuple(GAIT_TEMPLATES)
 SAMPLES = 400                    # moments per cycle
@@ -155,10 +157,6 @@ def stance_report(pattern, beta, L_str, robot, chi, samples=SAMPLES):
 
 
 def cmd_statics(args):
-    from .robot import load_robot
-    from .robot_model import urdf_for
-    from .scenario import Scenario
-
     patterns, unknown = [], []
     for x in args.pattern or PATTERNS:
         try:
@@ -178,7 +176,10 @@ def cmd_statics(args):
           f"CoM at ({com[0] * 1000:+.1f}, {com[1] * 1000:+.1f}) mm")
     print("per leg: min / mean load over the stance, min once the gate is open [N]; cut = stance fraction at "
           "which the load first falls below chi_hat with the gate open (1 = never)")
-    f = (lambda v: "    -" if v is None else f"{v:5.1f}")
+
+    def f(v):
+        return "    -" if v is None else f"{v:5.1f}"
+
     for name in patterns:
         legs, dynamic = stance_report(name, beta, L_str, robot, chi)
         print(f"{name} (on two feet or fewer {dynamic:.0%} of the cycle):")

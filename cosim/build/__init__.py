@@ -9,14 +9,18 @@
 
 The default folder is fmus/ of a checkout, else the user's cache folder (cosim.paths).
 fmus.py holds the FMU builder (and the loader's compilation), which builds what each model
-folder's fmu_src/<Model>/build.py declares; fmi3.py the FMI 3.0 route; ssp.py the SSP writer.
+folder's fmu_src/<Model>/build.py declares; fmi3.py the FMI 3.0 route; ssp.py the SSP writer
+(the SSV values come from cosim.ssp_pack, which places the robot in the plant).
 """
 
 import argparse
+import fcntl
+import subprocess
 import sys
 from pathlib import Path
 
 from .. import paths
+from . import fmus
 from .fmus import (  # noqa: F401
     COORDINATION_IDENTIFIER,
     GUID_PLACEHOLDER,
@@ -36,7 +40,7 @@ from .fmus import (  # noqa: F401
     python_runtime,
     source_files,
 )
-from .ssp import COORDINATED_SSP_NAME, SSP_NAME, build_ssp, ssp_parameter_sets  # noqa: F401
+from .ssp import COORDINATED_SSP_NAME, SSP_NAME, pack_ssp  # noqa: F401
 
 _KINDS = {   # kind -> modelIdentifier (fmu_src/*/build.py)
     "controller": MODEL_IDENTIFIER,
@@ -52,10 +56,6 @@ def ensure(kind, path=None, log=print) -> Path:
     A given path must exist.  Without one, the FMU in paths.fmu_dir() is built first when
     it is missing or older than its sources: in a fresh interpreter (see
     build_in_fresh_process) and under a file lock (the workers of a sweep may all ask at once)."""
-    import fcntl
-
-    from . import fmus
-
     ident = _KINDS[kind]
     name = f"{ident}.fmu"
     if path is not None:
@@ -79,6 +79,16 @@ def ensure(kind, path=None, log=print) -> Path:
     return path
 
 
+def ensure_fmu(path=None, log=print) -> Path:
+    """LegController.fmu: the given path, or the default one built first if missing or stale."""
+    return ensure("controller", path, log)
+
+
+def ensure_coordination_fmu(path=None, log=print) -> Path:
+    """Coordination.fmu: the given path, or the default one built first if missing or stale."""
+    return ensure("coordination", path, log)
+
+
 def build_in_fresh_process(kind, out_dir) -> Path:
     """Build one FMU (kind as for ensure) into out_dir in a fresh interpreter and return its
     path: once an FMU made with pythonfmu that bundles it under its plain name (another
@@ -86,8 +96,6 @@ def build_in_fresh_process(kind, out_dir) -> Path:
     is that FMU's copy, which cannot build.  The child imports this same cosim (it runs
     in the folder that holds it) and inherits os.environ (e.g. LC_LOADER_FAST_PATH).
     RuntimeError with the child's stderr if the build fails."""
-    import subprocess
-
     name = f"{_KINDS[kind]}.fmu"
     out_dir = Path(out_dir)
     proc = subprocess.run([sys.executable, "-c", "import sys; from cosim.build import fmus; "
@@ -127,6 +135,9 @@ def run(args) -> int:
         plant = build_plant(out)
         print(f"wrote {plant}")
         if args.ssp:
+            # the simulator (pybullet: the SSV values hold the start pose read back from the plant),
+            # only for --ssp: the builders never import it
+            from ..ssp_pack import build_ssp
             print(f"wrote {build_ssp(out, controller_fmu=path, plant_fmu=plant)}")
             coordinated = build_ssp(out, controller_fmu=path, plant_fmu=plant, coordinated=True,
                                     coordination_fmu=coordination)

@@ -7,7 +7,8 @@ fmi2FreeInstance)."""
 from cosim import paths
 from cosim.build.fmus import Fmu
 
-MODULES = tuple(paths.PACKAGE / n for n in ("plant.py", "sensor.py", "robot.py", "paths.py", "terrain.py"))
+MODULES = tuple(paths.PACKAGE / n for n in ("plant.py", "sensor.py", "robot.py", "paths.py", "terrain.py",
+                                            "plant_perturbations.py"))
 URDF = paths.DEFAULT_URDF                    # -> resources/urdf/quadruped.urdf
 
 
