@@ -36,7 +36,7 @@ from lc_core import coordination as lc_coordination
 from lc_core import params as lc_params
 from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 
-from . import named_scenarios
+from . import named_scenarios, terrain
 from .robot_model import ROBOT_PARAMETERS
 from .scenario_sections import (
     ARRAY_PARAMS,
