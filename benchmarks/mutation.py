@@ -18,8 +18,11 @@ lc_core taken from mutmut's mutants/ copy (placed at the top of the tree).  Surv
 in benchmarks/mutation_equivalents.toml (with a one-line reason each) count as equivalent,
 and are not run again while their mutant is the same mutation; the score is
 killed / (killed + survived).
-Writes {"killed", "survived", "equivalent", "score", "survivors", "timeout", ...}, counted
-over the mutants the patterns select.  Not part of CI's test command (it takes minutes).
+Writes {"killed", "survived", "equivalent", "score", "modules": {module: its counts and score},
+"survivors", "problems", ...}, counted over the mutants the patterns select.  Exits 2 when
+mutmut is not installed (nothing run), 1 when mutmut failed, a pattern selected no mutant or
+no mutant ran (the JSON says which, "problems"), 0 otherwise.  Not part of CI's test command
+(it takes minutes).
 
 In chunks: `--module M` runs M's mutants only (pattern M.*); with one --keep DIR for all the
 chunks, mutmut keeps each chunk's results there, and a last call without --module counts
@@ -31,6 +34,7 @@ import ast
 import difflib
 import fnmatch
 import functools
+import importlib.util
 import json
 import os
 import shutil
@@ -47,16 +51,31 @@ EQUIVALENTS = ROOT / "benchmarks" / "mutation_equivalents.toml"
 # the sensor, and of the plant only its joint/force mappings.
 # Of the FMU adapters (run in-process by tests/test_fmu_adapter.py) their set/get, doStep,
 # initialization, never-raise and FMU state code: all but EXCLUDE.
+# The figures the studies publish: all of the gait analysis, the statics and the objectives
+# (cosim/analysis.py, statics.py, objectives.py; the tests' known answers, issue 26).  Of the
+# coordination and plant adapters their set/get, doStep and state code, of the plant's its
+# input/output mappings (tests/test_adapters_inprocess.py).
 PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.plant.x_controller_to_joint*",
             "cosim.plant.x_joint_to_controller*", "cosim.plant.x_torque_to_joint*",
-            "fmu_src.fmu_base.*", "fmu_src.leg_controller_fmu.*"]
+            "fmu_src.fmu_base.*", "fmu_src.leg_controller_fmu.*",
+            "cosim.analysis.*", "cosim.statics.*", "cosim.objectives.*", "fmu_src.coordination_fmu.*",
+            "fmu_src.quadruped_plant_fmu.xǁQuadrupedPlantǁ_output_values*",
+            "fmu_src.quadruped_plant_fmu.xǁQuadrupedPlantǁgetter*",
+            "fmu_src.quadruped_plant_fmu.xǁQuadrupedPlantǁfast_getters*",
+            "fmu_src.quadruped_plant_fmu.xǁQuadrupedPlantǁfast_reader*",
+            "fmu_src.quadruped_plant_fmu.xǁQuadrupedPlantǁstep__mutmut_*"]
 # Not: the modelDescription writers (checked on the built FMU, by fmpy's validation and
 # tests/test_fmu.py), the loader's runtime record (tests/test_compliance_build.py), and the
 # lookup of the copy of fmu_base.py bundled in a built FMU (there is none in the sources).
 EXCLUDE = ["fmu_src.*ǁto_xml__mutmut_*", "fmu_src.*ǁoutput_dependencies__mutmut_*",
            "fmu_src.*ǁinitial_dependencies__mutmut_*", "fmu_src.leg_controller_fmu.x_initial_dependencies__mutmut_*",
            "fmu_src.fmu_base.x__xml_value__mutmut_*", "fmu_src.fmu_base.x_read_runtime__mutmut_*",
-           "fmu_src.fmu_base.x_add_build_site_packages__mutmut_*", "fmu_src.leg_controller_fmu.x__load_base__mutmut_*"]
+           "fmu_src.fmu_base.x_add_build_site_packages__mutmut_*", "fmu_src.leg_controller_fmu.x__load_base__mutmut_*",
+           # the coordination's declared dependencies: checked by perturbation on the built FMU
+           # (tests/test_coordination_fmu.py); the statics' command-line printing (tests/test_statics.py)
+           "fmu_src.coordination_fmu.x__load_base__mutmut_*", "fmu_src.coordination_fmu.x_feedthrough__mutmut_*",
+           "fmu_src.coordination_fmu.x_parameter_dependencies__mutmut_*", "cosim.statics.x_cmd_statics__mutmut_*",
+           "cosim.statics.x_add_parser__mutmut_*"]
 UNDECORATE = ["fmu_src/fmu_base.py"]       # see undecorate()
 KILLED = {"killed", "timeout"}          # a mutant that hangs the tests is caught by them
 SURVIVED = {"survived"}
@@ -135,21 +154,75 @@ def mutated_lines(tree, name):
     return " | ".join(line[2:].strip() for line in difflib.ndiff(a, b) if line.startswith("+ "))
 
 
-def results(tree):
-    """{mutant name: status} from `mutmut results --all true`."""
-    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=tree,
-                         capture_output=True, text=True).stdout
+def parse_results(text):
+    """{mutant name: status} of `mutmut results --all true`'s output (lines "name: status")."""
     status = {}
-    for line in out.splitlines():
+    for line in text.splitlines():
         name, sep, st = line.strip().rpartition(": ")
         if sep and name:
             status[name] = st.strip()
     return status
 
 
+def results(tree):
+    """{mutant name: status} from `mutmut results --all true`."""
+    return parse_results(subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=tree,
+                                        capture_output=True, text=True).stdout)
+
+
 def selected(status, patterns):
     return {n: s for n, s in status.items() if any(fnmatch.fnmatchcase(n, p) for p in patterns)
             and not any(fnmatch.fnmatchcase(n, p) for p in EXCLUDE)}
+
+
+def module_of(name):
+    """The module of a mutant name (module.x_function__mutmut_N, module.xǁClassǁmethod__mutmut_N)."""
+    return name.rpartition(".")[0]
+
+
+def _score(killed, survived):
+    return killed / (killed + survived) if killed + survived else None
+
+
+def count(status, patterns, equivalents):
+    """The run's counts from {mutant name: status} (selected(), with the skipped equivalents
+    as "survived"): overall and per module {"killed", "survived", "equivalent", "timeout",
+    "no_tests", "other", "score"} (timeouts are among the killed, see KILLED), the survivors
+    not listed as equivalent, and the problems that make the run fail (problems()).
+    equivalents: {mutant name: entry} (load_equivalents)."""
+    killed = sorted(n for n, s in status.items() if s in KILLED)
+    survivors = sorted(n for n, s in status.items() if s in SURVIVED and n not in equivalents)
+    equivalent = sorted(n for n, s in status.items() if s in SURVIVED and n in equivalents)
+    other = {n: s for n, s in status.items() if s not in KILLED | SURVIVED}
+    modules = {}
+    for n, s in sorted(status.items()):
+        m = modules.setdefault(module_of(n), dict.fromkeys(
+            ("killed", "survived", "equivalent", "timeout", "no_tests", "other"), 0))
+        key = ("killed" if s in KILLED else "no_tests" if s == "no tests" else "other" if s not in SURVIVED
+               else "equivalent" if n in equivalents else "survived")
+        m[key] += 1
+        m["timeout"] += s == "timeout"
+    for m in modules.values():
+        m["score"] = _score(m["killed"], m["survived"])
+    return {"killed": len(killed), "survived": len(survivors), "equivalent": len(equivalent),
+            "score": _score(len(killed), len(survivors)), "modules": modules,
+            "survivors": survivors, "equivalents": {n: equivalents[n]["reason"] for n in equivalent},
+            "no_tests": sorted(n for n, s in other.items() if s == "no tests"),
+            "other": {n: s for n, s in other.items() if s != "no tests"},
+            "stale_equivalents": sorted(n for n in set(equivalents) - set(equivalent)
+                                        if any(fnmatch.fnmatchcase(n, p) for p in patterns)),
+            "problems": problems(status, patterns)}
+
+
+def problems(status, patterns):
+    """Why a run cannot be trusted: a pattern that selected no mutant (a module or function
+    with no mutants, or a misspelt name), or no mutant run at all (every one "not checked",
+    or none selected); [] when neither."""
+    out = [f"pattern {p!r} selected no mutant: no such module or function in [tool.mutmut] "
+           f"source_paths, or it has no mutants" for p in patterns if not any(fnmatch.fnmatchcase(n, p) for n in status)]
+    if not any(s in KILLED | SURVIVED for s in status.values()):
+        out.append(f"no mutant ran ({len(status)} selected, none killed or survived)")
+    return out
 
 
 def mutmut(tree, max_children, names, log_name="mutmut.log"):
@@ -172,6 +245,10 @@ def main(argv=None):
     ap.add_argument("patterns", nargs="*", help=f"mutant name patterns (default: {' '.join(PATTERNS)})")
     args = ap.parse_args(argv)
     patterns = args.patterns + [f"{m}.*" for m in args.module] or PATTERNS
+    if importlib.util.find_spec("mutmut") is None:
+        print(f"mutation.py: mutmut is not installed in {sys.executable}'s environment: "
+              f"pip install -e '.[mutation]' (nothing was run, {args.json} not written)", file=sys.stderr)
+        return 2
     os.nice(10)         # the machine is shared: below everyone else, children included
 
     tree = args.keep or Path(tempfile.mkdtemp(prefix="lc_mutation_"))
@@ -199,29 +276,24 @@ def main(argv=None):
     walls.write_text(json.dumps(history, indent=1) + "\n")
     status = selected(results(tree), patterns)
     status.update((n, "survived") for n in skipped if status.get(n) == "not checked")
-    killed = sorted(n for n, s in status.items() if s in KILLED)
-    survivors = sorted(n for n, s in status.items() if s in SURVIVED and n not in equivalents)
-    equivalent = sorted(n for n, s in status.items() if s in SURVIVED and n in equivalents)
-    other = {n: s for n, s in status.items() if s not in KILLED | SURVIVED}
-    n_k, n_s = len(killed), len(survivors)
-    out = {"killed": n_k, "survived": n_s, "equivalent": len(equivalent),
-           "score": n_k / (n_k + n_s) if n_k + n_s else None,
-           "survivors": survivors, "equivalents": {n: equivalents[n]["reason"] for n in equivalent},
-           "equivalents_not_rerun": sorted(skipped),
-           "no_tests": sorted(n for n, s in other.items() if s == "no tests"),
-           "other": {n: s for n, s in other.items() if s != "no tests"}, "stale_equivalents": sorted(
-               n for n in set(equivalents) - set(equivalent) if any(fnmatch.fnmatchcase(n, p) for p in patterns)),
-           "wall_time_s": round(wall, 1), "wall_time_total_s": round(sum(h["wall_time_s"] for h in history), 1),
-           "runs": history, "cpus": os.cpu_count(), "max_children": args.max_children,
-           "mutmut_returncode": run.returncode, "patterns": patterns}
+    out = count(status, patterns, equivalents)
+    out.update(equivalents_not_rerun=sorted(skipped), wall_time_s=round(wall, 1),
+               wall_time_total_s=round(sum(h["wall_time_s"] for h in history), 1), runs=history,
+               cpus=os.cpu_count(), max_children=args.max_children, mutmut_returncode=run.returncode,
+               patterns=patterns)
     args.json.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"killed {n_k}, survived {n_s}, equivalent {len(equivalent)}, score {out['score']}, "
-          f"{wall:.0f} s ({args.json})")
+    print(f"killed {out['killed']}, survived {out['survived']}, equivalent {out['equivalent']}, "
+          f"score {out['score']}, {wall:.0f} s ({args.json})")
+    for m, c in out["modules"].items():
+        print(f"  {m}: killed {c['killed']} (timeout {c['timeout']}), survived {c['survived']}, "
+              f"equivalent {c['equivalent']}, no tests {c['no_tests']}, score {c['score']}")
     if run.returncode:
         print((tree / "mutmut.log").read_text()[-3000:], file=sys.stderr)
+    for p in out["problems"]:
+        print(f"mutation.py: {p}", file=sys.stderr)
     if not args.keep:
         shutil.rmtree(tree, ignore_errors=True)
-    return 0 if run.returncode == 0 else 1
+    return 0 if run.returncode == 0 and not out["problems"] else 1
 
 
 if __name__ == "__main__":

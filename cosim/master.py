@@ -30,6 +30,7 @@ from .robot_model import RobotValueError, urdf_for
 from lc_core.interface import LEGS
 
 from .scenario import Scenario, ScenarioError
+from .summary_schema import VERSION as SCHEMA_VERSION
 
 def ensure_fmu(path=None, log=print):
     """LegController.fmu: the given path, or the default one built first if missing or stale."""
@@ -248,6 +249,7 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
     beta, T_sw, L_str = c.beta, c.T_sw, c.L_str
     nominal_speed = L_str * (1 - beta) / (beta * T_sw)
     return {
+        "schema_version": SCHEMA_VERSION,
         "duration_s": duration,
         "comm_step_s": h,
         "distance_m": float(distance),
