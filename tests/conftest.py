@@ -1,6 +1,7 @@
 """Shared fixtures: the LegController FMU, built once per test session."""
 
 import importlib
+import json
 import sys
 from pathlib import Path
 
@@ -79,3 +80,32 @@ def _fmpy_logger_proxy_kept_alive():
     cb.logger = _KEEP["logger"]
     _KEEP["cb"] = cb            # addLoggerProxy reads cb.logger, then replaces it by the proxy
     addLoggerProxy(byref(cb))
+
+
+# Every summary.json a test writes follows the schema (cosim/summary.schema.json, issue 26):
+# checked after each test in its tmp_path, and at the session's end in every tmp directory
+# (the session fixtures' walks, the sweeps' and tuners' points).
+_VALIDATED = set()
+
+
+def _check_summaries(root):
+    from cosim.summary_schema import validate
+
+    for path in sorted(Path(root).rglob("summary.json")):
+        if path not in _VALIDATED:
+            _VALIDATED.add(path)
+            validate(json.loads(path.read_text()), source=str(path))
+
+
+@pytest.fixture(autouse=True)
+def _summaries_follow_the_schema(request):
+    yield
+    tmp = request.node.funcargs.get("tmp_path")
+    if tmp is not None:
+        _check_summaries(tmp)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _every_summary_follows_the_schema(tmp_path_factory):
+    yield
+    _check_summaries(tmp_path_factory.getbasetemp())
