@@ -1,0 +1,348 @@
+"""The coordination and plant FMU adapters (fmu_src/coordination_fmu.py,
+fmu_src/quadruped_plant_fmu.py) run in-process, as tests/test_fmu_adapter.py runs the leg
+controller's: their pythonfmu classes, imported from the sources, called as pythonfmu's
+binary calls them (set_real, get_real, do_step, ...), against the cores driven directly:
+lc_core.coordination.Coordination for the coordination, cosim.plant.Plant for the plant
+(its inputs, the torques, and its outputs, the joint, foot and trunk values).  Imported
+this way the adapters' functions are the ones benchmarks/mutation.py mutates; the built
+FMUs are tests/test_coordination_fmu.py's and test_compliance_*'s."""
+
+import importlib
+import math
+import random
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+
+import lc_core
+from lc_core import coordination as core_coordination
+from lc_core.interface import LEGS
+
+ROOT = Path(__file__).resolve().parents[1]
+# the adapters' private module names and the sources' modules they stand for
+CORE_SUBMODULES = ("controller", "coordination", "interface", "kinematics", "oscillator", "params", "trajectory")
+
+
+def _import_adapter(model, module):
+    """fmu_src.<module>, its private modules (_<model>_fmu_base, _<model>_lc_core) the
+    sources' fmu_src.fmu_base and lc_core during its import; the entries of an FMU loaded
+    earlier in this process are put back afterwards."""
+    private = (f"_{model}_fmu_base", f"_{model}_lc_core")
+    saved = {n: sys.modules.pop(n) for n in list(sys.modules)
+             if n.split(".")[0] in private or n == f"fmu_src.{module}"}
+    try:
+        sys.modules[private[0]] = importlib.import_module("fmu_src.fmu_base")
+        sys.modules[private[1]] = lc_core
+        for sub in CORE_SUBMODULES:
+            sys.modules[f"{private[1]}.{sub}"] = importlib.import_module(f"lc_core.{sub}")
+        adapter = importlib.import_module(f"fmu_src.{module}")
+    finally:
+        for n in [n for n in sys.modules if n.split(".")[0] in private]:
+            del sys.modules[n]
+        sys.modules.update({n: m for n, m in saved.items() if n.split(".")[0] in private})
+    assert Path(adapter.__file__).resolve().is_relative_to(ROOT / "fmu_src"), adapter.__file__
+    return adapter
+
+
+COORD = _import_adapter("Coordination", "coordination_fmu")
+
+
+class Instance:
+    """One instance of an adapter class: set/get by name."""
+
+    def __init__(self, cls, variables, resources, name="x"):
+        self.m = cls(instance_name=name, resources=str(resources))
+        self.vr = {v.name: i for i, v in enumerate(variables)}
+        self.m.setup_experiment(0.0, None, None)
+        self.m.enter_initialization_mode()
+        self.t = 0.0
+
+    def set(self, **values):
+        reals = {n: v for n, v in values.items() if not isinstance(v, bool) and not isinstance(v, int)}
+        bools = {n: v for n, v in values.items() if isinstance(v, bool)}
+        ints = {n: v for n, v in values.items() if isinstance(v, int) and not isinstance(v, bool)}
+        if reals:
+            self.m.set_real([self.vr[n] for n in reals], [float(v) for v in reals.values()])
+        if bools:
+            self.m.set_boolean([self.vr[n] for n in bools], list(bools.values()))
+        if ints:
+            self.m.set_integer([self.vr[n] for n in ints], list(ints.values()))
+
+    def get(self, *names):
+        return self.m.get_real([self.vr[n] for n in names])
+
+    def init(self):
+        self.m.exit_initialization_mode()
+
+    def step(self, h):
+        ok = self.m.do_step(self.t, h)
+        if ok:
+            self.t += h
+        return ok
+
+    def errors(self, since=0):
+        return [m.msg for m in self.m.log_queue[since:] if int(m.status) >= 3]
+
+
+# ------------------------------------------------------------------ the coordination
+OUT_NAMES = [f"{leg}.{n}" for leg in LEGS for n in ("omega_mod", "chi_mod")]
+ON = {"enabled": True, "beta": 0.7, "chi_swing": 3.0, "chi_touchdown": 5.0, "window_touchdown": 1.2,
+      "omega_swing": 0.8, "chi_contra": 1.5}
+
+
+def coordination(params=None, init=True):
+    c = Instance(COORD.Coordination, COORD.VARIABLES, ROOT / "fmu_src")
+    if params:
+        c.set(**params)
+    if init:
+        c.init()
+    return c
+
+
+def reference(params, stance, phi):
+    core = core_coordination.Coordination(params)
+    core.set_inputs(stance, phi)
+    omega, chi = core.outputs()
+    return [v for leg in LEGS for v in (omega[leg], chi[leg])]
+
+
+def random_inputs(rng):
+    stance = [rng.random() < 0.6 for _ in LEGS]
+    phi = [rng.uniform(0.0, 2 * math.pi) for _ in LEGS]
+    return stance, phi
+
+
+def set_inputs(c, stance, phi):
+    c.set(**{f"{leg}.stance": bool(s) for leg, s in zip(LEGS, stance)},
+          **{f"{leg}.phi": p for leg, p in zip(LEGS, phi)})
+
+
+def test_coordination_variables_are_parameters_inputs_outputs_in_order():
+    names = [v.name for v in COORD.VARIABLES]
+    params = [p.name for p in core_coordination.PARAMETERS]
+    assert names[:len(params)] == params
+    assert names[len(params):len(params) + 8] == [f"{leg}.{n}" for leg in LEGS for n in ("stance", "phi")]
+    assert names[-8:] == OUT_NAMES
+    assert [v.variability for v in COORD.VARIABLES[:len(params)]] == [
+        "fixed" if n == "beta" else "tunable" for n in params]
+
+
+@pytest.mark.parametrize("params", [None, ON, {**ON, "enabled": False}, {**ON, "window_touchdown": 0.0}])
+def test_coordination_outputs_are_the_cores_before_and_after_initialization(params):
+    rng = random.Random(7)
+    full = core_coordination.DEFAULTS | (params or {})
+    before = coordination(params, init=False)
+    assert before.get(*OUT_NAMES) == reference(full, None, None)        # the inputs' start values
+    c = coordination(params)
+    for _ in range(60):
+        stance, phi = random_inputs(rng)
+        set_inputs(c, stance, phi)
+        assert c.get(*OUT_NAMES) == reference(full, stance, phi)
+        assert [c.get(n)[0] for n in OUT_NAMES] == reference(full, stance, phi)    # one at a time
+        assert c.step(0.001)
+    set_inputs(before, stance, phi)
+    assert before.get(*OUT_NAMES) == reference(full, stance, phi)
+
+
+def test_rule_2_window_at_its_edges_through_the_adapter():
+    """The hind leg in stance at phi = phi_AEP + s: the fore leg's chi_mod is chi_touchdown
+    (1 - s / w) for s in [0, w), 0 from s = w on."""
+    c = coordination(ON)
+    aep = 2 * math.pi * (1 - ON["beta"])
+    w = ON["window_touchdown"]
+    for s, chi in ((0.0, 5.0), (w / 2, 2.5), (w, 0.0), (-0.01, 0.0)):
+        set_inputs(c, [True] * 4, [2.0, 2.0, aep + s, 5.0])
+        assert c.get("LF.chi_mod")[0] == pytest.approx(chi, abs=1e-12) and c.get("RF.chi_mod")[0] == 0.0
+
+
+def test_tunable_parameters_change_the_outputs_and_bad_ones_are_refused():
+    c = coordination(ON)
+    stance, phi = [False, True, False, True], [1.0, 4.0, 1.0, 4.0]
+    set_inputs(c, stance, phi)
+    assert c.get(*OUT_NAMES) == reference(ON, stance, phi)
+    c.set(chi_swing=7.0, omega_swing=-2.0)
+    assert c.get(*OUT_NAMES) == reference({**ON, "chi_swing": 7.0, "omega_swing": -2.0}, stance, phi)
+    c.set(enabled=False)
+    assert c.get(*OUT_NAMES) == [0.0] * 8
+    c.set(enabled=True)
+    assert c.step(0.001)
+    n0 = len(c.m.log_queue)
+    c.set(chi_swing=500.0)                       # outside [0, 100]: refused, kept, next doStep fails
+    errs = c.errors(n0)
+    assert len(errs) == 1 and "setReal: parameter chi_swing = 500.0 is outside its range" in errs[0]
+    assert errs[0].endswith("the previous value is kept")
+    assert c.get(*OUT_NAMES) == reference({**ON, "chi_swing": 7.0, "omega_swing": -2.0}, stance, phi)
+    assert not c.step(0.001)
+    assert "invalid tunable parameter chi_swing" in c.errors(n0)[-1]
+    assert c.step(0.001)                         # the problem was reported once
+    n0 = len(c.m.log_queue)
+    c.set(enabled=True, chi_swing=1.0)           # a Boolean and a Real, each by its own call
+    assert c.errors(n0) == [] and c.step(0.001)
+    c.set(beta=0.6)                              # fixed: the base refuses it after initialization
+    assert c.get(*OUT_NAMES) == reference({**ON, "chi_swing": 1.0, "omega_swing": -2.0}, stance, phi)
+    assert not c.step(0.001) and "beta" in c.errors(n0)[-1]
+    c.m.set_real([len(COORD.VARIABLES) + 3], [1.0])   # a bad value reference goes to the base too
+    assert not c.step(0.001) and "invalid value reference" in c.errors(n0)[-1]
+
+
+def test_inputs_set_after_initialization_go_to_the_base():
+    c = coordination(ON)
+    n0 = len(c.m.log_queue)
+    c.set(**{"LF.phi": float("nan")})
+    assert not c.step(0.001) and c.errors(n0)
+
+
+def test_invalid_parameters_fail_the_initialization_and_the_outputs_say_so():
+    c = coordination({"chi_touchdown": 200.0}, init=False)
+    n0 = len(c.m.log_queue)
+    assert c.get(*OUT_NAMES) == reference(None, None, None)          # the defaults' outputs
+    assert any("outputs computed with the default parameters" in e and "chi_touchdown" in e
+               for e in c.errors(n0))
+    c.init()
+    assert any("chi_touchdown = 200.0 is outside its range" in e for e in c.errors(n0))
+    ok = coordination({"chi_touchdown": 20.0}, init=False)
+    n1 = len(ok.m.log_queue)
+    ok.init()
+    assert ok.errors(n1) == []
+
+
+@pytest.mark.parametrize("h", [0.0, -0.001, float("nan"), float("inf")])
+def test_a_step_size_that_is_not_positive_and_finite_is_refused(h):
+    c = coordination(ON)
+    n0 = len(c.m.log_queue)
+    assert not c.step(h)
+    assert any(f"communication step size {h!r} s is not > 0" in e for e in c.errors(n0))
+    assert c.step(0.5)                          # any positive step: variable step size
+
+
+def test_coordination_state_round_trip_rebuilds_the_core():
+    c = coordination(ON)
+    stance, phi = [True, False, False, True], [3.0, 0.5, 2.0, 5.5]
+    set_inputs(c, stance, phi)
+    out = c.get(*OUT_NAMES)
+    state = c.m._get_fmu_state()
+    c.set(chi_swing=9.0, chi_contra=4.0)
+    set_inputs(c, [True] * 4, [1.0] * 4)
+    assert c.get(*OUT_NAMES) != out
+    c.m._set_fmu_state(state)
+    assert c.get(*OUT_NAMES) == out == reference(ON, stance, phi)
+    fresh = coordination()
+    fresh.m._set_fmu_state(type(c.m)._fmu_state_from_bytes(type(c.m)._fmu_state_to_bytes(state)))
+    assert fresh.get(*OUT_NAMES) == out
+
+
+# ------------------------------------------------------------------ the plant
+@pytest.fixture(scope="module")
+def plant_adapter(tmp_path_factory):
+    """The plant adapter with its resources laid out as the built FMU's (cosim/build/fmus.py:
+    the bundled plant package, the URDF)."""
+    from cosim.build import fmus
+
+    res = tmp_path_factory.mktemp("plant_resources")
+    for name, data in fmus._plant_resources().items():
+        path = res / Path(name).relative_to("resources")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    adapter = _import_adapter("QuadrupedPlant", "quadruped_plant_fmu")
+    yield adapter, res
+    for n in [n for n in sys.modules if n.split(".")[0] == adapter.PACKAGE]:
+        del sys.modules[n]
+    shutil.rmtree(res, ignore_errors=True)
+
+
+def plant_outputs_reference(plant):
+    """The adapter's OUTPUTS, in order, from cosim.plant.Plant read directly."""
+    legs = plant.read_inputs()
+    world, hip, trunk = plant.feet_and_trunk()
+    out = []
+    for k, leg in enumerate(LEGS):
+        out += list(legs[k]) + list(world[leg]) + list(hip[leg])
+    return out + [*trunk.position, *trunk.rpy, *trunk.velocity, *trunk.angular_velocity]
+
+
+def torques(k):
+    """A deterministic torque pattern [N.m] of step k, per leg and joint (LEGS order)."""
+    return [[0.6 * math.sin(0.01 * k + i + j) for j in range(3)] for i in range(4)]
+
+
+def test_plant_inputs_and_outputs_are_the_plants(plant_adapter):
+    from cosim.plant import Plant
+    from cosim.robot import DEFAULT_URDF
+
+    adapter, res = plant_adapter
+    names = [v.name for v in adapter.OUTPUTS]
+    p = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
+    p.init()
+    ref = Plant(urdf=DEFAULT_URDF, comm_step=0.001, substeps=1)
+    ref.reset({leg: adapter.THETA_DEFAULT for leg in LEGS}, base_height=None)
+    try:
+        assert p.get(*names) == pytest.approx(plant_outputs_reference(ref), abs=0.0)
+        legs_part = [names[k] for k in adapter.LEG_PART]
+        body_part = [names[k] for k in adapter.BODY_PART]
+        some = [names[k] for k in (0, 5, 20, 48, 50, 59)]              # not consecutive
+        for k in range(30):
+            tau = torques(k)
+            p.set(**{f"{leg}.tau[{j + 1}]": tau[i][j] for i, leg in enumerate(LEGS) for j in range(3)})
+            assert p.step(0.001)
+            ref.set_torques(tau)
+            ref.step()
+            expect = plant_outputs_reference(ref)
+            got = dict(zip(names, expect))
+            # every reader of get_real: all, the legs' part only, the body, scattered, one
+            assert p.get(*legs_part) == [got[n] for n in legs_part]
+            assert p.get(*names) == expect
+            assert p.get(*body_part) == [got[n] for n in body_part]
+            assert p.get(*some) == [got[n] for n in some]
+            assert p.get(names[k]) == [got[names[k]]]
+            assert p.get(names[-1 - k]) == [got[names[-1 - k]]]
+        assert p.get("physics_step") == [0.001]
+    finally:
+        ref.close()
+
+
+def test_plant_outputs_before_initialization_are_the_placed_robots(plant_adapter):
+    from cosim.plant import Plant
+    from cosim.robot import DEFAULT_URDF
+
+    adapter, res = plant_adapter
+    names = [v.name for v in adapter.OUTPUTS]
+    p = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
+    p.set(substeps=4, comm_step=0.002)
+    assert p.get("physics_step") == [0.0005]
+    theta = (0.1, 2.3, 2.2)
+    p.set(**{f"{leg}.theta_start[{j + 1}]": theta[j] for leg in LEGS for j in range(3)})
+    ref = Plant(urdf=DEFAULT_URDF, comm_step=0.001, substeps=1)
+    try:
+        ref.reset({leg: theta for leg in LEGS}, base_height=None)
+        assert p.get(*names) == plant_outputs_reference(ref)
+        p.set(substeps=0)
+        assert math.isnan(p.get("physics_step")[0])
+    finally:
+        ref.close()
+
+
+def test_plant_step_with_a_torque_beyond_the_limit_is_the_plants_clip(plant_adapter):
+    """The inputs go to Plant.set_torques unchanged, leg by leg in LEGS order: a torque of
+    1000 N.m on one joint only gives the plant's clipped step."""
+    from cosim.plant import Plant
+    from cosim.robot import DEFAULT_URDF
+
+    adapter, res = plant_adapter
+    names = [v.name for v in adapter.OUTPUTS]
+    p = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
+    p.init()
+    ref = Plant(urdf=DEFAULT_URDF, comm_step=0.001, substeps=1)
+    ref.reset({leg: adapter.THETA_DEFAULT for leg in LEGS}, base_height=None)
+    try:
+        tau = [[0.0] * 3 for _ in LEGS]
+        tau[2][1] = 1000.0                                        # LH's knee
+        p.set(**{"LH.tau[2]": 1000.0})
+        for _ in range(5):
+            assert p.step(0.001)
+            ref.set_torques(tau)
+            ref.step()
+        assert p.get(*names) == plant_outputs_reference(ref)
+    finally:
+        ref.close()
