@@ -7,6 +7,7 @@ lc_core.coordination.Coordination for the coordination, cosim.plant.Plant for th
 this way the adapters' functions are the ones benchmarks/mutation.py mutates; the built
 FMUs are tests/test_coordination_fmu.py's and test_compliance_*'s."""
 
+import contextlib
 import importlib
 import math
 import random
@@ -262,23 +263,34 @@ def plant_outputs_reference(plant):
     return out + [*trunk.position, *trunk.rpy, *trunk.velocity, *trunk.angular_velocity]
 
 
+@contextlib.contextmanager
+def started(adapter, res):
+    """(an initialized adapter instance at the default parameters, cosim.plant.Plant placed
+    as it places the robot: the default start pose, the lowest foot on the ground)."""
+    from cosim.plant import Plant
+    from cosim.robot import DEFAULT_URDF
+    from cosim.sensor import SensorParams
+
+    p = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
+    p.init()
+    ref = Plant(urdf=DEFAULT_URDF, comm_step=0.001, substeps=1, sensor=SensorParams(0.005, 0.5))
+    try:
+        ref.reset({leg: adapter.THETA_DEFAULT for leg in LEGS}, base_height=None)
+        yield p, ref
+    finally:
+        ref.close()
+
+
 def torques(k):
     """A deterministic torque pattern [N.m] of step k, per leg and joint (LEGS order)."""
     return [[0.6 * math.sin(0.01 * k + i + j) for j in range(3)] for i in range(4)]
 
 
 def test_plant_inputs_and_outputs_are_the_plants(plant_adapter):
-    from cosim.plant import Plant
-    from cosim.robot import DEFAULT_URDF
-
     adapter, res = plant_adapter
     names = [v.name for v in adapter.OUTPUTS]
-    p = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
-    p.init()
-    ref = Plant(urdf=DEFAULT_URDF, comm_step=0.001, substeps=1)
-    ref.reset({leg: adapter.THETA_DEFAULT for leg in LEGS}, base_height=None)
-    try:
-        assert p.get(*names) == pytest.approx(plant_outputs_reference(ref), abs=0.0)
+    with started(adapter, res) as (p, ref):
+        assert p.get(*names) == plant_outputs_reference(ref)
         legs_part = [names[k] for k in adapter.LEG_PART]
         body_part = [names[k] for k in adapter.BODY_PART]
         some = [names[k] for k in (0, 5, 20, 48, 50, 59)]              # not consecutive
@@ -298,8 +310,6 @@ def test_plant_inputs_and_outputs_are_the_plants(plant_adapter):
             assert p.get(names[k]) == [got[names[k]]]
             assert p.get(names[-1 - k]) == [got[names[-1 - k]]]
         assert p.get("physics_step") == [0.001]
-    finally:
-        ref.close()
 
 
 def test_plant_outputs_before_initialization_are_the_placed_robots(plant_adapter):
@@ -326,16 +336,9 @@ def test_plant_outputs_before_initialization_are_the_placed_robots(plant_adapter
 def test_plant_step_with_a_torque_beyond_the_limit_is_the_plants_clip(plant_adapter):
     """The inputs go to Plant.set_torques unchanged, leg by leg in LEGS order: a torque of
     1000 N.m on one joint only gives the plant's clipped step."""
-    from cosim.plant import Plant
-    from cosim.robot import DEFAULT_URDF
-
     adapter, res = plant_adapter
     names = [v.name for v in adapter.OUTPUTS]
-    p = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
-    p.init()
-    ref = Plant(urdf=DEFAULT_URDF, comm_step=0.001, substeps=1)
-    ref.reset({leg: adapter.THETA_DEFAULT for leg in LEGS}, base_height=None)
-    try:
+    with started(adapter, res) as (p, ref):
         tau = [[0.0] * 3 for _ in LEGS]
         tau[2][1] = 1000.0                                        # LH's knee
         p.set(**{"LH.tau[2]": 1000.0})
@@ -344,5 +347,3 @@ def test_plant_step_with_a_torque_beyond_the_limit_is_the_plants_clip(plant_adap
             ref.set_torques(tau)
             ref.step()
         assert p.get(*names) == plant_outputs_reference(ref)
-    finally:
-        ref.close()
