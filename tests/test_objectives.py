@@ -163,3 +163,44 @@ def test_over_starts_adds_the_same_pattern_shortfall():
     assert O.offsets(summary(LH={"phase_offset": None})) is None
     assert O.offsets(a) == (0.5, 0.5, 0.0)
     assert math.isclose(O.SAME_PATTERN_TOL, 0.05)
+
+
+def test_the_records_reach_the_backwards_term_through_every_entry_point():
+    """Without min_speed_moving_mean_mps in the summary and without sim.warmup in its
+    parameters (warm-up 0 s): the records' 0.5 s moving mean from t = 0, here -0.5 v_nom."""
+    s = summary()
+    del s["min_speed_moving_mean_mps"]
+    del s["parameters"]["sim.warmup"]
+    t = np.arange(0.0, 3.0, 0.01)
+    rec = np.zeros(len(t), dtype=[("time", "f8"), ("speed", "f8")])
+    rec["time"], rec["speed"] = t, np.where(t < 1.0, -0.5 * V_NOM, V_NOM)
+    assert fidelity_terms(s, rec)[0]["backwards"] == pytest.approx(0.5, abs=EXACT)
+    assert fidelity(s, rec) == pytest.approx(0.5, abs=EXACT)
+    assert fidelity(s) == 1.0                                    # missing without the records
+    value, terms, missing = Objective("pattern=trot")(s, rec)
+    assert value == pytest.approx(0.5, abs=EXACT) and missing == []
+
+
+def test_the_rate_per_minute_wins_over_the_whole_walks_heading():
+    s = summary()
+    s.update(heading_change_deg=25.0, duration_s=20.0)          # 75 deg / 60 s over the walk
+    assert fidelity_terms(s)[0]["heading"] == 0.0               # the rate after the warm-up: 0
+
+
+def test_stroke_against_each_legs_own_l_str():
+    s = summary(LH={"stride_length_m": 0.08})
+    s["parameters"]["controller.LH.L_str"] = 0.08
+    assert fidelity_terms(s)[0]["stroke"] == 0.0
+    del s["parameters"]["controller.LH.L_str"]                  # the common L_str: 25 % long
+    assert fidelity_terms(s)[0]["stroke"] == pytest.approx((0.08 / 0.064 - 1 - 0.15) / 4, abs=EXACT)
+
+
+def test_objective_specs_in_full():
+    assert Objective("fidelity").template is None
+    for bad in ("pattern=trot=x", "pattern==trot"):
+        with pytest.raises(ObjectiveError, match="unknown gait template"):
+            Objective(bad)
+    with pytest.raises(ObjectiveError) as e:
+        Objective(None)
+    assert str(e.value) == ("--objective '': unknown objective (known: fidelity, pattern=NAME with NAME one of "
+                            "lateral-sequence-walk, diagonal-sequence-walk, trot, pace, bound, pronk)")

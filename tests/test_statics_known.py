@@ -150,3 +150,38 @@ def test_the_stroke_moves_the_feet_and_the_loads():
     assert done["RF"] == pytest.approx(5 / 6)
     assert loads["RF"] == pytest.approx(W / 4 * (1 + (L / 3) / A), abs=EXACT)
     assert math.fsum(loads.values()) == pytest.approx(W)
+
+
+def test_the_com_of_hips_off_the_centre_line():
+    hips = dict(HIPS, LF=(A, 0.12, 0.0), LH=(-A, 0.13, 0.0))
+    # y: (8 kg x 0.002 m + 0.5 kg x (0.12 - 0.1 + 0.13 - 0.1) m) / 10 kg
+    assert statics.robot_com(robot((0.0, 0.002, 0.0), hips)) == pytest.approx((0.0, 0.0041), abs=EXACT)
+
+
+def test_a_lever_at_the_coincidence_threshold_and_a_load_at_the_threshold():
+    # feet 1 um apart: n2 = 1e-12 exactly, not below it: still a lever
+    assert statics.support_loads({"LF": (0.0, 0.0), "RF": (1e-6, 0.0)}, (0.5e-6, 0.0), W) == pytest.approx(
+        {"LF": W / 2, "RF": W / 2})
+    # the trot's feet carry W/2 exactly: a load equal to chi is not below it (f_n < chi)
+    legs, _ = statics.stance_report("trot", 0.5, 0.0, R, W / 2)
+    assert min(legs[leg]["min_load_N"] for leg in LEGS) == W / 2
+    assert [legs[leg]["cut"] for leg in LEGS] == [1.0] * 4
+
+
+def test_single_feet_have_no_static_loads():
+    """The lateral sequence at beta = 0.25: one foot down at a time, all the cycle dynamic,
+    no load known, no sample past the gate (u >= 0.25 / 0.25 = 1)."""
+    legs, dynamic = statics.stance_report("lateral-sequence walk", 0.25, 0.0, R, 0.2 * W)
+    assert dynamic == 1.0
+    for leg in LEGS:
+        assert legs[leg] == {"min_load_N": None, "mean_load_N": None, "min_load_gate_open_N": None, "cut": 1.0}
+
+
+def test_the_samples_reach_the_report():
+    """Pronk with a 40 mm stroke on 8 samples: the stance samples at u = 0, 1/6, ..., 5/6
+    (mean 5/12), the feet at x_hip + L (1/2 - u): mean fore load W/4 (1 - L (1/2 - 5/12) / a)."""
+    L = 0.04
+    legs, _ = statics.stance_report("pronk", 0.75, L, R, 0.1 * W, samples=8)
+    assert legs["LF"]["mean_load_N"] == pytest.approx(W / 4 * (1 - L * (0.5 - 5 / 12) / A), abs=EXACT)
+    legs, _ = statics.stance_report("pronk", 0.75, L, R, 0.1 * W)
+    assert legs["LF"]["mean_load_N"] == pytest.approx(W / 4 * (1 - L * (0.5 - 149.5 / 300) / A), abs=EXACT)
