@@ -1,5 +1,6 @@
 """Mutation testing of the controller core, the force sensor, the plant's joint/force
-mappings and the FMU adapters' set/get, doStep and state code with mutmut (configured in
+mappings, the FMU adapters' set/get, doStep and state code, and the figures the studies
+publish (the gait analysis, the statics, the objectives) with mutmut (configured in
 pyproject.toml, [tool.mutmut]).
 
     nice -n 10 python benchmarks/mutation.py --json mutation.json [--keep DIR] [--max-children 2]
@@ -11,8 +12,9 @@ decorated methods of fmu_base.py are written with their decorators applied after
 which Python defines as the same, see undecorate(): mutmut leaves decorated functions
 unmutated).  Each mutant runs
 the selected tests (pyproject's [tool.mutmut]: the core, parameter, property, coordination
-and plant tests and tests/test_fmu_adapter.py, which runs the adapters in-process; no walk,
-no built FMU) that call its function, fastest first, up to the first
+and plant tests, the analysis, statics and objectives tests with their known answers, and
+tests/test_fmu_adapter.py and test_adapters_inprocess.py, which run the adapters
+in-process; no walk, no built FMU) that call its function, fastest first, up to the first
 failure, with HYPOTHESIS_PROFILE=mutation (a fifth of the property cases, derandomized) and
 lc_core taken from mutmut's mutants/ copy (placed at the top of the tree).  Survivors listed
 in benchmarks/mutation_equivalents.toml (with a one-line reason each) count as equivalent,
