@@ -184,8 +184,15 @@ def test_tunable_parameters_change_the_outputs_and_bad_ones_are_refused():
     c.set(beta=0.6)                              # fixed: the base refuses it after initialization
     assert c.get(*OUT_NAMES) == reference({**ON, "chi_swing": 1.0, "omega_swing": -2.0}, stance, phi)
     assert not c.step(0.001) and "beta" in c.errors(n0)[-1]
-    c.m.set_real([len(COORD.VARIABLES) + 3], [1.0])   # a bad value reference goes to the base too
-    assert not c.step(0.001) and "invalid value reference" in c.errors(n0)[-1]
+    for vr in (len(COORD.VARIABLES), len(COORD.VARIABLES) + 3, -1):  # bad value references go to the base too
+        n0 = len(c.m.log_queue)
+        c.m.set_real([vr], [1.0])
+        assert not c.step(0.001) and c.errors(n0)[-1].endswith(f"discarded: invalid value reference {vr}")
+    # a refused tunable parameter does not stop the others of the same call
+    n0 = len(c.m.log_queue)
+    c.m.set_real([c.vr["chi_swing"], c.vr["chi_contra"]], [-1.0, 2.5])
+    assert len(c.errors(n0)) == 1 and c.get(*OUT_NAMES) == reference(
+        {**ON, "chi_swing": 1.0, "omega_swing": -2.0, "chi_contra": 2.5}, stance, phi)
 
 
 def test_inputs_set_after_initialization_go_to_the_base():
@@ -201,8 +208,9 @@ def test_invalid_parameters_fail_the_initialization_and_the_outputs_say_so():
     assert c.get(*OUT_NAMES) == reference(None, None, None)          # the defaults' outputs
     assert any("outputs computed with the default parameters" in e and "chi_touchdown" in e
                for e in c.errors(n0))
+    n1 = len(c.m.log_queue)
     c.init()
-    assert any("chi_touchdown = 200.0 is outside its range" in e for e in c.errors(n0))
+    assert any("chi_touchdown = 200.0 is outside its range" in e for e in c.errors(n1))
     ok = coordination({"chi_touchdown": 20.0}, init=False)
     n1 = len(ok.m.log_queue)
     ok.init()
@@ -347,3 +355,84 @@ def test_plant_step_with_a_torque_beyond_the_limit_is_the_plants_clip(plant_adap
             ref.set_torques(tau)
             ref.step()
         assert p.get(*names) == plant_outputs_reference(ref)
+
+
+def test_coordination_variable_rows_are_made_from_the_cores_parameters():
+    """The rows the module builds at import (VARIABLES), made again by its functions; beta
+    fixed, the rest tunable; the inputs' start values those of a fresh core."""
+    params = core_coordination.PARAMETERS
+    for i, p in enumerate(params):
+        v = COORD._parameter_var(p)
+        assert v == COORD.VARIABLES[i]
+        assert (v.name, v.type, v.causality, v.variability, v.start, v.unit) == (
+            p.name, p.kind, "parameter", "fixed" if p.name == "beta" else "tunable", p.start, p.unit)
+        assert v.description == p.description
+    for j, (leg, n) in enumerate((leg, n) for leg in LEGS for n in ("stance", "phi")):
+        v = COORD._input_var(leg, n)
+        assert v == COORD.VARIABLES[len(params) + j] and v.name == f"{leg}.{n}" and v.causality == "input"
+        assert v.start == (True if n == "stance" else 2 * math.pi)
+        assert v.type == ("Boolean" if n == "stance" else "Real") and leg in v.description
+        assert v.unit == (None if n == "stance" else "rad")
+        assert v.variability == ("discrete" if n == "stance" else "continuous")
+
+
+class Counted:
+    """A bound method of the plant, called through and counted."""
+
+    def __init__(self, method):
+        self.method, self.n = method, 0
+
+    def __call__(self, *args, **kwargs):
+        self.n += 1
+        return self.method(*args, **kwargs)
+
+
+def test_plant_reads_each_part_once_per_step_and_only_when_asked(plant_adapter):
+    """The outputs are read from the physics once per change (step): the legs' part
+    (read_inputs) for the legs' outputs, the feet and trunk (feet_and_trunk) only when one
+    of them is asked; every reader gives the plant's values; physics_step is NaN without
+    substeps, not an error."""
+    adapter, res = plant_adapter
+    names = [v.name for v in adapter.OUTPUTS]
+    legs_part = [names[k] for k in adapter.LEG_PART]
+    with started(adapter, res) as (p, ref):
+        plant = p.m.plant
+        legs = plant.read_inputs = Counted(plant.read_inputs)
+        body = plant.feet_and_trunk = Counted(plant.feet_and_trunk)
+        fast = type(p.m).fast_getters(p.m)
+        first = adapter.FIRST_OUTPUT
+        for k in range(3):
+            p.set(**{"RF.tau[1]": 0.3 * k})
+            assert p.step(0.001)
+            ref.set_torques([[0.0] * 3, [0.3 * k, 0.0, 0.0], [0.0] * 3, [0.0] * 3])
+            ref.step()
+            expect = dict(zip(names, plant_outputs_reference(ref)))
+            n_legs, n_body = legs.n, body.n
+            assert p.get(*legs_part) == [expect[n] for n in legs_part]
+            assert p.get(*legs_part[:3]) == [expect[n] for n in legs_part[:3]]
+            assert (legs.n, body.n) == (n_legs + 1, n_body)
+            some = [names[i] for i in (59, 2, 50, 7)]        # scattered, a body output first
+            assert p.get(*some) == [expect[n] for n in some]
+            assert (legs.n, body.n) == (n_legs + 1, n_body + 1)
+            assert p.get(*names) == [expect[n] for n in names]
+            assert (legs.n, body.n) == (n_legs + 1, n_body + 1)
+        assert p.step(0.001)
+        ref.set_torques([[0.0] * 3, [0.6, 0.0, 0.0], [0.0] * 3, [0.0] * 3])
+        ref.step()
+        expect = plant_outputs_reference(ref)
+        assert [fast[first + i]() for i in reversed(range(len(names)))] == expect[::-1]
+        assert fast[:first] == [None] * first
+        assert p.m.time == pytest.approx(0.004, abs=1e-15)
+    q = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
+    q.set(substeps=0)
+    n0 = len(q.m.log_queue)
+    assert math.isnan(q.get("physics_step")[0]) and q.errors(n0) == []
+
+
+def test_a_physics_failure_in_a_step_is_named(plant_adapter):
+    adapter, res = plant_adapter
+    with started(adapter, res) as (p, _):
+        p.m.plant.close()                         # the PyBullet client gone
+        n0 = len(p.m.log_queue)
+        assert not p.step(0.001)
+        assert any("the physics failed: error: " in e for e in p.errors(n0)), p.errors(n0)
