@@ -39,7 +39,7 @@ def test_a_walks_summary_follows_the_schema(summary, tmp_path):
     assert summary_schema.SCHEMA_PATH.is_file() and summary_schema.SCHEMA_PATH.parent.name == "cosim"
     # every field summarize writes is required
     assert set(summary_schema.SCHEMA["required"]) == set(s)
-    assert set(summary_schema.SCHEMA["properties"]["legs"]["properties"]["LF"]["required"]) == set(s["legs"]["LF"])
+    assert set(summary_schema.SCHEMA["$defs"]["leg"]["required"]) == set(s["legs"]["LF"])
 
 
 @pytest.mark.parametrize("edit, names", [
