@@ -418,8 +418,8 @@ class Scenario:
                     out[f"controller.{leg}.{k}"] = v
         for name in SECTIONS:
             for k, v in dataclasses.asdict(getattr(self, name)).items():
-                out[f"{name}.{k}"] = v
+                out[f"{name}.{k}"] = list(v) if isinstance(v, tuple) else v
         for i, push in enumerate(self.pushes):
             for k, v in dataclasses.asdict(push).items():
-                out[f"push.{i + 1}.{k}"] = v
+                out[f"push.{i + 1}.{k}"] = list(v) if isinstance(v, tuple) else v
         return out

@@ -10,10 +10,12 @@ import numpy as np
 
 from lc_core.interface import LEGS
 
+from . import provenance
 from .analysis import gait_figures, mechanism_figures
 from .disturbance import STALLED
 from .recovery import end_figures, push_figures, terrain_figures
 from .robot import load_robot
+from .summary_schema import VERSION as SCHEMA_VERSION
 from .verdict import verdict_fields
 
 
@@ -59,6 +61,7 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
     beta, T_sw, L_str = c.beta, c.T_sw, c.L_str
     nominal_speed = L_str * (1 - beta) / (beta * T_sw)
     return {
+        "schema_version": SCHEMA_VERSION,
         "duration_s": duration,
         "comm_step_s": h,
         "distance_m": float(distance),
@@ -85,4 +88,5 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
         **end_figures(transitions),
         **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
         "parameters": scenario.flat(),
+        "provenance": provenance.record(),
     }

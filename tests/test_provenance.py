@@ -26,8 +26,8 @@ def test_the_record_names_the_commit_and_the_versions():
 
 
 def test_summary_json_carries_the_provenance(tmp_path):
-    write_summary(tmp_path / "summary.json", {"status": "ok"})
-    saved = json.loads((tmp_path / "summary.json").read_text())
+    write_summary(tmp_path / "partial.json", {"status": "ok"})
+    saved = json.loads((tmp_path / "partial.json").read_text())
     assert saved["status"] == "ok" and saved["provenance"] == json.loads(json.dumps(provenance.record()))
     # a summary read back and written again keeps the provenance it had
     old = {"status": "ok", "provenance": {"commit": "0" * 40}}

@@ -106,7 +106,7 @@ def test_a_study_of_the_former_defaults_differs_only_by_its_recorded_base(spec, 
 
 def _resume(spec, problem, tmp_path):
     copy = tmp_path / "copy"
-    shutil.copytree(spec.parent, copy)
+    shutil.copytree(spec.parent, copy, ignore=shutil.ignore_patterns("trials", "basin", "walk-*"))   # the db and inputs
     tune.open_study(copy, problem)
 
 
