@@ -106,7 +106,9 @@ def test_a_study_of_the_former_defaults_differs_only_by_its_recorded_base(spec, 
 
 def _resume(spec, problem, tmp_path):
     copy = tmp_path / "copy"
-    shutil.copytree(spec.parent, copy, ignore=shutil.ignore_patterns("trials", "basin", "walk-*"))   # the db and inputs
+    copy.mkdir()
+    for name in ("study.db", tune.SPEC_FILE):        # what a resume reads (not the old walks' summaries)
+        shutil.copyfile(spec.parent / name, copy / name)
     tune.open_study(copy, problem)
 
 
