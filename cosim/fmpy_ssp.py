@@ -19,6 +19,7 @@ from lc_core.oscillator import phi_AEP
 
 from .build.ssp import COORDINATION_COMPONENT, LEG_COMPONENT, PLANT_COMPONENT
 from .controllers import bare_function, release_freed_instances
+from .disturbance import Disturbances
 from .progress import progress_bar
 from .ssp_series import CONTROLLER_REAL, COORDINATION_FIELDS, PLANT_FIELDS, series_dtype, walk_result_from_series
 
@@ -211,6 +212,27 @@ class _Port:
         self._check("fmi2DoStep", self._do_step(self._comp, t, h, 1))
 
 
+class PushInputs:
+    """The scenario's pushes as the plant FMU's push inputs (push.force, push.point,
+    push.trunk_frame), set for each step from the same schedule as the native master's
+    (cosim.disturbance.Disturbances.force_at)."""
+
+    def __init__(self, comp, scenario):
+        self.fmu = comp.fmu
+        var = comp.variables
+        self.real = [var[f"push.{n}[{j}]"].valueReference for n in ("force", "point") for j in (1, 2, 3)]
+        self.frame = [var["push.trunk_frame"].valueReference]
+        self.schedule = Disturbances(scenario)
+        self.active = None
+
+    def set(self, t):
+        p = self.schedule.force_at(t)
+        if p is not self.active:
+            self.fmu.setReal(self.real, [*p.force, *p.point] if p is not None else [0.0] * 6)
+            self.fmu.setBoolean(self.frame, [p is not None and p.frame == "trunk"])
+            self.active = p
+
+
 def run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
     if coupling not in COUPLINGS:
         raise ValueError(f"unknown coupling {coupling!r} (known: {', '.join(COUPLINGS)})")
@@ -218,7 +240,7 @@ def run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
     n_steps = int(round(scenario.duration / h))
     times, steps = time_grid_points(h, n_steps, time_grid)
     rec_every = scenario.sim.record_every
-    fall_status = scenario.fall.status
+    fall_status = scenario.fall_status
     messages = fmpy_logger()
     del messages[:]
     wall0 = time.perf_counter()
@@ -277,8 +299,9 @@ def run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                      for c in legs] if coord is not None else []
         y, yb = values.y, values.yb
         y_at, yb_at = memoryview(y), memoryview(yb)        # their values as Python numbers
-        iz, iroll, ipitch = (values.index(con[PLANT_COMPONENT][v])
-                             for v in ("trunk.r[3]", "trunk.rpy[1]", "trunk.rpy[2]"))
+        ix, iz, iroll, ipitch = (values.index(con[PLANT_COMPONENT][v])
+                                 for v in ("trunk.r[1]", "trunk.r[3]", "trunk.rpy[1]", "trunk.rpy[2]"))
+        push = PushInputs(by_name[PLANT_COMPONENT], scenario) if scenario.pushes else None
         _, od0, od1 = values.blocks[(PLANT_COMPONENT, "real on demand")]
         phi_rule = [(values.index(con[c.name]["phi"]), a) for c, a in zip(legs, phi_aep)]
         st_idx = [values.index(c) for c in stance_cons]
@@ -323,7 +346,7 @@ def run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
                 # a record, or a leg's transition: the plant's trunk and feet at t_k too
                 plant.get_on_demand()
                 rec[k] = y
-                fell = record and fall_status(k * h, y_at[iz], y_at[iroll], y_at[ipitch])
+                fell = record and fall_status(k * h, y_at[ix], y_at[iz], y_at[iroll], y_at[ipitch])
                 y[od0:od1] = np.nan
             else:
                 rec[k] = y
@@ -334,6 +357,8 @@ def run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
             if fell or k == n_steps:
                 break
             dt = steps[k]
+            if push is not None:
+                push.set(t)             # the plant's push inputs over [t, t + dt], as native applies them
             if coupling == "jacobi":
                 # fmpy.ssp.simulation.simulate_ssp's loop body (set, step, get per component),
                 # with the reads after all steps: the same values, the FMUs share no state

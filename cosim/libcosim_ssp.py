@@ -33,7 +33,7 @@ def run_libcosim(scenario, ssp_path, progress, block=500):
     h = scenario.comm_step
     n_steps = int(round(scenario.duration / h))
     rec_every = scenario.sim.record_every
-    fall_status = scenario.fall.status
+    fall_status = scenario.fall_status
     ssv = ssv_values(ssp_path)
     stance0 = [ssv[LEG_COMPONENT.format(leg)].get("stance_start", True) for leg in LEGS]
     phi_aep = [phi_AEP(float(ssv[LEG_COMPONENT.format(leg)]["beta"])) for leg in LEGS]
@@ -95,7 +95,7 @@ def run_libcosim(scenario, ssp_path, progress, block=500):
             fell = False
             for k in range(k0 + (-k0) % rec_every, k1 + 1, rec_every):
                 r = series[k]
-                if fall_status(k * h, r["z"], r["roll"], r["pitch"]):
+                if fall_status(k * h, r["x"], r["z"], r["roll"], r["pitch"]):
                     k_done, fell = k, True
                     break
             if bar is not None:

@@ -35,7 +35,6 @@ from .robot import load_robot
 from .robot_model import RobotValueError, urdf_for
 from .scenario import Scenario, ScenarioError
 from .sensor import SensorParams
-from .terrain import ground_height
 from .timed_baseline import phi_aeps, timed_inputs
 from .walk_result import WalkResult, record_dtype, summarize
 
@@ -128,7 +127,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         # (inputs, phases, chi) at t_{k-1} and t_{k-2}: per leg (f_n, phi, chi) (_seen)
         seen = seen_before = None
         bar = progress_bar(progress, n_steps)
-        fall_status = scenario.fall.status
+        fall_status = scenario.fall_status
         taus = [None] * len(LEGS)
         exchange = bank.exchange
         for k in range(n_steps + 1):
@@ -179,7 +178,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                 n_rec += 1
                 if frame_every and on_frame and (n_rec - 1) % frame_every == 0:
                     on_frame(plant.camera_image(*frame_size))
-                fallen = fall_status(t, pos[2] - ground_height(plant.terrain, pos[0]), rpy[0], rpy[1])
+                fallen = fall_status(t, pos[0], pos[2], rpy[0], rpy[1])
                 if fallen is not None:
                     fell, status = True, fallen
                     break

@@ -10,7 +10,8 @@ RELOCK_WINDOW cycles before the push.
 Terrain (a step, stairs, a rough patch, a heightfield from terrain.position on): when the
 trunk's centre passed the terrain's start, the distance it walked beyond, its speed there,
 and the cycles from then to the first locked window.  The walk's end: the pattern of its
-last END_WINDOW cycles and whether it is locked.  A slope or flat ground has no start: the walk's own distance and speed tell.
+last END_WINDOW cycles and whether it is locked.  A slope or flat ground has no start: the
+walk's own distance and speed tell.
 """
 
 from lc_core.interface import LEGS

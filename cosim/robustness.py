@@ -69,11 +69,11 @@ class Margin:
         if v == 0.0:
             return []
         if self.kind == "terrain":
-            name = self.name.split("_")[0]
+            name, _, way = self.name.partition("_")
             if name == "slope":
-                return ['terrain.kind="slope"', f'terrain.direction="{self.name.split("_")[1]}"', f"terrain.angle_deg={v!r}"]
+                return ['terrain.kind="slope"', f'terrain.direction="{way}"', f"terrain.angle_deg={v!r}"]
             if name == "step":
-                return ['terrain.kind="step"', f'terrain.direction="{self.name.split("_")[1]}"', f"terrain.height={v!r}",
+                return ['terrain.kind="step"', f'terrain.direction="{way}"', f"terrain.height={v!r}",
                         f"terrain.position={TERRAIN_AT!r}"]
             return ['terrain.kind="rough"', f"terrain.height_range={v!r}", f"terrain.position={TERRAIN_AT!r}",
                     f"terrain.length={ROUGH_LENGTH!r}"]

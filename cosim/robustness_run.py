@@ -11,8 +11,20 @@ from pathlib import Path
 from .provenance import record as provenance
 from .results import new_run_dir
 from .robot import load_robot
-from .robustness import (CRITERIA, MARGINS, ROUNDS, Bisection, RobustnessError, Store, check_scenarios, judge,
-                         margin_table, read_done, variants, write_json)
+from .robustness import (
+    CRITERIA,
+    MARGINS,
+    ROUNDS,
+    Bisection,
+    RobustnessError,
+    Store,
+    check_scenarios,
+    judge,
+    margin_table,
+    read_done,
+    variants,
+    write_json,
+)
 from .robustness import __doc__ as ROBUSTNESS_DOC
 from .scenario import Scenario
 from .sweep import SweepError, connect, fmu_payload, run_point
@@ -44,7 +56,7 @@ def run_robustness(scenarios, out, margins=None, baseline=False, rounds=ROUNDS, 
     store = Store(out / "robustness.csv")
     client = cluster = None
     try:
-        from dask.distributed import as_completed    # dask.distributed: heavy, only for the walks
+        from dask.distributed import as_completed  # dask.distributed: heavy, only for the walks
         sha, data = fmu_payload(fmu_path, log=log)
         client, cluster = connect(scheduler, workers)
         data_f = client.scatter(data, broadcast=True)
@@ -104,7 +116,7 @@ def run_robustness(scenarios, out, margins=None, baseline=False, rounds=ROUNDS, 
 
 def plot(path, table):
     """One panel per criterion: each margin's value as a share of its range, one bar per label."""
-    import matplotlib                                # matplotlib: only for the picture
+    import matplotlib  # matplotlib: only for the picture
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

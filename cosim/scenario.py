@@ -395,6 +395,11 @@ class Scenario:
                                 f"differ: {sorted(betas)}")
         return {**dataclasses.asdict(self.coordination), "beta": betas.pop()}
 
+    def fall_status(self, t, x, z, roll, pitch):
+        """The fall test of every master (Fall.status) on the trunk's height above the
+        terrain's steps under its x [m] (cosim.terrain.ground_height)."""
+        return self.fall.status(t, z - terrain.ground_height(dataclasses.asdict(self.terrain), x), roll, pitch)
+
     def start_foot(self, leg):
         """Initial foot position in the hip frame for the leg's start phase: on its
         nominal stance line (x from L_str/2 at touchdown to -L_str/2 at 1), y = H;

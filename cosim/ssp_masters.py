@@ -75,7 +75,7 @@ def run_walk_ssp(scenario, master="fmpy-ssp", coupling=None, urdf=None, ssp_path
     simulate_ssp); "ns", libcosim's: t_k = (k h_ns) / 1e9 s from the integer step h_ns in
     nanoseconds and step sizes t_{k+1} - t_k, which differ from h in the last bits."""
     scenario.validate()
-    check_robot(scenario)
+    check_robot(scenario, master)
     tmp = None
     try:
         if ssp_path is None:

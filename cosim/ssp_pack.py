@@ -6,6 +6,7 @@ start pose back); build_ssp() writes them with the FMUs through the SSP writer
 the scenario's robot is the one QuadrupedPlant.fmu bundles.
 """
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from lc_core.coordination import Coordination
 from lc_core.interface import COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS
 from lc_core.interface import LEG_INPUTS as CONTROLLER_INPUTS
 
+from . import terrain
 from .build import ensure
 from .build.ssp import COORDINATION_COMPONENT, LEG_COMPONENT, PLANT_COMPONENT, pack_ssp
 from .plant import Plant
@@ -48,13 +50,14 @@ def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
     for leg in LEGS:   # as cosim.master.run_walk places the robot
         rc, _, _ = kinematics.clamp_to_workspace(scenario.start_foot(leg), (0.0, 0.0), *l)
         theta0[leg] = kinematics.inverse(rc, (0.0, 0.0), *l)[0]
-    with Plant(urdf=robot.urdf, comm_step=scenario.comm_step) as plant:
+    with Plant(urdf=robot.urdf, comm_step=scenario.comm_step, terrain=dataclasses.asdict(scenario.terrain)) as plant:
         plant.reset(theta0)
         read = plant.read_legs()
     sets = {}
     plant_set = {"comm_step": scenario.comm_step, "substeps": pl.substeps,
                  "filter_tau": pl.filter_tau, "release_floor": pl.release_floor,
                  "base_height": 0.0, "settle": scenario.sim.settle}
+    plant_set.update(terrain_and_payload(scenario))
     for j in range(3):
         plant_set[f"settle_Kp[{j + 1}]"] = c.Kp[j]
         plant_set[f"settle_Kd[{j + 1}]"] = c.Kd[j]
@@ -79,6 +82,24 @@ def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
             if isinstance(v, float) and not math.isfinite(v):
                 raise ValueError(f"SSP parameter {k} = {v!r} is not finite")
     return sets
+
+
+def terrain_and_payload(scenario) -> dict:
+    """The plant's terrain and payload parameters where they differ from the defaults (the
+    default SSP stays what it was); the plant FMU's names (fmu_src/QuadrupedPlant)."""
+    t, out = scenario.terrain, {}
+    if t.kind != "flat" or t.friction != terrain.DEFAULTS["friction"]:
+        out["terrain.kind"] = terrain.KINDS.index(t.kind)
+        out["terrain.down"] = t.direction == "down"
+        out["terrain.angle"] = math.radians(t.angle_deg)
+        for name in ("friction", "position", "height", "rise", "run", "cell", "height_range", "length"):
+            out[f"terrain.{name}"] = float(getattr(t, name))
+        out["terrain.count"], out["terrain.seed"] = int(t.count), int(t.seed)
+    p = scenario.payload
+    if p.mass > 0.0:
+        out["payload.mass"], out["payload.time"] = p.mass, p.time
+        out.update({f"payload.position[{j + 1}]": float(p.position[j]) for j in range(3)})
+    return out
 
 
 def coordination_set(scenario, sets) -> dict:
@@ -124,9 +145,10 @@ def check_urdf(urdf):
                             f"--urdf {urdf} needs --master native")
 
 
-def check_robot(scenario):
+def check_robot(scenario, master=None):
     """ScenarioError if the scenario's robot values are not the defaults QuadrupedPlant.fmu bundles,
-    or it has terrain, pushes, a payload or timed transitions (native master only)."""
+    or it asks for what only the native master does: a heightfield from a file, the timed
+    ablation, and with libcosim (whose fixed-step run sets no input between steps) pushes."""
     changed = non_defaults(scenario.robot) if scenario is not None else {}
     if changed:
         listed = ", ".join(f"robot.{k} = {x:g}" for k, x in changed.items())
@@ -135,14 +157,13 @@ def check_robot(scenario):
     if scenario is None:
         return
     native_only = [what for what, used in (
-        (f"terrain.kind = {scenario.terrain.kind!r}", scenario.terrain.kind != "flat"),
-        (f"terrain.friction = {scenario.terrain.friction!r}", scenario.terrain.friction != 1.0),
-        (f"{len(scenario.pushes)} push(es)", bool(scenario.pushes)),
-        (f"payload.mass = {scenario.payload.mass!r}", scenario.payload.mass != 0.0),
-        ("ablation.timed_transitions", scenario.ablation.timed_transitions)) if used]
+        ("terrain.kind = 'heightfield' (a file)", scenario.terrain.kind == "heightfield"),
+        (f"{len(scenario.pushes)} push(es) with libcosim", bool(scenario.pushes) and master == "libcosim"),
+        ("ablation.timed_transitions", scenario.ablation.timed_transitions),
+        ("adaptation.load_threshold", scenario.adaptation.load_threshold)) if used]
     if native_only:
-        raise ScenarioError(f"QuadrupedPlant.fmu has flat ground and no perturbation inputs yet; "
-                            f"{', '.join(native_only)} needs --master native")
+        raise ScenarioError(f"{', '.join(native_only)} needs --master native (QuadrupedPlant.fmu takes the "
+                            "other terrains and a payload as parameters, a push as inputs set by fmpy-ssp)")
 
 
 def write_ssp(scenario, out_dir, urdf=None, log=print):

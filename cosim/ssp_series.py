@@ -52,13 +52,13 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
     t_k, x0/y0/yaw0 from the trunk at t = 0."""
     h = scenario.comm_step
     rec_every = scenario.sim.record_every
-    fall_status = scenario.fall.status
+    fall_status = scenario.fall_status
     n = len(series)
     fell = False
     k_end = n - 1
     for k in range(0, n, rec_every):
         r = series[k]
-        st = fall_status(float(r["time"]), float(r["z"]), float(r["roll"]), float(r["pitch"]))
+        st = fall_status(float(r["time"]), float(r["x"]), float(r["z"]), float(r["roll"]), float(r["pitch"]))
         if st is not None:
             fell, status, k_end = True, st, k
             break

@@ -57,9 +57,7 @@ def gravity(terrain):
 
 def start_height(terrain):
     """The ground's height [m] under the robot's start (x = 0): a step or stairs down start
-    on their top; a heightfield or rough patch that begins at or behind x = 0 at the height
-    of its first row under the start is not supported (position must be > 0)."""
-    kind = terrain["kind"]
+    on their top (a rough patch or a heightfield begins ahead, at position > 0)."""
     return ground_height(terrain, 0.0)
 
 
@@ -89,7 +87,7 @@ def heights_from_file(path, scale):
         except ValueError as e:
             raise TerrainError(f"terrain.file {path}: not a grid of numbers: {e}") from None
     elif path.suffix.lower() == ".png":
-        import imageio.v2 as imageio        # imageio: only for PNG heightfields (not in the plant FMU)
+        import imageio.v2 as imageio  # imageio: only for PNG heightfields (not in the plant FMU)
         import numpy as np
         img = np.asarray(imageio.imread(path), dtype=float)
         if img.ndim == 3:
@@ -140,7 +138,7 @@ def _heightfield(p, client, rows, cell, x0):
 def build(client, terrain, ground):
     """The terrain's static bodies besides the plane `ground` (a list, the plane first) and
     the gravity vector; every body gets the terrain's friction."""
-    import pybullet as p            # pybullet: only to build the bodies (the plant FMU reads DEFAULTS without it)
+    import pybullet as p  # pybullet: only to build the bodies (the plant FMU reads DEFAULTS without it)
 
     kind = terrain["kind"]
     if kind not in KINDS:

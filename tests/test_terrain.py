@@ -192,10 +192,33 @@ def test_every_bad_value_is_reported_at_once(tmp_path):
     assert len(e.value.problems) == 3 and "no such file" in str(e.value)
 
 
-def test_the_ssp_masters_refuse_what_the_plant_fmu_cannot_do_yet():
+def test_a_walk_with_terrain_a_push_and_a_payload_is_the_same_in_native_and_fmpy_ssp():
+    """QuadrupedPlant.fmu takes the terrain and the payload as parameters (the SSV) and the
+    push as inputs (set by fmpy-ssp from the scenario's schedule): in native's coupling order
+    the records and transitions are those of the native master, bit for bit."""
     from cosim.ssp_masters import run_walk_ssp
-    with pytest.raises(ScenarioError, match="needs --master native"):
-        run_walk_ssp(Scenario.load(None, ['terrain.kind="slope"', "terrain.angle_deg=3"]), master="fmpy-ssp")
+    sc = Scenario.load(None, ["sim.duration=5", 'terrain.kind="step"', "terrain.height=0.01", "terrain.position=0.2",
+                              "push=[{time = 3, duration = 0.1, force = [0, 20, 0]}]", "payload.mass=0.3",
+                              "payload.time=1"])
+    native = run_walk(sc)
+    ssp = run_walk_ssp(sc, "fmpy-ssp", coupling="gauss-seidel")
+    assert native.summary["status"] == ssp.summary["status"] == "ok"
+    for name in native.records.dtype.names:
+        assert np.array_equal(native.records[name], ssp.records[name]), name
+    assert native.transitions == ssp.transitions
+    flat = run_walk(Scenario.load(None, ["sim.duration=5"]))
+    assert not np.array_equal(native.records["y"], flat.records["y"])      # the perturbations did act
+
+
+def test_the_ssp_masters_refuse_what_only_the_native_master_does(tmp_path):
+    from cosim.ssp_masters import run_walk_ssp
+    (tmp_path / "h.csv").write_text("0,0\n0,0\n")
+    cases = [("fmpy-ssp", ["ablation.timed_transitions=true"], "ablation"),
+             ("fmpy-ssp", ['terrain.kind="heightfield"', f'terrain.file="{tmp_path / "h.csv"}"'], "heightfield"),
+             ("libcosim", ["push=[{time = 1, duration = 0.1, force = [0, 20, 0]}]"], "libcosim")]
+    for master, overrides, word in cases:
+        with pytest.raises(ScenarioError, match=f"{word}.*needs --master native"):
+            run_walk_ssp(Scenario.load(None, overrides), master=master)
 
 
 # ------------------------------------------------------------------ the timed baseline

@@ -69,7 +69,8 @@ PYTHONFMU_VERSION = "0.7.0"  # the loader (lc_pymodel.h) speaks this version's r
 PYTHONFMU_RUNTIME = ("_version.py", "default_experiment.py", "enums.py", "fmi2slave.py", "logmsg.py", "variables.py")
 PYTHONFMU_LICENSE = "documentation/licenses/pythonfmu-LICENSE.txt"
 HASH_LENGTH = 10                # hex digits of the bundled files' hash in the private prefix
-REQUIRED_MODULES = {PLANT_IDENTIFIER: ("pybullet", "numpy")}  # beyond the stdlib: the loader's interpreter must have them
+# the packages beyond the stdlib that the loader's interpreter must have
+REQUIRED_MODULES = {PLANT_IDENTIFIER: ("pybullet", "numpy")}
 
 
 def _constant(path, name):

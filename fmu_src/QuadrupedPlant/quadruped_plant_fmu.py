@@ -339,8 +339,8 @@ class QuadrupedPlant(base.FmuModel):
         n = v("substeps")
         if not 1 <= n <= 1000:
             raise base.ModelError(f"parameter substeps = {n!r} must lie in [1, 1000]")
-        for name in ("filter_tau", "release_floor", "base_height", "settle", "payload.mass", "payload.time", "terrain.angle",
-                     *(f"terrain.{n}" for n, _, _ in TERRAIN_REALS)):
+        for name in ("filter_tau", "release_floor", "base_height", "settle", "payload.mass", "payload.time",
+                     "terrain.angle", *(f"terrain.{n}" for n, _, _ in TERRAIN_REALS)):
             if v(name) < 0.0:
                 raise base.ModelError(f"parameter {name} = {v(name)!r} must be >= 0")
         if not 0 <= v("terrain.kind") < len(TERRAIN_KINDS):

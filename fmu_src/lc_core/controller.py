@@ -18,7 +18,7 @@ import math
 
 from . import kinematics
 from .interface import INPUT_NAMES
-from .oscillator import TWO_PI, PHI_PEP, advance, omega_hat, phi_AEP, swing_rate
+from .oscillator import PHI_PEP, TWO_PI, advance, omega_hat, phi_AEP, swing_rate
 from .params import DEFAULTS, validate, with_defaults
 from .trajectory import StancePlan, swing_p_increment, swing_reference
 

@@ -33,7 +33,6 @@ import math
 
 from .oscillator import TWO_PI
 
-
 # ---------------------------------------------------------------- swing (C.1-C.18)
 
 def c_x(xi):
