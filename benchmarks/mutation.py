@@ -70,13 +70,17 @@ PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.plant.x_controller_to_joint*",
 # tests/test_fmu.py), the loader's runtime record (tests/test_compliance_build.py), and the
 # lookup of the copy of fmu_base.py bundled in a built FMU (there is none in the sources).
 EXCLUDE = ["fmu_src.*ǁto_xml__mutmut_*", "fmu_src.*ǁoutput_dependencies__mutmut_*",
-           "fmu_src.*ǁinitial_dependencies__mutmut_*", "fmu_src.LegController.leg_controller_fmu.x_initial_dependencies__mutmut_*",
+           "fmu_src.*ǁinitial_dependencies__mutmut_*",
+           "fmu_src.LegController.leg_controller_fmu.x_initial_dependencies__mutmut_*",
            "fmu_src.fmu_base.x__xml_value__mutmut_*", "fmu_src.fmu_base.x_read_runtime__mutmut_*",
-           "fmu_src.fmu_base.x_add_build_site_packages__mutmut_*", "fmu_src.LegController.leg_controller_fmu.x__load_base__mutmut_*",
+           "fmu_src.fmu_base.x_add_build_site_packages__mutmut_*",
+           "fmu_src.LegController.leg_controller_fmu.x__load_base__mutmut_*",
            # the coordination's declared dependencies: checked by perturbation on the built FMU
            # (tests/test_coordination_fmu.py); the statics' command-line printing (tests/test_statics.py)
-           "fmu_src.Coordination.coordination_fmu.x__load_base__mutmut_*", "fmu_src.Coordination.coordination_fmu.x_feedthrough__mutmut_*",
-           "fmu_src.Coordination.coordination_fmu.x_parameter_dependencies__mutmut_*", "cosim.statics.x_cmd_statics__mutmut_*",
+           "fmu_src.Coordination.coordination_fmu.x__load_base__mutmut_*",
+           "fmu_src.Coordination.coordination_fmu.x_feedthrough__mutmut_*",
+           "fmu_src.Coordination.coordination_fmu.x_parameter_dependencies__mutmut_*",
+           "cosim.statics.x_cmd_statics__mutmut_*",
            "cosim.statics.x_add_parser__mutmut_*"]
 UNDECORATE = ["fmu_src/fmu_base.py"]       # see undecorate()
 KILLED = {"killed", "timeout"}          # a mutant that hangs the tests is caught by them
@@ -221,7 +225,8 @@ def problems(status, patterns):
     with no mutants, or a misspelt name), or no mutant run at all (every one "not checked",
     or none selected); [] when neither."""
     out = [f"pattern {p!r} selected no mutant: no such module or function in [tool.mutmut] "
-           f"source_paths, or it has no mutants" for p in patterns if not any(fnmatch.fnmatchcase(n, p) for n in status)]
+           f"source_paths, or it has no mutants"
+           for p in patterns if not any(fnmatch.fnmatchcase(n, p) for n in status)]
     if not any(s in KILLED | SURVIVED for s in status.values()):
         out.append(f"no mutant ran ({len(status)} selected, none killed or survived)")
     return out

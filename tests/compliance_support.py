@@ -303,10 +303,11 @@ def run_fmpy(lines, directory=None, timeout=120) -> Run:
 def fmpy_interpret(directory: str, script: str, out=sys.stdout):
     """Interpret a host script with fmpy (the reference importer), printing fmi2_host's lines."""
     from ctypes import byref, c_char, c_char_p, c_double, c_size_t, c_void_p
+
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave, fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
     names = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
-    slots, states, fmus = {}, {}, {}
+    states, fmus = {}, {}
 
     def status(fn, *args):
         try:
@@ -323,8 +324,12 @@ def fmpy_interpret(directory: str, script: str, out=sys.stdout):
               file=sys.stderr, flush=True)
 
     from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE)
+    from fmpy.fmi2 import (
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+    )
     callbacks = fmi2CallbackFunctions()
     callbacks.logger = fmi2CallbackLoggerTYPE(log)
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -476,8 +481,7 @@ def ctypes_interpret(directory: str, script: str, out=sys.stdout):
     """A minimal FMI importer with ctypes only (no fmpy), for any python3: runs the commands of
     the nominal scripts and finally reports whether a libpython got mapped into the process."""
     import ctypes
-    from ctypes import (CFUNCTYPE, POINTER, Structure, byref, c_char_p, c_double, c_int, c_size_t, c_uint,
-                        c_void_p)
+    from ctypes import CFUNCTYPE, POINTER, Structure, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
     names = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
     libc = ctypes.CDLL(None)
     libc.calloc.restype, libc.calloc.argtypes = c_void_p, [c_size_t, c_size_t]

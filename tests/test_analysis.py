@@ -9,9 +9,17 @@ import numpy as np
 import pytest
 
 from cosim import analysis
-from cosim.analysis import (at_phase_end, gait_figures, hildebrand_figures, hildebrand_region,
-                            moving_mean_min, phase_at_AEP, transition_trigger, trigger_shares,
-                            trunk_figures)
+from cosim.analysis import (
+    at_phase_end,
+    gait_figures,
+    hildebrand_figures,
+    hildebrand_region,
+    moving_mean_min,
+    phase_at_AEP,
+    transition_trigger,
+    trigger_shares,
+    trunk_figures,
+)
 from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 from lc_core.oscillator import TWO_PI
 

@@ -18,14 +18,23 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_properties import SCALE
 
 from cosim import analysis, summary_schema
-from cosim.analysis import (COHERENCE_MIN, GAIT_TEMPLATES, classify, gait_figures, hildebrand_couplets,
-                            hildebrand_figures, hildebrand_region, phase_at_AEP, support_figures, trunk_figures)
+from cosim.analysis import (
+    COHERENCE_MIN,
+    GAIT_TEMPLATES,
+    classify,
+    gait_figures,
+    hildebrand_couplets,
+    hildebrand_figures,
+    hildebrand_region,
+    phase_at_AEP,
+    support_figures,
+    trunk_figures,
+)
 from lc_core.interface import LEGS
 from lc_core.oscillator import TWO_PI
-
-from test_properties import SCALE
 
 EXACT = 1e-9
 BETA = 0.75

@@ -13,9 +13,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-import pytest
-
 import compliance_support as cs
+import pytest
 
 RUNTIME = "resources/python_runtime.txt"
 

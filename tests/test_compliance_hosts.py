@@ -26,9 +26,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 import compliance_support as cs
+import pytest
 
 
 @pytest.fixture(scope="module", params=cs.IDENTS)
@@ -106,7 +105,8 @@ def test_c_host_is_not_python(m):
     # the environment that built it, site-packages included (a venv's, not only its base's)
     assert Path(rt["prefix"]) == Path(sys.prefix)
     import site
-    assert {os.path.realpath(d) for d in site.getsitepackages() if os.path.isdir(d)} <= set(rt["site"].split(os.pathsep))
+    assert ({os.path.realpath(d) for d in site.getsitepackages() if os.path.isdir(d)}
+            <= set(rt["site"].split(os.pathsep)))
 
 
 def runtime(directory):
@@ -180,7 +180,8 @@ def test_an_unusable_named_interpreter_fails_instantiation_with_what_was_tried(m
                         env={"QUADRUPED_FMU_PYTHON": str(missing)}).check()
     assert run.statuses("instantiate") == ["null", "null"]
     assert re.search(r"\[Error\] leg logStatusError: fmi2Instantiate: no usable CPython named by "
-                     r"QUADRUPED_FMU_PYTHON( in which pybullet and numpy import)?\. Set the environment variable QUADRUPED_FMU_PYTHON to a python executable "
+                     r"QUADRUPED_FMU_PYTHON( in which pybullet and numpy import)?\. "
+                     r"Set the environment variable QUADRUPED_FMU_PYTHON to a python executable "
                      r"or a libpython file .*\. Tried: QUADRUPED_FMU_PYTHON: " + re.escape(str(missing)) +
                      r" does not exist$", run.stderr, re.M), run.stderr
     not_python = tmp_path / "libpython3.12.so.1.0"
@@ -303,8 +304,8 @@ def run_engine(mode, tmp_path, env=None):
 def assert_rows_equal(rows, ref, what):
     assert len(rows) == len(ref), (what, len(rows), len(ref))
     worst = 0.0
-    for k, (r, e) in enumerate(zip(rows, ref)):
-        for i, (a, b) in enumerate(zip(r, e)):
+    for r, e in zip(rows, ref):
+        for a, b in zip(r, e):
             for x, y in zip(a, b):
                 worst = max(worst, abs(x - y))
     assert rows == ref, f"{what}: largest difference {worst:g} to fmpy"

@@ -14,9 +14,8 @@ import re
 import subprocess
 import sys
 
-import pytest
-
 import compliance_support as cs
+import pytest
 
 CYCLES, WARMUP = 500, 50
 MAX_GROWTH_KB = 4096  # after the warm-up; measured: a few hundred kB (see docs/fmu-in-other-tools.md)

@@ -14,9 +14,8 @@ modelDescription and the model structure.
 import math
 from pathlib import Path
 
-import pytest
-
 import compliance_support as cs
+import pytest
 
 
 @pytest.fixture(scope="module", params=cs.IDENTS)
@@ -42,8 +41,8 @@ def xml_root(m):
 
 # ------------------------------------------------------------------ schema and validator
 def test_model_description_valid_against_fmi2_schema(m):
-    from lxml import etree
     import fmpy
+    from lxml import etree
     xsd = Path(fmpy.__file__).resolve().parent / "schema" / "fmi2" / "fmi2ModelDescription.xsd"
     schema = etree.XMLSchema(etree.parse(str(xsd)))
     doc = etree.parse(str(m.dir / "modelDescription.xml"))
@@ -362,4 +361,4 @@ def test_initial_unknown_dependencies_match_initialization(lc):
     extra = {u: sorted(decl[u] - observed[u]) for u in unknowns if decl[u] - observed[u]}
     if extra:
         import warnings
-        warnings.warn(f"InitialUnknowns declare dependencies no tested configuration shows: {extra}")
+        warnings.warn(f"InitialUnknowns declare dependencies no tested configuration shows: {extra}", stacklevel=2)

@@ -9,9 +9,8 @@ state, from which fmi2Reset (checked at the end of each case) recovers.
 import math
 import re
 
-import pytest
-
 import compliance_support as cs
+import pytest
 
 TIMEOUT = 60
 
@@ -30,7 +29,8 @@ def case_nonfinite_inputs(m):
     for name, bad in (("f_n", "nan"), ("theta[1]", "inf"), ("dtheta[3]", "-inf"), ("omega_mod", "nan")):
         out.append(([*init(m), *cs.step_lines(m, 0, 0, 2), f"set_real 0 {m.vr[name]} {bad}",
                      f"get_real 0 {m.vr[name]}", "step 0 0.002 0.001", *ok_after_reset(m)],
-                    {"set_real": ["OK", "OK", "Error", "OK", "OK", "OK"], "step": ["OK", "OK", "Error", "OK", "OK", "OK"]},
+                    {"set_real": ["OK", "OK", "Error", "OK", "OK", "OK"],
+                     "step": ["OK", "OK", "Error", "OK", "OK", "OK"]},
                     rf"setReal: input {re.escape(name)} = .*(nan|inf).* is not finite"))
     return out
 
@@ -58,7 +58,7 @@ def case_invalid_parameters(m):
         out.append(([*init(m, **{name: value}), "step 0 0 0.001", *ok_after_reset(m)],
                     {"exit": ["Error", "OK"], "step": ["Error", "OK", "OK", "OK"]},
                     rf"exitInitializationMode: parameter {name} = {value!r}"))
-    out.append(([f"setup 0 0", "enter 0", f"set_real 0 {m.vr['T_sw']} nan", *ok_after_reset(m)],
+    out.append((["setup 0 0", "enter 0", f"set_real 0 {m.vr['T_sw']} nan", *ok_after_reset(m)],
                 {"set_real": ["Error", "OK", "OK", "OK"]}, r"parameter T_sw = nan is not finite"))
     # initial outputs asked for in Initialization Mode with an invalid parameter
     out.append((["setup 0 0", "enter 0", f"set_real 0 {m.vr['beta']} 2.0", f"get_real 0 {m.vr['phi']}",

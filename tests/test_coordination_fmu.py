@@ -16,9 +16,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import compliance_support as cs
 import pytest
 
-import compliance_support as cs
 from lc_core.coordination import CONTRA_OF, DEFAULTS, HIND_OF, PARAMETERS, Coordination
 from lc_core.interface import COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS
 
@@ -64,6 +64,7 @@ class Instance:
 
     def __init__(self, md, unzipped, name="coordination"):
         from fmpy.fmi2 import FMU2Slave
+
         from cosim.controllers import logger_callbacks
 
         self.messages = {}

@@ -109,7 +109,7 @@ def test_stance_phase_rate_is_omega_hat_and_freezes_at_two_pi():
     lc = make_leg(beta=0.7, T_sw=0.3)
     w = 2 * math.pi * 0.3 / 0.3
     phi0 = lc.phi
-    for k in range(5):
+    for _ in range(5):
         before = lc.phi
         lc.step(lc.t, 0.01)
         assert lc.phi == pytest.approx(before + w * 0.01, abs=1e-13)
@@ -504,7 +504,7 @@ def test_phase_resets_only_at_transitions():
     lc = make_leg(f_n=20.0)
     h = 1e-3
     n_td = n_lo = 0
-    for k in range(3000):
+    for _ in range(3000):
         stance_before, phi_before = lc.stance, lc.phi
         # load on the foot: unload late in stance, load late in swing
         if lc.stance:
@@ -660,6 +660,7 @@ def test_stance_reference_at_its_branch_edges_is_the_functions_composed():
     (phi~_td, phi~_m, phi~_d, phi~_st, phi~0) and next to them, over plans with arbitrary
     (not round) values: at an edge the two branches of a function may differ in the last bit."""
     import random
+
     from test_properties import stance_by_the_functions
     rng = random.Random(11)
     for _ in range(300):
@@ -1060,7 +1061,8 @@ def test_set_leg_inputs_sets_the_seven_leg_inputs_all_or_nothing():
     for i, name in enumerate(("f_n", "theta[1]", "theta[2]", "theta[3]", "dtheta[1]", "dtheta[2]", "dtheta[3]")):
         bad = list(values)
         bad[i] = math.inf
-        with pytest.raises(InputError, match=rf"^input {re.escape(name)} = inf is not finite; the previous value is kept$"):
+        with pytest.raises(InputError,
+                           match=rf"^input {re.escape(name)} = inf is not finite; the previous value is kept$"):
             lc.set_leg_inputs(bad)
         assert lc.u == [1.0, 1.0, 2.0, 2.0, 0.0, 0.0, 0.0, 0.5, -1.0]
     # finite values whose sum overflows are finite all the same (and an eighth value is not read)

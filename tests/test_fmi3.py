@@ -29,9 +29,8 @@ import sys
 import zipfile
 from pathlib import Path
 
-import pytest
-
 import compliance_support as cs
+import pytest
 
 IDENT = "LegController3"
 N_STEPS = 200
@@ -70,8 +69,8 @@ def md2():
     return read_model_description(str(cs.fmu_dir("LegController")))
 
 
-@pytest.fixture(scope="module")
-def host3():
+@pytest.fixture(scope="module", name="host3")
+def host3_fixture():
     exe = cs.work_dir() / "fmi3_host"
     cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
     cmd = [cc, "-std=gnu11", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{cs.fmpy_c_code()}", str(C_HOST_SRC),
@@ -211,7 +210,9 @@ def test_model_structure_complete_with_the_fmi2_dependencies(md2, md3):
 
 
 def test_same_parameters_and_capabilities(md2, md3):
-    params = lambda md: {re.sub(r"\[\d+\]$", "", v.name) for v in md.modelVariables if v.causality == "parameter"}
+    def params(md):
+        return {re.sub(r"\[\d+\]$", "", v.name) for v in md.modelVariables if v.causality == "parameter"}
+
     assert params(md3) == params(md2)
     cs3 = md3.coSimulation
     assert cs3.modelIdentifier == IDENT
@@ -248,8 +249,10 @@ def test_c_host_without_python_bit_identical_to_fmpy(dir3, md3, host3):
 def test_fmu_state_round_trip(dir3, md3, host3):
     v = Vars(md3)
     head = [f"instantiate leg {v.token} 0", "enter 0"] + set_lines(v, cs.inputs_at(0)) + ["exit"]
-    steps = lambda k0, k1: sum((set_lines(v, cs.inputs_at(k)) + [f"step {k * 1e-3!r} 0.001"] for k in range(k0, k1)),
-                               [])
+
+    def steps(k0, k1):
+        return sum((set_lines(v, cs.inputs_at(k)) + [f"step {k * 1e-3!r} 0.001"] for k in range(k0, k1)), [])
+
     lines = head + steps(0, 50) + ["get_state 0"] + steps(50, 120) + get_lines(v)
     lines += ["set_state 0"] + steps(50, 120) + get_lines(v)
     lines += ["reserialize 0 1", "set_state 1"] + steps(50, 120) + get_lines(v)

@@ -26,11 +26,11 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-import pytest
-
 import compliance_support as cs
+import pytest
+from test_fmi3 import host3_fixture  # noqa: F401  (the FMI 3.0 C host, the fixture host3)
+
 from cosim.build import loader
-from test_fmi3 import host3  # noqa: F401  (the FMI 3.0 C host, a fixture)
 
 SIM_TIME = 0.1            # [s] of each matrix case
 ENV_VAR = "QUADRUPED_FMU_PYTHON"
@@ -155,7 +155,8 @@ def test_plant_runs_on_another_cpython_with_the_build_venvs_packages(namespaces)
                     f"{run.stderr[:300]}")
     version, used, home, why = taken(run)
     print(f"{PLANT}: {version} from {used}, found as: {why}")
-    assert version.startswith(f"CPython 3.{build_minor}.") and "with the build environment's site-packages" in run.stderr
+    assert (version.startswith(f"CPython 3.{build_minor}.")
+            and "with the build environment's site-packages" in run.stderr)
     assert run.values() == fmpy_reference(m)
 
 
@@ -301,7 +302,8 @@ def test_the_fmu_built_from_its_own_sources_passes_the_fast_checks(ident, tmp_pa
     shutil.rmtree(d / "binaries")
     (tmp_path / "cmake").mkdir()
     proc = subprocess.run([sys.executable, "-c", "import sys; from fmpy.build import build_platform_binary; "
-                           "build_platform_binary(sys.argv[1], build_dir=sys.argv[2])", str(d), str(tmp_path / "cmake")],
+                           "build_platform_binary(sys.argv[1], build_dir=sys.argv[2])",
+                           str(d), str(tmp_path / "cmake")],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert binary.is_file() and binary.read_bytes() != shipped_binary   # rebuilt, by CMake's flags

@@ -81,6 +81,7 @@ def _connections():
 
 def _instance(md, unzipdir, name="plant"):
     from fmpy.fmi2 import FMU2Slave
+
     from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
 
     _fmpy_logger()     # a logger that outlives every FMUBank (fmpy routes all messages to the last one)
@@ -186,6 +187,7 @@ def test_initial_dependencies_and_no_feedthrough(plant_md, plant_dir):
 
 def test_bad_input_gives_fmi2Error_with_a_message(plant_md, plant_dir):
     from fmpy.fmi1 import FMICallException
+
     from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
 
     vr = {v.name: v.valueReference for v in plant_md.modelVariables}
@@ -264,10 +266,10 @@ def test_ssd_carries_omsimulators_fixed_step_annotation():
     oms:FixedStepMaster (Model::getSystemType, SystemWC::importFromSSD_SimulationInformation
     in OMSimulatorLib; its pugixml reader matches the prefixed names literally, so the
     prefixes are checked too), besides the OSP step annotation; schema-valid (SSP 1.0)."""
-    from cosim import build as build_fmu
     from fmpy.ssp.ssd import validate_tree
     from lxml import etree
 
+    from cosim import build as build_fmu
     from cosim.scenario import Scenario
 
     h = 0.002
@@ -461,7 +463,7 @@ def test_records_carry_the_rules_chi_and_transitions_their_deciding_chi():
     from cosim.master import run_walk
     from cosim.scenario import Scenario
     from lc_core.coordination import Coordination
-    from lc_core.interface import LEGS, PARAMETER_DEFAULTS
+    from lc_core.interface import LEGS
 
     sc = Scenario.load(None, ["sim.duration=1.5", "sim.output_interval=0.001", "coordination.enabled=true",
                               "coordination.chi_swing=3", "coordination.chi_contra=1.5"])
@@ -517,7 +519,8 @@ def _repacked_ssp(ssp, out, ssv_without_beta, declared_beta=None):
     if declared_beta is not None:
         fmu = _zip_entries(entries["resources/LegController.fmu"])
         md = fmu["modelDescription.xml"].decode()
-        md, n = re.subn(r'(<ScalarVariable name="beta"[^>]*>\s*<Real [^>]*start=")[^"]*"', rf'\g<1>{declared_beta!r}"', md)
+        md, n = re.subn(r'(<ScalarVariable name="beta"[^>]*>\s*<Real [^>]*start=")[^"]*"',
+                        rf'\g<1>{declared_beta!r}"', md)
         assert n == 1
         fmu["modelDescription.xml"] = md.encode()
         entries["resources/LegController.fmu"] = _zipped(fmu)

@@ -113,7 +113,8 @@ def test_every_default_pattern_names_a_source_path_and_the_excluded_ones_are_exc
         assert (ROOT / t).is_file(), t
     status = {"fmu_src.Coordination.coordination_fmu.x_feedthrough__mutmut_1": "survived",
               "fmu_src.Coordination.coordination_fmu.xǁCoordinationǁbegin_get__mutmut_1": "killed"}
-    assert m.selected(status, m.PATTERNS) == {"fmu_src.Coordination.coordination_fmu.xǁCoordinationǁbegin_get__mutmut_1": "killed"}
+    assert m.selected(status, m.PATTERNS) == {
+        "fmu_src.Coordination.coordination_fmu.xǁCoordinationǁbegin_get__mutmut_1": "killed"}
     assert m.module_of("lc_core.controller.xǁLegControllerǁget_action__mutmut_17") == "lc_core.controller"
 
 

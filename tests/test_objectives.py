@@ -55,7 +55,9 @@ def test_shortfalls_are_clipped_and_tolerances_are_inclusive():
                   LH={"stride_length_m": L_STR * 5}, RH={"duty_factor": 0.0})
     far.update(mean_speed_mps=V_NOM * 10, heading_change_deg_per_60s=1000.0, min_speed_moving_mean_mps=-V_NOM * 3)
     t, _ = fidelity_terms(far)
-    assert t == pytest.approx({"coherence": 1 / 3, "unloading": 1 / 4, "stroke": 1 / 4, "duty": (0.76 - 0.05) / 0.76 / 4, "speed": 1.0, "heading": 1.0, "backwards": 1.0}, abs=EXACT)
+    assert t == pytest.approx({"coherence": 1 / 3, "unloading": 1 / 4, "stroke": 1 / 4,
+                               "duty": (0.76 - 0.05) / 0.76 / 4, "speed": 1.0, "heading": 1.0, "backwards": 1.0},
+                              abs=EXACT)
     edge = summary(LH={"stride_length_m": L_STR * 1.15 * (1 - 1e-12)}, RH={"duty_factor": BETA - 0.05 + 1e-12})
     edge.update(mean_speed_mps=V_NOM * 0.9 * (1 + 1e-12), heading_change_deg_per_60s=5.0,
                 min_speed_moving_mean_mps=0.0)

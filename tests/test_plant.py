@@ -8,8 +8,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from cosim.plant import (LEGS, Plant, controller_to_joint, general_fk, joint_to_controller,
-                         torque_to_joint)
+from cosim.plant import LEGS, Plant, controller_to_joint, general_fk, joint_to_controller, torque_to_joint
 from cosim.robot import DEFAULT_URDF, load_robot
 from cosim.sensor import ForceSensor, SensorParams
 from lc_core import kinematics
@@ -173,11 +172,11 @@ def test_zero_joint_angles_hang_straight_and_positive_q_turns_forward(hanging):
     angle (here of the hip) turns the leg towards +x."""
     straight = {leg: joint_to_controller((0.0, 0.0, 0.0), (0, 0, 0))[0] for leg in LEGS}
     hanging.reset(straight, base_height=0.5, tolerance=1.0)     # q = 0 is outside the knee limits
-    for leg, (x, y) in hanging.foot_positions_hip_frame().items():
+    for x, y in hanging.foot_positions_hip_frame().values():
         assert (x, y) == pytest.approx((0.0, sum(L)), abs=1e-7)
     bent = {leg: joint_to_controller((0.3, 0.0, 0.0), (0, 0, 0))[0] for leg in LEGS}
     hanging.reset(bent, base_height=0.5, tolerance=1.0)
-    for leg, (x, y) in hanging.foot_positions_hip_frame().items():
+    for x, _y in hanging.foot_positions_hip_frame().values():
         assert x == pytest.approx(sum(L) * math.sin(0.3), abs=1e-7) and x > 0
 
 

@@ -8,8 +8,15 @@ import pytest
 
 from cosim.plant import Plant
 from cosim.robot import DEFAULT_URDF, JOINT_KINDS, LEGS, load_robot
-from cosim.robot_model import (PARAMETERS_BY_NAME, ROBOT_PARAMETERS, RobotValueError, defaults,
-                               generate_urdf, robot_values, trunk_inertia)
+from cosim.robot_model import (
+    PARAMETERS_BY_NAME,
+    ROBOT_PARAMETERS,
+    RobotValueError,
+    defaults,
+    generate_urdf,
+    robot_values,
+    trunk_inertia,
+)
 
 # a robot unlike the default in every value the co-simulation reads back
 OTHER = {"hip_x": 0.15, "hip_y": 0.11, "hip_z": 0.005, "trunk_mass": 4.1, "trunk_lx": 0.33,

@@ -90,7 +90,7 @@ def test_the_lateral_sequence_walk_on_feet_under_the_hips():
     u = 1/3: W/2 after it), the hind legs' over the last third (u >= 2/3: cut there)."""
     rows = statics.pattern_loads("lateral-sequence walk", 0.75, 0.0, R, samples=400)
     assert [t for t, *_ in rows] == [k / 400 for k in range(400)]
-    for t, loads, dynamic, done in rows:
+    for _t, loads, dynamic, done in rows:
         up = [leg for leg in LEGS if loads[leg] is None]
         assert len(up) == 1 and not dynamic and set(done) == set(LEGS) - set(up)
         diag = {"LF": "RH", "RH": "LF", "RF": "LH", "LH": "RF"}[up[0]]
