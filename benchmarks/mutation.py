@@ -72,8 +72,7 @@ PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.plant.x_controller_to_joint*",
 EXCLUDE = ["fmu_src.*ǁto_xml__mutmut_*", "fmu_src.*ǁoutput_dependencies__mutmut_*",
            "fmu_src.*ǁinitial_dependencies__mutmut_*",
            "fmu_src.LegController.leg_controller_fmu.x_initial_dependencies__mutmut_*",
-           "fmu_src.fmu_base.x__xml_value__mutmut_*", "fmu_src.fmu_base.x_read_runtime__mutmut_*",
-           "fmu_src.fmu_base.x_add_build_site_packages__mutmut_*",
+           "fmu_src.fmu_base.x__xml_value__mutmut_*",
            "fmu_src.LegController.leg_controller_fmu.x__load_base__mutmut_*",
            # the coordination's declared dependencies: checked by perturbation on the built FMU
            # (tests/test_coordination_fmu.py); the statics' command-line printing (tests/test_statics.py)

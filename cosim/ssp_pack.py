@@ -89,12 +89,11 @@ def terrain_and_payload(scenario) -> dict:
     default SSP stays what it was); the plant FMU's names (fmu_src/QuadrupedPlant)."""
     t, out = scenario.terrain, {}
     if t.kind != "flat" or t.friction != terrain.DEFAULTS["friction"]:
-        out["terrain.kind"] = terrain.KINDS.index(t.kind)
+        out["terrain.kind"] = terrain.FMU_KINDS.index(t.kind)
         out["terrain.down"] = t.direction == "down"
         out["terrain.angle"] = math.radians(t.angle_deg)
-        for name in ("friction", "position", "height", "rise", "run", "cell", "height_range", "length"):
-            out[f"terrain.{name}"] = float(getattr(t, name))
-        out["terrain.count"], out["terrain.seed"] = int(t.count), int(t.seed)
+        out.update({f"terrain.{name}": float(getattr(t, name)) for name, _, _ in terrain.FMU_REALS})
+        out.update({f"terrain.{name}": int(getattr(t, name)) for name, _ in terrain.FMU_INTEGERS})
     p = scenario.payload
     if p.mass > 0.0:
         out["payload.mass"], out["payload.time"] = p.mass, p.time

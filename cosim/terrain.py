@@ -38,6 +38,18 @@ DEFAULTS = {"kind": "flat", "friction": GROUND_FRICTION, "direction": "up", "ang
             "height": 0.0, "rise": 0.0, "run": 0.3, "count": 0, "cell": 0.05, "height_range": 0.0, "length": 3.0,
             "seed": 0, "file": "", "scale": 1.0}
 FLAT = DEFAULTS
+# QuadrupedPlant.fmu's terrain parameters (terrain.<name>; the slope's angle is terrain.angle in rad)
+FMU_KINDS = KINDS[:-1]          # a heightfield from a file: the native master only
+FMU_REALS = (("friction", "1", "Ground friction (PyBullet multiplies it with the foot pad's)"),
+             ("position", "m", "Where a step, stairs or rough ground begin, ahead of the start (x)"),
+             ("height", "m", "Step height (terrain.kind 2)"),
+             ("rise", "m", "Stairs: rise of each step (terrain.kind 3)"),
+             ("run", "m", "Stairs: run of each step (terrain.kind 3)"),
+             ("cell", "m", "Rough ground: cell size (terrain.kind 4)"),
+             ("height_range", "m", "Rough ground: vertex heights uniform in [0, height_range] (terrain.kind 4)"),
+             ("length", "m", "Rough ground: length of the patch along x (terrain.kind 4)"))
+FMU_INTEGERS = (("count", "Stairs: number of steps (terrain.kind 3)"),
+                ("seed", "Rough ground: random seed (terrain.kind 4)"))
 FAR = 50.0              # m, how far a step's or a landing's box reaches (the walk never gets there)
 HALF_WIDTH = 5.0        # m, half the width of the boxes (y)
 HEIGHTFIELD_WIDTH = 3.0  # m, width (y) of a rough patch

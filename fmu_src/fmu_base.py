@@ -31,7 +31,6 @@ part `<prefix>_pythonfmu/`.  An adapter finds its prefix in its own module name
 others by name; another FMU, or another build of this one, in the same process has other
 names.  In the sources (fmu_src/, the in-process tests) the prefix is `_<modelIdentifier>`;
 this module's parts are found by the same rule (`_part`).
-This file is also the Python side of the loader's runtime record (`add_build_site_packages`).
 
 Runs unchanged on CPython 3.9-3.13 (no newer syntax or library), as does the rest of the
 controller and coordination FMUs' Python code.
@@ -72,39 +71,9 @@ LOG_CATEGORIES, UNITS, DISPLAY_UNITS = _description.LOG_CATEGORIES, _description
 ModelError, never_raises, guarded_inline = _never.ModelError, _never.never_raises, _never.guarded_inline
 raised, FMI_NAMES, NONE, NAN_LIST, FALSE = _never.raised, _never.FMI_NAMES, _never.NONE, _never.NAN_LIST, _never.FALSE
 
-RUNTIME_FILE = "python_runtime.txt"      # resources/<this>: the interpreter that built the FMU
 STEP_RTOL = 1e-9                         # a communication step within this of the fixed step is that step
 SLIVER_RTOL = 1e-6                       # a step below this fraction of the fixed step is a rounding sliver
 SLIVER = 1e-9                            # [s] a step below this of a variable-step model is a rounding sliver
-
-
-# ------------------------------------------------------------------ the runtime record
-def read_runtime(resources):
-    """{key: value} of resources/python_runtime.txt ({} if absent)."""
-    try:
-        with open(os.path.join(resources, RUNTIME_FILE), encoding="utf-8") as f:
-            lines = f.read().splitlines()
-    except OSError:
-        return {}
-    return dict(line.split("=", 1) for line in lines if "=" in line and not line.startswith("#"))
-
-
-def add_build_site_packages(resources):
-    """In the interpreter the loader started for a host without Python (isolated, no site),
-    add the site-packages of the environment that built the FMU (a venv, a conda env, a user
-    install: `site` in the runtime record), so that its packages are found; an older record
-    without it falls back on the interpreter's own site-packages.  No-op in a host's Python."""
-    if not sys.flags.no_site or "site" in sys.modules and getattr(sys.modules["site"], "_fmu_added", False):
-        return
-    import site
-    dirs = [d for d in read_runtime(resources).get("site", "").split(os.pathsep) if d]
-    if dirs:
-        for d in dirs:
-            if os.path.isdir(d) and d not in sys.path:
-                site.addsitedir(d)
-    else:
-        site.main()
-    site._fmu_added = True
 
 
 _NAN = {"Real": float("nan"), "Integer": 0, "Boolean": False, "String": ""}
@@ -118,24 +87,6 @@ def _bytes_to_json(obj):
 
 def _json_to_bytes(d):
     return base64.b64decode(d["__bytes__"]) if set(d) == {"__bytes__"} else d
-
-
-# ------------------------------------------------------------------ the loader's fast path
-_newest = None      # weak reference to the FmuModel instance created last in this interpreter
-
-
-def loader_fast_path(instance_name):
-    """[set_real, get_real, get_boolean, do_step, log queue] of the instance pythonfmu's binary
-    has just created under instance_name, or None.  The loader (fmu_src/loader/lc_loader.c)
-    asks right after fmi2Instantiate / fmi2Reset of the inner binary, and then calls these
-    bound methods itself, with the arguments pythonfmu passes, for fmi2SetReal, fmi2GetReal,
-    fmi2GetBoolean and fmi2DoStep; it sends the queued messages as pythonfmu does."""
-    global _newest
-    model = _newest() if _newest is not None else None
-    _newest = None
-    if model is None or model.instance_name != instance_name:
-        return None
-    return [model.set_real, model.get_real, model.get_boolean, model.do_step, model._get_log_queue()]
 
 
 # ------------------------------------------------------------------ the base class
@@ -187,8 +138,6 @@ class FmuModel(_description.ModelDescription, Fmi2Slave):
         # the vr list of the last call and its setter / reader (a list is never changed once
         # passed: pythonfmu makes one per call, the loader keeps its own)
         self._last_set = self._last_get = (None, None)
-        global _newest
-        _newest = weakref.ref(self)   # for loader_fast_path
 
     # ------------------------------------------------------------- hooks of a model
     def input_store(self):

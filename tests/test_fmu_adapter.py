@@ -543,17 +543,6 @@ def test_subclass_overriding_an_entry_point_is_refused(fmu):
                 return True
 
 
-def test_loader_fast_path_hands_the_newest_instance_once(fmu):
-    s = Slave(fmu, name="RH", init=False)
-    assert fmu.base.loader_fast_path("LF") is None        # another name: nothing
-    s2 = Slave(fmu, name="RF", init=False)
-    got = fmu.base.loader_fast_path("RF")
-    assert got[:4] == [s2.m.set_real, s2.m.get_real, s2.m.get_boolean, s2.m.do_step]
-    assert got[4] is s2.m.log_queue
-    assert fmu.base.loader_fast_path("RF") is None        # asked once
-    assert s.m is not s2.m
-
-
 class Fixed:
     """A fixed-step model on fmu_base (as the plant is): y counts the steps, x is an input."""
 

@@ -160,7 +160,8 @@ def python_runtime() -> dict:
     """The CPython running this script, as recorded in resources/python_runtime.txt: its base
     interpreter (libpython, home, stdlib), which the loader starts in a host without Python,
     and the environment it runs in (prefix: the venv or conda env; site: its site-packages),
-    which the FMU's adapter adds to that interpreter's sys.path (fmu_base.add_build_site_packages)."""
+    which the loader adds to that interpreter's sys.path for the modules an FMU requires
+    (REQUIRED_MODULES: the plant's pybullet and numpy)."""
     cfg = sysconfig.get_config_var
     version = platform.python_version()
     home = sys.base_prefix

@@ -13,7 +13,8 @@ modelDescription writer, the FMU state envelope) is fmu_base.py, bundled as
 Interface (controller convention of cosim/plant.py: per leg, theta1 femur from the
 downward vertical, theta2/theta3 interior angles, pi = straight):
 - inputs  XX.tau[1..3] [N.m] for each leg XX in LF, RF, LH, RH: held over the step
-  (zero-order hold), clipped to the URDF's effort limits;
+  (zero-order hold), clipped to the URDF's effort limits; a push on the trunk, push.force,
+  push.point, push.trunk_frame (cosim/plant_perturbations.py);
 - outputs XX.f_n [N] (foot force sensor), XX.theta[1..3] [rad], XX.dtheta[1..3] [rad/s],
   XX.p_foot[1..3] [m] (foot centre, world), XX.r_foot[1..2] [m] (foot centre in the hip
   frame, x forward, y down), trunk.r[1..3] [m], trunk.rpy[1..3] [rad], trunk.v[1..3] [m/s],
@@ -25,28 +26,23 @@ downward vertical, theta2/theta3 interior angles, pi = straight):
   hold law tau_j = settle_Kp[j] (XX.settle_theta_ref[j] - theta_j)
   + settle_Kd[j] (XX.settle_dtheta_ref[j] - dtheta_j), which is what the native master's
   settle phase applies (the controllers' own PD law with their initial references and
-  their clocks stopped).
+  their clocks stopped); the terrain (terrain.*, cosim/terrain.py) and a payload.
 
 Lifecycle.  The PyBullet client (DIRECT mode, one per instance) is created at
-fmi2Instantiate and released at fmi2FreeInstance (the C loader does not pool this FMU's
-instances; it also keeps each host thread's Python thread state, for every FMU it serves:
-fmu_src/loader/lc_loader.c).  In Initialization Mode the outputs are those of the robot
+fmi2Instantiate and released at fmi2FreeInstance (the loader does not pool this FMU's
+instances).  In Initialization Mode the outputs are those of the robot
 placed in the start pose (f_n = 0, at rest).  fmi2ExitInitializationMode places the robot
 again with the final parameter values and, if settle > 0, runs the settling; the outputs at
-the start time are then those of the settled robot.  (So leaving Initialization Mode changes
-the outputs when settle > 0: the controllers are initialized from the start pose, as the
-native master's are, and step from the settled robot; a plant showing the settled robot in
-Initialization Mode would give a master that propagates initial values there, libcosim,
-controllers started from the settled pose instead.)  Every fmi2DoStep has the step size
+the start time are then those of the settled robot (so leaving Initialization Mode changes
+the outputs when settle > 0: the controllers start from the start pose, as the native
+master's do, and step from the settled robot).  Every fmi2DoStep has the step size
 comm_step or a whole multiple n of it (within relative 1e-9: n communication steps with the
 inputs held); a step below 1e-6 comm_step (the rounding sliver of an accumulated t += h grid,
 as OMSimulator's at t = 1.9999999999999 s) is a no-op with status OK; any other step size is
 refused with fmi2Discard, the state intact.
 
-Requirements: the Python packages pybullet and numpy in the interpreter that runs the FMU
-(the host's Python; a host without Python gets the interpreter recorded in
-resources/python_runtime.txt, with the site-packages of the environment that built the FMU,
-a venv's included).  Without them
+Requirements: pybullet and numpy in the interpreter that runs the FMU (the host's Python,
+or one the loader finds in which they import, docs/fmu-in-other-tools.md); without them
 fmi2Instantiate fails with a message saying so.
 """
 
@@ -84,18 +80,7 @@ def _bundled(name):
 
 SENSOR_DEFAULTS = _bundled("sensor").SensorParams()
 TERRAIN = _bundled("terrain")
-TERRAIN_KINDS = TERRAIN.KINDS[:-1]            # a heightfield from a file: the native master only
-# the terrain's Real parameters: (name, unit, description)
-TERRAIN_REALS = (("friction", "1", "Ground friction (PyBullet multiplies it with the foot pad's)"),
-                 ("position", "m", "Where a step, stairs or rough ground begin, ahead of the start (x)"),
-                 ("height", "m", "Step height (terrain.kind 2)"),
-                 ("rise", "m", "Stairs: rise of each step (terrain.kind 3)"),
-                 ("run", "m", "Stairs: run of each step (terrain.kind 3)"),
-                 ("cell", "m", "Rough ground: cell size (terrain.kind 4)"),
-                 ("height_range", "m", "Rough ground: vertex heights uniform in [0, height_range] (terrain.kind 4)"),
-                 ("length", "m", "Rough ground: length of the patch along x (terrain.kind 4)"))
-TERRAIN_INTEGERS = (("count", "Stairs: number of steps (terrain.kind 3)"),
-                    ("seed", "Rough ground: random seed (terrain.kind 4)"))
+TERRAIN_KINDS, TERRAIN_REALS, TERRAIN_INTEGERS = TERRAIN.FMU_KINDS, TERRAIN.FMU_REALS, TERRAIN.FMU_INTEGERS
 THETA_DEFAULT = tuple(_controller.LegController(PARAMETER_DEFAULTS).theta)  # = the LC's input start values
 KP_DEFAULT = tuple(PARAMETER_DEFAULTS[f"Kp[{j}]"] for j in (1, 2, 3))     # = the LC's default gains
 KD_DEFAULT = tuple(PARAMETER_DEFAULTS[f"Kd[{j}]"] for j in (1, 2, 3))
@@ -131,9 +116,9 @@ def _parameters():
     rows += [P(f"terrain.{n}", "Real", u, TERRAIN.DEFAULTS[n], d, 0.0) for n, u, d in TERRAIN_REALS]
     rows += [P(f"terrain.{n}", "Integer", None, TERRAIN.DEFAULTS[n], d, 0) for n, d in TERRAIN_INTEGERS]
     rows += [P("payload.mass", "Real", "kg", 0.0, "Payload fixed to the trunk from payload.time on (0: none)", 0.0),
-             P("payload.time", "Real", "s", 0.0, "When the payload is attached", 0.0)]
-    rows += [P(f"payload.position[{j + 1}]", "Real", "m", 0.0, f"Payload position {ax} in the trunk frame")
-             for j, ax in enumerate("xyz")]
+             P("payload.time", "Real", "s", 0.0, "When the payload is attached", 0.0)] + [
+        P(f"payload.position[{j + 1}]", "Real", "m", 0.0, f"Payload position {ax} in the trunk frame")
+        for j, ax in enumerate("xyz")]
     rows += [P(f"settle_Kp[{j + 1}]", "Real", "N.m/rad", KP_DEFAULT[j],
                f"Proportional gain of the settling PD hold law, {JOINTS[j]} joints") for j in range(3)]
     rows += [P(f"settle_Kd[{j + 1}]", "Real", "N.m.s/rad", KD_DEFAULT[j],
@@ -228,7 +213,6 @@ class BundleError(RuntimeError):
 
 def _load_bundle(resources):
     """Import the bundled plant under its private package name (pybullet and numpy needed)."""
-    base.add_build_site_packages(resources)
     try:
         import numpy  # noqa: F401
         import pybullet  # noqa: F401
