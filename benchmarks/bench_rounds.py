@@ -130,7 +130,7 @@ def bench_micro(fmu, unzipdir, sc, n, blocks):
 
 
 def compile_c_host(work):
-    """tests/c_host/fmi2_host.c compiled as tests/compliance_support.py does; None + reason if impossible."""
+    """tests/c_host/fmi2_host.c compiled as tests/compliance_fmus.py does; None + reason if impossible."""
     if not C_HOST_SRC.is_file():
         return None, f"{C_HOST_SRC.relative_to(ROOT)} not found"
     cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")

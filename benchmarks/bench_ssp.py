@@ -3,7 +3,8 @@
 import statistics
 import time
 
-from cosim.ssp_masters import _fmpy_logger, run_walk_ssp, write_ssp
+from cosim.fmpy_ssp import fmpy_logger
+from cosim.ssp_masters import run_walk_ssp, write_ssp
 
 from bench_walks import interleaved, log, scenario, walk_overrides
 
@@ -21,7 +22,7 @@ def bench_masters(duration, reps, work):
         ssp = write_ssp(sc, work / "ssp", log=log)
     except Exception as e:  # noqa: BLE001  (report, do not fail the benchmark)
         return {"skipped": f"building the SSP failed: {type(e).__name__}: {e}"}
-    _fmpy_logger()
+    fmpy_logger()
 
     def one(master, coupling):
         def f():

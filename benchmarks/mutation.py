@@ -13,7 +13,7 @@ which Python defines as the same, see undecorate(): mutmut leaves decorated func
 unmutated).  Each mutant runs
 the selected tests (pyproject's [tool.mutmut]: the core, parameter, property, coordination
 and plant tests, the analysis, statics and objectives tests with their known answers, and
-tests/test_fmu_adapter.py and test_adapters_inprocess.py, which run the adapters
+tests/test_fmu_adapter_*.py and test_adapters_inprocess.py, which run the adapters
 in-process; no walk, no built FMU) that call its function, fastest first, up to the first
 failure, with HYPOTHESIS_PROFILE=mutation (a fifth of the property cases, derandomized) and
 lc_core taken from mutmut's mutants/ copy (placed at the top of the tree).  Survivors listed
@@ -51,14 +51,14 @@ ROOT = Path(__file__).resolve().parents[1]
 EQUIVALENTS = ROOT / "benchmarks" / "mutation_equivalents.toml"
 # What is mutated (mutmut's mutant names: module.x_function__mutmut_N): all of lc_core and
 # the sensor, and of the plant only its joint/force mappings.
-# Of the FMU adapters (run in-process by tests/test_fmu_adapter.py) their set/get, doStep,
+# Of the FMU adapters (run in-process by tests/test_fmu_adapter_*.py) their set/get, doStep,
 # initialization, never-raise and FMU state code: all but EXCLUDE.
 # The figures the studies publish: all of the gait analysis, the statics and the objectives
 # (cosim/analysis.py, statics.py, objectives.py; the tests' known answers, issue 26).  Of the
 # coordination and plant adapters their set/get, doStep and state code, of the plant's its
 # input/output mappings (tests/test_adapters_inprocess.py).
-PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.plant.x_controller_to_joint*",
-            "cosim.plant.x_joint_to_controller*", "cosim.plant.x_torque_to_joint*",
+PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.robot.x_controller_to_joint*",
+            "cosim.robot.x_joint_to_controller*", "cosim.robot.x_torque_to_joint*",
             "fmu_src.fmu_base.*", "fmu_src.LegController.leg_controller_fmu.*",
             "cosim.analysis.*", "cosim.statics.*", "cosim.objectives.*", "fmu_src.Coordination.coordination_fmu.*",
             "fmu_src.QuadrupedPlant.quadruped_plant_fmu.xǁQuadrupedPlantǁ_output_values*",
@@ -67,7 +67,7 @@ PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.plant.x_controller_to_joint*",
             "fmu_src.QuadrupedPlant.quadruped_plant_fmu.xǁQuadrupedPlantǁfast_reader*",
             "fmu_src.QuadrupedPlant.quadruped_plant_fmu.xǁQuadrupedPlantǁstep__mutmut_*"]
 # Not: the modelDescription writers (checked on the built FMU, by fmpy's validation and
-# tests/test_fmu.py), the loader's runtime record (tests/test_compliance_build.py), and the
+# tests/test_fmu_file.py), the loader's runtime record (tests/test_compliance_build.py), and the
 # lookup of the copy of fmu_base.py bundled in a built FMU (there is none in the sources).
 EXCLUDE = ["fmu_src.*ǁto_xml__mutmut_*", "fmu_src.*ǁoutput_dependencies__mutmut_*",
            "fmu_src.*ǁinitial_dependencies__mutmut_*",

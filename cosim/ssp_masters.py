@@ -55,7 +55,6 @@ import tempfile
 from pathlib import Path
 
 from .fmpy_ssp import COUPLINGS, run_fmpy
-from .fmpy_ssp import fmpy_logger as _fmpy_logger  # noqa: F401  (benchmarks/run.py, docs/make_masters_plot.py)
 from .ssp_pack import check_robot, write_ssp  # noqa: F401  (write_ssp: the packing, for the callers of run_walk_ssp)
 
 MASTERS = ("native", "fmpy-ssp", "libcosim")

@@ -19,9 +19,10 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
+from cosim.fmpy_ssp import fmpy_logger  # noqa: E402
 from cosim.master import ensure_fmu, run_walk  # noqa: E402
 from cosim.scenario import Scenario  # noqa: E402
-from cosim.ssp_masters import _fmpy_logger, run_walk_ssp, write_ssp  # noqa: E402
+from cosim.ssp_masters import run_walk_ssp, write_ssp  # noqa: E402
 
 RUNS = [  # label, master, coupling, time grid
     ("native (Gauss-Seidel)", "native", None, None),
@@ -41,7 +42,7 @@ PAIRS = [  # (a, b, what)
 def run(label, master, coupling, grid, scenario, ssp, controller):
     if master == "native":
         r = run_walk(scenario, fmu_path=controller)
-        _fmpy_logger()      # the bank's fmpy logger is gone: give fmpy one that lives on
+        fmpy_logger()      # the bank's fmpy logger is gone: give fmpy one that lives on
         return r
     kw = {"time_grid": grid} if master == "fmpy-ssp" else {}
     return run_walk_ssp(scenario, master, coupling=coupling, ssp_path=ssp, **kw)

@@ -421,7 +421,7 @@ class FmuModel(_description.ModelDescription, Fmi2Slave):
                                                       + sys.float_info.epsilon * current_time * current_time / h):
                     self.log(f"doStep at t = {current_time!r} s: communicationStepSize = {step_size!r} s is not a "
                              f"whole multiple of the fixed step {h!r} s (the parameter comm_step); the step is "
-                             "refused, the state is intact", Fmi2Status.discard, "logStatusDiscard")
+                             "refused, the state is intact", Fmi2Status.discard)     # (category logStatusDiscard)
                     return False
             try:
                 if n == 1:

@@ -2,6 +2,7 @@
 
 import importlib
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -9,7 +10,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # The tree these tests belong to comes first (a mutation run's copy of the tree must not
-# import the checkout's lc_core or cosim), then the tests' helpers (compliance_support, ...).
+# import the checkout's lc_core or cosim), then the tests' helpers (compliance_fmus, fmu_support, ...).
 for _p in (ROOT / "tests", ROOT):
     if str(_p) in sys.path:
         sys.path.remove(str(_p))
@@ -56,11 +57,64 @@ def model_description(fmu_extracted):
     return fmu_extracted[1]
 
 
+@pytest.fixture
+def new(fmu_dir, model_description):
+    """Factory of FMU instances (fmu_support.Instance), all freed at the end of the test."""
+    from fmu_support import Instance
+
+    made = []
+
+    def make(name="LF", **kwargs):
+        inst = Instance(fmu_dir, model_description, name, **kwargs)
+        made.append(inst)
+        return inst
+
+    yield make
+    failures = []
+    for inst in made:            # free every instance, even when closing one fails
+        try:
+            inst.close()
+        except Exception as e:   # noqa: BLE001  (re-raised below, after the others are freed)
+            failures.append(e)
+    if failures:
+        raise failures[0]
+
+
+@pytest.fixture
+def fmu():
+    """The LegController adapter module, imported from the sources (fmu_adapter_support.ADAPTER,
+    imported once, with the first tests/test_fmu_adapter_*.py module)."""
+    from fmu_adapter_support import ADAPTER
+
+    return ADAPTER
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """LegController.fmu, QuadrupedPlant.fmu (built in a fresh interpreter: once a pythonfmu FMU
+    is loaded, `pythonfmu` in a process is that FMU's bundled copy) and the 2 s walk's SSP, once
+    per module of tests/test_masters_*.py."""
+    from masters_support import DURATION, SEED_CONTROLLER
+
+    from cosim import ssp_pack as build_fmu
+    from cosim.scenario import Scenario
+
+    out = tmp_path_factory.mktemp("fmus")
+    proc = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--plant", "--coordination", "--out", str(out)],
+                          capture_output=True, text=True, cwd=str(ROOT), timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    scenario = Scenario.load(None, [f"sim.duration={DURATION}", *SEED_CONTROLLER])
+    ssp = build_fmu.build_ssp(out, scenario, controller_fmu=out / "LegController.fmu",
+                              plant_fmu=out / "QuadrupedPlant.fmu")
+    return {"dir": out, "controller": out / "LegController.fmu", "plant": out / "QuadrupedPlant.fmu",
+            "ssp": ssp, "scenario": scenario}
+
+
 # fmpy's native logger proxy (fmpy.logging.addLoggerProxy) keeps ONE process-wide pointer
 # to the Python logger it was given last, and every FMU that uses fmpy's default callbacks
 # logs through it.  fmpy.simulate_fmu registers a logger that dies when it returns, so a
 # later FMU in the same process calls a freed callback (a segfault, seen in
-# test_compliance_model after test_fmu's simulate_fmu).  After every test the proxy is
+# test_compliance_model after test_fmu_file's simulate_fmu).  After every test the proxy is
 # pointed back at a logger that lives as long as the session.
 _KEEP = {}
 

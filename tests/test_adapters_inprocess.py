@@ -1,5 +1,5 @@
 """The coordination and plant FMU adapters (fmu_src/Coordination/coordination_fmu.py,
-fmu_src/QuadrupedPlant/quadruped_plant_fmu.py) run in-process, as tests/test_fmu_adapter.py runs the leg
+fmu_src/QuadrupedPlant/quadruped_plant_fmu.py) run in-process, as tests/test_fmu_adapter_*.py run the leg
 controller's: their pythonfmu classes, imported from the sources, called as pythonfmu's
 binary calls them (set_real, get_real, do_step, ...), against the cores driven directly:
 lc_core.coordination.Coordination for the coordination, cosim.plant.Plant for the plant
@@ -438,3 +438,39 @@ def test_a_physics_failure_in_a_step_is_named(plant_adapter):
         n0 = len(p.m.log_queue)
         assert not p.step(0.001)
         assert any("the physics failed: error: " in e for e in p.errors(n0)), p.errors(n0)
+
+
+def test_plant_push_inputs_and_payload_are_the_plants_perturbations(plant_adapter):
+    """push.force (trunk frame, from push.trunk_frame), push.point and the payload parameters
+    reach Plant.set_external_force and Plant.attach_payload as the native master applies them:
+    the force over the steps it is set for, the payload from the first step at payload.time."""
+    from cosim.plant import Plant
+    from cosim.robot import DEFAULT_URDF
+    from cosim.sensor import SensorParams
+
+    adapter, res = plant_adapter
+    names = [v.name for v in adapter.OUTPUTS]
+    p = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
+    p.set(**{"payload.mass": 0.4, "payload.time": 0.004, "payload.position[1]": 0.03,
+             "payload.position[2]": -0.02, "payload.position[3]": 0.01})
+    p.init()
+    ref = Plant(urdf=DEFAULT_URDF, comm_step=0.001, substeps=1, sensor=SensorParams())
+    try:
+        ref.reset({leg: adapter.THETA_DEFAULT for leg in LEGS}, base_height=None)
+        force, point = (3.0, -7.0, 2.0), (0.05, 0.01, -0.02)
+        attached = False
+        for k in range(10):
+            t = k * 0.001
+            pushed = 2 <= k < 6
+            p.set(**{f"push.force[{j + 1}]": force[j] if pushed else 0.0 for j in range(3)},
+                  **{f"push.point[{j + 1}]": point[j] for j in range(3)}, **{"push.trunk_frame": k % 2 == 0})
+            assert p.step(0.001)
+            ref.set_torques([[0.0] * 3 for _ in LEGS])
+            ref.set_external_force(force if pushed else None, point, "trunk" if k % 2 == 0 else "world")
+            if not attached and t >= 0.004:
+                ref.attach_payload(0.4, (0.03, -0.02, 0.01))
+                attached = True
+            ref.step()
+            assert p.get(*names) == plant_outputs_reference(ref), k
+    finally:
+        ref.close()

@@ -13,7 +13,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-import compliance_support as cs
+import compliance_fmus as cs
 import pytest
 
 RUNTIME = "resources/python_runtime.txt"

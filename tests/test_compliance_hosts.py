@@ -1,4 +1,4 @@
-"""The project's FMUs (compliance_support.FMUS) in importers other than the Python process
+"""The project's FMUs (compliance_fmus.FMUS) in importers other than the Python process
 that built them.
 
 - a C host (tests/c_host/fmi2_host.c, compiled here against the official FMI 2.0 headers that
@@ -26,7 +26,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-import compliance_support as cs
+import compliance_fmus as cs
+import compliance_importers as ci
 import pytest
 
 
@@ -84,7 +85,7 @@ def test_python_host_with_a_static_interpreter_gets_no_second_libpython(lc):
     m = lc
     lines = cs.nominal_script(m)
     script = cs.write_script(lines, "static")
-    proc = subprocess.run([str(STATIC_PYTHON), "-I", str(Path(cs.__file__).resolve()), "ctypes", str(m.dir),
+    proc = subprocess.run([str(STATIC_PYTHON), "-I", str(Path(ci.__file__).resolve()), "ctypes", str(m.dir),
                            str(script)], capture_output=True, text=True, timeout=120, env={})
     run = cs.Run(proc).check()
     assert run.lines[-1] == ["maps", "no-libpython"], run.stdout[-500:]
@@ -294,7 +295,7 @@ def test_no_fmi_call_reaches_python_after_the_hosts_interpreter_is_finalized(m):
 
 def run_engine(mode, tmp_path, env=None):
     out = tmp_path / f"{mode}.json"
-    proc = subprocess.run([sys.executable, str(Path(cs.__file__).resolve()), mode, str(cs.fmu_file()),
+    proc = subprocess.run([sys.executable, str(Path(ci.__file__).resolve()), mode, str(cs.fmu_file()),
                            str(cs.fmu_dir()), str(out)], capture_output=True, text=True, timeout=300,
                           env=env, cwd=str(tmp_path))
     assert proc.returncode == 0, f"{mode} failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"

@@ -1,4 +1,4 @@
-"""Lifecycle, FMU state and determinism of every FMU of the project (compliance_support.FMUS).
+"""Lifecycle, FMU state and determinism of every FMU of the project (compliance_fmus.FMUS).
 
 - 500 instantiate/free cycles of LegController.fmu in one process (its loader pools the
   instances; the plant's are really freed, each with its physics client), in the C host
@@ -14,7 +14,7 @@ import re
 import subprocess
 import sys
 
-import compliance_support as cs
+import compliance_fmus as cs
 import pytest
 
 CYCLES, WARMUP = 500, 50
@@ -130,7 +130,7 @@ def test_free_instance_releases_the_model_at_once(m):
 import gc, sys
 gc.disable()
 sys.path.insert(0, {str(cs.ROOT / 'tests')!r})
-import compliance_support as cs
+import compliance_fmus as cs
 from fmpy.fmi2 import FMU2Slave
 m = cs.Model({str(m.dir)!r})
 def alive():

@@ -1,4 +1,4 @@
-"""FMI 2.0 compliance of every FMU of the project (compliance_support.FMUS): the
+"""FMI 2.0 compliance of every FMU of the project (compliance_fmus.FMUS): the
 modelDescription and the model structure.
 
 - modelDescription.xml against the FMI 2.0 XML schema (fmpy's copy of the XSDs, with lxml)
@@ -7,14 +7,14 @@ modelDescription and the model structure.
   table of the standard, start values, complete Outputs and InitialUnknowns;
 - the declared dependencies against the real behaviour (LegController, whose outputs depend
   on its knowns in ways a generic perturbation can show; the plant's are checked in
-  test_masters.py): perturb an input and see which outputs change without a doStep; perturb
+  test_masters_plant_fmu.py): perturb an input and see which outputs change without a doStep; perturb
   the knowns in Initialization Mode and see which initial unknowns change.
 """
 
 import math
 from pathlib import Path
 
-import compliance_support as cs
+import compliance_fmus as cs
 import pytest
 
 

@@ -9,7 +9,7 @@ state, from which fmi2Reset (checked at the end of each case) recovers.
 import math
 import re
 
-import compliance_support as cs
+import compliance_fmus as cs
 import pytest
 
 TIMEOUT = 60

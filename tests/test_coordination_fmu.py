@@ -16,7 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-import compliance_support as cs
+import compliance_fmus as cs
 import pytest
 
 from lc_core.coordination import CONTRA_OF, DEFAULTS, HIND_OF, PARAMETERS, Coordination

@@ -29,7 +29,7 @@ import sys
 import zipfile
 from pathlib import Path
 
-import compliance_support as cs
+import compliance_fmus as cs
 import pytest
 
 IDENT = "LegController3"

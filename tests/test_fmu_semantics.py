@@ -13,7 +13,7 @@ import sys
 import zipfile
 from pathlib import Path
 
-import compliance_support as cs
+import compliance_fmus as cs
 import pytest
 
 from lc_core import coordination as core_coordination

@@ -26,7 +26,8 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-import compliance_support as cs
+import compliance_fmus as cs
+import compliance_importers as ci
 import pytest
 from test_fmi3 import host3_fixture  # noqa: F401  (the FMI 3.0 C host, the fixture host3)
 
@@ -254,7 +255,7 @@ def other_fmpy():
 def test_fmpy_under_another_cpython_gives_the_same_outputs(other_fmpy, ident):
     m = cs.model(ident)
     script = cs.write_script(short_script(m), "fmpy_other")
-    proc = subprocess.run([str(other_fmpy), str(Path(cs.__file__).resolve()), "fmpy", str(m.dir), str(script)],
+    proc = subprocess.run([str(other_fmpy), str(Path(ci.__file__).resolve()), "fmpy", str(m.dir), str(script)],
                           capture_output=True, text=True, timeout=120, cwd=str(cs.work_dir()))
     run = cs.Run(proc).check()
     version = subprocess.run([str(other_fmpy), "-c", "import sys; print(sys.version_info[1])"],

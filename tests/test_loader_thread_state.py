@@ -8,7 +8,7 @@ its own: the loader's interpreter), each thread_begin ... thread_end block on a 
 `py_thread_state` asks PyGILState_GetThisThreadState of the thread that runs it.
 """
 
-import compliance_support as cs
+import compliance_fmus as cs
 import pytest
 from test_compliance_hosts import runtime
 

@@ -126,7 +126,7 @@ def test_fmu_boundary_kappa_range(fmu_dir, model_description, value, ok):
     """Through the real FMU (fmpy): a kappa at either end of (0, 1) fails
     fmi2ExitInitializationMode with fmi2Error and logs the parameter and its range."""
     from fmpy.fmi1 import FMICallException
-    from test_fmu import ERROR, Instance
+    from fmu_support import ERROR, Instance
 
     inst = Instance(fmu_dir, model_description, "LF", init=False)
     try:

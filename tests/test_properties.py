@@ -273,7 +273,7 @@ def test_stance_speed_is_the_derivative_of_the_position(c, u):
        n_after=st.integers(1, 40))
 def test_fmu_state_round_trip_at_random_moments(fmu_dir, model_description, beta, n_transitions, extra,
                                                  omega_mod, chi_mod, mod_at, n_after):
-    from test_fmu import SEED, Instance, drive, theta_at, thetas
+    from fmu_support import SEED, Instance, drive, theta_at, thetas
 
     params = {**SEED, "beta": beta}
     made = []

@@ -255,7 +255,7 @@ def _check_pythonfmu():
                            f"pythonfmu=={PYTHONFMU_VERSION})")
 
 
-def _write_atomic(target: Path, data: bytes) -> Path:
+def write_atomic(target: Path, data: bytes) -> Path:
     tmp_target = target.with_suffix(target.suffix + ".tmp")
     tmp_target.write_bytes(data)
     tmp_target.replace(target)
@@ -337,7 +337,7 @@ def build_fmu(identifier: str, out_dir: Path) -> Path:
 
         built = FmuBuilder.build_FMU(script, dest=tmp, project_files=project)
         data = _normalise(Path(built).read_bytes(), edit=edit)
-    return _write_atomic(out_dir / f"{identifier}.fmu", data)
+    return write_atomic(out_dir / f"{identifier}.fmu", data)
 
 
 def build(out_dir: Path) -> Path:

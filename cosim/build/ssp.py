@@ -16,10 +16,10 @@ from .fmus import (
     COORDINATION_IDENTIFIER,
     PLANT_IDENTIFIER,
     ZIP_DATE,
-    _write_atomic,
     build,
     build_coordination,
     build_plant,
+    write_atomic,
 )
 
 SSP_NAME = "QuadrupedWalk.ssp"
@@ -206,4 +206,4 @@ def pack_ssp(out_dir: Path, scenario, sets: dict, controller_fmu=None, plant_fmu
             info.external_attr = 0o644 << 16
             info.create_system = 3
             z.writestr(info, entries[entry])
-    return _write_atomic(out_dir / name, out.getvalue())
+    return write_atomic(out_dir / name, out.getvalue())

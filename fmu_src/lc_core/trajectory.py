@@ -205,7 +205,7 @@ class StancePlan:
         omega is the current phase rate (omega_hat, or 0 once frozen at 2 pi).  This is
         nu_x_integral, nu_x, nu_y_shape_integral and nu_y_shape evaluated in one go, with their
         phase-free subexpressions computed once per stance in __init__ (the per-step path): the
-        same operations in the same order, so the same floats (tests/test_core.py checks it).
+        same operations in the same order, so the same floats (tests/test_core_trajectory.py checks it).
         """
         ph_st, ph0 = self.ph_st, self.ph0
         ph = ph0 if ph0 > ph else ph                               # min(max(ph, ph0), ph_st)
