@@ -240,8 +240,18 @@ def test_C28_fallback_clamps_phi_n():
     ph_td = 0.1 * PH_ST
     # no real solution: touchdown at or behind the hip -> phi_n = a_td phi_st
     for r_x in (0.0, -1e-9, -0.015):
-        ph_n, clamped = T.phi_n(r_x, 0.0, b_x, ph_td, PH_ST)
-        assert clamped and ph_n == ph_td
+        for ph0 in (0.0, 0.5):               # also for a stance started mid-way (the foot at the hip)
+            ph_n, clamped = T.phi_n(r_x, ph0, b_x, ph_td, PH_ST)
+            assert clamped and ph_n == ph_td
+    # a crossing that rounds to phase 0 (r_TD,x a few subnormals above 0): the same fallback, so
+    # that phi_m > 0 (C.25, C.33 divide by it); the smallest normal float already has a root
+    small_td = 0.02 * PH_ST                       # 2 ph_td D rounds to 0 for D = 5e-324
+    assert T.solve_nu_x_integral(-5e-324, b_x, small_td) == 0.0
+    assert T.phi_n(5e-324, 0.0, b_x, small_td, PH_ST) == (small_td, True)
+    plan = T.StancePlan((5e-324, 0.15), 0.0, TWO_PI - PH_ST, L_STR, 0.15, 0.02, 0.2, 0.7, 0.01)
+    assert plan.clamped and 0.0 < plan.ph_m < plan.ph_d < PH_ST
+    ph_n, clamped = T.phi_n(2.2250738585072014e-308, 0.0, b_x, small_td, PH_ST)
+    assert not clamped and 0.0 < ph_n < small_td
     # very late crossing (r_TD,x beyond the stroke) -> phi_n = phi_st
     for r_x in (0.058, 0.09):
         ph_n, clamped = T.phi_n(r_x, 0.0, b_x, ph_td, PH_ST)

@@ -125,12 +125,16 @@ def phi_n(r_TDx, ph0, b_x, ph_td, ph_st):
     """phi~_n of C.28: the phase where r_st,x = 0, starting from r_TD,x at phase ph0.
 
     For ph0 = 0 this is C.28 (both branches).  Fallback (see the module docstring):
-    ph_td for r_TD,x <= 0 (no real solution), ph_st for a crossing later than ph_st.
+    ph_td for r_TD,x <= 0 (no real solution) and for a crossing at phase 0 (r_TD,x so small,
+    a few subnormals, that C.28's root rounds to 0: phi~_m = a_m phi~_n would be 0, which
+    C.25 and C.33 divide by), ph_st for a crossing later than ph_st.
     Returns (phi_n, clamped).
     """
     if not r_TDx > 0.0:
         return ph_td, True
     ph = solve_nu_x_integral(nu_x_integral(ph0, b_x, ph_td) - r_TDx, b_x, ph_td)
+    if not ph > 0.0:
+        return ph_td, True
     if ph > ph_st:
         return ph_st, True
     return ph, False
