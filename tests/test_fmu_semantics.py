@@ -7,6 +7,7 @@ licence, and the bundled Python code under every CPython 3.9-3.13 the machine ha
 
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -214,7 +215,7 @@ def _pythons():
     """{(3, minor): a python executable} for 3.9-3.13: pyenv's versions and pythonX.Y on PATH."""
     import shutil
     found = {}
-    roots = [Path.home() / ".pyenv" / "versions", Path("/root/.pyenv/versions")]
+    roots = [Path(os.environ.get("PYENV_ROOT") or Path.home() / ".pyenv") / "versions"]
     for minor in range(9, 14):
         candidates = [p / "bin" / "python3" for r in roots if r.is_dir() for p in sorted(r.glob(f"3.{minor}.*"))]
         which = shutil.which(f"python3.{minor}")
