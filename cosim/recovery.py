@@ -14,10 +14,10 @@ last END_WINDOW cycles and whether it is locked.  A slope or flat ground has no 
 walk's own distance and speed tell.
 """
 
-from lc_core.interface import LEGS
+import numpy as np
 
-from .analysis import GAIT_TEMPLATES, classify, window_offsets
-from .verdict import LOCKED_COHERENCE
+from .analysis import classify, window_offsets
+from .verdict import is_locked
 
 RELOCK_WINDOW = 4        # LF cycles per window
 RELOCK_CYCLES = 5        # "locked again within 5 cycles"
@@ -33,9 +33,7 @@ def window_pattern(transitions, t0, t1):
     """(pattern, locked) of the touchdowns in [t0, t1)."""
     offsets, coherence = window_offsets(transitions, t0, t1)
     pattern, _ = classify(offsets, coherence)
-    locked = pattern in GAIT_TEMPLATES and all(
-        coherence[leg] is not None and coherence[leg] >= LOCKED_COHERENCE for leg in LEGS)
-    return pattern, locked
+    return pattern, is_locked(pattern, coherence)
 
 
 def pattern_before(transitions, t):
@@ -90,8 +88,8 @@ def terrain_figures(scenario, rec, x0, transitions=()):
     if t.kind not in TERRAIN_WITH_START or not len(rec):
         return out
     ahead = rec["x"] - x0
-    reached = [i for i in range(len(rec)) if ahead[i] >= t.position]
-    if not reached:
+    reached = np.flatnonzero(ahead >= t.position)
+    if not len(reached):
         return {**out, "reached_at_s": None, "distance_on_m": 0.0, "speed_on_mps": None}
     i = reached[0]
     t_on = float(rec["time"][i])

@@ -35,7 +35,6 @@ same cases.  Writes robustness.csv, robustness.json (the margins) and robustness
 
 import csv
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -210,11 +209,7 @@ def margin_table(results):
 
 
 def write_json(path, table, meta):
-    Path(path).write_text(json.dumps({"margins": table, **meta}, indent=1, default=_jsonable) + "\n")
-
-
-def _jsonable(v):
-    return None if isinstance(v, float) and not math.isfinite(v) else str(v)
+    Path(path).write_text(json.dumps({"margins": table, **meta}, indent=1, allow_nan=False) + "\n")
 
 
 def check_scenarios(var, overrides, segment_lengths):

@@ -27,6 +27,7 @@ default_scenario.toml.
 
 import copy
 import dataclasses
+import functools
 import math
 import tomllib
 from dataclasses import dataclass
@@ -395,10 +396,15 @@ class Scenario:
                                 f"differ: {sorted(betas)}")
         return {**dataclasses.asdict(self.coordination), "beta": betas.pop()}
 
+    @functools.cached_property
+    def terrain_values(self):
+        """The [terrain] values as the mapping cosim.terrain and cosim.plant.Plant take."""
+        return dataclasses.asdict(self.terrain)
+
     def fall_status(self, t, x, z, roll, pitch):
         """The fall test of every master (Fall.status) on the trunk's height above the
         terrain's steps under its x [m] (cosim.terrain.ground_height)."""
-        return self.fall.status(t, z - terrain.ground_height(dataclasses.asdict(self.terrain), x), roll, pitch)
+        return self.fall.status(t, z - terrain.ground_height(self.terrain_values, x), roll, pitch)
 
     def start_foot(self, leg):
         """Initial foot position in the hip frame for the leg's start phase: on its

@@ -6,7 +6,6 @@ start pose back); build_ssp() writes them with the FMUs through the SSP writer
 the scenario's robot is the one QuadrupedPlant.fmu bundles.
 """
 
-import dataclasses
 import math
 from pathlib import Path
 
@@ -50,7 +49,7 @@ def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
     for leg in LEGS:   # as cosim.master.run_walk places the robot
         rc, _, _ = kinematics.clamp_to_workspace(scenario.start_foot(leg), (0.0, 0.0), *l)
         theta0[leg] = kinematics.inverse(rc, (0.0, 0.0), *l)[0]
-    with Plant(urdf=robot.urdf, comm_step=scenario.comm_step, terrain=dataclasses.asdict(scenario.terrain)) as plant:
+    with Plant(urdf=robot.urdf, comm_step=scenario.comm_step, terrain=scenario.terrain_values) as plant:
         plant.reset(theta0)
         read = plant.read_legs()
     sets = {}

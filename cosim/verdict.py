@@ -41,10 +41,10 @@ def leg_statics(pattern, scenario, robot):
                   "min_load_gate_open_N": r["min_load_gate_open_N"]} for leg, r in legs.items()}
 
 
-def is_locked(legs, gait):
-    """A classified pattern with every leg's phase coherence >= LOCKED_COHERENCE."""
-    coherence = [legs[leg].get("phase_coherence") for leg in LEGS]
-    return gait in GAIT_TEMPLATES and all(c is not None and c >= LOCKED_COHERENCE for c in coherence)
+def is_locked(gait, coherence):
+    """A classified pattern with every leg's phase coherence ({leg: R}) >= LOCKED_COHERENCE."""
+    return gait in GAIT_TEMPLATES and all(
+        coherence[leg] is not None and coherence[leg] >= LOCKED_COHERENCE for leg in LEGS)
 
 
 def liftoffs_by_unloading(legs):
@@ -67,7 +67,7 @@ def verdict_fields(legs, gait, scenario, robot):
         L_str = scenario.controllers[leg].L_str
         legs[leg]["stroke_fraction"] = None if stride is None else stride / L_str
         legs[leg]["statics"] = None if statics is None else statics[leg]
-    locked = is_locked(legs, gait)
+    locked = is_locked(gait, {leg: legs[leg].get("phase_coherence") for leg in LEGS})
     share = liftoffs_by_unloading(legs)
     if scenario.ablation.timed_transitions:
         by = "phases timed by the oscillator (ablation: f_n ignored)"

@@ -295,7 +295,7 @@ class QuadrupedPlant(base.FmuModel):
             self._holder["plant"] = None
         self._holder["plant"] = self._mod.Plant(urdf=self.urdf, comm_step=comm_step, substeps=substeps,
                                                 sensor=sensor, terrain=dict(terrain))
-        self._payload_on = False
+        self._payload = None             # (time, mass, position) to attach, set at initialization
         self._built_with = config
         self._placed = None
         self._fresh = 0
@@ -436,6 +436,8 @@ class QuadrupedPlant(base.FmuModel):
             self._build_plant(config)
         self._placed = None          # always start from a fresh placement
         self._place()
+        v, position = self.value, tuple(self.value(f"payload.position[{j + 1}]") for j in range(3))
+        self._payload = (v("payload.time"), v("payload.mass"), position) if v("payload.mass") > 0.0 else None
         n = self._settle()
         self.time = self.start_time
         pos = self.plant.trunk().position
@@ -463,13 +465,11 @@ class QuadrupedPlant(base.FmuModel):
             self._fresh = 0
         self.time = t + h
 
-    def _perturb(self, t, force, point, trunk_frame):
-        """The push inputs over this step, and the payload once its time has come."""
-        self.plant.set_external_force(force if any(force) else None, point, "trunk" if trunk_frame else "world")
-        if not self._payload_on and self.value("payload.mass") > 0.0 and t >= self.value("payload.time"):
-            self.plant.attach_payload(self.value("payload.mass"),
-                                      tuple(self.value(f"payload.position[{j + 1}]") for j in range(3)))
-            self._payload_on = True
+    def _perturb(self, t, force, point, trunk_frame):   # the push over this step; the payload once due
+        self.plant.set_external_force(force, point, "trunk" if trunk_frame else "world")
+        if self._payload is not None and t >= self._payload[0]:
+            self.plant.attach_payload(*self._payload[1:])
+            self._payload = None
 
     def sliver_step(self, t, h):
         self.time = t + h
