@@ -15,7 +15,6 @@ configuration, fmpy) or DirectBank (the cores in-process, for comparison).  The 
 layout and the summary are cosim.walk_result's.
 """
 
-import dataclasses
 import math
 import time
 
@@ -84,14 +83,14 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     transitions = []
     status = "ok"
     fell = False
-    wall0 = time.perf_counter()
-    plant = (plant_type or Plant)(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
-                  sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui,
-                  terrain=dataclasses.asdict(scenario.terrain))
     disturb = Disturbances(scenario)
     timed = phi_aeps(scenario, LEGS) if scenario.ablation.timed_transitions else None
     adapt = (LoadThreshold([params[leg]["chi_hat"] for leg in LEGS], robot.weight / 4, scenario.adaptation.tau_s, h)
              if scenario.adaptation.load_threshold else None)
+    wall0 = time.perf_counter()
+    plant = (plant_type or Plant)(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
+                  sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui,
+                  terrain=scenario.terrain_values)
     bank = coord = None
     k = 0
     t = 0.0

@@ -17,6 +17,8 @@ ablation.timed_transitions switches it on (native master only).
 
 from lc_core.oscillator import TWO_PI, phi_AEP
 
+from .scenario import ScenarioError
+
 LOADED = 1.0e3      # N: above any unloading threshold chi_hat + chi_mod a scenario admits
 
 
@@ -33,5 +35,18 @@ def timed_inputs(inputs, stances, phases, phi_aeps):
 
 
 def phi_aeps(scenario, legs):
-    """phi_AEP of each leg (eq. 4.2)."""
+    """phi_AEP of each leg (eq. 4.2); ScenarioError where the baseline's LOADED would not be
+    above the unloading threshold, or with the load-following threshold (which reads f_n)."""
+    chi = max(scenario.controllers[leg].chi_hat for leg in legs)
+    if scenario.coordination.enabled:
+        chi += scenario.coordination.chi_touchdown        # the largest chi_mod it gives (rule 2)
+    problems = []
+    if not chi < LOADED:
+        problems.append(f"ablation.timed_transitions feeds f_n = {LOADED:g} N for a loaded leg: the unloading "
+                        f"threshold (chi_hat + chi_mod up to {chi:g} N) must stay below it")
+    if scenario.adaptation.load_threshold:
+        problems.append("ablation.timed_transitions and adaptation.load_threshold exclude each other: "
+                        "the threshold would follow the baseline's timed f_n")
+    if problems:
+        raise ScenarioError(problems)
     return [phi_AEP(scenario.controllers[leg].beta) for leg in legs]

@@ -254,3 +254,11 @@ def test_cycles_to_relock_counts_the_cycles_until_a_locked_window():
     k, after = recovery.cycles_to_relock(_walk([ds] * 10 + scrambled + [(0.5, 0.5, 0.0)] * 10), 10.0)
     assert after == "trot" and k == 3
     assert recovery.cycles_to_relock(_walk([ds] * 10 + scrambled * 4), 10.0) == (None, None)
+
+
+@pytest.mark.parametrize("overrides, word", [(["chi_hat=1500"], "must stay below"),
+                                             (["adaptation.load_threshold=true"], "exclude each other")])
+def test_the_timed_baseline_refuses_what_it_cannot_time(overrides, word):
+    with pytest.raises(ScenarioError, match=word):
+        run_walk(Scenario.load(None, ["sim.duration=0.1", "ablation.timed_transitions=true", *overrides]),
+                 backend="direct")
