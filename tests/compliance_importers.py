@@ -14,6 +14,14 @@ import sys
 from pathlib import Path
 
 
+def script_commands(script):
+    """The words of each command line of a host script (blank lines and # comments left out)."""
+    for raw in Path(script).read_text().splitlines():
+        a = raw.split()
+        if a and not a[0].startswith("#"):
+            yield a
+
+
 def fmpy_interpret(directory: str, script: str, out=sys.stdout):
     """Interpret a host script with fmpy (the reference importer), printing fmi2_host's lines."""
     from ctypes import byref, c_char, c_char_p, c_double, c_size_t, c_void_p
@@ -59,10 +67,7 @@ def fmpy_interpret(directory: str, script: str, out=sys.stdout):
         return int(Path("/proc/self/statm").read_text().split()[1]) * (os.sysconf("SC_PAGESIZE") // 1024)
 
     m = Model(directory)
-    for raw in Path(script).read_text().splitlines():
-        a = raw.split()
-        if not a or a[0].startswith("#"):
-            continue
+    for a in script_commands(script):
         cmd = a[0]
         if cmd == "load":
             say("load ok")
@@ -215,10 +220,7 @@ def ctypes_interpret(directory: str, script: str, out=sys.stdout):
                    CFUNCTYPE(None, c_void_p)(lambda p: libc.free(p)), None, None)
     lib, inst = None, {}
     resources = Path(directory).resolve().joinpath("resources").as_uri()
-    for raw in Path(script).read_text().splitlines():
-        a = raw.split()
-        if not a or a[0].startswith("#"):
-            continue
+    for a in script_commands(script):
         cmd = a[0]
         if cmd == "load":
             lib = ctypes.CDLL(str(Path(directory) / "binaries" / "linux64" / f"{a[1]}.so"))
