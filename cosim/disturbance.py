@@ -1,13 +1,15 @@
 """What a walk does to the robot besides the controllers: pushes, a payload, the stall watch.
 
     d = Disturbances(scenario)
+    d.place(plant)                     # after the robot is placed, before it settles
     d.apply(plant, t)                  # before the plant's step over [t, t + h)
     status = d.stall(t, progress, n)   # at the records: None, or the stall's status
 
 A push's force is held over the communication steps whose start t lies in
 [time, time + duration) (a zero-order hold like the torques), so its impulse is
 |force| x (the steps it covers) x h, |force| duration when both are whole steps.  The
-payload is attached at the first step with t >= time.  The stall watch: a walk whose trunk
+payload is attached at the first step with t >= time; with time = 0 it is carried from the
+start: attached when the robot is placed, before it settles (place()).  The stall watch: a walk whose trunk
 advances less than min_progress_m along its start heading, with no leg switching phase,
 for window_s, has stalled (the master ends it with that status; exit code 4).
 """
@@ -33,6 +35,12 @@ class Disturbances:
             if push.time <= t < push.time + push.duration:
                 return push
         return None
+
+    def place(self, plant):
+        """After the robot is placed: attach a payload carried from the start (time 0)."""
+        if not self._attached and self.payload.time == 0.0:
+            plant.attach_payload(self.payload.mass, self.payload.position)
+            self._attached = True
 
     def apply(self, plant, t):
         """Set the plant's external force for the step starting at t; attach the payload."""

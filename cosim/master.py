@@ -36,6 +36,7 @@ from .scenario import Scenario, ScenarioError
 from .sensor import SensorParams
 from .timed_baseline import phi_aeps, timed_inputs
 from .walk_result import WalkResult, record_dtype, summarize
+from .weight_threshold import WeightThreshold, weight_threshold
 
 
 def _seen(now, i):
@@ -85,8 +86,9 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     fell = False
     disturb = Disturbances(scenario)
     timed = phi_aeps(scenario, LEGS) if scenario.ablation.timed_transitions else None
+    # at most one adaptation (load_threshold supersedes weight_threshold); both give chi_mod
     adapt = (LoadThreshold([params[leg]["chi_hat"] for leg in LEGS], robot.weight / 4, scenario.adaptation.tau_s, h)
-             if scenario.adaptation.load_threshold else None)
+             if scenario.adaptation.load_threshold else weight_threshold(scenario, params, LEGS, robot.weight, h))
     wall0 = time.perf_counter()
     plant = (plant_type or Plant)(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
                   sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui,
@@ -97,6 +99,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     x0 = y0 = yaw0 = 0.0
     try:
         plant.reset(theta0)
+        disturb.place(plant)
         if backend == "fmu" and fmi == 3:
             bank = FMU3Bank(ensure("controller3", fmu_path), LEGS, params, unzipdir=unzipdir)
         elif backend == "fmu":
@@ -113,8 +116,11 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         # Settling: the robot, placed with its feet just touching the ground, comes to rest
         # under the controllers' own PD law holding their initial references (tau is
         # feedthrough, read without stepping the controllers, whose clock starts after).
+        weighs_settle = adapt is not None and adapt.WEIGHS_SETTLE
         for _ in range(scenario.sim.settle_steps):
             inputs = plant.read_inputs()
+            if weighs_settle:
+                adapt.update([inp[0] for inp in inputs])
             plant.set_torques([bank.exchange(i, inputs[i]) for i in range(4)])
             plant.step()
         trunk0 = plant.trunk()
@@ -123,6 +129,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         # the unloading threshold chi_hat + chi_mod per leg (chi_mod unconnected: 0)
         chi = [params[leg]["chi_hat"] + 0.0 for leg in LEGS]
         omega_mod = [0.0] * len(LEGS)
+        set_mod = None          # the chi_mod last set without a coordination
         # (inputs, phases, chi) at t_{k-1} and t_{k-2}: per leg (f_n, phi, chi) (_seen)
         seen = seen_before = None
         bar = progress_bar(progress, n_steps)
@@ -134,6 +141,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
             inputs = plant.read_inputs()
             if input_hook is not None:
                 inputs = [input_hook(t, leg, inp) for leg, inp in zip(LEGS, inputs)]
+            sensed = inputs
             if timed is not None:
                 inputs = timed_inputs(inputs, bank.stance, bank.phi, timed)
             for i in range(4):
@@ -142,13 +150,15 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                 # from the stance and phase at t_k: the inputs the controllers decide on in doStep(t_k)
                 omega_mod, chi_mod = coord.exchange(bank.stance, bank.phi)
                 if adapt is not None:
-                    chi_mod = [c + a for c, a in zip(chi_mod, adapt.update([inp[0] for inp in inputs]))]
+                    chi_mod = [c + a for c, a in zip(chi_mod, adapt.update([inp[0] for inp in sensed], t))]
                 bank.set_coordination(omega_mod, chi_mod)
                 chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
             elif adapt is not None:
-                chi_mod = adapt.update([inp[0] for inp in inputs])
-                bank.set_coordination(omega_mod, chi_mod)
-                chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
+                chi_mod = adapt.update([inp[0] for inp in sensed], t)
+                if chi_mod is not set_mod:      # (an inert WeightThreshold gives one list of zeros)
+                    bank.set_coordination(omega_mod, chi_mod)
+                    chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
+                    set_mod = chi_mod
             stance = tuple(bank.stance)
             now = (inputs, tuple(bank.phi), chi)
             if prev_stance is not None and stance != prev_stance:
@@ -208,5 +218,6 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         plant.close()
     wall = time.perf_counter() - wall0
     rec = records[:n_rec]
-    summary = summarize(rec, transitions, scenario, t, wall, fell, status, x0, y0, yaw0, robot=robot)
+    summary = summarize(rec, transitions, scenario, t, wall, fell, status, x0, y0, yaw0, robot=robot,
+                        weight_threshold=adapt.report() if isinstance(adapt, WeightThreshold) else None)
     return WalkResult(rec, summary, transitions, urdf=robot.urdf)

@@ -26,6 +26,7 @@ from .robustness import (
     write_json,
 )
 from .robustness import __doc__ as ROBUSTNESS_DOC
+from .robustness_targets import run_targets
 from .scenario import Scenario
 from .sweep import SweepError, connect, fmu_payload, run_point
 
@@ -145,12 +146,48 @@ def plot(path, table):
     plt.close(fig)
 
 
+def targets(scenarios, out, baseline, duration, overrides, scheduler=None, workers=None, log=print):
+    """`--targets`: each target of cosim.robustness_targets walked once per variant."""
+    l = load_robot().l
+    var = variants(scenarios, baseline)
+    check_scenarios(var, [*overrides, f"sim.duration={duration!r}"], l)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    fmu = fmu_payload(None, log=log)
+    client, cluster = connect(scheduler, workers)
+    try:
+        return run_targets(var, out, duration, overrides, client, fmu, l, log=log)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def cmd_targets(args, out):
+    t0 = time.perf_counter()
+    try:
+        table, errors = targets(args.scenario or [None], out, args.baseline, args.duration or 60.0, args.set or [],
+                                args.scheduler, args.workers)
+    except SweepError as e:
+        raise RobustnessError(str(e)) from None
+    for row in table:
+        if row["target"]:
+            print(f"{row['label']}: {'PASS' if row['passed'] else 'fail'}  {row['target']}: {row['status']}, "
+                  f"pattern after {row.get('locked_after') or '-'}, cycles to relock {row.get('cycles_to_relock')}, "
+                  f"ends {row.get('pattern') or '-'}, speed {row.get('speed_ratio') or 0:.2f} of nominal, "
+                  f"heading {row.get('heading_deg_per_60s') or 0:+.1f} deg/60 s")
+    print(f"{out}: targets.csv, targets.json ({time.perf_counter() - t0:.0f} s)")
+    return 2 if errors else 0
+
+
 def cmd_robustness(args):
     out = new_run_dir("robustness", args.out)
+    if args.targets:
+        return cmd_targets(args, out)
     t0 = time.perf_counter()
     try:
         table, errors = run_robustness(args.scenario or [None], out, args.margin, args.baseline, args.rounds,
-                                       args.duration, args.set or [], args.scheduler, args.workers)
+                                       args.duration or 20.0, args.set or [], args.scheduler, args.workers)
     except SweepError as e:
         raise RobustnessError(str(e)) from None
     except KeyboardInterrupt:
@@ -174,7 +211,10 @@ def add_parser(sub):
                    help="also each scenario's timed baseline (ablation: transitions timed by the oscillator alone)")
     s.add_argument("--margin", action="append", metavar="NAME", help=f"a margin (default: all): {', '.join(MARGINS)}")
     s.add_argument("--rounds", type=int, default=ROUNDS, help=f"bisection steps per margin (default {ROUNDS})")
-    s.add_argument("--duration", type=float, default=20.0, help="simulated time per walk [s] (default 20)")
+    s.add_argument("--duration", type=float, help="simulated time per walk [s] (default 20; 60 with --targets)")
+    s.add_argument("--targets", action="store_true",
+                   help="walk the robustness targets at their values (cosim/robustness_targets.py) instead of "
+                        "bisecting the margins; writes targets.csv, targets.json")
     s.add_argument("--set", action="append", metavar="NAME=VALUE", help="a scenario override, as in walk --set")
     s.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/); rerun to resume")
     s.add_argument("--workers", type=int, help="local Dask worker processes (default: one per core)")

@@ -328,9 +328,13 @@ class Ablation:
 
 @dataclass(frozen=True)
 class Adaptation:
-    """Opt-in additions to the seed's controller (off by default; the seed's rules unchanged).
-    load_threshold: each leg's unloading threshold follows its own mean load over tau_s
-    (cosim/load_threshold.py), through chi_mod."""
+    """Additions to the seed's controller, each through chi_mod (the seed's rules unchanged).
+    weight_threshold (on in the default scenario): the unloading thresholds scale with the
+    weight the feet measure, a mean over tau_s, outside a dead band that leaves the nominal
+    weight's walk bit for bit the seed's controller's (cosim/weight_threshold.py);
+    load_threshold (opt-in): each leg's unloading threshold follows its own mean load over
+    tau_s (cosim/load_threshold.py)."""
+    weight_threshold: bool = field(metadata={})
     load_threshold: bool = field(metadata={})
     tau_s: float = check(0.0, 600.0, lo_open=True)
 

@@ -146,7 +146,9 @@ def check_urdf(urdf):
 def check_robot(scenario, master=None):
     """ScenarioError if the scenario's robot values are not the defaults QuadrupedPlant.fmu bundles,
     or it asks for what only the native master does: a heightfield from a file, the timed
-    ablation, and with libcosim (whose fixed-step run sets no input between steps) pushes."""
+    ablation, the additions of [adaptation] (the weight-following threshold only where it
+    acts for sure, with a payload: elsewhere its dead band keeps it off, and the SSP runs
+    without it), and with libcosim (whose fixed-step run sets no input between steps) pushes."""
     changed = non_defaults(scenario.robot) if scenario is not None else {}
     if changed:
         listed = ", ".join(f"robot.{k} = {x:g}" for k, x in changed.items())
@@ -158,7 +160,11 @@ def check_robot(scenario, master=None):
         ("terrain.kind = 'heightfield' (a file)", scenario.terrain.kind == "heightfield"),
         (f"{len(scenario.pushes)} push(es) with libcosim", bool(scenario.pushes) and master == "libcosim"),
         ("ablation.timed_transitions", scenario.ablation.timed_transitions),
-        ("adaptation.load_threshold", scenario.adaptation.load_threshold)) if used]
+        ("adaptation.load_threshold", scenario.adaptation.load_threshold),
+        # the weight-following threshold is the native master's; with a payload it acts
+        ("adaptation.weight_threshold with a payload (or --set adaptation.weight_threshold=false)",
+         scenario.adaptation.weight_threshold and not scenario.adaptation.load_threshold
+         and scenario.payload.mass > 0.0)) if used]
     if native_only:
         raise ScenarioError(f"{', '.join(native_only)} needs --master native (QuadrupedPlant.fmu takes the "
                             "other terrains and a payload as parameters, a push as inputs set by fmpy-ssp)")

@@ -39,8 +39,9 @@ class WalkResult:
     urdf: Path = None       # the URDF simulated (None: urdf/quadruped.urdf, as the plant FMU bundles)
 
 
-def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw0, robot=None):
-    """The walk's summary (summary.json); robot: the RobotSpec walked (default: the default URDF's)."""
+def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw0, robot=None, weight_threshold=None):
+    """The walk's summary (summary.json); robot: the RobotSpec walked (default: the default URDF's);
+    weight_threshold: WeightThreshold.report() of the walk (None: not run, as in the SSP masters)."""
     h = scenario.comm_step
     duration = float(t_end)
     if len(rec):
@@ -85,6 +86,7 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
         "stalled": status.startswith(STALLED),
         "terrain": terrain_figures(scenario, rec, x0, transitions),
         "pushes": push_figures(scenario, transitions),
+        "weight_threshold": weight_threshold,
         **end_figures(transitions),
         **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
         "parameters": scenario.flat(),

@@ -199,7 +199,7 @@ def test_a_walk_with_terrain_a_push_and_a_payload_is_the_same_in_native_and_fmpy
     from cosim.ssp_masters import run_walk_ssp
     sc = Scenario.load(None, ["sim.duration=5", 'terrain.kind="step"', "terrain.height=0.01", "terrain.position=0.2",
                               "push=[{time = 3, duration = 0.1, force = [0, 20, 0]}]", "payload.mass=0.3",
-                              "payload.time=1"])
+                              "payload.time=1", "adaptation.weight_threshold=false"])
     native = run_walk(sc)
     ssp = run_walk_ssp(sc, "fmpy-ssp", coupling="gauss-seidel")
     assert native.summary["status"] == ssp.summary["status"] == "ok"

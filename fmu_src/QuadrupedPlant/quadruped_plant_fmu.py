@@ -438,6 +438,9 @@ class QuadrupedPlant(base.FmuModel):
         self._place()
         v, position = self.value, tuple(self.value(f"payload.position[{j + 1}]") for j in range(3))
         self._payload = (v("payload.time"), v("payload.mass"), position) if v("payload.mass") > 0.0 else None
+        if self._payload is not None and self._payload[0] == 0.0:     # carried from the start: settles with it
+            self.plant.attach_payload(*self._payload[1:])
+            self._payload = None
         n = self._settle()
         self.time = self.start_time
         pos = self.plant.trunk().position
