@@ -26,7 +26,7 @@ from .robustness import (
     write_json,
 )
 from .robustness import __doc__ as ROBUSTNESS_DOC
-from .robustness_targets import run_targets
+from .robustness_targets import met, run_targets
 from .scenario import Scenario
 from .sweep import SweepError, connect, fmu_payload, run_point
 
@@ -172,10 +172,15 @@ def cmd_targets(args, out):
         raise RobustnessError(str(e)) from None
     for row in table:
         if row["target"]:
-            print(f"{row['label']}: {'PASS' if row['passed'] else 'fail'}  {row['target']}: {row['status']}, "
-                  f"pattern after {row.get('locked_after') or '-'}, cycles to relock {row.get('cycles_to_relock')}, "
-                  f"ends {row.get('pattern') or '-'}, speed {row.get('speed_ratio') or 0:.2f} of nominal, "
+            print(f"  {row['label']}: {'pass' if row['passed'] else 'FAIL'}  {row['target']} {row['phase']}: "
+                  f"{row['status']}, pattern after {row.get('locked_after') or '-'} "
+                  f"(cycles {row.get('cycles_to_relock')}), ends {row.get('pattern') or '-'}, "
+                  f"speed {row.get('speed_ratio') or 0:.2f} of nominal, "
                   f"heading {row.get('heading_deg_per_60s') or 0:+.1f} deg/60 s")
+    for label, by in met(table).items():
+        print(f"{label}:")
+        for text, (p, n) in by.items():
+            print(f"  {'MET    ' if p == n else 'not met'} {p}/{n}  {text}")
     print(f"{out}: targets.csv, targets.json ({time.perf_counter() - t0:.0f} s)")
     return 2 if errors else 0
 

@@ -2,9 +2,13 @@
 
 A bisection (cosim/robustness.py) assumes that a walk which passes at a value passes at
 every smaller one.  The pattern criteria are not monotonic (a walk can lose its pattern
-after a 4 mm step and keep it after a 2 cm one), so the margins found by bisection can
-say nothing of a given value.  This walks each target once, `duration` s (60 by default),
-and judges it with that target's criterion (TARGETS):
+after a 4 mm step and keep it after a 2 cm one), nor indifferent to when the disturbance
+comes in the gait cycle, so the margins found by bisection say little of a given value.
+This walks each target `duration` s (60 by default) at PHASES points of the cycle (a push
+at PUSH_TIME + k T / n, T = T_sw / (1 - beta) the cycle of the nominal oscillator; a step
+at TERRAIN_AT + k L_str / (n beta), L_str / beta the nominal stride; rough ground with
+seeds 0..n - 1; a slope and a payload once) and judges each walk with the target's criterion
+(TARGETS); a target is met when every walk passes:
 
     slope_up, slope_down   5 deg      locked, at >= MIN_SPEED_RATIO of the nominal speed
     step_up, step_down     2 cm       locked again within RELOCK_CYCLES cycles after the trunk reaches it
@@ -25,10 +29,11 @@ from pathlib import Path
 from .provenance import record as provenance
 from .robot import load_robot
 from .robot_model import urdf_for
-from .robustness import CSV_COLUMNS, MARGINS, MIN_SPEED_RATIO, judge
+from .robustness import CSV_COLUMNS, MARGINS, MIN_SPEED_RATIO, PUSH_DURATION, PUSH_TIME, TERRAIN_AT, judge
 from .scenario import Scenario
 
 UNDISTURBED = "none"
+PHASES = 4                # walks per push, step and rough-ground target
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,26 @@ class Target:
         """The margin's value walked (the payload's share times the robot's mass)."""
         return self.value * robot_mass if self.margin == "payload" else self.value
 
+    def variants(self, scenario, robot_mass):
+        """[(phase label, --set values)] of this target's walks on the scenario."""
+        m, v = MARGINS[self.margin], self.applied(robot_mass)
+        sets = m.overrides(v)
+        c = scenario.controller
+        if m.kind == "push":
+            cycle = c.T_sw / (1.0 - c.beta)
+            f = v / PUSH_DURATION
+            force = f"[0, {f!r}, 0]" if self.margin == "push_lateral" else f"[{f!r}, 0, 0]"
+            return [(f"t={PUSH_TIME + k * cycle / PHASES:.3f}s",
+                     [f"push=[{{time = {PUSH_TIME + k * cycle / PHASES!r}, duration = {PUSH_DURATION!r}, "
+                      f"force = {force}}}]"]) for k in range(PHASES)]
+        if self.margin.startswith("step"):
+            stride = c.L_str / c.beta
+            return [(f"at {TERRAIN_AT + k * stride / PHASES:.3f}m",
+                     [*sets, f"terrain.position={TERRAIN_AT + k * stride / PHASES!r}"]) for k in range(PHASES)]
+        if self.margin == "rough":
+            return [(f"seed {k}", [*sets, f"terrain.seed={k}"]) for k in range(PHASES)]
+        return [("", sets)]
+
 
 TARGETS = (
     Target("slope_up", 5.0, "locked_at_speed", "locked on a 5 deg slope up at >= 70 % of the nominal speed"),
@@ -59,36 +84,48 @@ TARGETS = (
                                        ">= 70 % speed, heading <= 5 deg per 60 s)"),
     Target("payload", 0.25, "locked", "locked with a payload of +25 % of the robot's mass"),
 )
-TARGET_COLUMNS = ("passed", "target") + CSV_COLUMNS
+TARGET_COLUMNS = ("passed", "target", "phase") + CSV_COLUMNS
 
 
 def walks(var, overrides, segment_lengths):
-    """[(label, target or None, value, scenario tables)]: per variant its undisturbed walk and
-    each target's."""
+    """[(label, target or None, value, phase, scenario tables)]: per variant its undisturbed
+    walk and each target's walks."""
     out = []
     for label, sc, extra in var:
         base = Scenario.load(sc, [*overrides, *extra], segment_lengths)
         mass = load_robot(urdf_for(base.robot)).total_mass
-        out.append((label, None, 0.0, base.to_tables()))
+        out.append((label, None, 0.0, "", base.to_tables()))
         for t in TARGETS:
-            v = t.applied(mass)
-            sc_t = Scenario.load(sc, [*overrides, *extra, *MARGINS[t.margin].overrides(v)], segment_lengths)
-            out.append((label, t, v, sc_t.to_tables()))
+            for phase, sets in t.variants(base, mass):
+                sc_t = Scenario.load(sc, [*overrides, *extra, *sets], segment_lengths)
+                out.append((label, t, t.applied(mass), phase, sc_t.to_tables()))
     return out
 
 
 def rows(results):
-    """targets.csv's rows from [(label, target, value, walk result)] (undisturbed walks first per label)."""
-    pattern0 = {label: (r["summary"] or {}).get("end_pattern") for label, t, _, r in results if t is None}
+    """targets.csv's rows from [(label, target, value, phase, walk result)] (undisturbed walks
+    first per label)."""
+    pattern0 = {label: (r["summary"] or {}).get("end_pattern") for label, t, _, _, r in results if t is None}
     out = []
-    for label, t, v, r in results:
+    for label, t, v, phase, r in results:
         name = UNDISTURBED if t is None else t.margin
         s = r["summary"]
         judged = judge(s, s["end_pattern"] if t is None else pattern0[label]) if s is not None else {}
-        out.append({"label": label, "margin": name, "value": v, "status": r["status"], **judged,
+        out.append({"label": label, "margin": name, "value": v, "phase": phase, "status": r["status"], **judged,
                     "target": "" if t is None else t.text,
                     "passed": "" if t is None else (s is not None and t.passed(judged))})
     return out
+
+
+def met(table):
+    """{label: {target text: (walks passed, walks)}}."""
+    out = {}
+    for row in table:
+        if row["target"]:
+            n = out.setdefault(row["label"], {}).setdefault(row["target"], [0, 0])
+            n[0] += bool(row["passed"])
+            n[1] += 1
+    return {label: {k: tuple(v) for k, v in by.items()} for label, by in out.items()}
 
 
 def write(out, table, meta):
@@ -112,11 +149,15 @@ def run_targets(var, out, duration, overrides, client, fmu, segment_lengths, log
     todo = walks(var, base, segment_lengths)
     log(f"robustness --targets: {len(todo)} walks of {duration:g} s")
     data_f = client.scatter(data, broadcast=True)
-    futures = {client.submit(run_point, f"{label}/{t.margin if t else UNDISTURBED}", tables, sha, data_f, pure=False): k
-               for k, (label, t, _, tables) in enumerate(todo)}
+    futures = {client.submit(run_point, f"{label}/{t.margin if t else UNDISTURBED}/{phase}", tables, sha, data_f,
+                             pure=False): k
+               for k, (label, t, _, phase, tables) in enumerate(todo)}
     results = [None] * len(todo)
     for fut in as_completed(futures):
         results[futures[fut]] = fut.result()
-    table = rows([(label, t, v, results[k]) for k, (label, t, v, _) in enumerate(todo)])
-    write(out, table, {"duration_s": duration, "overrides": list(overrides), "provenance": provenance()})
+    table = rows([(label, t, v, phase, results[k]) for k, (label, t, v, phase, _) in enumerate(todo)])
+    summary = {label: {k: {"passed": p, "walks": n, "met": p == n} for k, (p, n) in by.items()}
+               for label, by in met(table).items()}
+    write(out, table, {"met": summary, "duration_s": duration, "phases": PHASES, "overrides": list(overrides),
+                       "provenance": provenance()})
     return table, sum(1 for r in results if r["summary"] is None)

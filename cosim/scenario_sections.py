@@ -328,12 +328,12 @@ class Ablation:
 
 @dataclass(frozen=True)
 class Adaptation:
-    """Additions to the seed's controller, each through chi_mod (the seed's rules unchanged).
-    weight_threshold (on in the default scenario): the unloading thresholds scale with the
-    weight the feet measure, a mean over tau_s, outside a dead band that leaves the nominal
-    weight's walk bit for bit the seed's controller's (cosim/weight_threshold.py);
-    load_threshold (opt-in): each leg's unloading threshold follows its own mean load over
-    tau_s (cosim/load_threshold.py)."""
+    """Opt-in additions to the seed's controller (off by default), each through chi_mod (the
+    seed's rules unchanged).  weight_threshold: the unloading thresholds scale with the weight
+    the feet measure, a mean over tau_s, outside a dead band that leaves the nominal weight's
+    walk bit for bit the seed's controller's (cosim/weight_threshold.py); load_threshold: each
+    leg's unloading threshold follows its own mean load over tau_s (cosim/load_threshold.py),
+    and supersedes weight_threshold."""
     weight_threshold: bool = field(metadata={})
     load_threshold: bool = field(metadata={})
     tau_s: float = check(0.0, 600.0, lo_open=True)

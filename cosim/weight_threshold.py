@@ -1,11 +1,8 @@
-"""An addition, on in the default scenario: the unloading threshold scales with the weight
-the feet measure.
+"""An opt-in addition: the unloading threshold scales with the weight the feet measure.
 
 The seed sets chi_hat "slightly less than one fourth of the model weight" (Section 4.4.3):
 a fixed number, right for one robot.  A payload raises the weight, so chi_hat / (W/4)
-falls, and with it the stances the rule cuts (cosim/statics.py): the default walk keeps
-its diagonal sequence only while chi_hat / (W/4) stays within a few per cent of 0.90, and
-+25 % of weight turns it into a trot (docs/robustness.md).
+falls, and with it the stances the rule cuts (cosim/statics.py).
 
 This module keeps the ratio.  It estimates the weight from the four foot force sensors, a
 first-order mean of their sum with time constant tau_s, started at the robot's nominal
@@ -17,11 +14,12 @@ With e = estimate / W - 1, each leg's threshold becomes
 
 entered through the controller's chi_mod input (lift-off iff f_n < chi_hat + chi_mod),
 added to what a coordination gives.  The seed's rules are unchanged.  The dead band makes
-the addition inert where the weight is the nominal one: the mean of the measured load
-stays within 2 % of W on flat ground, on slopes up to 12 deg (cos 12 deg = 0.978) and
-under the pushes of `cosim robustness`, so those walks are bit for bit the seed's
-controller's (tests/test_weight_threshold.py); it acts from a change of weight of
-DEAD_BAND on.  Switched off by adaptation.weight_threshold = false.
+the addition inert where the weight is the nominal one: on flat ground, on 12 deg slopes,
+under 8 N.s pushes, over a 2 cm step and 1 cm rough ground the estimate stays inside it and
+the walk is bit for bit the seed's controller's (tests/test_weight_threshold.py); it acts
+from a change of weight of DEAD_BAND on (and on rough ground of 4 cm, where the sensed
+normal forces add up to more than the weight).  Off by default (adaptation.weight_threshold;
+its ablation in docs/robustness.md); native master only where it acts (a payload).
 """
 
 DEAD_BAND = 0.05     # |estimate / W - 1| at or below which chi_mod is 0
