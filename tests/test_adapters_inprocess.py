@@ -343,6 +343,64 @@ def test_plant_outputs_before_initialization_are_the_placed_robots(plant_adapter
         ref.close()
 
 
+def settled_reference(adapter, n):
+    """cosim.plant.Plant placed as the adapter places the robot by default and settled for n
+    steps under the settling's PD hold law with its default gains and references."""
+    from cosim.plant import Plant
+    from cosim.robot import DEFAULT_URDF
+
+    ref = Plant(urdf=DEFAULT_URDF, comm_step=0.001, substeps=1)
+    ref.reset({leg: adapter.THETA_DEFAULT for leg in LEGS}, base_height=None)
+    kp, kd, th_ref = adapter.KP_DEFAULT, adapter.KD_DEFAULT, adapter.THETA_DEFAULT
+    for _ in range(n):
+        legs = ref.read_legs()
+        ref.set_torques({leg: tuple(kp[j] * (th_ref[j] - legs[leg][0][j]) + kd[j] * (0.0 - legs[leg][1][j])
+                                    for j in range(3)) for leg in LEGS})
+        ref.step()
+    return ref
+
+
+def test_plant_outputs_in_initialization_mode_are_the_settled_robots(plant_adapter):
+    """With settle > 0 the outputs read in Initialization Mode are the plant's after the
+    settling; a second read and the exit step nothing more; a parameter changed prepares
+    again (on a new physics world); an invalid one gives NaN outputs and a logged error, and
+    the valid value read again prepares."""
+    adapter, res = plant_adapter
+    names = [v.name for v in adapter.OUTPUTS]
+    p = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
+    p.set(settle=0.2)
+    ref = settled_reference(adapter, 200)
+    try:
+        expect = plant_outputs_reference(ref)
+        assert p.get(*names) == expect
+        plant = p.m.plant
+        steps = plant.step = Counted(plant.step)
+        assert p.get(*names) == expect and steps.n == 0
+        p.set(**{"settle_Kp[1]": adapter.KP_DEFAULT[0]})             # the same value: nothing to do
+        assert p.get(*names) == expect and steps.n == 0
+        p.set(**{"settle_Kp[1]": 10.0})
+        changed = p.get(*names)
+        assert changed != expect and p.m.plant is not plant and steps.n == 0     # a new world settled
+        p.set(**{"settle_Kp[1]": adapter.KP_DEFAULT[0]})
+        assert p.get(*names) == expect
+        n0 = len(p.m.log_queue)
+        p.set(substeps=0)
+        assert all(math.isnan(x) for x in p.get(*names))
+        assert p.errors(n0) == ["initial outputs cannot be computed: parameter substeps = 0 must lie in [1, 1000]"]
+        p.set(substeps=1)
+        assert p.get(*names) == expect
+        plant = p.m.plant
+        steps = plant.step = Counted(plant.step)
+        p.init()
+        assert steps.n == 0 and p.m.plant is plant and p.get(*names) == expect
+        assert p.step(0.001) and steps.n == 1                      # the inputs' start values: tau = 0
+        ref.set_torques([[0.0] * 3 for _ in LEGS])
+        ref.step()
+        assert p.get(*names) == plant_outputs_reference(ref)
+    finally:
+        ref.close()
+
+
 def test_plant_step_with_a_torque_beyond_the_limit_is_the_plants_clip(plant_adapter):
     """The inputs go to Plant.set_torques unchanged, leg by leg in LEGS order: a torque of
     1000 N.m on one joint only gives the plant's clipped step."""

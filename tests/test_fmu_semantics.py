@@ -50,11 +50,13 @@ def _outputs(fmu, variables):
 
 def test_leaving_initialization_mode_changes_no_output(ident):
     """The outputs read in Initialization Mode are those after fmi2ExitInitializationMode (the
-    plant's without settling: with settle > 0 its settling runs at the exit, see its docstring)."""
+    plant's with its settling, which is part of Initialization: tests/test_masters_plant_fmu.py)."""
     fmu, variables = _open(ident)
     try:
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
+        if ident == "QuadrupedPlant":
+            fmu.setReal([variables["settle"].valueReference], [0.1])
         before = _outputs(fmu, variables)
         fmu.exitInitializationMode()
         after = _outputs(fmu, variables)

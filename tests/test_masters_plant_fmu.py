@@ -2,13 +2,17 @@
 
 - the plant FMU: its interface, the declared initial dependencies checked by perturbation, no feedthrough, private
   module names, one PyBullet client per instance (instantiate .. freeInstance), a clear
-  failure without pybullet (what every FMU shares is in tests/test_compliance_*.py).
+  failure without pybullet (what every FMU shares is in tests/test_compliance_*.py);
+- Initialization Mode: the outputs there are the settled robot's, for the current
+  parameters (prepared again after a parameter changed, as a fresh instance prepares it),
+  and leaving it changes none; an FMU state taken there, fmi2Reset, an invalid parameter.
 
 
 The FMUs (LegController.fmu, QuadrupedPlant.fmu, Coordination.fmu) and the 2 s walk's SSP are
 built once per module by the fixture `built` (conftest.py).
 """
 
+import math
 import re
 import subprocess
 import sys
@@ -106,10 +110,13 @@ def test_one_physics_client_per_instance_from_instantiate_to_free(plant_md, plan
     assert _connections() == n0
 
 
-def test_initial_dependencies_and_no_feedthrough(plant_md, plant_dir):
+@pytest.mark.parametrize("settle", [0.0, 0.02])
+def test_initial_dependencies_and_no_feedthrough(plant_md, plant_dir, settle):
+    """Every Real parameter perturbed in Initialization Mode, without and with the settling:
+    the outputs that change declare it (with settle > 0 they depend on the whole preparation)."""
     md = plant_md
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    params = [v for v in md.modelVariables if v.causality == "parameter" and v.type == "Real"]
+    params = [v for v in md.modelVariables if v.causality == "parameter" and v.type == "Real" and v.name != "settle"]
     unknowns = [u.variable for u in md.initialUnknowns if u.variable.causality == "output"]
     declared = {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
     refs = [v.valueReference for v in unknowns]
@@ -117,7 +124,9 @@ def test_initial_dependencies_and_no_feedthrough(plant_md, plant_dir):
     try:
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
+        fmu.setReal([vr["settle"]], [settle])
         base = fmu.getReal(refs)
+        seen = set()
         for p in params:
             start = float(p.start)
             fmu.setReal([p.valueReference], [start + (0.01 if start != 0.0 else 0.001)])
@@ -125,6 +134,13 @@ def test_initial_dependencies_and_no_feedthrough(plant_md, plant_dir):
             fmu.setReal([p.valueReference], [start])
             for name in changed:
                 assert p.name in declared[name], f"{name} changed with {p.name}, not declared"
+                seen.add((name, p.name))
+        assert fmu.getReal(refs) == base            # prepared again for the start values: the same outputs
+        if settle:                                  # the settling makes f_n depend on the pose and the law
+            assert {("LF.f_n", "LF.theta_start[1]"), ("LF.f_n", "settle_Kp[2]"), ("RH.f_n", "filter_tau"),
+                    ("trunk.r[3]", "comm_step")} <= seen
+        else:                                       # placed, at rest: f_n = 0 whatever the pose
+            assert not any(name.endswith("f_n") for name, _ in seen)
         fmu.exitInitializationMode()
         for k in range(20):
             fmu.setReal([vr[f"{leg}.tau[{j}]"] for leg in LEGS for j in (1, 2, 3)],
@@ -186,3 +202,179 @@ except Exception as e:
     assert "FAILED" in text
     assert "QuadrupedPlant needs the Python package pybullet" in text
     assert "pip install pybullet" in text
+
+
+# ------------------------------------------------------------------ Initialization Mode
+def _weight():
+    from cosim.robot import DEFAULT_URDF, load_robot
+    return load_robot(DEFAULT_URDF).weight
+
+
+def _all_outputs(md):
+    return [v.valueReference for v in md.modelVariables if v.causality == "output"]
+
+
+def _names(md):
+    return {v.name: v.valueReference for v in md.modelVariables}
+
+
+def _steps(fmu, vr, n=20):
+    """n steps under a fixed torque pattern; the outputs after them."""
+    taus = [vr[f"{leg}.tau[{j}]"] for leg in LEGS for j in (1, 2, 3)]
+    for k in range(n):
+        fmu.setReal(taus, [0.2 * math.sin(0.05 * k + i) for i in range(12)])
+        fmu.doStep(k * 0.001, 0.001)
+
+
+def _prepared(md, unzipdir, settings, name="fresh"):
+    """The outputs in Initialization Mode of a fresh instance given `settings` before any read,
+    its outputs after the exit and after 20 steps."""
+    vr = _names(md)
+    fmu = _instance(md, unzipdir, name)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        for n, v in settings.items():
+            fmu.setReal([vr[n]], [v])
+        init = fmu.getReal(_all_outputs(md))
+        fmu.exitInitializationMode()
+        after = fmu.getReal(_all_outputs(md))
+        _steps(fmu, vr)
+        return init, after, fmu.getReal(_all_outputs(md))
+    finally:
+        fmu.freeInstance()
+
+
+def test_leaving_initialization_mode_with_settling_changes_no_output(plant_md, plant_dir):
+    """With settle > 0 the outputs read in Initialization Mode are the settled robot's (its
+    weight on the feet) and fmi2ExitInitializationMode changes none of them, bit for bit."""
+    md, vr = plant_md, _names(plant_md)
+    out = _all_outputs(md)
+    fmu = _instance(md, plant_dir)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["settle"]], [0.5])
+        before = fmu.getReal(out)
+        assert fmu.getReal(out) == before               # read again: the same preparation
+        fmu.exitInitializationMode()
+        assert fmu.getReal(out) == before
+    finally:
+        fmu.freeInstance()
+    value = dict(zip([v.name for v in md.modelVariables if v.causality == "output"], before))
+    f_n = [value[f"{leg}.f_n"] for leg in LEGS]
+    assert all(f > 0.0 for f in f_n), f_n
+    assert sum(f_n) == pytest.approx(_weight(), rel=0.02), (f_n, _weight())
+    assert abs(value["trunk.v[3]"]) < 1e-3                  # at rest again
+
+
+def test_a_parameter_set_after_a_read_in_initialization_mode_prepares_again(plant_md, plant_dir):
+    """A read, then a parameter set (allowed in Initialization Mode), then a read: the outputs
+    are those of the new values, bit for bit those of an instance given them before its first
+    read (a preparation made again starts from a fresh physics world), and so are its outputs
+    after the exit and after 20 steps."""
+    md, vr = plant_md, _names(plant_md)
+    names = [v.name for v in md.modelVariables if v.causality == "output"]
+    out = _all_outputs(md)
+    settled = {"settle": 0.3}
+    turned = {"settle": 0.3, "LF.theta_start[1]": 0.5}
+    fresh_settled = _prepared(md, plant_dir, settled, "fresh1")
+    fresh_turned = _prepared(md, plant_dir, turned, "fresh2")
+    fmu = _instance(md, plant_dir)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        placed = dict(zip(names, fmu.getReal(out)))               # settle = 0: placed, at rest
+        assert [placed[f"{leg}.f_n"] for leg in LEGS] == [0.0] * 4
+        fmu.setReal([vr["settle"]], [0.3])
+        assert fmu.getReal(out) == fresh_settled[0]                # settled now
+        assert sum(fresh_settled[0][names.index(f"{leg}.f_n")] for leg in LEGS) == pytest.approx(_weight(), rel=0.02)
+        fmu.setReal([vr["LF.theta_start[1]"]], [0.5])              # another start pose, over a settled world
+        turned_init = dict(zip(names, fmu.getReal(out)))
+        assert list(turned_init.values()) == fresh_turned[0]
+        assert turned_init["LF.theta[1]"] != dict(zip(names, fresh_settled[0]))["LF.theta[1]"]
+        fmu.exitInitializationMode()
+        assert fmu.getReal(out) == fresh_turned[0] == fresh_turned[1]
+        _steps(fmu, vr)
+        assert fmu.getReal(out) == fresh_turned[2]
+    finally:
+        fmu.freeInstance()
+
+
+def test_an_fmu_state_taken_in_initialization_mode_holds_the_preparation(plant_md, plant_dir):
+    """fmi2GetFMUstate after a read in Initialization Mode; a parameter changed and read; the
+    state set (and one serialized and read back): the outputs are those of the state's values,
+    the exit changes none, and the run after it is a fresh instance's."""
+    md, vr = plant_md, _names(plant_md)
+    out = _all_outputs(md)
+    settled = {"settle": 0.3}
+    fresh = _prepared(md, plant_dir, settled, "fresh")
+    fmu = _instance(md, plant_dir)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["settle"]], [0.3])
+        assert fmu.getReal(out) == fresh[0]
+        state = fmu.getFMUstate()
+        serialized = fmu.serializeFMUstate(state)
+        fmu.setReal([vr["settle"]], [0.1])
+        assert fmu.getReal(out) != fresh[0]
+        fmu.setFMUstate(state)
+        assert fmu.getReal([vr["settle"]]) == [0.3]
+        assert fmu.getReal(out) == fresh[0]
+        fmu.setReal([vr["LF.theta_start[1]"]], [0.5])
+        assert fmu.getReal(out) != fresh[0]
+        fmu.setFMUstate(fmu.deSerializeFMUstate(serialized))
+        assert fmu.getReal(out) == fresh[0]
+        fmu.exitInitializationMode()
+        assert fmu.getReal(out) == fresh[1]
+        _steps(fmu, vr)
+        assert fmu.getReal(out) == fresh[2]
+        fmu.freeFMUstate(state)
+    finally:
+        fmu.freeInstance()
+
+
+def test_reset_and_an_invalid_parameter_in_initialization_mode(plant_md, plant_dir):
+    """fmi2Reset drops the preparation with the values (the start values again: settle = 0,
+    f_n = 0); an invalid parameter in Initialization Mode makes the read fail with a message
+    (fmi2Error, never an exception in the FMU)."""
+    from fmpy.fmi1 import FMICallException
+
+    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
+
+    md, vr = plant_md, _names(plant_md)
+    out = _all_outputs(md)
+    f_n = [vr[f"{leg}.f_n"] for leg in LEGS]
+    fresh = _prepared(md, plant_dir, {"settle": 0.3}, "fresh")
+    messages = _fmpy_logger()
+    fmu = _instance(md, plant_dir)
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["settle"]], [0.3])
+        assert fmu.getReal(out) == fresh[0]
+        fmu.exitInitializationMode()
+        _steps(fmu, vr)
+        fmu.reset()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        assert fmu.getReal(f_n) == [0.0] * 4                         # no settling: the start value of settle
+        fmu.setReal([vr["settle"]], [0.3])
+        assert fmu.getReal(out) == fresh[0]
+        fmu.setReal([vr["comm_step"]], [-1.0])
+        del messages[:]
+        with pytest.raises(FMICallException) as info:
+            fmu.getReal(f_n)
+        assert info.value.status == 3                               # fmi2Error
+        assert any("initial outputs cannot be computed: parameter comm_step = -1.0 s must be > 0" in m
+                   for m in messages), messages
+        fmu.reset()                       # (after fmi2Error only fmi2Reset or fmi2FreeInstance)
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setReal([vr["settle"]], [0.3])
+        assert fmu.getReal(out) == fresh[0]
+        fmu.exitInitializationMode()
+        assert fmu.getReal(out) == fresh[1]
+    finally:
+        fmu.freeInstance()

@@ -30,12 +30,22 @@ downward vertical, theta2/theta3 interior angles, pi = straight):
 
 Lifecycle.  The PyBullet client (DIRECT mode, one per instance) is created at
 fmi2Instantiate and released at fmi2FreeInstance (the loader does not pool this FMU's
-instances).  In Initialization Mode the outputs are those of the robot
-placed in the start pose (f_n = 0, at rest).  fmi2ExitInitializationMode places the robot
-again with the final parameter values and, if settle > 0, runs the settling; the outputs at
-the start time are then those of the settled robot (so leaving Initialization Mode changes
-the outputs when settle > 0: the controllers start from the start pose, as the native
-master's do, and step from the settled robot).  Every fmi2DoStep has the step size
+instances).  The settling is part of Initialization: in Initialization Mode the outputs are
+those of the robot placed in the start pose and settled for `settle` seconds (with settle =
+0: placed, at rest, f_n = 0), for the current parameter values.  The first output read there
+prepares the robot (the parameters checked, the physics rebuilt if the step, the sensor or
+the terrain changed, the robot placed and settled), and so does a read after a parameter
+changed (the preparation is kept with the values of all parameters it was made for; one
+made again starts from a fresh physics world, so that it gives the outputs of a first one
+bit for bit); fmi2ExitInitializationMode prepares the robot only if no read did for the
+final values.  Leaving Initialization Mode therefore changes no output: the outputs at the
+start time are those read in Initialization Mode, the settled robot's.  A master that
+exchanges in Initialization Mode (libcosim, OMSimulator) gives the controllers the settled
+robot's values at their initialization; one that exchanges only after it (the native
+master's settle phase, the project's fmpy SSP master) starts them from their own start
+values, the placed robot's.  fmi2Reset gives a fresh instance (nothing prepared).  An FMU
+state taken in Initialization Mode holds the preparation with the values it was made for.
+Every fmi2DoStep has the step size
 comm_step or a whole multiple n of it (within relative 1e-9: n communication steps with the
 inputs held); a step below 1e-6 comm_step (the rounding sliver of an accumulated t += h grid,
 as OMSimulator's at t = 1.9999999999999 s) is a no-op with status OK; any other step size is
@@ -185,7 +195,6 @@ VARIABLES = PARAMETERS + INPUTS + OUTPUTS           # value reference = index
 VR = {row.name: i for i, row in enumerate(VARIABLES)}
 N_PARAM, N_INPUT = len(PARAMETERS), len(INPUTS)
 FIRST_INPUT, FIRST_OUTPUT = N_PARAM, N_PARAM + N_INPUT
-PLACEMENT = [f"{leg}.theta_start[{j + 1}]" for leg in LEGS for j in range(3)] + ["base_height"]
 # the outputs read with the joint states (f_n, theta, dtheta: Plant.read_inputs), by index into
 # OUTPUTS; the others (feet and trunk: Plant.feet_and_trunk) are read only when asked for
 LEG_PART = [k for k, row in enumerate(OUTPUTS) if row.name.partition(".")[2].startswith(("f_n", "theta[", "dtheta["))]
@@ -193,17 +202,19 @@ BODY_PART = [k for k in range(len(OUTPUTS)) if k not in LEG_PART]
 _PER_LEG = len(OUTPUTS) // (len(LEGS) + 1)          # 12 outputs per leg, then 12 of the trunk
 
 
+# the parameters the robot's preparation (placement and settling) depends on: all but the
+# payload's, which acts from the first step on
+PREPARATION = [row.name for row in PARAMETERS if row.causality == "parameter" and not row.name.startswith("payload.")]
+
+
 def initial_dependencies(name):
     """Knowns an output (or the calculated parameter) depends on in Initialization Mode, where
-    the outputs are those of the robot placed in the start pose, at rest (f_n = 0)."""
+    the outputs are those of the robot placed in the start pose and settled: with settle > 0
+    every output depends on every parameter of the preparation (the step, the sensor, the
+    terrain, the start pose, the settling's law); no input acts before the first step."""
     if name == "physics_step":
         return ("comm_step", "substeps")
-    leg, _, var = name.partition(".")
-    if var.startswith("theta["):
-        return (f"{leg}.theta_start[{var[6]}]",)
-    if var.startswith(("p_foot[", "r_foot[")) or name.startswith("trunk.r["):
-        return tuple(PLACEMENT)      # the height depends on every foot, the frames on the height
-    return ()                        # f_n, dtheta, trunk.rpy, trunk.v, trunk.omega: zero or constant
+    return tuple(PREPARATION)
 
 
 # ------------------------------------------------------------------ the bundled plant
@@ -237,7 +248,7 @@ class QuadrupedPlant(base.FmuModel):
     MODEL_NAME = MODEL_NAME
     VARIABLES = VARIABLES
     EVENTS = "Initialization: the placement of the robot and the result of its settling; sliver steps"
-    STATE_VERSION = 3
+    STATE_VERSION = 4
     description = ("PyBullet plant of the emergent-gait quadruped (urdf/quadruped.urdf, bundled): joint torques "
                    "in; foot forces (sensor model), joint states in the leg controller's convention, feet and "
                    "trunk out. Needs the Python packages pybullet and numpy in the interpreter that runs it "
@@ -251,6 +262,8 @@ class QuadrupedPlant(base.FmuModel):
         self._holder = {"plant": None}    # the Plant, reachable from the finalizer without self
         self._built_with = None           # (comm_step, substeps, filter_tau, release_floor) of the Plant
         self._placed = None               # placement key of the last reset
+        self._prepared = None             # the parameter values (PARAMETERS order) the robot is prepared for
+        self._stepped = False             # the physics world has stepped (or been restored) since it was built
         self._height = float("nan")       # trunk height of the last reset [m]
         self._out = [0.0] * len(OUTPUTS)  # the output values, in OUTPUTS order
         self._fresh = 0                   # the parts of _out read since the last change: 1 legs, 2 body
@@ -298,6 +311,8 @@ class QuadrupedPlant(base.FmuModel):
         self._payload = None             # (time, mass, position) to attach, set at initialization
         self._built_with = config
         self._placed = None
+        self._prepared = None
+        self._stepped = False
         self._fresh = 0
 
     def _placement(self):
@@ -333,12 +348,36 @@ class QuadrupedPlant(base.FmuModel):
         if not v("terrain.friction") > 0.0:
             raise base.ModelError(f"parameter terrain.friction = {v('terrain.friction')!r} must be > 0")
 
+    def _prepare(self):
+        """The robot ready to start, for the current parameter values: the parameters checked
+        (ModelError), the physics rebuilt if its configuration changed or it has stepped since
+        it was built (so that every preparation starts from a fresh world), the robot placed
+        and settled.  Nothing to do if it is prepared for these values already."""
+        key = tuple(self.values[:N_PARAM])
+        if key == self._prepared:
+            return
+        self._prepared = None
+        self._check_parameters()
+        config = self._plant_config()
+        if config != self._built_with or self._stepped:
+            self._build_plant(config)
+        self._placed = None          # always start from a fresh placement
+        self._place()
+        n = self._settle()
+        self._prepared = key
+        pos = self.plant.trunk().position
+        self.event(f"placed the robot at trunk height {self._height:.6g} m; "
+                   + (f"settled for {n} steps ({n * self.value('comm_step'):.6g} s): " if n else "no settling: ")
+                   + f"trunk at ({pos[0]:.6g}, {pos[1]:.6g}, {pos[2]:.6g}) m, f_n = "
+                   + ", ".join(f"{v:.4g}" for v in self.plant.foot_forces().values()) + " N")
+
     def _settle(self):
         """The settling before the start time: `settle` seconds under the PD hold law."""
         v = self.value
         n = int(round(v("settle") / v("comm_step")))
         if n <= 0:
             return 0
+        self._stepped = True
         kp = [v(f"settle_Kp[{j + 1}]") for j in range(3)]
         kd = [v(f"settle_Kd[{j + 1}]") for j in range(3)]
         ref = {leg: ([v(f"{leg}.settle_theta_ref[{j + 1}]") for j in range(3)],
@@ -385,8 +424,8 @@ class QuadrupedPlant(base.FmuModel):
         self._call_outputs = None
 
     def _current_outputs(self):
-        """The outputs (before initialization: of the robot placed in the start pose); errors
-        logged once per get call, the outputs then NaN."""
+        """The outputs (before initialization: of the robot prepared for the current
+        parameters, placed and settled); errors logged once per get call, the outputs then NaN."""
         if self._call_outputs is None:
             outs = None
             if self.plant is None:
@@ -394,9 +433,9 @@ class QuadrupedPlant(base.FmuModel):
             else:
                 try:
                     if not self.initialized:
-                        self._place()
+                        self._prepare()
                     outs = self._output_values()
-                except (ValueError, KeyError) as e:
+                except (base.ModelError, ValueError, KeyError) as e:
                     self.error(f"initial outputs cannot be computed: {e}")
                 except Exception as e:  # noqa: BLE001  (a PyBullet failure: logged, never raised)
                     self.error(f"getReal: the physics failed: {type(e).__name__}: {e}")
@@ -430,24 +469,14 @@ class QuadrupedPlant(base.FmuModel):
     def initialize(self):
         if self.plant is None:
             raise base.ModelError(f"{MODEL_NAME}: no physics in this instance")
-        self._check_parameters()
-        config = self._plant_config()
-        if config != self._built_with:
-            self._build_plant(config)
-        self._placed = None          # always start from a fresh placement
-        self._place()
+        self._prepare()              # nothing more if a read in Initialization Mode prepared it for these values
+        self._stepped = True         # (the world steps from here on)
         v, position = self.value, tuple(self.value(f"payload.position[{j + 1}]") for j in range(3))
         self._payload = (v("payload.time"), v("payload.mass"), position) if v("payload.mass") > 0.0 else None
-        n = self._settle()
         self.time = self.start_time
-        pos = self.plant.trunk().position
         # (not logged at instantiation: pythonfmu 0.7's fmi2Reset mishandles a message logged in __init__)
         self.event(f"physics: pybullet {sys.modules['pybullet'].__file__}, numpy {sys.modules['numpy'].__file__} "
                    f"(Python {sys.version.split()[0]}, {sys.prefix})")
-        self.event(f"placed the robot at trunk height {self._height:.6g} m; "
-                   + (f"settled for {n} steps ({n * self.value('comm_step'):.6g} s): " if n else "no settling: ")
-                   + f"trunk at ({pos[0]:.6g}, {pos[1]:.6g}, {pos[2]:.6g}) m, f_n = "
-                   + ", ".join(f"{v:.4g}" for v in self.plant.foot_forces().values()) + " N")
 
     def fixed_step(self):
         return self.value("comm_step")
@@ -478,7 +507,8 @@ class QuadrupedPlant(base.FmuModel):
     def model_state(self):
         return {"time": self.time, "built_with": list(self._built_with),
                 "placed": None if self._placed is None else [[list(t) for t in self._placed[0]], self._placed[1]],
-                "height": self._height, "plant": self.plant.to_state()}
+                "height": self._height, "prepared": None if self._prepared is None else list(self._prepared),
+                "plant": self.plant.to_state()}
 
     def restore_model_state(self, state):
         if self.plant is None:
@@ -492,6 +522,9 @@ class QuadrupedPlant(base.FmuModel):
         placed = state["placed"]
         self._placed = None if placed is None else (tuple(tuple(t) for t in placed[0]), placed[1])
         self._height = float(state["height"])
+        prepared = state["prepared"]
+        self._prepared = None if prepared is None else tuple(prepared)
+        self._stepped = True         # a restored world: a later preparation starts from a fresh one
         self._fresh = 0
 
     # ------------------------------------------------------------- modelDescription
