@@ -19,7 +19,9 @@ DURATION = 2.0
 _SEED = tomllib.loads((named_scenarios.SCENARIO_DIR / "seed-values.toml").read_text())
 SEED_CONTROLLER = [f"{k}={v!r}" for k, v in _SEED["controller"].items()] + \
     [f"plant.{k}={v!r}" for k, v in _SEED["plant"].items()]
-POS_TOL_JACOBI = 1e-3        # [m] fmpy-ssp vs libcosim, each on its own time grid (measured 1.4e-4 m)
+# [m] fmpy-ssp vs libcosim, each on its own time grid, the controllers started alike (measured: 0
+# on the trunk, 2e-12 in the other columns; 1.4e-4 m from the placed robot's start)
+POS_TOL_JACOBI = 1e-3
 
 
 def _connections():

@@ -41,10 +41,10 @@ bit for bit); fmi2ExitInitializationMode prepares the robot only if no read did 
 final values.  Leaving Initialization Mode therefore changes no output: the outputs at the
 start time are those read in Initialization Mode, the settled robot's.  A master that
 exchanges in Initialization Mode (libcosim, OMSimulator) gives the controllers the settled
-robot's values at their initialization; one that exchanges only after it (the native
-master's settle phase, the project's fmpy SSP master) starts them from their own start
-values, the placed robot's.  fmi2Reset gives a fresh instance (nothing prepared).  An FMU
-state taken in Initialization Mode holds the preparation with the values it was made for.
+robot's values at their initialization; the project's fmpy SSP master exchanges only after
+it, so its controllers start from their input start values, the placed robot's, as the
+native master's do.  fmi2Reset gives a fresh instance (nothing prepared).  An FMU state
+taken in Initialization Mode holds the preparation with the values it was made for.
 Every fmi2DoStep has the step size
 comm_step or a whole multiple n of it (within relative 1e-9: n communication steps with the
 inputs held); a step below 1e-6 comm_step (the rounding sliver of an accumulated t += h grid,
@@ -114,7 +114,7 @@ def _parameters():
         P("base_height", "Real", "m", 0.0,
           "Start height of the trunk frame's origin; 0 = the lowest foot just touches the ground", 0.0),
         P("settle", "Real", "s", 0.0,
-          "Settling before the start time (at exitInitializationMode) under the PD hold law; 0 = none", 0.0),
+          "Settling before the start time (in Initialization Mode) under the PD hold law; 0 = none", 0.0),
         P("terrain.kind", "Integer", None, TERRAIN_KINDS.index(TERRAIN.DEFAULTS["kind"]),
           "The ground: " + ", ".join(f"{i} {k}" for i, k in enumerate(TERRAIN_KINDS)) + " (cosim/terrain.py)",
           0, len(TERRAIN_KINDS) - 1),
