@@ -35,6 +35,7 @@ from pathlib import Path
 
 from lc_core import coordination as lc_coordination
 from lc_core import params as lc_params
+from lc_core import trajectory as lc_trajectory
 from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 
 from . import named_scenarios, terrain
@@ -86,9 +87,13 @@ def leg_params(controller, start, segment_lengths):
     out = controller.fmu_params()
     for j in range(3):
         out[f"l[{j + 1}]"] = float(segment_lengths[j])
-    out["stance_start"] = start >= 1.0 - out["beta"]
-    out["phi_start"] = 2.0 * math.pi * start
+    out["stance_start"], out["phi_start"] = start_phase(out["beta"], start)
     return out
+
+
+def start_phase(beta, start):
+    """(stance_start, phi_start) of a start fraction s: stance from s >= 1 - beta, phi = 2 pi s."""
+    return start >= 1.0 - beta, 2.0 * math.pi * start
 
 
 def _controller_problems(controllers, start, segment_lengths):
@@ -409,15 +414,11 @@ class Scenario:
     def start_foot(self, leg):
         """Initial foot position in the hip frame for the leg's start phase: on its
         nominal stance line (x from L_str/2 at touchdown to -L_str/2 at 1), y = H;
-        a leg starting in swing starts at the PEP."""
+        a leg starting in swing starts at the PEP.  It is where the leg's controller starts
+        its trajectory (lc_core.trajectory.start_point of its stance_start, phi_start)."""
         c = self.controllers[leg]
-        s = getattr(self.start, leg)
-        beta, L = c.beta, c.L_str
-        if s >= 1.0 - beta:
-            x = L / 2.0 - L * (s - (1.0 - beta)) / beta
-        else:
-            x = -L / 2.0
-        return (x, c.H)
+        stance, phi = start_phase(c.beta, getattr(self.start, leg))
+        return lc_trajectory.start_point(stance, phi, c.beta, c.L_str, c.H)
 
     def flat(self):
         """Every value used, flat: controller parameters by FMU name (one leg's as

@@ -37,14 +37,31 @@ def theta_at(r, l=L):
 
 
 def make_leg(r_foot=R_AEP, stance=True, phi_start=None, f_n=20.0, **params):
-    """A controller reset at t = 0 with the measured foot at r_foot."""
+    """A controller reset at t = 0, its foot measured at r_foot and its trajectory taken from
+    there: in stance the plan from r_foot as r_TD at phi~_0 = phi_start - phi_AEP (at the
+    default phi_start = phi_AEP what a touchdown at r_foot plans), in swing from r_foot as
+    r_LO at rest.  reset() starts from the parameters only (LegController.start_foot); the
+    trajectory from r_foot is then put in through the controller's state (to_state /
+    from_state, which restores a plan or a lift-off point as it is given), with reset()'s
+    handling of a target out of reach (reported once, as it starts).  r_foot=None: reset()'s
+    own start, the foot measured at its start point."""
     p = {**SEED, **params}
     p["stance_start"] = stance
     p["phi_start"] = ((O.phi_AEP(p.get("beta", BETA)) if stance else 0.0) if phi_start is None
                       else phi_start)
     lc = LegController(p)
-    lc.set_inputs(f_n=f_n, theta=theta_at(r_foot, lc.l), dtheta=(0.0, 0.0, 0.0))
+    r = lc.start_foot() if r_foot is None else r_foot
+    lc.set_inputs(f_n=f_n, theta=theta_at(r, lc.l), dtheta=(0.0, 0.0, 0.0))
     lc.reset(0.0)
+    if r_foot is not None:
+        s = lc.to_state()
+        if stance:
+            s["plan"] = {"r_TD": list(r_foot), "ph0": lc.plan.ph0}
+        else:
+            s["r_LO"], s["v_LO"] = list(r_foot), [0.0, 0.0]
+        s["clamped"] = False
+        lc.events.clear()
+        lc.from_state(s)
     return lc
 
 

@@ -15,6 +15,7 @@ from core_support import PHI_AEP, SEED, TWO_PI, W_HAT, L, P, lift_off, make_leg,
 from lc_core import DEFAULTS, InputError, LegController, ParameterError, StepError
 from lc_core import kinematics as K
 from lc_core import params as PR
+from lc_core import trajectory as T
 
 # ------------------------------------------------------------------ parameters, inputs, steps
 
@@ -161,12 +162,12 @@ def test_transitions_are_reported_as_events():
 
 @pytest.mark.parametrize("phi_start", [0.5, 0.9, 1.1])
 def test_a_start_out_of_reach_is_reported_at_reset_and_nothing_before(phi_start):
-    """Before reset() the references come from no measured foot (a swing from r_LO = (0, 0),
-    out of reach at some phases): nothing is reported; reset() at a swing start whose target
-    is out of reach reports it, whatever the construction computed."""
+    """Before reset() the references are already those of the start (the construction computes
+    reset()'s start, out of reach here: the toe clearance lifts the target inside the annulus),
+    and nothing is reported; reset() at a swing start whose target is out of reach reports it,
+    whatever the construction computed."""
     lc = LegController({**SEED, "stance_start": False, "phi_start": phi_start, "h_tc": 0.15})
-    assert lc.events == []
-    lc.set_inputs(f_n=0.0, theta=theta_at((-0.027, 0.16), lc.l), dtheta=(0.0, 0.0, 0.0))
+    assert lc.events == [] and lc.clamped
     lc.reset(0.0)
     r = lc.r_ref
     assert lc.clamped and math.hypot(*r) < lc.L_min
@@ -198,10 +199,54 @@ def test_error_messages_name_the_bad_value():
         lc.step(math.nan, 1e-3)
 
 
-def test_swing_start_is_at_rest_at_the_measured_foot():
-    lc = make_leg(stance=False, f_n=0.0, r_foot=(-0.02, 0.158))
+def test_swing_start_is_at_rest_at_the_PEP_wherever_the_foot_is_measured():
+    """A swing start at phi = 0 is at the PEP (-L_str/2, H) with zero speed, not at the
+    measured foot."""
+    lc = LegController({**SEED, "stance_start": False, "phi_start": 0.0})
+    lc.set_inputs(f_n=0.0, theta=theta_at((-0.02, 0.158), lc.l), dtheta=(0.3, -0.2, 0.1))
+    lc.reset(0.0)
+    assert lc.r_LO == (-SEED["L_str"] / 2.0, SEED["H"]) == lc.start_foot()
     assert lc.v_LO == (0.0, 0.0) and lc.v_ref == (0.0, 0.0)
-    assert lc.r_ref == pytest.approx((-0.02, 0.158), abs=1e-12)
+    assert lc.r_ref == lc.r_LO
+
+
+START_INPUTS = [  # (f_n, foot measured at, dtheta, chi_mod)
+    (0.0, (-0.03, 0.16), (0.0, 0.0, 0.0), 0.0),
+    (30.0, (-0.02, 0.158), (0.3, -0.2, 0.1), 2.0),
+    (5.0, (0.045, 0.13), (-1.0, 0.5, 0.7), -3.0),
+]
+
+
+@pytest.mark.parametrize("stance, phi_start", [(True, PHI_AEP), (True, PHI_AEP + 0.03), (True, PHI_AEP + 1.0),
+                                               (True, TWO_PI), (False, 0.0), (False, 0.6)])
+def test_the_start_depends_on_the_parameters_only(stance, phi_start):
+    """reset() starts on the nominal trajectory at phi_start, from the parameters alone
+    (start_foot(), trajectory.start_point): in stance the plan from the point of the nominal
+    stance line (x = L_str/2 - L_str (phi_start - phi_AEP) / (2 pi - phi_AEP), y = H), in
+    swing from the PEP at rest.  Whatever the inputs (load, joint states, chi_mod) the state,
+    the phase and the references are the same; only the PD torques see the joint states."""
+    p = {**SEED, "stance_start": stance, "phi_start": phi_start}
+    starts = []
+    for f_n, r, dth, chi in START_INPUTS:
+        lc = LegController(p)
+        lc.set_inputs(f_n=f_n, theta=theta_at(r, lc.l), dtheta=dth, chi_mod=chi)
+        lc.reset(0.0)
+        state = lc.to_state()
+        del state["inputs"]
+        starts.append((state, lc.r_ref, lc.v_ref, lc.theta_ref, lc.dtheta_ref, lc.get_action()))
+    assert all(s[:5] == starts[0][:5] for s in starts)
+    assert len({s[5] for s in starts}) == len(starts)            # the torques do see them
+    L_str, H = SEED["L_str"], SEED["H"]
+    r0 = lc.start_foot()
+    assert r0 == T.start_point(stance, phi_start, SEED["beta"], L_str, H)
+    if stance:
+        assert lc.plan.r_TD == r0 and lc.plan.ph0 == phi_start - PHI_AEP and lc.r_ref == r0
+        assert r0 == pytest.approx((L_str / 2.0 - L_str * (phi_start - PHI_AEP) / (TWO_PI - PHI_AEP), H),
+                                   abs=1e-17)
+        assert lc.v_ref[1] == 0.0 and lc.plan.b_y == 0.0            # on the line y = H already
+    else:
+        assert r0 == (-L_str / 2.0, H) and lc.r_LO == r0 and lc.v_LO == (0.0, 0.0)
+    assert not lc.clamped and lc.events == []
 
 
 def test_touchdown_behind_the_hip_plans_from_phase_zero_and_warns():
@@ -235,13 +280,16 @@ def test_measured_foot_reads_theta1_and_the_knee_theta2():
     assert lc.measured_foot() == pytest.approx((0.01, 0.15), abs=1e-12)
 
 
-@pytest.mark.parametrize("phi_start", [PHI_AEP + 1.0, TWO_PI])
-def test_stance_references_before_reset_are_those_of_reset(phi_start):
-    """A new controller starting in stance already has references (an FMU's outputs before
-    initialization): the ones reset() gives for the same inputs, planned from phi~ = phi - phi_AEP."""
-    lc = LegController({**SEED, "stance_start": True, "phi_start": phi_start})
+@pytest.mark.parametrize("stance, phi_start", [(True, PHI_AEP + 1.0), (True, TWO_PI), (False, 0.6)])
+def test_references_before_reset_are_those_of_reset(stance, phi_start):
+    """A new controller already has references (an FMU's outputs before initialization): the
+    ones reset() gives, in stance planned from phi~ = phi - phi_AEP, whatever inputs are set
+    in between."""
+    lc = LegController({**SEED, "stance_start": stance, "phi_start": phi_start})
     before = (lc.r_ref, lc.v_ref, lc.theta_ref, lc.dtheta_ref)
-    assert lc.plan.ph0 == phi_start - PHI_AEP
+    if stance:
+        assert lc.plan.ph0 == phi_start - PHI_AEP
+    lc.set_inputs(f_n=12.0, theta=theta_at((0.01, 0.15), lc.l), dtheta=(0.2, 0.1, -0.1))
     lc.reset(0.0)
     assert (lc.r_ref, lc.v_ref, lc.theta_ref, lc.dtheta_ref) == before
 
@@ -273,12 +321,12 @@ def test_initial_inputs_are_a_leg_at_rest_unloaded_and_unmodulated():
 def test_state_before_initialization():
     """A new controller's state (an FMU state may be taken right after instantiation): at
     t = 0, in its start phase, nothing integrated, no lift-off yet, not initialized; a
-    stance start has its plan from the measured foot, unclamped."""
+    stance start has its plan from its start point (the parameters'), unclamped."""
     lc = LegController({**SEED, "phi_start": PHI_AEP + 1.0})
     s = lc.to_state()
     assert s == {"params": {**DEFAULTS, **SEED, "phi_start": PHI_AEP + 1.0}, "t": 0.0, "stance": True,
                  "phi": PHI_AEP + 1.0, "p_sw": [0.0, 0.0], "r_LO": [0.0, 0.0], "v_LO": [0.0, 0.0],
-                 "omega_sw": W_HAT, "plan": {"r_TD": list(lc.measured_foot()), "ph0": 1.0},
+                 "omega_sw": W_HAT, "plan": {"r_TD": list(lc.start_foot()), "ph0": 1.0},
                  "clamped": False, "initialized": False, "n_transitions": 0, "inputs": lc.u}
     assert lc.events == []
 

@@ -24,6 +24,7 @@ from core_support import (
     lift_off,
     make_leg,
     run_until,
+    theta_at,
 )
 
 from lc_core import oscillator as O
@@ -273,9 +274,12 @@ def test_C28_fallback_clamps_phi_n():
         r1, _ = plan.reference(PH_ST, W_HAT)
         assert r1[1] == pytest.approx(H, abs=1e-15)
         assert r1[0] == pytest.approx(r_TD[0] - 0.95 * L_STR, abs=1e-15)
-    # the controller emits a warning event for a clamped plan
-    lc = make_leg(r_foot=(-0.015, 0.15))
-    assert lc.plan.clamped
+    # the controller emits a warning event for a clamped plan at a touchdown (its start, on the
+    # nominal stance line at x > 0 ahead of the stroke's end, never needs the fallback)
+    lc = make_leg(stance=False, phi_start=0.6 * PHI_AEP, f_n=0.0)
+    lc.set_inputs(f_n=5.0, theta=theta_at((-0.015, 0.15), lc.l))
+    lc.step(0.0, 1e-3)
+    assert lc.stance and lc.plan.clamped
     assert any(kind == "warning" and "C.28" in msg for kind, msg in lc.events)
 
 

@@ -74,15 +74,18 @@ def test_steps_equal_the_core_driven_directly(fmu):
 
 
 def test_readings_are_logged_under_log_readings(fmu):
-    """The core's readings (a touchdown behind the hip: the C.28 fallback) are logged under
-    logReadings, its transitions under logEvents, in the core's order, all with status OK."""
+    """The core's readings (a start whose target is out of reach, a touchdown behind the hip:
+    the C.28 fallback) are logged under logReadings, its transitions under logEvents, in the
+    core's order, all with status OK."""
     behind = dict(thetas(theta_at((-0.015, 0.15))), f_n=20.0)
+    # a start at a touchdown plans from its start point, not the measured foot: no reading
     at_touchdown = {**SEED, "phi_start": 2 * math.pi * (1 - SEED["beta"])}
-    core = reference(at_touchdown)
-    for n, v in behind.items():
-        core.u[INPUT_NAMES.index(n)] = v
-    core.reset(0.0)
-    s = Slave(fmu, params=at_touchdown, inputs=behind)          # the reading at exitInitializationMode
+    assert not reference(at_touchdown, behind).events and not Slave(fmu, params=at_touchdown, inputs=behind).messages()
+    # a swing start whose toe clearance lifts the target inside the annulus: the reading at
+    # exitInitializationMode
+    out_of_reach = {**SEED, "stance_start": False, "phi_start": 0.9, "h_tc": 0.15}
+    core = reference(out_of_reach, behind)
+    s = Slave(fmu, params=out_of_reach, inputs=behind)
     assert [k for k, _ in core.events] == ["warning"]
     assert [(st, c, m) for st, c, m in s.messages()] == [(OK, "logReadings", core.events[0][1])]
     # in a doStep: lift-off (f_n below chi_hat), the swing, a touchdown behind the hip

@@ -7,10 +7,9 @@ the fixture `new` of conftest.py) use the fixed parameter set fmu_support.SEED.
 
 import pytest
 from fmpy.fmi1 import FMICallException
-from fmu_support import ERROR, OK, SEED, L, drive, phi_AEP, theta_at, thetas
+from fmu_support import ERROR, OK, SEED, drive, phi_AEP, theta_at, thetas
 
 from lc_core import LegController
-from lc_core import kinematics as K
 
 # ------------------------------------------------------------------ instances
 
@@ -75,21 +74,30 @@ def test_warnings_and_errors_are_logged_with_logging_off(new):
 
 
 def test_documented_readings_are_logged_events_with_status_ok(new):
-    """The C.28 fallback is a documented reading of the seed, not a fault: it is logged under
-    logReadings with fmi2OK (a strict importer, which stops at any status but OK, walks on)."""
+    """The C.28 fallback and a target out of reach are documented readings of the seed, not
+    faults: they are logged under logReadings with fmi2OK (a strict importer, which stops at
+    any status but OK, walks on)."""
     behind = thetas(theta_at((-0.015, 0.15)))           # a foot behind the hip: C.28 has no solution
-    # a start at a touchdown (phi_start = phi_AEP): the reading at exitInitializationMode
-    inst = new("LF", init=False)
-    inst.fmu.setupExperiment(startTime=0.0)
-    inst.fmu.enterInitializationMode()
-    inst.set(**SEED, phi_start=phi_AEP(0.75), f_n=20.0, **behind)
-    n0 = len(inst.messages)
-    assert inst.fmu.exitInitializationMode() == OK
-    readings = [m for s, c, m in inst.messages[n0:] if s == OK and c == "logReadings"]
-    assert len(readings) == 1 and "C.28" in readings[0], inst.messages[n0:]
-    assert not [m for m in inst.messages[n0:] if m[0] != OK]
-    inst.initialized = True
-    assert inst.step() == OK
+
+    def exit_readings(name, **values):
+        inst = new(name, init=False)
+        inst.fmu.setupExperiment(startTime=0.0)
+        inst.fmu.enterInitializationMode()
+        inst.set(**values)
+        n0 = len(inst.messages)
+        assert inst.fmu.exitInitializationMode() == OK
+        assert not [m for m in inst.messages[n0:] if m[0] != OK]
+        inst.initialized = True
+        assert inst.step() == OK
+        return [m for s, c, m in inst.messages[n0:] if s == OK and c == "logReadings"]
+
+    # a start at a touchdown (phi_start = phi_AEP) plans from its start point (L_str/2, H), not
+    # from the measured foot: no C.28 reading, wherever the foot is measured
+    assert exit_readings("LF", **SEED, phi_start=phi_AEP(0.75), f_n=20.0, **behind) == []
+    # a start whose target is out of reach (a swing start whose toe clearance lifts the target
+    # inside the annulus): the reading at exitInitializationMode
+    readings = exit_readings("LH", **{**SEED, "h_tc": 0.15}, stance_start=False, phi_start=0.9, f_n=0.0)
+    assert len(readings) == 1 and "out of the leg's reach" in readings[0], readings
     # a touchdown there during a doStep: the reading at that doStep, status OK
     inst = new("RF", params={**SEED, "stance_start": False, "phi_start": 1.0}, inputs=dict(behind, f_n=0.0))
     assert inst.step() == OK and not inst.stance()
@@ -108,24 +116,30 @@ def test_documented_readings_are_logged_events_with_status_ok(new):
 
 
 def test_outputs_valid_right_after_exit_initialization(new):
-    r = (0.024, 0.152)
-    th = theta_at(r)
+    """The outputs after exitInitializationMode are the start's, from the parameters only: at
+    a touchdown start the stance's start point (L_str/2, H) at rest, in swing at phi = 0 the
+    PEP (-L_str/2, H) at rest, wherever the foot is measured (only tau sees the joint states)."""
     beta = 0.7
-    inst = new(params={**SEED, "beta": beta, "phi_start": phi_AEP(beta)}, inputs=dict(thetas(th), f_n=30.0))
-    rx, ry, vx, vy, phi = inst.get("r_ref[1]", "r_ref[2]", "v_ref[1]", "v_ref[2]", "phi")
-    fk = K.forward(th[0], th[1], *L)
-    assert (rx, ry) == pytest.approx(fk, abs=1e-15)
-    assert (rx, ry) == pytest.approx(r, abs=1e-14)
-    assert (vx, vy) == (0.0, 0.0)
-    assert phi == phi_AEP(beta) and inst.stance()
-    assert inst.get("theta_ref[1]", "theta_ref[2]", "theta_ref[3]") == pytest.approx(th, abs=1e-12)
-    assert inst.get("tau[1]", "tau[2]", "tau[3]") == pytest.approx((0.0, 0.0, 0.0), abs=1e-10)
-    # swing start at phi = 0: the measured foot is r_LO, at rest
-    r = (-0.025, 0.159)
-    th = theta_at(r)
+    start = (SEED["L_str"] / 2.0, SEED["H"])
+    th = theta_at(start)
+    for name, r in (("LF", start), ("LH", (0.024, 0.152))):     # the foot measured there, elsewhere
+        inst = new(name, params={**SEED, "beta": beta, "phi_start": phi_AEP(beta)},
+                   inputs=dict(thetas(theta_at(r)), f_n=30.0))
+        rx, ry, vx, vy, phi = inst.get("r_ref[1]", "r_ref[2]", "v_ref[1]", "v_ref[2]", "phi")
+        assert (rx, ry) == pytest.approx(start, abs=1e-15)
+        assert (vx, vy) == (0.0, 0.0)
+        assert phi == phi_AEP(beta) and inst.stance()
+        assert inst.get("theta_ref[1]", "theta_ref[2]", "theta_ref[3]") == pytest.approx(th, abs=1e-12)
+        tau = inst.get("tau[1]", "tau[2]", "tau[3]")
+        if r == start:
+            assert tau == pytest.approx((0.0, 0.0, 0.0), abs=1e-10)
+        else:
+            assert max(abs(x) for x in tau) > 0.01
+    # swing start at phi = 0: the PEP is r_LO, at rest, not the measured foot
+    th = theta_at((-0.025, 0.159))
     inst = new("RF", params={**SEED, "stance_start": False, "phi_start": 0.0},
                inputs=dict(thetas(th, (0.1, -0.2, 0.3)), f_n=0.0))
-    assert inst.get("r_ref[1]", "r_ref[2]") == pytest.approx(r, abs=1e-14)
+    assert inst.get("r_ref[1]", "r_ref[2]") == [-SEED["L_str"] / 2.0, SEED["H"]]
     assert inst.get("v_ref[1]", "v_ref[2]") == [0.0, 0.0]
     # swing start mid-swing: all outputs equal the core's after reset()
     inst = new("RH", params={**SEED, "stance_start": False, "phi_start": 0.2},

@@ -203,29 +203,34 @@ class LegController(base.FmuModel):
 def initial_dependencies(output):
     """Knowns (inputs and exact parameters) an output depends on at exitInitializationMode.
 
-    The controller starts from the measured foot position FK(theta1, theta2) (theta3 = theta2
-    is implied by the pantograph), as r_TD in stance or r_LO (zero speed) in swing, at phase
-    phi_start; the union over both starts is declared:
-    - r_ref: in stance r_TD itself; in swing C.12/C.17 at tau = phi_start / phi_AEP, towards
-      r_AEP = (L_str / 2, H - dy_AEP), with the toe-clearance term (h_tc) in y;
-    - v_ref: in stance C.29 (b_x, a_td) and C.33 (b_y from H - r_TD,y, phi~_n, a_m, a_d,
-      kappa) times omega_hat (beta, T_sw); in swing C.13/C.18 with omega = omega_hat + omega_mod;
-    - theta_ref = IK(r_ref), dtheta_ref = IK speeds of (r_ref, v_ref); tau adds the PD law.
-    a1 is never among them: it only fades the lift-off speed, which is zero at initialization.
+    The controller starts on its nominal trajectory at phase phi_start, from its parameters
+    only (lc_core.trajectory.start_point): in stance its plan starts from the point of the
+    nominal stance line (L_str/2 - L_str (phi_start - phi_AEP) / (2 pi - phi_AEP), H), in swing
+    from the PEP (-L_str/2, H) with zero speed; the union over both starts is declared:
+    - r_ref: in stance that start point; in swing C.12/C.17 at tau = phi_start / phi_AEP from
+      the PEP towards r_AEP = (L_str / 2, H - dy_AEP), with the toe-clearance term (h_tc) in y;
+    - v_ref: in stance C.29 (b_x, a_td) times omega_hat (beta, T_sw), and no y speed (C.32's
+      b_y is 0: the start point is at y = H already); in swing C.13/C.18 with
+      omega = omega_hat + omega_mod;
+    - theta_ref = IK(r_ref), dtheta_ref = IK speeds of (r_ref, v_ref), with the segment
+      lengths (and the workspace's clamp); tau adds the PD law, the one place where the
+      measured joint states (theta[j], dtheta[j]) enter.
+    a1 is never among them (it only fades the lift-off speed, zero at initialization), nor
+    a_m, a_d, kappa (they shape C.33, which b_y = 0 scales to nothing).
     """
     if output == "phi":
         return ("phi_start",)
     if output == "stance":
         return ("stance_start",)
-    start = ("theta[1]", "theta[2]", "l[1]", "l[2]", "l[3]", "phi_start", "stance_start", "beta")
+    start = ("phi_start", "stance_start", "beta")
     r_x = start + ("L_str",)
     r_y = start + ("H", "dy_AEP", "h_tc")
     v_x = r_x + ("T_sw", "a_td", "omega_mod")
-    v_y = r_y + ("L_str", "T_sw", "a_td", "a_m", "a_d", "kappa", "omega_mod")
+    v_y = r_y + ("T_sw", "omega_mod")
     deps = {"r_ref[1]": r_x, "r_ref[2]": r_y, "v_ref[1]": v_x, "v_ref[2]": v_y}
     if output in deps:
         return deps[output]
-    theta = r_x + r_y
+    theta = r_x + r_y + ("l[1]", "l[2]", "l[3]")
     if output.startswith("theta_ref["):
         return theta
     dtheta = theta + v_x + v_y

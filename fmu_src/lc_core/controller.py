@@ -4,7 +4,7 @@ Plain Python, stdlib math only, no FMI.  Clock injected by the caller:
 
     lc = LegController(params)            # dict by FMU names, see params.py
     lc.set_inputs(f_n=..., theta=(...), dtheta=(...))
-    lc.reset(t0)                          # start from the measured foot position
+    lc.reset(t0)                          # start on the nominal trajectory at phi_start
     lc.update(t0 + h)                     # transitions from the inputs at t0, then advance
     tau = lc.get_action()                 # PD torques (eq. 4.12) for the current inputs
 
@@ -20,7 +20,7 @@ from . import kinematics
 from .interface import INPUT_NAMES
 from .oscillator import PHI_PEP, TWO_PI, advance, omega_hat, phi_AEP, swing_rate
 from .params import DEFAULTS, validate, with_defaults
-from .trajectory import StancePlan, swing_p_increment, swing_reference
+from .trajectory import StancePlan, start_point, swing_p_increment, swing_reference
 
 
 class InputError(ValueError):
@@ -50,6 +50,7 @@ class LegController:
         self.initialized = False
         self.events = []          # (kind, message) records for the host's logger, drained by it
         self.n_transitions = 0
+        self._start(0.0)          # the references before reset() are reset()'s (the parameters only)
         self._refresh()
         self.events.clear()       # references before reset() are no start: nothing to report
 
@@ -143,17 +144,18 @@ class LegController:
         """Foot position from the measured joint angles (forward kinematics)."""
         return kinematics.forward(self.u[1], self.u[2], *self.l)
 
+    def start_foot(self):
+        """The foot's start point on the nominal trajectory at phi_start, from the parameters
+        only (trajectory.start_point): on the nominal stance line in stance, the PEP in swing."""
+        p = self.p
+        return start_point(p["stance_start"], p["phi_start"], p["beta"], p["L_str"], p["H"])
+
     def reset(self, t=0.0):
-        """Start at time t from the measured foot position: as r_TD when starting in
-        stance, as r_LO with zero speed when starting in swing."""
-        self.t = float(t)
-        self.stance = bool(self.p["stance_start"])
-        self.phi = float(self.p["phi_start"])
-        r = self.measured_foot()
-        if self.stance:
-            self._start_stance(r, self.phi - self.phi_AEP)
-        else:
-            self._start_swing(r, (0.0, 0.0))
+        """Start at time t on the nominal trajectory at phase phi_start, from the parameters
+        only (the inputs play no part): in stance with the stance plan from the start point
+        (start_foot(), as r_TD at phi~_0 = phi_start - phi_AEP), in swing from the PEP as r_LO
+        with zero speed."""
+        self._start(t)
         self.initialized = True
         self.clamped = False      # a new start: a target out of reach is reported, whatever came before
         self._refresh()
@@ -220,6 +222,17 @@ class LegController:
         self.events.append(("events", f"t = {self.t:.6f} s: {kind} ({what}) at phi = {self.phi:.6f} rad, "
                                       f"f_n = {self.f_n:.6g} N"))
 
+    def _start(self, t):
+        """The start at time t (reset(), construction): phase, active phase and plan from the
+        parameters."""
+        self.t = float(t)
+        self.stance = bool(self.p["stance_start"])
+        self.phi = float(self.p["phi_start"])
+        if self.stance:
+            self._start_stance(self.start_foot(), self.phi - self.phi_AEP)
+        else:
+            self._start_swing(self.start_foot(), (0.0, 0.0))
+
     def _start_stance(self, r_TD, ph0):
         p = self.p
         self.plan = StancePlan(r_TD, ph0, self.phi_AEP, p["L_str"], p["H"],
@@ -238,8 +251,8 @@ class LegController:
     def _refresh(self):
         """Recompute the references (trajectory, IK) at the current phase."""
         if self.stance:
-            if self.plan is None:
-                self._start_stance(self.measured_foot(), self.phi - self.phi_AEP)
+            if self.plan is None:     # (a state restored without a plan: the start's)
+                self._start_stance(self.start_foot(), self.phi - self.phi_AEP)
             omega = self.omega_hat if self.phi < TWO_PI else 0.0
             r, v = self.plan.reference(self.phi - self.phi_AEP, omega)
         else:

@@ -33,6 +33,24 @@ import math
 
 from .oscillator import TWO_PI
 
+
+def start_point(stance, phi_start, beta, L_str, H):
+    """The foot's position at the start phase on the nominal trajectory, from the parameters
+    only: where the controller starts (LegController.reset) and where the native master
+    places the foot (cosim.scenario.Scenario.start_foot).
+
+    In stance (phi_start in [phi_AEP, 2 pi]) the point of the nominal stance line, x from
+    L_str/2 at touchdown (phi_AEP) to -L_str/2 at 2 pi, y = H:
+    x = L_str/2 - L_str (phi_start - phi_AEP) / (2 pi - phi_AEP), computed in the start
+    fraction s = phi_start / (2 pi) as x = L_str/2 - L_str (s - (1 - beta)) / beta (with
+    phi_AEP = 2 pi (1 - beta) the same value; this form gives the scenarios' start fractions
+    the floats the placement computed from them before it called this function); in swing
+    the PEP (-L_str/2, H)."""
+    if stance:
+        s = phi_start / TWO_PI
+        return (L_str / 2.0 - L_str * (s - (1.0 - beta)) / beta, H)
+    return (-L_str / 2.0, H)
+
 # ---------------------------------------------------------------- swing (C.1-C.18)
 
 def c_x(xi):
