@@ -19,8 +19,8 @@ DURATION = 2.0
 _SEED = tomllib.loads((named_scenarios.SCENARIO_DIR / "seed-values.toml").read_text())
 SEED_CONTROLLER = [f"{k}={v!r}" for k, v in _SEED["controller"].items()] + \
     [f"plant.{k}={v!r}" for k, v in _SEED["plant"].items()]
-# [m] fmpy-ssp vs libcosim, each on its own time grid, the controllers started alike (measured: 0
-# on the trunk, 2e-12 in the other columns; 1.4e-4 m from the placed robot's start)
+# [m] fmpy-ssp vs libcosim, each on its own time grid, with the same inputs of the controllers at the
+# exchange after initialization (measured: 3.2e-4 m, the coordinated 1 s walk 3.3e-7 m)
 POS_TOL_JACOBI = 1e-3
 
 

@@ -4,10 +4,11 @@
   the scenario's values, the communication step;
 - a 2 s walk with native, fmpy-ssp and libcosim, compared like with like:
   native == fmpy-ssp in native's Gauss-Seidel order (bit for bit); fmpy-ssp (Jacobi) ==
-  libcosim (Jacobi) when fmpy-ssp's controllers start from what libcosim's start from (the
-  plant's outputs in Initialization Mode, the settled robot's: `settled_ssp`), bit for bit on
-  libcosim's time grid, and within 1e-3 m of trunk position on fmpy's own (libcosim's step
-  sizes t_{k+1} - t_k differ from h in the last bits);
+  libcosim (Jacobi) when fmpy-ssp's controllers hold, at the exchange after initialization,
+  the inputs libcosim's hold (the plant's outputs in Initialization Mode, the settled robot's,
+  not the SSV's start values, the placed robot's: `settled_ssp`), bit for bit on libcosim's
+  time grid, and within 1e-3 m of trunk position on fmpy's own (libcosim's step sizes
+  t_{k+1} - t_k differ from h in the last bits);
 - the command line: `walk --master libcosim` writes the same results.csv/summary.json;
 - the coordinated system (QuadrupedWalkCoordinated.ssp, Coordination.fmu, a 1 s walk): the
   same comparisons; native with the FMU == native with the core; enabled=false and enabled
@@ -108,9 +109,11 @@ def settled_ssp(ssp, out):
     """The SSP with its controllers' input start values (f_n, theta, dtheta: the placed robot's,
     f_n = 0) replaced by the plant's outputs in Initialization Mode (the settled robot's), as
     libcosim's initialization passes them to the controllers before their
-    fmi2ExitInitializationMode (its iterations in Initialization Mode, fixed_step_algorithm):
-    fmpy-ssp, which exchanges only after initialization, then starts its controllers as
-    libcosim does."""
+    fmi2ExitInitializationMode (its iterations in Initialization Mode, fixed_step_algorithm).
+    The controllers start alike either way (their start depends on their parameters only), but
+    the torques read at the exchange after initialization, the first step's, are the PD law's
+    feedthrough of the joint states the controllers hold then: fmpy-ssp, which exchanges only
+    after initialization, reads libcosim's torques from this SSP only."""
     from fmpy import extract
     from fmpy.ssp.simulation import add_path, free_fmu, instantiate_fmu
     from fmpy.ssp.ssd import find_components, get_connections, read_ssd
@@ -143,8 +146,8 @@ def settled_ssp(ssp, out):
 
 def _ssp_walks(sc, ssp):
     """The SSP masters on one SSP: fmpy-ssp in native's order and in Jacobi, libcosim, and
-    fmpy-ssp in Jacobi with libcosim's start of the controllers (settled_ssp) on its own time
-    grid and on libcosim's."""
+    fmpy-ssp in Jacobi with the controllers' inputs libcosim passes them in Initialization Mode
+    (settled_ssp) on its own time grid and on libcosim's."""
     from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
     from cosim.ssp_masters import run_walk_ssp
 
@@ -181,21 +184,23 @@ def test_native_and_fmpy_ssp_in_native_order_are_bit_identical(walks):
         assert a.summary[key] == b.summary[key], key
 
 
-def _starts_differ_only_in_the_controllers(placed, settled):
-    """The first records of fmpy-ssp's two starts: the same settled plant (its outputs, the
-    trunk), other controllers (their torques, from the references they started with)."""
+def _starts_differ_only_in_the_first_torques(placed, settled):
+    """The first records of fmpy-ssp on the two SSPs: the same settled plant (its outputs, the
+    trunk), the same controllers' start (phase), other torques (the PD law on the joint states
+    the controllers hold at the exchange after initialization, the SSV's start values)."""
     a, b = placed.records[0], settled.records[0]
-    for col in ("x", "z", "LF_f_n", "RH_f_n", "LF_theta1"):
+    for col in ("x", "z", "LF_f_n", "RH_f_n", "LF_theta1", "LF_phi", "RH_phi"):
         assert a[col] == b[col], col
     assert a["LF_f_n"] > 0.0
     assert a["LF_tau1"] != b["LF_tau1"]
 
 
 def test_fmpy_ssp_and_libcosim_jacobi_agree(walks):
-    """libcosim's controllers start from the plant's outputs in Initialization Mode (the
-    settled robot's), fmpy-ssp's from the SSV's start values (the placed robot's): the two
-    Jacobi walks are compared with fmpy-ssp started as libcosim starts."""
-    _starts_differ_only_in_the_controllers(walks["fmpy-ssp"], walks["fmpy-ssp settled"])
+    """At the exchange after initialization libcosim's controllers hold the plant's outputs in
+    Initialization Mode (the settled robot's), fmpy-ssp's the SSV's start values (the placed
+    robot's): they start alike, but the first step's torques differ, so the two Jacobi walks
+    are compared with fmpy-ssp given libcosim's values (settled_ssp)."""
+    _starts_differ_only_in_the_first_torques(walks["fmpy-ssp"], walks["fmpy-ssp settled"])
     j, lc, jns = walks["fmpy-ssp settled"], walks["libcosim"], walks["fmpy-ssp ns settled"]
     for name in lc.records.dtype.names:                      # on libcosim's time grid: identical
         assert np.array_equal(jns.records[name], lc.records[name]), name
@@ -285,7 +290,7 @@ def test_coordinated_masters_agree(coordinated):
     chi_hat = coordinated["scenario"].controller.chi_hat
     for name in ("native", "fmpy-ssp"):         # the coordination acted, in both orders
         assert (coordinated[name].records["LF_chi"] != chi_hat).any(), name
-    _starts_differ_only_in_the_controllers(coordinated["fmpy-ssp"], coordinated["fmpy-ssp settled"])
+    _starts_differ_only_in_the_first_torques(coordinated["fmpy-ssp"], coordinated["fmpy-ssp settled"])
     pairs = [("native", "direct"), ("native", "fmpy-ssp gauss-seidel"), ("fmpy-ssp ns settled", "libcosim")]
     for a_name, b_name in pairs:                 # bit for bit
         a, b = coordinated[a_name], coordinated[b_name]
