@@ -42,9 +42,11 @@ final values.  Leaving Initialization Mode therefore changes no output: the outp
 start time are those read in Initialization Mode, the settled robot's.  A master that
 exchanges in Initialization Mode (libcosim, OMSimulator) gives the controllers the settled
 robot's values at their initialization; the project's fmpy SSP master exchanges only after
-it, so its controllers start from their input start values, the placed robot's, as the
-native master's do.  fmi2Reset gives a fresh instance (nothing prepared).  An FMU state
-taken in Initialization Mode holds the preparation with the values it was made for.
+it (its controllers hold their input start values, the placed robot's, until then).  The
+controllers' start does not depend on them (it is a function of their parameters), the
+torques read before the first step do.  fmi2Reset gives a fresh instance (nothing
+prepared).  An FMU state taken in Initialization Mode holds the preparation with the values
+it was made for.
 Every fmi2DoStep has the step size
 comm_step or a whole multiple n of it (within relative 1e-9: n communication steps with the
 inputs held); a step below 1e-6 comm_step (the rounding sliver of an accumulated t += h grid,
