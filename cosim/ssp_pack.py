@@ -34,7 +34,8 @@ def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
     PyBullet reads them back, at rest, f_n = 0), which a master without an initial exchange
     (fmpy) would not pass them.  The plant gets the step, sub-steps, sensor, start pose and
     the settling: the PD hold law of the native master's settle phase, i.e. the controllers'
-    gains and their initial references (computed here with lc_core from that start pose)."""
+    gains and their initial references (computed here with lc_core: the controllers' start,
+    a function of their parameters)."""
     robot = load_robot(urdf)
     if scenario is None:
         scenario = Scenario.load(None, (), robot.l)
