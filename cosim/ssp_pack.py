@@ -29,13 +29,14 @@ def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
     values of its inputs the controllers' initial stance and phase; the controllers then get
     its initial outputs as start values of their omega_mod, chi_mod).
 
-    The controllers get their parameters and, as start values of their inputs, the plant's
-    outputs in Initialization Mode (the robot placed in the start pose: joint angles as
-    PyBullet reads them back, at rest, f_n = 0), which a master without an initial exchange
-    (fmpy) would not pass them.  The plant gets the step, sub-steps, sensor, start pose and
-    the settling: the PD hold law of the native master's settle phase, i.e. the controllers'
-    gains and their initial references (computed here with lc_core: the controllers' start,
-    a function of their parameters)."""
+    The controllers get their parameters and, as start values of their inputs, the robot
+    placed in the start pose (joint angles as PyBullet reads them back, at rest, f_n = 0),
+    which is not what the plant outputs in Initialization Mode when it settles (the settled
+    robot's): a master without an exchange in Initialization Mode (fmpy-ssp in Jacobi) reads
+    the first step's torques from these (docs/ssp-and-masters.md, Initialization).  The plant
+    gets the step, sub-steps, sensor, start pose and the settling: the PD hold law of the
+    native master's settle phase, i.e. the controllers' gains and their initial references
+    (computed here with lc_core: the controllers' start, a function of their parameters)."""
     robot = load_robot(urdf)
     if scenario is None:
         scenario = Scenario.load(None, (), robot.l)
