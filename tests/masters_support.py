@@ -19,7 +19,9 @@ DURATION = 2.0
 _SEED = tomllib.loads((named_scenarios.SCENARIO_DIR / "seed-values.toml").read_text())
 SEED_CONTROLLER = [f"{k}={v!r}" for k, v in _SEED["controller"].items()] + \
     [f"plant.{k}={v!r}" for k, v in _SEED["plant"].items()]
-POS_TOL_JACOBI = 1e-3        # [m] fmpy-ssp vs libcosim, each on its own time grid (measured 1.4e-4 m)
+# [m] fmpy-ssp vs libcosim, each on its own time grid, with the same inputs of the controllers at the
+# exchange after initialization (measured: 3.2e-4 m, the coordinated 1 s walk 3.3e-7 m)
+POS_TOL_JACOBI = 1e-3
 
 
 def _connections():
