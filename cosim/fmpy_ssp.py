@@ -307,15 +307,19 @@ def run_fmpy(scenario, ssp_path, coupling, progress, time_grid="float"):
         st_idx = [values.index(c) for c in stance_cons]
         rec = np.empty((n_steps + 1, len(y)))
         stances = []
-        # the exchange after initialization (fmpy's simulate_ssp would start from zeros)
-        for port in order:
-            port.get()
-
         def exchange(port_list):
             """Set each component's inputs, read its outputs (no step)."""
             for port in port_list:
                 port.set()
                 port.get()
+
+        # the exchange after initialization (fmpy's simulate_ssp would start from zeros): every
+        # output read, then every component's inputs set from them and its outputs read again,
+        # so that the feedthrough outputs (the controllers' tau) are those of the plant's start
+        # outputs (the settled robot's), as in a master that exchanges in Initialization Mode
+        for port in order:
+            port.get()
+        exchange(order)
 
         prev_stance = None
         for k in range(n_steps + 1):

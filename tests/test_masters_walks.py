@@ -4,11 +4,11 @@
   the scenario's values, the communication step;
 - a 2 s walk with native, fmpy-ssp and libcosim, compared like with like:
   native == fmpy-ssp in native's Gauss-Seidel order (bit for bit); fmpy-ssp (Jacobi) ==
-  libcosim (Jacobi) when fmpy-ssp's controllers hold, at the exchange after initialization,
-  the inputs libcosim's hold (the plant's outputs in Initialization Mode, the settled robot's,
-  not the SSV's start values, the placed robot's: `settled_ssp`), bit for bit on libcosim's
-  time grid, and within 1e-3 m of trunk position on fmpy's own (libcosim's step sizes
-  t_{k+1} - t_k differ from h in the last bits);
+  libcosim (Jacobi), bit for bit on libcosim's time grid (both give the controllers the
+  plant's start outputs, the settled robot's, before the first step: libcosim in
+  Initialization Mode, fmpy-ssp at its exchange after initialization), and within 1e-3 m of
+  trunk position on fmpy's own (libcosim's step sizes t_{k+1} - t_k differ from h in the last
+  bits);
 - the command line: `walk --master libcosim` writes the same results.csv/summary.json;
 - the coordinated system (QuadrupedWalkCoordinated.ssp, Coordination.fmu, a 1 s walk): the
   same comparisons; native with the FMU == native with the core; enabled=false and enabled
@@ -26,7 +26,6 @@ built once per module by the fixture `built` (conftest.py).
 import io
 import math
 import re
-import shutil
 import zipfile
 
 import numpy as np
@@ -105,58 +104,16 @@ def walks(built):
     return out
 
 
-def settled_ssp(ssp, out):
-    """The SSP with its controllers' input start values (f_n, theta, dtheta: the placed robot's,
-    f_n = 0) replaced by the plant's outputs in Initialization Mode (the settled robot's), as
-    libcosim's initialization passes them to the controllers before their
-    fmi2ExitInitializationMode (its iterations in Initialization Mode, fixed_step_algorithm).
-    The controllers start alike either way (their start depends on their parameters only), but
-    the torques read at the exchange after initialization, the first step's, are the PD law's
-    feedthrough of the joint states the controllers hold then: fmpy-ssp, which exchanges only
-    after initialization, reads libcosim's torques from this SSP only."""
-    from fmpy import extract
-    from fmpy.ssp.simulation import add_path, free_fmu, instantiate_fmu
-    from fmpy.ssp.ssd import find_components, get_connections, read_ssd
-
-    from cosim.fmpy_ssp import fmpy_parameter_set
-
-    ssd = read_ssd(str(ssp))
-    add_path(ssd.system)
-    plant = next(c for c in find_components(ssd.system) if c.name == "plant")
-    links = [(a.name, b.parent.name, b.name) for a, b in get_connections(ssd.system)
-             if a.parent is plant and b.parent.name.startswith("leg_")]
-    unzipdir = extract(str(ssp))
-    try:
-        # (read after the exit: they are those of Initialization Mode, tests/test_masters_plant_fmu.py)
-        instantiate_fmu(plant, unzipdir, 0.0, DURATION, fmpy_parameter_set(plant))
-        value = dict(zip([a for a, _, _ in links],
-                         plant.fmu.getReal([plant.variables[a].valueReference for a, _, _ in links])))
-        free_fmu(plant)
-    finally:
-        shutil.rmtree(unzipdir, ignore_errors=True)
-    entries = _zip_entries(ssp)
-    for a, leg, b in links:
-        name = f"resources/{leg}.ssv"
-        pattern = rf'(<ssv:Parameter name="{re.escape(b)}">\s*<ssv:Real value=")[^"]*"'
-        text, n = re.subn(pattern, lambda m, v=value[a]: f'{m.group(1)}{v!r}"', entries[name].decode())
-        assert n == 1, (leg, b)
-        entries[name] = text.encode()
-    return _zipped(entries, out)
-
-
 def _ssp_walks(sc, ssp):
-    """The SSP masters on one SSP: fmpy-ssp in native's order and in Jacobi, libcosim, and
-    fmpy-ssp in Jacobi with the controllers' inputs libcosim passes them in Initialization Mode
-    (settled_ssp) on its own time grid and on libcosim's."""
+    """The SSP masters on one SSP: fmpy-ssp in native's order and in Jacobi (on its own time
+    grid and on libcosim's), libcosim."""
     from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
     from cosim.ssp_masters import run_walk_ssp
 
     _fmpy_logger()
-    settled = settled_ssp(ssp, ssp.with_name(ssp.stem + "_settled.ssp"))
     return {"fmpy-ssp gauss-seidel": run_walk_ssp(sc, "fmpy-ssp", coupling="gauss-seidel", ssp_path=ssp),
             "fmpy-ssp": run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp),
-            "fmpy-ssp settled": run_walk_ssp(sc, "fmpy-ssp", ssp_path=settled),
-            "fmpy-ssp ns settled": run_walk_ssp(sc, "fmpy-ssp", ssp_path=settled, time_grid="ns"),
+            "fmpy-ssp ns": run_walk_ssp(sc, "fmpy-ssp", ssp_path=ssp, time_grid="ns"),
             "libcosim": run_walk_ssp(sc, "libcosim", ssp_path=ssp)}
 
 
@@ -184,24 +141,11 @@ def test_native_and_fmpy_ssp_in_native_order_are_bit_identical(walks):
         assert a.summary[key] == b.summary[key], key
 
 
-def _starts_differ_only_in_the_first_torques(placed, settled):
-    """The first records of fmpy-ssp on the two SSPs: the same settled plant (its outputs, the
-    trunk), the same controllers' start (phase), other torques (the PD law on the joint states
-    the controllers hold at the exchange after initialization, the SSV's start values)."""
-    a, b = placed.records[0], settled.records[0]
-    for col in ("x", "z", "LF_f_n", "RH_f_n", "LF_theta1", "LF_phi", "RH_phi"):
-        assert a[col] == b[col], col
-    assert a["LF_f_n"] > 0.0
-    assert a["LF_tau1"] != b["LF_tau1"]
-
-
 def test_fmpy_ssp_and_libcosim_jacobi_agree(walks):
-    """At the exchange after initialization libcosim's controllers hold the plant's outputs in
-    Initialization Mode (the settled robot's), fmpy-ssp's the SSV's start values (the placed
-    robot's): they start alike, but the first step's torques differ, so the two Jacobi walks
-    are compared with fmpy-ssp given libcosim's values (settled_ssp)."""
-    _starts_differ_only_in_the_first_torques(walks["fmpy-ssp"], walks["fmpy-ssp settled"])
-    j, lc, jns = walks["fmpy-ssp settled"], walks["libcosim"], walks["fmpy-ssp ns settled"]
+    """Both Jacobi masters give the controllers the plant's start outputs (the settled robot's)
+    before the first step, so the first torques agree: bit for bit on one time grid."""
+    j, lc, jns = walks["fmpy-ssp"], walks["libcosim"], walks["fmpy-ssp ns"]
+    assert jns.records[0]["LF_f_n"] > 0.0 and jns.records[0]["LF_tau1"] == lc.records[0]["LF_tau1"]
     for name in lc.records.dtype.names:                      # on libcosim's time grid: identical
         assert np.array_equal(jns.records[name], lc.records[name]), name
     assert jns.transitions == lc.transitions
@@ -253,8 +197,7 @@ def coordinated(built):
     return out
 
 
-WALKS = ("native", "direct", "fmpy-ssp gauss-seidel", "fmpy-ssp", "fmpy-ssp settled", "fmpy-ssp ns settled",
-         "libcosim")
+WALKS = ("native", "direct", "fmpy-ssp gauss-seidel", "fmpy-ssp", "fmpy-ssp ns", "libcosim")
 
 
 def test_coordinated_ssp_structure(coordinated):
@@ -290,14 +233,13 @@ def test_coordinated_masters_agree(coordinated):
     chi_hat = coordinated["scenario"].controller.chi_hat
     for name in ("native", "fmpy-ssp"):         # the coordination acted, in both orders
         assert (coordinated[name].records["LF_chi"] != chi_hat).any(), name
-    _starts_differ_only_in_the_first_torques(coordinated["fmpy-ssp"], coordinated["fmpy-ssp settled"])
-    pairs = [("native", "direct"), ("native", "fmpy-ssp gauss-seidel"), ("fmpy-ssp ns settled", "libcosim")]
+    pairs = [("native", "direct"), ("native", "fmpy-ssp gauss-seidel"), ("fmpy-ssp ns", "libcosim")]
     for a_name, b_name in pairs:                 # bit for bit
         a, b = coordinated[a_name], coordinated[b_name]
         for col in a.records.dtype.names:
             assert np.array_equal(a.records[col], b.records[col]), (a_name, b_name, col)
         assert a.transitions == b.transitions, (a_name, b_name)
-    j, lc = coordinated["fmpy-ssp settled"], coordinated["libcosim"]
+    j, lc = coordinated["fmpy-ssp"], coordinated["libcosim"]
     assert _max_pos_diff(j, lc) <= POS_TOL_JACOBI
     assert [(leg, kind) for _, leg, kind, *_ in j.transitions] == [(leg, kind) for _, leg, kind, *_ in lc.transitions]
 

@@ -43,10 +43,10 @@ bit for bit); fmi2ExitInitializationMode prepares the robot only if no read did 
 final values.  Leaving Initialization Mode therefore changes no output: the outputs at the
 start time are those read in Initialization Mode, the settled robot's.  A master that
 exchanges in Initialization Mode (libcosim, OMSimulator) gives the controllers the settled
-robot's values at their initialization; the project's fmpy SSP master exchanges only after
-it (its controllers hold their input start values, the placed robot's, until then).  The
-controllers' start does not depend on them (it is a function of their parameters), the
-torques read before the first step do.  fmi2Reset gives a fresh instance (nothing
+robot's values at their initialization; the project's fmpy SSP master passes them in its
+exchange after it, before the first torques are read.  The controllers' start does not
+depend on them (it is a function of their parameters), the torques read before the first
+step do.  fmi2Reset gives a fresh instance (nothing
 prepared).  An FMU state taken in Initialization Mode holds the preparation with the values
 it was made for.
 Every fmi2DoStep has the step size
