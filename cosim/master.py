@@ -67,7 +67,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     l = robot.l
     scenario.validate(l)
     params = {leg: scenario.controller_params(leg, l) for leg in LEGS}
-    coord_params = scenario.coordination_params() if scenario.coordination.enabled else None
+    coord_params = scenario.coordination_params() if scenario.coordinated else None
     h = scenario.comm_step
     n_steps = scenario.sim.n_steps
     rec_every = scenario.sim.record_every

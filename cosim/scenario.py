@@ -51,6 +51,7 @@ from .scenario_sections import (
     Controller,
     Coordination,
     Fall,
+    Inhibition,
     Payload,
     PlantSection,
     Robot,
@@ -295,6 +296,7 @@ class Scenario:
     stall: Stall
     ablation: Ablation
     adaptation: Adaptation
+    inhibition: Inhibition
     pushes: tuple = ()                      # Push, in time order
 
     @classmethod
@@ -390,16 +392,29 @@ class Scenario:
         """The FMU parameters of one leg, by FMU name (l[j] from the URDF)."""
         return leg_params(self.controllers[leg], getattr(self.start, leg), segment_lengths)
 
+    @property
+    def coordinated(self):
+        """The walk runs a coordination (Coordination.fmu): [coordination] or [inhibition] on."""
+        return self.coordination.enabled or self.inhibition.enabled
+
     def coordination_params(self):
         """Coordination.fmu's parameters (lc_core.coordination names): the scenario's rule
-        values, and beta, which locates the hind legs' phi_AEP (rule 2): the hind legs'
-        controller beta, which must then be one value."""
+        values (all 0 with [coordination] off), plus the swing inhibition's contralateral and
+        descending gains when [inhibition] is on, and beta, which locates the hind legs'
+        phi_AEP (rule 2): the hind legs' controller beta, which must then be one value."""
         betas = {self.controllers[leg].beta for leg in lc_coordination.HIND_OF.values()}
         if len(betas) != 1:
             raise ScenarioError("the coordination needs one beta for the hind legs (rule 2 reads their phase "
                                 f"against phi_AEP = 2 pi (1 - beta)); controller.LH.beta and controller.RH.beta "
                                 f"differ: {sorted(betas)}")
-        return {**dataclasses.asdict(self.coordination), "beta": betas.pop()}
+        rules = dataclasses.asdict(self.coordination)
+        if not self.coordination.enabled:
+            rules = {k: (True if k == "enabled" else 0.0 if k != "window_touchdown" else v) for k, v in rules.items()}
+        if self.inhibition.enabled:
+            rules["enabled"] = True
+            rules["chi_contra"] += self.inhibition.chi_contra
+            rules["chi_descend"] += self.inhibition.chi_descend
+        return {**rules, "beta": betas.pop()}
 
     @functools.cached_property
     def terrain_values(self):

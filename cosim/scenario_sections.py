@@ -201,6 +201,7 @@ class Coordination:
     window_touchdown: float = coordination_check("window_touchdown")
     omega_swing: float = coordination_check("omega_swing")
     chi_contra: float = coordination_check("chi_contra")
+    chi_descend: float = coordination_check("chi_descend")
 
     def problems(self):
         """The core's checks (lc_core.coordination.validate), for what the fields' ranges miss."""
@@ -339,9 +340,24 @@ class Adaptation:
     tau_s: float = check(0.0, 600.0, lo_open=True)
 
 
+@dataclass(frozen=True)
+class Inhibition:
+    """The swing inhibition (on in the default scenario): a swinging leg suppresses the
+    lift-off of its contralateral neighbour (chi_contra) and, a fore leg, of the hind leg of
+    its side (chi_descend), through their chi_mod: Cruse's rule 1 towards those neighbours,
+    the coordination's contralateral and descending terms (lc_core/coordination.py), added to
+    what [coordination] gives.  In the locked diagonal-sequence walk no leg reaches its
+    unloading threshold while such a neighbour swings, so the walk is the seed's controller's
+    (its records differ only in chi); after a push or a step it keeps the legs from falling
+    into a bound or a pace (docs/robustness.md)."""
+    enabled: bool = field(metadata={})
+    chi_contra: float = coordination_check("chi_contra")
+    chi_descend: float = coordination_check("chi_descend")
+
+
 SECTIONS = {"sim": Sim, "plant": PlantSection, "fall": Fall, "start": Start, "robot": Robot,
             "coordination": Coordination, "terrain": Terrain, "payload": Payload, "stall": Stall,
-            "ablation": Ablation, "adaptation": Adaptation}
+            "ablation": Ablation, "adaptation": Adaptation, "inhibition": Inhibition}
 
 
 # ------------------------------------------------------------------ the controller

@@ -178,7 +178,7 @@ def write_ssp(scenario, out_dir, urdf=None, log=print):
     check_urdf(urdf)
     check_robot(scenario)
     controller, plant = ensure_fmus(log)
-    if scenario.coordination.enabled:
+    if scenario.coordinated:
         return build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant,
                          coordinated=True, coordination_fmu=ensure("coordination", None, log))
     return build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant)

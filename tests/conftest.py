@@ -37,6 +37,12 @@ def fmu_path(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def coordination_fmu(tmp_path_factory):
+    """Path of Coordination.fmu, built once into a session tmp dir (in a fresh interpreter)."""
+    return build_fmu.build_in_fresh_process("coordination", tmp_path_factory.mktemp("coord"))
+
+
+@pytest.fixture(scope="session")
 def fmu_extracted(fmu_path, tmp_path_factory):
     """(extracted dir, model description) of the session's FMU."""
     import fmpy

@@ -18,7 +18,8 @@ DURATION = 2.0
 # within a second; the masters' agreement is measured on a walk that does not amplify that.
 _SEED = tomllib.loads((named_scenarios.SCENARIO_DIR / "seed-values.toml").read_text())
 SEED_CONTROLLER = [f"{k}={v!r}" for k, v in _SEED["controller"].items()] + \
-    [f"plant.{k}={v!r}" for k, v in _SEED["plant"].items()]
+    [f"plant.{k}={v!r}" for k, v in _SEED["plant"].items()] + \
+    ["inhibition.enabled=false"]         # the uncoupled legs (QuadrupedWalk.ssp), as seed-values has them
 # [m] fmpy-ssp vs libcosim, each on its own time grid, with the same inputs of the controllers at the
 # exchange after initialization (measured: 3.2e-4 m, the coordinated 1 s walk 3.3e-7 m)
 POS_TOL_JACOBI = 1e-3

@@ -273,7 +273,7 @@ def run_recorded_walk(*overrides):
 
 @pytest.fixture(scope="module")
 def walk():
-    return run_recorded_walk()
+    return run_recorded_walk("inhibition.enabled=false")        # the seed's uncoupled legs: chi = chi_hat
 
 
 @pytest.fixture(scope="module")

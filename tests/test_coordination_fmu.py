@@ -30,7 +30,7 @@ PHIS = [f"{leg}.phi" for leg in LEGS]
 PHI_AEP = 2 * math.pi * (1 - DEFAULTS["beta"])
 # every term on (the defaults leave the contralateral term and rule 3 off)
 ALL_TERMS = {"chi_swing": 4.0, "chi_touchdown": 6.0, "window_touchdown": 1.2, "omega_swing": 2.0,
-             "chi_contra": 3.0}
+             "chi_contra": 3.0, "chi_descend": 5.0}
 
 
 @pytest.fixture(scope="module")
@@ -157,12 +157,13 @@ def declared(md, section):
 
 def test_declared_feedthrough_is_the_union_of_the_rules(md):
     """Stated from the rules (lc_core.coordination): ipsilateral hind -> fore (rules 1, 2, 3),
-    the contralateral partner (contralateral term); a hind leg's omega_mod depends on nothing."""
+    fore -> hind (the descending term), the contralateral partner (contralateral term); a hind
+    leg's omega_mod depends on nothing."""
     decl = declared(md, "Outputs")
     for fore, hind in HIND_OF.items():
         assert decl[f"{fore}.chi_mod"] == {f"{hind}.stance", f"{hind}.phi", f"{CONTRA_OF[fore]}.stance"}
         assert decl[f"{fore}.omega_mod"] == {f"{hind}.stance", f"{fore}.stance"}
-        assert decl[f"{hind}.chi_mod"] == {f"{CONTRA_OF[hind]}.stance"}
+        assert decl[f"{hind}.chi_mod"] == {f"{CONTRA_OF[hind]}.stance", f"{fore}.stance"}
         assert decl[f"{hind}.omega_mod"] == set()
 
 
@@ -426,9 +427,10 @@ def test_libcosim_and_ecos_run_it(fmu, vr, engine):
     assert proc.returncode == 0, proc.stderr
     rows = json.loads(next(ln for ln in proc.stdout.splitlines() if ln.startswith("ROWS "))[5:])
     expected = core_outputs({**DEFAULTS, **ALL_TERMS}, init)
-    # rule 1 and 3 on LF, rule 2 and the contralateral term on RF, the contralateral term on RH
+    # rule 1 and 3 on LF, rule 2 and the contralateral term on RF, the contralateral term on RH,
+    # the descending term on LH (LF swings)
     assert {n for n, v in expected.items() if v != 0.0} == {"LF.omega_mod", "LF.chi_mod", "RF.chi_mod",
-                                                            "RH.chi_mod"}
+                                                            "RH.chi_mod", "LH.chi_mod"}
     assert rows == [[expected[n] for n in OUTPUTS]] * 5
 
 
@@ -439,10 +441,10 @@ def test_scenario_coordination_keys_default_to_the_core_and_are_checked():
     beta from the hind legs' controller beta (one value)."""
     from cosim.scenario import Scenario, ScenarioError
 
-    sc = Scenario.load(None, [])
-    assert sc.coordination.enabled is False
+    sc = Scenario.load(None, ["inhibition.enabled=false", "coordination.enabled=true"])
     params = sc.coordination_params()
-    assert params == {**DEFAULTS, "enabled": False, "beta": sc.controller.beta}
+    assert params == {**DEFAULTS, "enabled": True, "beta": sc.controller.beta}
+    assert Scenario.load(None, []).coordination.enabled is False
     sc = Scenario.load(None, ["coordination.enabled=true", "coordination.chi_swing=5", "beta=0.7"])
     assert sc.coordination_params()["chi_swing"] == 5.0 and sc.coordination_params()["beta"] == 0.7
     with pytest.raises(ScenarioError) as e:

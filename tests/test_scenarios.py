@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 
-from cosim import build as build_fmu
 from cosim import named_scenarios
 from cosim.master import run_walk
 from cosim.robot import load_robot
@@ -19,11 +18,6 @@ from lc_core.interface import LEGS
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot()
 SHIPPED = ("diagonal-sequence-walk", "lateral-sequence-walk", "trot", "seed-values")
-
-
-@pytest.fixture(scope="module")
-def coordination_fmu(tmp_path_factory):
-    return build_fmu.build_in_fresh_process("coordination", tmp_path_factory.mktemp("coord"))
 
 
 def test_the_catalog_lists_the_shipped_scenarios_default_first():
@@ -47,8 +41,10 @@ def test_a_named_scenario_has_the_values_of_its_study(name):
     s = named_scenarios.load(name)
     got = Scenario.load(name, [], ROBOT.l).flat()
     study = Scenario.load(ROOT / s.source, [], ROBOT.l).flat()
-    assert {k: v for k, v in got.items() if k != "sim.duration"} == \
-        {k: v for k, v in study.items() if k != "sim.duration"}
+    # the default walk is its study's with the swing inhibition, which leaves that walk's motion
+    # as it was (tests/test_inhibition.py); its study was made without it
+    skip = ("sim.duration", "inhibition.enabled") if name == named_scenarios.DEFAULT_NAME else ("sim.duration",)
+    assert {k: v for k, v in got.items() if k not in skip} == {k: v for k, v in study.items() if k not in skip}
 
 
 @pytest.mark.parametrize("name", SHIPPED)

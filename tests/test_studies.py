@@ -7,6 +7,7 @@ A schema change that breaks a committed study breaks a test here."""
 import importlib.util
 import json
 import shutil
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -71,6 +72,19 @@ RENAMED_BASE = 'scenario = "seed-values"'
 OLD_BASE = [s for s in SPECS if RENAMED_BASE in s.read_text()]
 
 
+def _base_file(spec):
+    name = tomllib.loads(spec.read_text()).get("scenario")
+    return ROOT / name if name and name.endswith(".toml") else None
+
+
+# These studies' base scenario files were given `[inhibition] enabled = false` after the
+# studies were made (the swing inhibition, on by default since, was not in their walks): their
+# study.db stored the file's earlier text, so a resume is refused ("made with another base")
+# rather than walk the base with something it did not have.
+MARKED_BASE = [s for s in SPECS if s not in OLD_BASE and _base_file(s) is not None
+               and "[inhibition]" in _base_file(s).read_text()]
+
+
 def _check_trials_csv(spec, tmp_path):
     """The definition its study.db stored; its trials.csv is what the db holds, byte for byte."""
     study, tmp = regenerate_module().load_study(spec.parent)
@@ -84,7 +98,7 @@ def _check_trials_csv(spec, tmp_path):
     return definition
 
 
-@pytest.mark.parametrize("spec", [s for s in SPECS if s not in OLD_BASE], ids=rel)
+@pytest.mark.parametrize("spec", [s for s in SPECS if s not in OLD_BASE + MARKED_BASE], ids=rel)
 def test_every_study_toml_gives_the_problem_of_its_study(spec, monkeypatch, tmp_path):
     problem = problem_of(spec, monkeypatch)
     assert _check_trials_csv(spec, tmp_path) == json.loads(json.dumps(problem.definition()))
@@ -102,6 +116,25 @@ def test_a_study_of_the_former_defaults_differs_only_by_its_recorded_base(spec, 
     assert stored["base"]["overrides"] == now["base"]["overrides"]
     with pytest.raises(tune.TuneError, match="another base"):
         _resume(spec, problem, tmp_path)
+
+
+@pytest.mark.parametrize("spec", MARKED_BASE, ids=rel)
+def test_a_study_whose_base_was_marked_differs_only_by_its_base_files_text(spec, monkeypatch, tmp_path):
+    problem = problem_of(spec, monkeypatch)
+    stored = _check_trials_csv(spec, tmp_path)
+    now = json.loads(json.dumps(problem.definition()))
+    assert stored["base"]["scenario_sha256"] not in (None, now["base"]["scenario_sha256"])
+    assert {k: v for k, v in stored.items() if k != "base"} == {k: v for k, v in now.items() if k != "base"}
+    assert stored["base"]["overrides"] == now["base"]["overrides"]
+    with pytest.raises(tune.TuneError, match="another base"):
+        _resume(spec, problem, tmp_path)
+
+
+def test_the_marked_bases_are_the_studies_made_before_the_swing_inhibition():
+    assert sorted(rel(s) for s in MARKED_BASE) == sorted(
+        f"studies/{d}/study.toml" for d in ("ds-sensor-fore", "seed-ratio-basin", "seed-ratio-couplets-fast",
+                                            "trot-heavy-contact", "trot-heavy-gains", "trot-heavy-sensor",
+                                            "trot-heavy-stroke", "trot-low-beta", "trot-sensor-stroke"))
 
 
 def _resume(spec, problem, tmp_path):

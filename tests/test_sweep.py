@@ -191,8 +191,9 @@ def test_cluster_sweep_equals_in_process_walks(client, fmu_path, tmp_path):
 
 def test_falls_and_invalid_values_are_recorded_and_the_sweep_completes(client, fmu_path, tmp_path):
     grid = [("Kp[2]", [0.2, 6.0]), ("beta", [0.75, 1.5])]
-    rep = sweep.run_sweep(grid, tmp_path, overrides=SHORT, client=client, fmu_path=fmu_path, progress=False,
-                          log=lambda *a: None)
+    # (the seed's uncoupled legs: with the swing inhibition the soft-kneed walk does not fall)
+    rep = sweep.run_sweep(grid, tmp_path, overrides=[*SHORT, "inhibition.enabled=false"], client=client,
+                          fmu_path=fmu_path, progress=False, log=lambda *a: None)
     assert (rep.points, rep.ran, rep.errors, rep.fell) == (4, 2, 2, 1)
     got = {(float(r["Kp[2]"]), float(r["beta"])): r for r in rows(tmp_path)}
     assert len(got) == 4

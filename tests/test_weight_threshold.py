@@ -65,7 +65,8 @@ def test_on_slopes_pushes_and_small_steps_it_stays_in_its_dead_band(case):
 
 def test_a_payload_carried_from_the_start_is_weighed_from_the_settle_on():
     mass = load_robot().total_mass
-    res = run_walk(Scenario.load(None, ["sim.duration=12", f"payload.mass={0.25 * mass!r}", ON]), backend="direct")
+    res = run_walk(Scenario.load(None, ["sim.duration=12", f"payload.mass={0.25 * mass!r}", ON,
+                                        "inhibition.enabled=false"]), backend="direct")   # chi: the threshold's only
     wt = res.summary["weight_threshold"]
     assert 0.0 <= wt["engaged_at_s"] < 0.5
     assert wt["weight_ratio"] == pytest.approx(1.25, abs=0.02)

@@ -83,7 +83,8 @@ def feedthrough(output):
     - omega_mod of a fore leg: rule 3, while its ipsilateral hind leg and itself swing;
     - chi_mod of a fore leg: rules 1 and 2 (the hind leg's stance and phase) and the
       contralateral term (the other fore leg's stance);
-    - chi_mod of a hind leg: the contralateral term (the other hind leg's stance);
+    - chi_mod of a hind leg: the contralateral term (the other hind leg's stance) and the
+      descending term (the fore leg of its side's stance);
     - omega_mod of a hind leg: none (always 0)."""
     leg, name = output.split(".")
     hind = _coordination.HIND_OF.get(leg)
@@ -92,7 +93,8 @@ def feedthrough(output):
         return (f"{hind}.stance", f"{leg}.stance") if hind else ()
     if hind:
         return (f"{hind}.stance", f"{hind}.phi", f"{contra}.stance")
-    return (f"{contra}.stance",)
+    fore = next(f for f, h in _coordination.HIND_OF.items() if h == leg)
+    return (f"{contra}.stance", f"{fore}.stance")
 
 
 def parameter_dependencies(output):
@@ -103,7 +105,7 @@ def parameter_dependencies(output):
         return ("enabled", "omega_swing") if hind else ()
     if hind:
         return ("enabled", "beta", "chi_swing", "chi_touchdown", "window_touchdown", "chi_contra")
-    return ("enabled", "chi_contra")
+    return ("enabled", "chi_contra", "chi_descend")
 
 
 class Coordination(base.FmuModel):

@@ -15,7 +15,11 @@ describe an ascending ipsilateral mechanism:
 - rule 3 (off by default): while both swing, the fore leg's swing speeds up:
   omega_mod[fore] += omega_swing;
 - contralateral term (off by default): chi_mod[leg] -= chi_contra while the other leg
-  of its fore or hind pair swings.
+  of its fore or hind pair swings;
+- descending term (off by default): rule 1 from the fore leg to the hind leg of its side:
+  while the fore leg swings, the hind leg's lift-off is suppressed: chi_mod[hind] -=
+  chi_descend.  With chi_contra, the swing inhibition of the default scenario
+  (cosim/scenario_sections.py Inhibition, docs/robustness.md).
 
 The outputs depend on the inputs of the same communication point (direct feedthrough),
 but there is no algebraic loop through the controllers: their stance and phi change only
@@ -53,6 +57,8 @@ PARAMETERS = [
           "hind leg of its side also swings (shortens overlapping ipsilateral swings)", lo=-10.0, hi=10.0),
     Param("chi_contra", 0.0, "N", "Contralateral term: chi_mod of every leg is lowered by chi_contra while "
           "the other leg of its pair (LF-RF, LH-RH) swings", lo=0.0, hi=100.0),
+    Param("chi_descend", 0.0, "N", "Descending term (rule 1, fore to hind): chi_mod of a hind leg is lowered "
+          "by chi_descend while the fore leg of its side swings (its lift-off is suppressed)", lo=0.0, hi=100.0),
 ]
 
 DEFAULTS = {p.name: p.start for p in PARAMETERS}
@@ -136,4 +142,8 @@ class Coordination:
             for leg in LEGS:
                 if not self.stance[CONTRA_OF[leg]]:
                     chi[leg] -= p["chi_contra"]
+        if p["chi_descend"]:
+            for fore, hind in HIND_OF.items():
+                if not self.stance[fore]:
+                    chi[hind] -= p["chi_descend"]
         return omega, chi
