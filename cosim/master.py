@@ -129,7 +129,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         # the unloading threshold chi_hat + chi_mod per leg (chi_mod unconnected: 0)
         chi = [params[leg]["chi_hat"] + 0.0 for leg in LEGS]
         omega_mod = [0.0] * len(LEGS)
-        set_mod = None          # the chi_mod last set without a coordination
+        set_mod = None          # what was last set: (omega_mod, chi_mod) values, or a chi_mod list
         # (inputs, phases, chi) at t_{k-1} and t_{k-2}: per leg (f_n, phi, chi) (_seen)
         seen = seen_before = None
         bar = progress_bar(progress, n_steps)
@@ -151,8 +151,11 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                 omega_mod, chi_mod = coord.exchange(bank.stance, bank.phi)
                 if adapt is not None:
                     chi_mod = [c + a for c, a in zip(chi_mod, adapt.update([inp[0] for inp in sensed], t))]
-                bank.set_coordination(omega_mod, chi_mod)
-                chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
+                mods = (*omega_mod, *chi_mod)
+                if mods != set_mod:       # (the controllers' inputs hold the values last set)
+                    bank.set_coordination(omega_mod, chi_mod)
+                    chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
+                    set_mod = mods
             elif adapt is not None:
                 chi_mod = adapt.update([inp[0] for inp in sensed], t)
                 if chi_mod is not set_mod:      # (an inert WeightThreshold gives one list of zeros)
