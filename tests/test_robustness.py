@@ -108,3 +108,48 @@ def test_an_unknown_margin_is_exit_code_3(tmp_path):
     r = subprocess.run([sys.executable, "-m", "cosim", "robustness", "--margin", "tsunami", "--out", str(tmp_path)],
                        cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 3 and "tsunami" in r.stderr
+
+
+def test_each_target_is_walked_at_its_phases_with_its_value():
+    """The pushes a quarter cycle apart from PUSH_TIME, the steps a quarter stride apart from
+    TERRAIN_AT, rough ground with 4 seeds, the slopes and the payload (+25 % of the robot's
+    mass) once."""
+    from cosim import robustness_targets as T
+    sc = Scenario.load(None, [], load_robot().l)
+    mass = load_robot().total_mass
+    by = {t.margin: t.variants(sc, mass) for t in T.TARGETS}
+    cycle = sc.controller.T_sw / (1.0 - sc.controller.beta)
+    assert [len(v) for v in by.values()] == [1, 1, 4, 4, 4, 4, 4, 1]
+    pushes = [Scenario.load(None, sets, load_robot().l).pushes[0] for _, sets in by["push_fore_aft"]]
+    assert [p.time for p in pushes] == pytest.approx([R.PUSH_TIME + k * cycle / 4 for k in range(4)])
+    assert all(p.force == (20.0, 0.0, 0.0) and p.duration == R.PUSH_DURATION for p in pushes)
+    lateral = Scenario.load(None, by["push_lateral"][0][1], load_robot().l).pushes[0]
+    assert lateral.force == (0.0, 20.0, 0.0)
+    steps = [Scenario.load(None, sets, load_robot().l).terrain for _, sets in by["step_down"]]
+    stride = sc.controller.L_str / sc.controller.beta
+    assert [s.position for s in steps] == pytest.approx([R.TERRAIN_AT + k * stride / 4 for k in range(4)])
+    assert all(s.kind == "step" and s.direction == "down" and s.height == 0.02 for s in steps)
+    assert [Scenario.load(None, sets, load_robot().l).terrain.seed for _, sets in by["rough"]] == [0, 1, 2, 3]
+    payload = Scenario.load(None, by["payload"][0][1], load_robot().l).payload
+    assert payload.mass == pytest.approx(0.25 * mass) and payload.time == 0.0
+
+
+def test_met_counts_a_target_met_only_when_every_walk_passes():
+    from cosim import robustness_targets as T
+    table = [{"label": "a", "target": "x", "passed": True}, {"label": "a", "target": "x", "passed": False},
+             {"label": "a", "target": "y", "passed": True}, {"label": "a", "target": "", "passed": ""}]
+    assert T.met(table) == {"a": {"x": (1, 2), "y": (1, 1)}}
+
+
+def test_a_small_targets_run_writes_every_walk_and_the_met_counts(tmp_path):
+    cmd = [sys.executable, "-m", "cosim", "robustness", "--targets", "--duration", "3", "--workers", "1",
+           "--set", "sim.warmup=0.5", "--out", str(tmp_path / "t")]
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = list(csv.DictReader(open(tmp_path / "t" / "targets.csv")))
+    assert len(rows) == 1 + 23 and rows[0]["margin"] == "none"
+    data = json.loads((tmp_path / "t" / "targets.json").read_text())
+    met = data["met"]["default"]
+    assert len(met) == 8 and sum(m["walks"] for m in met.values()) == 23
+    assert all(m["met"] == (m["passed"] == m["walks"]) for m in met.values())
+    assert "MET" in r.stdout or "not met" in r.stdout

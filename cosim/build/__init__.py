@@ -113,10 +113,11 @@ def add_arguments(ap):
                     help="FMI version of the leg controller: 2 (default) LegController.fmu, 3 LegController3.fmu")
     ap.add_argument("--plant", action="store_true", help="also build QuadrupedPlant.fmu (the PyBullet plant)")
     ap.add_argument("--coordination", action="store_true",
-                    help="also build Coordination.fmu (the legs' ascending coordination)")
+                    help="also build Coordination.fmu (the legs' coordination; the default walk's swing inhibition)")
     ap.add_argument("--ssp", action="store_true",
-                    help="build the FMUs, QuadrupedWalk.ssp (the default scenario's walk as an SSP) and "
-                         "QuadrupedWalkCoordinated.ssp (the same with the coordination)")
+                    help="build the FMUs, QuadrupedWalk.ssp (the default scenario's legs and plant, uncoupled) and "
+                         "QuadrupedWalkCoordinated.ssp (the same with Coordination.fmu: the default walk with its "
+                         "swing inhibition)")
     return ap
 
 
