@@ -8,7 +8,7 @@ import pytest
 from cosim.master import run_walk
 from cosim.scenario import Scenario
 from lc_core.coordination import DEFAULTS, Coordination
-from lc_core.interface import LEGS
+from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 
 OFF = "inhibition.enabled=false"
 FORE_AFT_PUSH = "push=[{time = 8.0, duration = 0.1, force = [20.0, 0, 0]}]"      # 2 N.s forward
@@ -48,11 +48,22 @@ def test_the_default_walk_moves_as_without_it_through_the_fmus(fmu_path, coordin
         "diagonal-sequence walk, locked, 100% of lift-offs by unloading"
 
 
-def test_ablation_after_a_fore_aft_push_the_pattern_comes_back_only_with_it():
-    on = run_walk(Scenario.load(None, ["sim.duration=20", FORE_AFT_PUSH]), backend="direct").summary
-    off = run_walk(Scenario.load(None, ["sim.duration=20", FORE_AFT_PUSH, OFF]), backend="direct").summary
-    assert on["pushes"][0]["relocked"] and on["pushes"][0]["pattern_after"] == "diagonal-sequence walk"
-    assert not off["pushes"][0]["relocked"] and off["pushes"][0]["pattern_after"] == "bound"
+def test_ablation_after_fore_aft_pushes_the_pattern_comes_back_with_it():
+    """2 N.s forward at 4 phases of the cycle (as `cosim robustness --targets`): with the
+    inhibition the diagonal sequence is back within 5 cycles after each, without it after at
+    most half of them (measured: 1 of 4, the others end as bounds)."""
+    cycle = PARAMETER_DEFAULTS["T_sw"] / (1.0 - PARAMETER_DEFAULTS["beta"])
+    pushes = [FORE_AFT_PUSH.replace("8.0", repr(8.0 + k * cycle / 4)) for k in range(4)]
+
+    def relocked(extra):
+        out = []
+        for push in pushes:
+            p = run_walk(Scenario.load(None, ["sim.duration=20", push, *extra]), backend="direct").summary["pushes"][0]
+            out.append(p["relocked"] and p["pattern_after"] == "diagonal-sequence walk")
+        return out
+
+    assert relocked([]) == [True] * 4
+    assert sum(relocked([OFF])) <= 2
 
 
 def test_native_and_fmpy_ssp_run_it_alike(fmu_path):
