@@ -50,6 +50,7 @@ CRITERIA = ("no_fall", "no_stall", "on_course", "locked")
 MIN_SPEED_RATIO = 0.7    # on_course: mean speed at least this share of the nominal L_str (1 - beta) / (beta T_sw)
 MAX_HEADING = 5.0        # on_course: |heading change| at most this [deg per 60 s]
 BASELINE = " (timed baseline)"
+UNDISTURBED = "none"     # the margin name of a label's undisturbed walk (value 0, shared by all margins)
 CSV_COLUMNS = ("label", "margin", "value", "status", "fell", "stalled", "pattern", "locked_after",
                "cycles_to_relock", "speed_ratio", "heading_deg_per_60s", "no_fall", "no_stall", "on_course",
                "locked")
@@ -63,23 +64,27 @@ class Margin:
     kind: str            # "terrain", "push", "payload"
     description: str
 
-    def overrides(self, v):
-        """The --set values of the walk at value v (0: the undisturbed walk)."""
+    def overrides(self, v, at=None):
+        """The --set values of the walk at value v (0: the undisturbed walk); at: when a push
+        starts [s] (default PUSH_TIME) or where a step or rough ground begins [m] (default
+        TERRAIN_AT)."""
         if v == 0.0:
             return []
         if self.kind == "terrain":
             name, _, way = self.name.partition("_")
             if name == "slope":
                 return ['terrain.kind="slope"', f'terrain.direction="{way}"', f"terrain.angle_deg={v!r}"]
+            where = TERRAIN_AT if at is None else at
             if name == "step":
                 return ['terrain.kind="step"', f'terrain.direction="{way}"', f"terrain.height={v!r}",
-                        f"terrain.position={TERRAIN_AT!r}"]
-            return ['terrain.kind="rough"', f"terrain.height_range={v!r}", f"terrain.position={TERRAIN_AT!r}",
+                        f"terrain.position={where!r}"]
+            return ['terrain.kind="rough"', f"terrain.height_range={v!r}", f"terrain.position={where!r}",
                     f"terrain.length={ROUGH_LENGTH!r}"]
         if self.kind == "push":
             f = v / PUSH_DURATION
             force = f"[0, {f!r}, 0]" if self.name == "push_lateral" else f"[{f!r}, 0, 0]"
-            return [f"push=[{{time = {PUSH_TIME!r}, duration = {PUSH_DURATION!r}, force = {force}}}]"]
+            start = PUSH_TIME if at is None else at
+            return [f"push=[{{time = {start!r}, duration = {PUSH_DURATION!r}, force = {force}}}]"]
         return [f"payload.mass={v!r}"]
 
 

@@ -15,6 +15,7 @@ from .robustness import (
     CRITERIA,
     MARGINS,
     ROUNDS,
+    UNDISTURBED,
     Bisection,
     RobustnessError,
     Store,
@@ -29,8 +30,6 @@ from .robustness import __doc__ as ROBUSTNESS_DOC
 from .robustness_targets import met, run_targets
 from .scenario import Scenario
 from .sweep import SweepError, connect, fmu_payload, run_point
-
-UNDISTURBED = "none"     # the margin name of a label's undisturbed walk (value 0, shared by all margins)
 
 
 def _tables(sc_file, overrides, segment_lengths):

@@ -29,10 +29,9 @@ from pathlib import Path
 from .provenance import record as provenance
 from .robot import load_robot
 from .robot_model import urdf_for
-from .robustness import CSV_COLUMNS, MARGINS, MIN_SPEED_RATIO, PUSH_DURATION, PUSH_TIME, TERRAIN_AT, judge
+from .robustness import CSV_COLUMNS, MARGINS, MIN_SPEED_RATIO, PUSH_TIME, TERRAIN_AT, UNDISTURBED, judge
 from .scenario import Scenario
 
-UNDISTURBED = "none"
 PHASES = 4                # walks per push, step and rough-ground target
 
 
@@ -55,22 +54,18 @@ class Target:
     def variants(self, scenario, robot_mass):
         """[(phase label, --set values)] of this target's walks on the scenario."""
         m, v = MARGINS[self.margin], self.applied(robot_mass)
-        sets = m.overrides(v)
         c = scenario.controller
         if m.kind == "push":
             cycle = c.T_sw / (1.0 - c.beta)
-            f = v / PUSH_DURATION
-            force = f"[0, {f!r}, 0]" if self.margin == "push_lateral" else f"[{f!r}, 0, 0]"
-            return [(f"t={PUSH_TIME + k * cycle / PHASES:.3f}s",
-                     [f"push=[{{time = {PUSH_TIME + k * cycle / PHASES!r}, duration = {PUSH_DURATION!r}, "
-                      f"force = {force}}}]"]) for k in range(PHASES)]
+            starts = [PUSH_TIME + k * cycle / PHASES for k in range(PHASES)]
+            return [(f"t={t:.3f}s", m.overrides(v, at=t)) for t in starts]
         if self.margin.startswith("step"):
             stride = c.L_str / c.beta
-            return [(f"at {TERRAIN_AT + k * stride / PHASES:.3f}m",
-                     [*sets, f"terrain.position={TERRAIN_AT + k * stride / PHASES!r}"]) for k in range(PHASES)]
+            places = [TERRAIN_AT + k * stride / PHASES for k in range(PHASES)]
+            return [(f"at {x:.3f}m", m.overrides(v, at=x)) for x in places]
         if self.margin == "rough":
-            return [(f"seed {k}", [*sets, f"terrain.seed={k}"]) for k in range(PHASES)]
-        return [("", sets)]
+            return [(f"seed {k}", [*m.overrides(v), f"terrain.seed={k}"]) for k in range(PHASES)]
+        return [("", m.overrides(v))]
 
 
 TARGETS = (
