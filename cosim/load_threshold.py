@@ -28,8 +28,6 @@ class LoadThreshold:
         self.mean = [quarter_weight] * len(self.chi_hats)
         self.a = min(1.0, h / tau_s)
 
-    WEIGHS_SETTLE = False     # updated from t = 0 on
-
     def update(self, f_n, t=None):
         """The legs' chi_mod [N] after this step's f_n [N] (in LEGS order)."""
         a = self.a

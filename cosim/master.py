@@ -116,11 +116,11 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         # Settling: the robot, placed with its feet just touching the ground, comes to rest
         # under the controllers' own PD law holding their initial references (tau is
         # feedthrough, read without stepping the controllers, whose clock starts after).
-        weighs_settle = adapt is not None and adapt.WEIGHS_SETTLE
+        weighs = adapt if isinstance(adapt, WeightThreshold) else None     # (it weighs the standing robot)
         for _ in range(scenario.sim.settle_steps):
             inputs = plant.read_inputs()
-            if weighs_settle:
-                adapt.update([inp[0] for inp in inputs])
+            if weighs is not None:
+                weighs.update([inp[0] for inp in inputs])
             plant.set_torques([bank.exchange(i, inputs[i]) for i in range(4)])
             plant.step()
         trunk0 = plant.trunk()
@@ -129,7 +129,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         # the unloading threshold chi_hat + chi_mod per leg (chi_mod unconnected: 0)
         chi = [params[leg]["chi_hat"] + 0.0 for leg in LEGS]
         omega_mod = [0.0] * len(LEGS)
-        set_mod = None          # what was last set: (omega_mod, chi_mod) values, or a chi_mod list
+        set_mod = None          # the (omega_mod, chi_mod) values last set on the controllers
         # (inputs, phases, chi) at t_{k-1} and t_{k-2}: per leg (f_n, phi, chi) (_seen)
         seen = seen_before = None
         bar = progress_bar(progress, n_steps)
@@ -146,22 +146,18 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                 inputs = timed_inputs(inputs, bank.stance, bank.phi, timed)
             for i in range(4):
                 taus[i] = exchange(i, inputs[i])
-            if coord is not None:
-                # from the stance and phase at t_k: the inputs the controllers decide on in doStep(t_k)
-                omega_mod, chi_mod = coord.exchange(bank.stance, bank.phi)
+            if coord is not None or adapt is not None:
+                if coord is not None:
+                    # from the stance and phase at t_k: the inputs the controllers decide on in doStep(t_k)
+                    omega_mod, chi_mod = coord.exchange(bank.stance, bank.phi)
                 if adapt is not None:
-                    chi_mod = [c + a for c, a in zip(chi_mod, adapt.update([inp[0] for inp in sensed], t))]
+                    adapted = adapt.update([inp[0] for inp in sensed], t)
+                    chi_mod = adapted if coord is None else [c + a for c, a in zip(chi_mod, adapted)]
                 mods = (*omega_mod, *chi_mod)
                 if mods != set_mod:       # (the controllers' inputs hold the values last set)
                     bank.set_coordination(omega_mod, chi_mod)
                     chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
                     set_mod = mods
-            elif adapt is not None:
-                chi_mod = adapt.update([inp[0] for inp in sensed], t)
-                if chi_mod is not set_mod:      # (an inert WeightThreshold gives one list of zeros)
-                    bank.set_coordination(omega_mod, chi_mod)
-                    chi = [params[leg]["chi_hat"] + chi_mod[i] for i, leg in enumerate(LEGS)]
-                    set_mod = chi_mod
             stance = tuple(bank.stance)
             now = (inputs, tuple(bank.phi), chi)
             if prev_stance is not None and stance != prev_stance:

@@ -28,8 +28,6 @@ DEAD_BAND = 0.05     # |estimate / W - 1| at or below which chi_mod is 0
 class WeightThreshold:
     """chi_mod per leg from the sum of the legs' f_n: update(f_n) once per communication step h."""
 
-    WEIGHS_SETTLE = True      # updated from the placement on, the settle included
-
     def __init__(self, chi_hats, weight, tau_s, h):
         if not tau_s > 0:
             raise ValueError(f"adaptation.tau_s = {tau_s!r} must be > 0")
