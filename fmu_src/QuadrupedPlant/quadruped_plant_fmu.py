@@ -265,7 +265,6 @@ class QuadrupedPlant(base.FmuModel):
         self.time = 0.0
         self._holder = {"plant": None}    # the Plant, reachable from the finalizer without self
         self._built_with = None           # (comm_step, substeps, filter_tau, release_floor) of the Plant
-        self._placed = None               # placement key of the last reset
         self._prepared = None             # the parameter values (PARAMETERS order) the robot is prepared for
         self._stepped = False             # the physics world has stepped (or been restored) since it was built
         self._height = float("nan")       # trunk height of the last reset [m]
@@ -314,24 +313,16 @@ class QuadrupedPlant(base.FmuModel):
                                                 sensor=sensor, terrain=dict(terrain))
         self._payload = None             # (time, mass, position) to attach, set at initialization
         self._built_with = config
-        self._placed = None
         self._prepared = None
         self._stepped = False
         self._fresh = 0
 
-    def _placement(self):
+    def _place(self):
+        """Reset the robot to the start pose of the current parameters."""
         theta = {leg: tuple(self.value(f"{leg}.theta_start[{j + 1}]") for j in range(3)) for leg in LEGS}
         h = float(self.value("base_height"))
-        return theta, (None if h == 0.0 else h)
-
-    def _place(self):
-        """Reset the robot to the start pose of the current parameters (if not already there)."""
-        theta, h = self._placement()
-        key = (tuple(theta[leg] for leg in LEGS), h)
-        if self._placed != key:
-            self._height = self.plant.reset(theta, base_height=h)
-            self._placed = key
-            self._fresh = 0
+        self._height = self.plant.reset(theta, base_height=None if h == 0.0 else h)
+        self._fresh = 0
 
     def _check_parameters(self):
         """Raise ModelError naming the first invalid parameter."""
@@ -365,7 +356,6 @@ class QuadrupedPlant(base.FmuModel):
         config = self._plant_config()
         if config != self._built_with or self._stepped:
             self._build_plant(config)
-        self._placed = None          # always start from a fresh placement
         self._place()
         v, position = self.value, tuple(self.value(f"payload.position[{j + 1}]") for j in range(3))
         self._payload = (v("payload.time"), v("payload.mass"), position) if v("payload.mass") > 0.0 else None
@@ -513,7 +503,6 @@ class QuadrupedPlant(base.FmuModel):
     # ------------------------------------------------------------- FMU state
     def model_state(self):
         return {"time": self.time, "built_with": list(self._built_with),
-                "placed": None if self._placed is None else [[list(t) for t in self._placed[0]], self._placed[1]],
                 "height": self._height, "prepared": None if self._prepared is None else list(self._prepared),
                 "plant": self.plant.to_state()}
 
@@ -526,8 +515,6 @@ class QuadrupedPlant(base.FmuModel):
             self._build_plant(config)
         self.plant.from_state(state["plant"])
         self.time = float(state["time"])
-        placed = state["placed"]
-        self._placed = None if placed is None else (tuple(tuple(t) for t in placed[0]), placed[1])
         self._height = float(state["height"])
         prepared = state["prepared"]
         self._prepared = None if prepared is None else tuple(prepared)
