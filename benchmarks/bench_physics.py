@@ -7,8 +7,8 @@ from collections.abc import Mapping
 
 import pybullet as p
 
-from cosim import plant as plant_mod
-from cosim.master import run_walk
+from cosim.masters.native import run_walk
+from cosim.plant import bullet_plant as plant_mod
 from lc_core.interface import LEGS
 
 from bench_walks import loop_shape

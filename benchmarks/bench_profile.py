@@ -6,7 +6,7 @@ import pstats
 import time
 from pathlib import Path
 
-from cosim.master import run_walk
+from cosim.masters.native import run_walk
 
 PHYSICS_PB = {"stepSimulation", "setJointMotorControlArray", "getContactPoints"}
 READ_PB = {"getJointStates", "getJointState", "getBasePositionAndOrientation", "getBaseVelocity",
@@ -40,21 +40,21 @@ def classify(func):
         return "controller code"
     if fn.endswith(("leg_controller_fmu.py", "fmu_base.py")) or "/pythonfmu/" in fn:   # (bundled: _<model>_fmu_base.py)
         return "FMI slave side"
-    if "/fmpy/" in fn or "/ctypes/" in fn or fn.endswith("cosim/controllers.py"):
+    if "/fmpy/" in fn or "/ctypes/" in fn or fn.endswith("cosim/masters/banks.py"):
         if name in ("__init__", "_make_callbacks", "initialize", "close", "extract", "read_model_description",
                     "instantiate", "terminate", "freeInstance", "setupExperiment", "enterInitializationMode",
                     "exitInitializationMode") or "/fmpy/model_description" in fn or "/fmpy/__init__" in fn:
             return "setup/teardown/summary"
         return "FMI host side"
-    if fn.endswith("cosim/plant.py"):
+    if fn.endswith("cosim/plant/bullet_plant.py"):
         if name in PLANT_PHYSICS:
             return "physics"
         if name in PLANT_READS:
             return "sensor reads"
         return "setup/teardown/summary"
-    if fn.endswith("cosim/sensor.py"):
+    if fn.endswith("cosim/plant/sensor.py"):
         return "physics"                           # the foot force sensor model inside Plant.step
-    if fn.endswith("cosim/master.py"):
+    if fn.endswith("cosim/masters/native.py"):
         return "master loop + recording" if name == "run_walk" else "setup/teardown/summary"
     if "/benchmarks/" in fn:
         return "other (in the loop)"

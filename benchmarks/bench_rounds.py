@@ -12,7 +12,7 @@ from pathlib import Path
 import fmpy
 from fmpy.fmi2 import FMU2Slave
 
-from cosim.controllers import DirectBank, FMUBank
+from cosim.masters.banks import DirectBank, FMUBank
 from cosim.robot import load_robot
 from lc_core import kinematics
 from lc_core.interface import LEG_INPUTS, TAU_NAMES

@@ -3,8 +3,8 @@
 import statistics
 import time
 
-from cosim.fmpy_ssp import fmpy_logger
-from cosim.ssp_masters import run_walk_ssp, write_ssp
+from cosim.masters.ssp import run_walk_ssp, write_ssp
+from cosim.masters.ssp.fmpy_loop import fmpy_logger
 
 from bench_walks import interleaved, log, scenario, walk_overrides
 
@@ -13,7 +13,7 @@ SSP_MASTERS = {"fmpy_ssp": ("fmpy-ssp", None), "fmpy_ssp_gauss_seidel": ("fmpy-s
 
 
 def bench_masters(duration, reps, work):
-    """The real-time factor of each SSP master (cosim.ssp_masters) on a walk of `duration`
+    """The real-time factor of each SSP master (cosim.masters.ssp) on a walk of `duration`
     simulated seconds: the whole run_walk_ssp call on a prebuilt SSP (instantiation, the
     settle at initialization, the walk; the SSP packing is left out), wall and CPU time,
     medians over reps interleaved runs; a master that cannot run is reported as skipped."""

@@ -8,9 +8,9 @@ import sys
 import time
 from pathlib import Path
 
-from cosim.master import run_walk
+from cosim.masters.native import run_walk
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.scenario.model import Scenario
 from lc_core.interface import LEGS
 
 
@@ -32,7 +32,7 @@ def walk_overrides(duration, comm_step=None, record=True):
 
 
 def loop_shape(sc):
-    """(h, n_settle, n_steps, rec_every) exactly as cosim.master.run_walk computes them."""
+    """(h, n_settle, n_steps, rec_every) exactly as cosim.masters.native.run_walk computes them."""
     return sc.comm_step, sc.sim.settle_steps, sc.sim.n_steps, sc.sim.record_every
 
 

@@ -54,13 +54,14 @@ EQUIVALENTS = ROOT / "benchmarks" / "mutation_equivalents.toml"
 # Of the FMU adapters (run in-process by tests/test_fmu_adapter_*.py) their set/get, doStep,
 # initialization, never-raise and FMU state code: all but EXCLUDE.
 # The figures the studies publish: all of the gait analysis, the statics and the objectives
-# (cosim/analysis.py, statics.py, objectives.py; the tests' known answers, issue 26).  Of the
+# (cosim/analysis/gait.py, statics.py, objectives.py; the tests' known answers, issue 26).  Of the
 # coordination and plant adapters their set/get, doStep and state code, of the plant's its
 # input/output mappings (tests/test_adapters_inprocess.py).
-PATTERNS = ["lc_core.*", "cosim.sensor.*", "cosim.robot.x_controller_to_joint*",
-            "cosim.robot.x_joint_to_controller*", "cosim.robot.x_torque_to_joint*",
+PATTERNS = ["lc_core.*", "cosim.plant.sensor.*", "cosim.plant.urdf.x_controller_to_joint*",
+            "cosim.plant.urdf.x_joint_to_controller*", "cosim.plant.urdf.x_torque_to_joint*",
             "fmu_src.fmu_base.*", "fmu_src.LegController.leg_controller_fmu.*",
-            "cosim.analysis.*", "cosim.statics.*", "cosim.objectives.*", "fmu_src.Coordination.coordination_fmu.*",
+            "cosim.analysis.gait.*", "cosim.analysis.statics.*", "cosim.analysis.objectives.*",
+            "fmu_src.Coordination.coordination_fmu.*",
             "fmu_src.QuadrupedPlant.quadruped_plant_fmu.xǁQuadrupedPlantǁ_output_values*",
             "fmu_src.QuadrupedPlant.quadruped_plant_fmu.xǁQuadrupedPlantǁgetter*",
             "fmu_src.QuadrupedPlant.quadruped_plant_fmu.xǁQuadrupedPlantǁfast_getters*",
@@ -79,8 +80,8 @@ EXCLUDE = ["fmu_src.*ǁto_xml__mutmut_*", "fmu_src.*ǁoutput_dependencies__mutmu
            "fmu_src.Coordination.coordination_fmu.x__load_base__mutmut_*",
            "fmu_src.Coordination.coordination_fmu.x_feedthrough__mutmut_*",
            "fmu_src.Coordination.coordination_fmu.x_parameter_dependencies__mutmut_*",
-           "cosim.statics.x_cmd_statics__mutmut_*",
-           "cosim.statics.x_add_parser__mutmut_*"]
+           "cosim.analysis.statics.x_cmd_statics__mutmut_*",
+           "cosim.analysis.statics.x_add_parser__mutmut_*"]
 UNDECORATE = ["fmu_src/fmu_base.py"]       # see undecorate()
 KILLED = {"killed", "timeout"}          # a mutant that hangs the tests is caught by them
 SURVIVED = {"survived"}
@@ -247,7 +248,7 @@ def main(argv=None):
     ap.add_argument("--check-equivalents", action="store_true",
                     help="test the listed equivalents too (by default skipped while their mutation is unchanged)")
     ap.add_argument("--module", action="append", default=[],
-                    help="run this module's mutants only (lc_core.params, cosim.sensor, ...); repeatable")
+                    help="run this module's mutants only (lc_core.params, cosim.plant.sensor, ...); repeatable")
     ap.add_argument("patterns", nargs="*", help=f"mutant name patterns (default: {' '.join(PATTERNS)})")
     args = ap.parse_args(argv)
     patterns = args.patterns + [f"{m}.*" for m in args.module] or PATTERNS

@@ -55,7 +55,7 @@ if str(HERE) not in sys.path:    # run through runpy (cosim bench), the script's
 
 import fmpy  # noqa: E402
 
-from cosim.master import ensure_fmu  # noqa: E402
+from cosim.masters.native import ensure_fmu  # noqa: E402
 
 from bench_memory import child_walk, run_child  # noqa: E402
 from bench_physics import bare_run, floor_run, record_walk, replay_matches  # noqa: E402

@@ -12,19 +12,19 @@ import sys
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
-from . import paths
-from .build import add_parser as add_build_parser
-from .master import run_walk
-from .named_scenarios import add_parser as add_scenarios_parser
-from .results import new_run_dir, write_all
-from .robot import load_robot
-from .robustness_run import add_parser as add_robustness_parser
-from .scenario import Scenario, ScenarioError
-from .ssp_masters import MASTERS, run_walk_ssp
-from .statics import add_parser as add_statics_parser
-from .sweep import add_parser as add_sweep_parser
-from .tune import add_parser as add_tune_parser
-from .verdict import verdict_line
+from cosim import paths
+from cosim.analysis.statics import add_parser as add_statics_parser
+from cosim.analysis.verdict import verdict_line
+from cosim.build import add_parser as add_build_parser
+from cosim.masters.native import run_walk
+from cosim.masters.ssp import MASTERS, run_walk_ssp
+from cosim.output.results import new_run_dir, write_all
+from cosim.robot import load_robot
+from cosim.scenario.model import Scenario, ScenarioError
+from cosim.scenario.named import add_parser as add_scenarios_parser
+from cosim.studies.robustness.run import add_parser as add_robustness_parser
+from cosim.studies.sweep import add_parser as add_sweep_parser
+from cosim.studies.tune import add_parser as add_tune_parser
 
 
 def cmd_walk(args):
@@ -103,7 +103,7 @@ def build_parser():
     w.add_argument("--duration", type=float, help="simulated time [s] (scenario sim.duration)")
     w.add_argument("--comm-step", type=float, help="communication step [s] (scenario sim.comm_step)")
     w.add_argument("--scenario", help="a TOML scenario file or a named scenario (`cosim scenarios`; default: "
-                                                          "cosim/default_scenario.toml)")
+                                                          "cosim/scenario/default_scenario.toml)")
     w.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="override a scenario value: an FMU parameter name (beta, Kp[1]) or a dotted path")
     w.add_argument("--out", type=Path, help="output folder (default: a new folder under runs/)")
@@ -116,20 +116,20 @@ def build_parser():
                    help="FMI version of the controller FMUs (backend fmu): 2 LegController.fmu (default), "
                         "3 LegController3.fmu through fmpy's FMI 3 API")
     w.add_argument("--master", choices=MASTERS, default="native",
-                   help="native: cosim.master with PyBullet in-process (default); fmpy-ssp / libcosim: "
+                   help="native: cosim.masters.native with PyBullet in-process (default); fmpy-ssp / libcosim: "
                         "QuadrupedWalk.ssp (plant FMU + four controller FMUs) run by fmpy's SSP support or "
                         "libcosim, Jacobi coupling (docs/ssp-and-masters.md)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_walk)
-    # sweep: a grid of walks on Dask; arguments and command in cosim/sweep/cli.py
+    # sweep: a grid of walks on Dask; arguments and command in cosim/studies/sweep/cli.py
     add_sweep_parser(sub)
-    # tune: an optuna study of walks on the same cluster; arguments and command in cosim/tune/
+    # tune: an optuna study of walks on the same cluster; arguments and command in cosim/studies/tune/
     add_tune_parser(sub)
-    # statics: the static leg loads of the nominal patterns (cosim/statics.py)
+    # statics: the static leg loads of the nominal patterns (cosim/analysis/statics.py)
     add_statics_parser(sub)
     # robustness: the margins against terrain, pushes and payloads (cosim/robustness*.py)
     add_robustness_parser(sub)
-    # scenarios: the named scenarios shipped with the package (cosim/named_scenarios.py)
+    # scenarios: the named scenarios shipped with the package (cosim/scenario/named.py)
     add_scenarios_parser(sub)
     # build: the FMUs and SSPs; arguments in cosim/build/__init__.py
     add_build_parser(sub)

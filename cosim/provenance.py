@@ -6,7 +6,7 @@ import platform
 import subprocess
 from importlib.metadata import PackageNotFoundError, version
 
-from . import paths
+from cosim import paths
 
 PACKAGE = "quadruped-lc-cosim"
 DEPENDENCIES = ("pybullet", "fmpy", "optuna", "numpy")

@@ -19,10 +19,10 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
-from cosim.fmpy_ssp import fmpy_logger  # noqa: E402
-from cosim.master import ensure_fmu, run_walk  # noqa: E402
-from cosim.scenario import Scenario  # noqa: E402
-from cosim.ssp_masters import run_walk_ssp, write_ssp  # noqa: E402
+from cosim.masters.native import ensure_fmu, run_walk  # noqa: E402
+from cosim.masters.ssp import run_walk_ssp, write_ssp  # noqa: E402
+from cosim.masters.ssp.fmpy_loop import fmpy_logger  # noqa: E402
+from cosim.scenario.model import Scenario  # noqa: E402
 
 RUNS = [  # label, master, coupling, time grid
     ("native (Gauss-Seidel)", "native", None, None),

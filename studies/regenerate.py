@@ -17,7 +17,7 @@ from pathlib import Path
 
 import optuna
 
-from cosim import tune
+from cosim.studies import tune
 
 HERE = Path(__file__).resolve().parent
 
@@ -28,7 +28,7 @@ def load_study(folder):
     shutil.copy(Path(folder) / "study.db", tmp / "study.db")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = optuna.storages.RDBStorage(f"sqlite:///{tmp / 'study.db'}")
-    return optuna.load_study(study_name="cosim-tune", storage=storage), tmp   # cosim.tune.open_study's name
+    return optuna.load_study(study_name="cosim-tune", storage=storage), tmp   # cosim.studies.tune.open_study's name
 
 
 def regenerate(folder, out=None, plots=True, log=print):

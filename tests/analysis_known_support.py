@@ -4,10 +4,10 @@ The records are synthetic, built from a stated pattern (class Pattern): per leg 
 offset vs LF, a duty factor, a cycle time, a stance stroke (the foot's x in the hip frame
 from +stroke/2 at touchdown to -stroke/2 at lift-off), the body's advance per cycle (the
 footprint stride), what triggered each lift-off and touchdown (the (f_n, phi, chi) at the
-switching step and one step before, as cosim.master.run_walk records them), an optional
+switching step and one step before, as cosim.masters.native.run_walk records them), an optional
 drift of an offset, a missing step and an extra one (a bounce); records() samples them.
-From these the figures of cosim.analysis (gait_figures, hildebrand_figures, trunk_figures,
-support_figures, drift_figures, trigger_shares, classify) and of cosim.master.summarize must
+From these the figures of cosim.analysis.gait (gait_figures, hildebrand_figures, trunk_figures,
+support_figures, drift_figures, trigger_shares, classify) and of cosim.masters.native.summarize must
 come back exactly (to 1e-9, float rounding) or within the tolerance stated at the assertion.
 """
 
@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from cosim import analysis
-from cosim.analysis import (
+from cosim.analysis import gait as analysis
+from cosim.analysis.gait import (
     GAIT_TEMPLATES,
     phase_at_AEP,
 )
@@ -104,10 +104,10 @@ def circ(a, b):
 
 
 def records(p, dt_per_cycle=1000, speed_by_feet=(0.0, 0.0, 0.2, 0.3, 0.4), loads=None, yaw_rate=0.0, **extra):
-    """Records (cosim.master.record_dtype) sampled dt_per_cycle times per cycle from pattern p
+    """Records (cosim.masters.native.record_dtype) sampled dt_per_cycle times per cycle from pattern p
     (offsets on that grid): the stance flags, f_n = the leg's load in stance (0 in swing),
     the forward speed by the number of feet down, the yaw at yaw_rate [rad/s]."""
-    from cosim.master import record_dtype
+    from cosim.masters.native import record_dtype
 
     loads = loads or {"LF": 10.0, "RF": 20.0, "LH": 30.0, "RH": 40.0}
     N = p.n * dt_per_cycle

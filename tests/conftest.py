@@ -102,8 +102,8 @@ def built(tmp_path_factory):
     per module of tests/test_masters_*.py."""
     from masters_support import DURATION, SEED_CONTROLLER
 
-    from cosim import ssp_pack as build_fmu
-    from cosim.scenario import Scenario
+    from cosim.masters.ssp import pack as build_fmu
+    from cosim.scenario.model import Scenario
 
     out = tmp_path_factory.mktemp("fmus")
     proc = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--plant", "--coordination", "--out", str(out)],
@@ -142,14 +142,14 @@ def _fmpy_logger_proxy_kept_alive():
     addLoggerProxy(byref(cb))
 
 
-# Every summary.json a test writes follows the schema (cosim/summary.schema.json, issue 26):
+# Every summary.json a test writes follows the schema (cosim/analysis/summary.schema.json, issue 26):
 # checked after each test in its tmp_path, and at the session's end in every tmp directory
 # (the session fixtures' walks, the sweeps' and tuners' points).
 _VALIDATED = set()
 
 
 def _check_summaries(root):
-    from cosim.summary_schema import validate
+    from cosim.analysis.schema import validate
 
     for path in sorted(Path(root).rglob("summary.json")):
         if path not in _VALIDATED:

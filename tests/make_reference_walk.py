@@ -35,9 +35,9 @@ KEYS = ["distance_m", "lateral_displacement_m", "heading_change_deg", "min_trunk
 
 
 def reference(backend="direct", fmu_path=None):
-    from cosim.master import run_walk
+    from cosim.masters.native import run_walk
     from cosim.robot import load_robot
-    from cosim.scenario import Scenario
+    from cosim.scenario.model import Scenario
 
     res = run_walk(Scenario.load(None, OVERRIDES, load_robot().l), backend=backend, fmu_path=fmu_path)
     out = {k: res.summary[k] for k in KEYS}
@@ -61,9 +61,9 @@ def figures(summary, transitions, keys=DEFAULT_KEYS, leg_keys=DEFAULT_LEG_KEYS):
 
 
 def default_walk(backend="direct", fmu_path=None):
-    from cosim.master import run_walk
+    from cosim.masters.native import run_walk
     from cosim.robot import load_robot
-    from cosim.scenario import Scenario
+    from cosim.scenario.model import Scenario
 
     res = run_walk(Scenario.load(None, DEFAULT_WALK, load_robot().l), backend=backend, fmu_path=fmu_path)
     return figures(res.summary, res.transitions)

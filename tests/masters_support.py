@@ -8,7 +8,7 @@ The FMUs and the 2 s walk's SSP are built once per test module by the fixture `b
 import tomllib
 from pathlib import Path
 
-from cosim import named_scenarios
+from cosim.scenario import named as named_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 DURATION = 2.0

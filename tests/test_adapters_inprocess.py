@@ -2,7 +2,7 @@
 fmu_src/QuadrupedPlant/quadruped_plant_fmu.py) run in-process, as tests/test_fmu_adapter_*.py run the leg
 controller's: their pythonfmu classes, imported from the sources, called as pythonfmu's
 binary calls them (set_real, get_real, do_step, ...), against the cores driven directly:
-lc_core.coordination.Coordination for the coordination, cosim.plant.Plant for the plant
+lc_core.coordination.Coordination for the coordination, cosim.plant.bullet_plant.Plant for the plant
 (its inputs, the torques, and its outputs, the joint, foot and trunk values).  Imported
 this way the adapters' functions are the ones benchmarks/mutation.py mutates; the built
 FMUs are tests/test_coordination_fmu.py's and test_compliance_*'s."""
@@ -264,7 +264,7 @@ def plant_adapter(tmp_path_factory):
 
 
 def plant_outputs_reference(plant):
-    """The adapter's OUTPUTS, in order, from cosim.plant.Plant read directly."""
+    """The adapter's OUTPUTS, in order, from cosim.plant.bullet_plant.Plant read directly."""
     legs = plant.read_inputs()
     world, hip, trunk = plant.feet_and_trunk()
     out = []
@@ -275,11 +275,11 @@ def plant_outputs_reference(plant):
 
 @contextlib.contextmanager
 def started(adapter, res):
-    """(an initialized adapter instance at the default parameters, cosim.plant.Plant placed
+    """(an initialized adapter instance at the default parameters, cosim.plant.bullet_plant.Plant placed
     as it places the robot: the default start pose, the lowest foot on the ground)."""
-    from cosim.plant import Plant
+    from cosim.plant.bullet_plant import Plant
+    from cosim.plant.sensor import SensorParams
     from cosim.robot import DEFAULT_URDF
-    from cosim.sensor import SensorParams
 
     p = Instance(adapter.QuadrupedPlant, adapter.VARIABLES, res)
     p.init()
@@ -323,7 +323,7 @@ def test_plant_inputs_and_outputs_are_the_plants(plant_adapter):
 
 
 def test_plant_outputs_before_initialization_are_the_placed_robots(plant_adapter):
-    from cosim.plant import Plant
+    from cosim.plant.bullet_plant import Plant
     from cosim.robot import DEFAULT_URDF
 
     adapter, res = plant_adapter
@@ -344,9 +344,9 @@ def test_plant_outputs_before_initialization_are_the_placed_robots(plant_adapter
 
 
 def settled_reference(adapter, n):
-    """cosim.plant.Plant placed as the adapter places the robot by default and settled for n
+    """cosim.plant.bullet_plant.Plant placed as the adapter places the robot by default and settled for n
     steps under the settling's PD hold law with its default gains and references."""
-    from cosim.plant import Plant
+    from cosim.plant.bullet_plant import Plant
     from cosim.robot import DEFAULT_URDF
 
     ref = Plant(urdf=DEFAULT_URDF, comm_step=0.001, substeps=1)
@@ -502,9 +502,9 @@ def test_plant_push_inputs_and_payload_are_the_plants_perturbations(plant_adapte
     """push.force (trunk frame, from push.trunk_frame), push.point and the payload parameters
     reach Plant.set_external_force and Plant.attach_payload as the native master applies them:
     the force over the steps it is set for, the payload from the first step at payload.time."""
-    from cosim.plant import Plant
+    from cosim.plant.bullet_plant import Plant
+    from cosim.plant.sensor import SensorParams
     from cosim.robot import DEFAULT_URDF
-    from cosim.sensor import SensorParams
 
     adapter, res = plant_adapter
     names = [v.name for v in adapter.OUTPUTS]

@@ -1,4 +1,4 @@
-"""cosim.analysis: what ended each stance and swing (the seed's transition rules, Section
+"""cosim.analysis.gait: what ended each stance and swing (the seed's transition rules, Section
 4.4.3, re-evaluated on the controller's inputs), Hildebrand's limb phase, the trunk's speed
 and heading figures; on constructed sequences with known answers and on one short real walk
 (the cores in-process) re-evaluated independently from its records."""
@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from cosim import analysis
-from cosim.analysis import (
+from cosim.analysis import gait as analysis
+from cosim.analysis.gait import (
     at_phase_end,
     gait_figures,
     hildebrand_figures,
@@ -174,7 +174,7 @@ def test_hildebrand_regions():
 
 
 def test_hildebrand_plot_writes_the_points(tmp_path):
-    from cosim.plots import hildebrand_plot
+    from cosim.output.plots import hildebrand_plot
 
     rows = [{"limb_phase": 0.3, "duty_factor": 0.75, "label": "a", "coherence": 0.99},
             {"limb_phase": 0.6, "duty_factor": 0.62, "coherence": 0.3},
@@ -262,9 +262,9 @@ def test_drift_figures_compare_the_first_and_the_last_minute():
 # ------------------------------------------------------------------ one real walk
 def run_recorded_walk(*overrides):
     """4 s at the default scenario, the cores in-process, recorded at every communication step."""
-    from cosim.master import run_walk
+    from cosim.masters.native import run_walk
     from cosim.robot import load_robot
-    from cosim.scenario import Scenario
+    from cosim.scenario.model import Scenario
 
     sc = Scenario.load(None, ["sim.duration=4", "sim.warmup=1", "sim.output_interval=0.001", *overrides],
                        load_robot().l)
@@ -340,7 +340,7 @@ def test_walk_summary_trigger_shares_match_the_records(which, request):
 
 
 def test_walk_summary_has_the_mechanism_figures(walk, tmp_path):
-    from cosim.results import write_all
+    from cosim.output.results import write_all
     from cosim.robot import load_robot
 
     sc, res = walk

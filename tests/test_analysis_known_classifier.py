@@ -5,7 +5,7 @@ classifier and the Hildebrand figures of the templates.
 import pytest
 from analysis_known_support import BETA, EXACT, FOLLOWERS, Pattern, approx, circ
 
-from cosim.analysis import (
+from cosim.analysis.gait import (
     COHERENCE_MIN,
     GAIT_TEMPLATES,
     classify,

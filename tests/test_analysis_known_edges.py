@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from analysis_known_support import AEP, BETA, CAUSES, CHI, GATE_LO, GATE_TD, Pattern, approx, lsw, records
 
-from cosim import analysis
-from cosim.analysis import (
+from cosim.analysis import gait as analysis
+from cosim.analysis.gait import (
     gait_figures,
     hildebrand_figures,
     hildebrand_region,
@@ -120,7 +120,7 @@ def test_mechanism_figures_of_a_long_walk_and_of_no_records():
     LF's touchdown at 129 s: the drift figures over the default 60 s windows (first: LF
     cycles 1..59 after the 0.5 s warm-up, last: 69..128)."""
     from cosim.robot import load_robot
-    from cosim.scenario import Scenario
+    from cosim.scenario.model import Scenario
 
     robot = load_robot()
     sc = Scenario.load(None, ["beta=0.75", "sim.warmup=0.5"], robot.l)

@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_properties import SCALE
 
-from cosim import analysis
-from cosim.analysis import (
+from cosim.analysis import gait as analysis
+from cosim.analysis.gait import (
     GAIT_TEMPLATES,
     gait_figures,
     hildebrand_figures,

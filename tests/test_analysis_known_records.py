@@ -1,5 +1,5 @@
 """Known answers of the gait figures (issue 26; stated patterns, analysis_known_support.py): the
-figures of sampled records: support, trunk, cosim.master.summarize.
+figures of sampled records: support, trunk, cosim.masters.native.summarize.
 """
 
 import math
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from analysis_known_support import FOLLOWERS, Pattern, approx, lsw, records
 
-from cosim import summary_schema
-from cosim.analysis import (
+from cosim.analysis import schema as summary_schema
+from cosim.analysis.gait import (
     GAIT_TEMPLATES,
     support_figures,
     trunk_figures,
@@ -73,12 +73,12 @@ def test_trunk_figures_of_a_stated_pattern():
 
 
 def test_summarize_recovers_the_stated_walk():
-    """The whole summary (cosim.master.summarize) of the stated walk: a straight line at
+    """The whole summary (cosim.masters.native.summarize) of the stated walk: a straight line at
     0.08 m per 1 s cycle along yaw 0.3 rad, 12 mm to its left, the transitions and records
     of the lateral-sequence walk at duty 0.8, the default scenario at beta = 0.75."""
-    from cosim.master import summarize
+    from cosim.masters.native import summarize
     from cosim.robot import load_robot
-    from cosim.scenario import Scenario
+    from cosim.scenario.model import Scenario
 
     robot = load_robot()
     sc = Scenario.load(None, ["beta=0.75", "sim.warmup=1.0", "sim.duration=10"], robot.l)

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from cosim.master import run_walk
+from cosim.masters.native import run_walk
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.scenario.model import Scenario
 from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -125,9 +125,9 @@ def test_physics_floor_replays_the_walk_exactly():
     (("/x/extracted/resources/leg_controller_fmu.py", 200, "set_real"), "FMI slave side"),
     (("/x/extracted/resources/_LegController_fmu_base.py", 409, "set_real"), "FMI slave side"),
     (("/x/extracted/resources/lc_core/controller.py", 161, "step"), "controller code"),
-    (("/x/checkout/cosim/master.py", 71, "run_walk"), "master loop + recording"),
-    (("/x/checkout/cosim/plant.py", 356, "step"), "physics"),
-    (("/x/checkout/cosim/plant.py", 386, "read_legs"), "sensor reads"),
+    (("/x/checkout/cosim/masters/native.py", 71, "run_walk"), "master loop + recording"),
+    (("/x/checkout/cosim/plant/bullet_plant.py", 356, "step"), "physics"),
+    (("/x/checkout/cosim/plant/bullet_plant.py", 386, "read_legs"), "sensor reads"),
 ])
 def test_profile_categories(func, expected):
     assert bench("profile").classify(func) == expected

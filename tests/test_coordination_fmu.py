@@ -60,12 +60,12 @@ def vr(md):
 
 
 class Instance:
-    """One fmpy instance with its own logger (cosim.controllers.logger_callbacks)."""
+    """One fmpy instance with its own logger (cosim.masters.banks.logger_callbacks)."""
 
     def __init__(self, md, unzipped, name="coordination"):
         from fmpy.fmi2 import FMU2Slave
 
-        from cosim.controllers import logger_callbacks
+        from cosim.masters.banks import logger_callbacks
 
         self.messages = {}
         self._cb = logger_callbacks(self.messages)
@@ -439,7 +439,7 @@ def test_scenario_coordination_keys_default_to_the_core_and_are_checked():
     """[coordination]: the rules' parameters as keys, defaults the core's (not repeated in
     default_scenario.toml), --set coordination.NAME=VALUE, every bad value reported at once,
     beta from the hind legs' controller beta (one value)."""
-    from cosim.scenario import Scenario, ScenarioError
+    from cosim.scenario.model import Scenario, ScenarioError
 
     sc = Scenario.load(None, ["inhibition.enabled=false", "coordination.enabled=true"])
     params = sc.coordination_params()

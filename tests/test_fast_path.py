@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from cosim import build as build_fmu
-from cosim.master import run_walk
+from cosim.masters.native import run_walk
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.scenario.model import Scenario
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ fmu_src/loader/lc_fmi3.c), against LegController.fmu (FMI 2.0) built from the sa
   fmi3Error with a message naming it, recovered by fmi3Reset; a wrong instantiationToken
   refused; 500 instantiate/free cycles with bounded memory;
 - two builds give the same bytes; `build --fmi 3 --ssp` is refused;
-- the walk (cosim.master.run_walk, fmi=3: four instances through fmpy's FMI 3 API) equals the
+- the walk (cosim.masters.native.run_walk, fmi=3: four instances through fmpy's FMI 3 API) equals the
   FMI 2.0 walk bit for bit (tolerance 0), records, transitions and summary figures, with both
   FMUs loaded in one interpreter.
 
@@ -387,9 +387,9 @@ def test_fmi3_walk_equals_fmi2_walk_bit_for_bit(fmu3, coordinated):
     sets the controllers' omega_mod and chi_mod at every step)."""
     import numpy as np
 
-    from cosim.master import run_walk
+    from cosim.masters.native import run_walk
     from cosim.robot import load_robot
-    from cosim.scenario import Scenario
+    from cosim.scenario.model import Scenario
 
     robot = load_robot(None)
     overrides = ["sim.duration=0.5", "coordination.enabled=true"] if coordinated else ["sim.duration=1.0"]

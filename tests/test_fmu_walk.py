@@ -26,18 +26,18 @@ def test_do_step_returns_ok_through_a_60s_walk(new):
     walk has none)."""
     from collections import Counter
 
-    from cosim.plant import Plant
+    from cosim.plant.bullet_plant import Plant
+    from cosim.plant.sensor import SensorParams
     from cosim.robot import load_robot
-    from cosim.robot_model import urdf_for
-    from cosim.scenario import Scenario
-    from cosim.sensor import SensorParams
+    from cosim.robot.design import urdf_for
+    from cosim.scenario.model import Scenario
     from lc_core.interface import LEG_INPUTS, LEGS, TAU_NAMES
 
     sc = Scenario.load("seed-values", [f"sim.duration={WALK_S}"])
     robot = load_robot(urdf_for(sc.robot))
     l, h = robot.l, sc.comm_step
     theta0 = {}
-    for leg in LEGS:                                     # the start pose of cosim.master.run_walk
+    for leg in LEGS:                                     # the start pose of cosim.masters.native.run_walk
         rc, _, _ = K.clamp_to_workspace(sc.start_foot(leg), (0.0, 0.0), *l)
         theta0[leg] = K.inverse(rc, (0.0, 0.0), *l)[0]
     statuses, readings = Counter(), Counter()

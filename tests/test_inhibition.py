@@ -5,8 +5,8 @@ controller makes it, what it does after a push (its ablation), and that every ma
 import numpy as np
 import pytest
 
-from cosim.master import run_walk
-from cosim.scenario import Scenario
+from cosim.masters.native import run_walk
+from cosim.scenario.model import Scenario
 from lc_core.coordination import DEFAULTS, Coordination
 from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 
@@ -69,7 +69,7 @@ def test_ablation_after_fore_aft_pushes_the_pattern_comes_back_with_it():
 def test_native_and_fmpy_ssp_run_it_alike(fmu_path):
     """The default scenario packs QuadrupedWalkCoordinated.ssp (Coordination.fmu with the
     inhibition's terms): in native's order fmpy-ssp's records are native's, bit for bit."""
-    from cosim.ssp_masters import run_walk_ssp
+    from cosim.masters.ssp import run_walk_ssp
 
     sc = Scenario.load(None, ["sim.duration=2", FORE_AFT_PUSH.replace("8.0", "1.0")])
     native = run_walk(sc, fmu_path=fmu_path)
@@ -82,6 +82,6 @@ def test_native_and_fmpy_ssp_run_it_alike(fmu_path):
 @pytest.mark.parametrize("bad, what", [("inhibition.chi_contra=-1", "inhibition.chi_contra"),
                                        ("inhibition.chi_descend=1e9", "inhibition.chi_descend")])
 def test_a_bad_gain_is_named(bad, what):
-    from cosim.scenario import ScenarioError
+    from cosim.scenario.model import ScenarioError
     with pytest.raises(ScenarioError, match=what.replace(".", r"\.")):
         Scenario.load(None, [bad])

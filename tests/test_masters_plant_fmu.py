@@ -39,7 +39,7 @@ def plant_dir(built, tmp_path_factory):
 def _instance(md, unzipdir, name="plant"):
     from fmpy.fmi2 import FMU2Slave
 
-    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
+    from cosim.masters.ssp.fmpy_loop import fmpy_logger as _fmpy_logger
 
     _fmpy_logger()     # a logger that outlives every FMUBank (fmpy routes all messages to the last one)
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="QuadrupedPlant", instanceName=name)
@@ -157,7 +157,7 @@ def test_initial_dependencies_and_no_feedthrough(plant_md, plant_dir, settle):
 def test_bad_input_gives_fmi2Error_with_a_message(plant_md, plant_dir):
     from fmpy.fmi1 import FMICallException
 
-    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
+    from cosim.masters.ssp.fmpy_loop import fmpy_logger as _fmpy_logger
 
     vr = {v.name: v.valueReference for v in plant_md.modelVariables}
     cases = [  # (in Initialization Mode?, call, message)
@@ -341,7 +341,7 @@ def test_reset_and_an_invalid_parameter_in_initialization_mode(plant_md, plant_d
     (fmi2Error, never an exception in the FMU)."""
     from fmpy.fmi1 import FMICallException
 
-    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
+    from cosim.masters.ssp.fmpy_loop import fmpy_logger as _fmpy_logger
 
     md, vr = plant_md, _names(plant_md)
     out = _all_outputs(md)

@@ -70,7 +70,7 @@ def test_ssd_carries_omsimulators_fixed_step_annotation():
     from lxml import etree
 
     from cosim import build as build_fmu
-    from cosim.scenario import Scenario
+    from cosim.scenario.model import Scenario
 
     h = 0.002
     sc = Scenario.load(None, [f"sim.comm_step={h}", "sim.output_interval=0.01"])
@@ -96,7 +96,7 @@ def test_ssd_carries_omsimulators_fixed_step_annotation():
 # ------------------------------------------------------------------ the masters
 @pytest.fixture(scope="module")
 def walks(built):
-    from cosim.master import run_walk
+    from cosim.masters.native import run_walk
 
     sc, ssp = built["scenario"], built["ssp"]
     out = {"native": run_walk(sc, fmu_path=built["controller"])}
@@ -107,8 +107,8 @@ def walks(built):
 def _ssp_walks(sc, ssp):
     """The SSP masters on one SSP: fmpy-ssp in native's order and in Jacobi (on its own time
     grid and on libcosim's), libcosim."""
-    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
-    from cosim.ssp_masters import run_walk_ssp
+    from cosim.masters.ssp import run_walk_ssp
+    from cosim.masters.ssp.fmpy_loop import fmpy_logger as _fmpy_logger
 
     _fmpy_logger()
     return {"fmpy-ssp gauss-seidel": run_walk_ssp(sc, "fmpy-ssp", coupling="gauss-seidel", ssp_path=ssp),
@@ -157,9 +157,9 @@ def test_fmpy_ssp_and_libcosim_jacobi_agree(walks):
 
 
 def test_cli_walk_with_an_ssp_master(tmp_path, built, monkeypatch):
-    import cosim.ssp_pack as sm
+    import cosim.masters.ssp.pack as sm
     from cosim.cli import main
-    from cosim.results import read_csv
+    from cosim.output.results import read_csv
 
     monkeypatch.setattr(sm, "ensure_fmus", lambda log=print: (built["controller"], built["plant"]))
     out = tmp_path / "walk"
@@ -167,7 +167,7 @@ def test_cli_walk_with_an_ssp_master(tmp_path, built, monkeypatch):
     assert main(["walk", "--master", "libcosim", "--duration", "0.2", "--out", str(out), "--quiet"]) == 0
     assert _connections() == n0          # libcosim freed the plant's instance: its client is released
     rec = read_csv(out / "results.csv")
-    from cosim.walk_result import record_dtype
+    from cosim.analysis.summary import record_dtype
     assert rec.dtype.names == record_dtype().names and len(rec) == 41
     import json
     summary = json.loads((out / "summary.json").read_text())
@@ -182,9 +182,9 @@ COORDINATED = 1.0          # [s] the coordinated walk's duration
 @pytest.fixture(scope="module")
 def coordinated(built):
     """The coordinated 1 s walk with every master, and its SSP."""
-    from cosim import ssp_pack as build_fmu
-    from cosim.master import run_walk
-    from cosim.scenario import Scenario
+    from cosim.masters.native import run_walk
+    from cosim.masters.ssp import pack as build_fmu
+    from cosim.scenario.model import Scenario
 
     sc = Scenario.load(None, [f"sim.duration={COORDINATED}", "coordination.enabled=true"])
     d = built["dir"]
@@ -245,8 +245,8 @@ def test_coordinated_masters_agree(coordinated):
 
 
 def test_coordination_off_or_at_zero_gains_is_the_uncoupled_walk():
-    from cosim.master import run_walk
-    from cosim.scenario import Scenario
+    from cosim.masters.native import run_walk
+    from cosim.scenario.model import Scenario
 
     base = [f"sim.duration={COORDINATED}"]
     off = run_walk(Scenario.load(None, base), backend="direct")
@@ -263,8 +263,8 @@ def test_records_carry_the_rules_chi_and_transitions_their_deciding_chi():
     """Every step recorded: each leg's chi = chi_hat + the core's chi_mod for the recorded
     stance and phase of that step (LF's = chi_hat - chi_swing while LH swings, ...), and each
     transition's chi is the record's at its deciding step."""
-    from cosim.master import run_walk
-    from cosim.scenario import Scenario
+    from cosim.masters.native import run_walk
+    from cosim.scenario.model import Scenario
     from lc_core.coordination import Coordination
     from lc_core.interface import LEGS
 
@@ -338,8 +338,8 @@ def test_fmpy_ssp_stops_when_a_controllers_stance_disagrees_with_its_phase(built
     stops at a record with a status naming RH; with the declared start true it runs."""
     from fmpy import read_model_description
 
-    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
-    from cosim.ssp_masters import run_walk_ssp
+    from cosim.masters.ssp import run_walk_ssp
+    from cosim.masters.ssp.fmpy_loop import fmpy_logger as _fmpy_logger
 
     _fmpy_logger()
     md = read_model_description(str(built["controller"]))
@@ -361,8 +361,8 @@ def test_fmpy_ssp_phase_rule_takes_the_beta_that_holds_of_one_given_twice(built,
     """An SSV that gives RH's beta twice, a wrong value first: the parameters are set in order, so
     the FMU runs on the last one, and so must the master's phase rule (with the first one its
     stance check stops the walk, as in the test above)."""
-    from cosim.fmpy_ssp import fmpy_logger as _fmpy_logger
-    from cosim.ssp_masters import run_walk_ssp
+    from cosim.masters.ssp import run_walk_ssp
+    from cosim.masters.ssp.fmpy_loop import fmpy_logger as _fmpy_logger
 
     _fmpy_logger()
     entries = _zip_entries(built["ssp"])

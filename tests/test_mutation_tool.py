@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TOOL = ROOT / "benchmarks" / "mutation.py"
 RECORDED = ROOT / "tests" / "data" / "mutmut_results_analysis.txt"
 # what that run printed (mutmut's own summary, not counted here): killed 819, survived 83,
-# no tests 97 of cosim.analysis' 999 mutants
+# no tests 97 of cosim.analysis.gait' 999 mutants
 RUN = {"killed": 819, "survived": 83, "no_tests": 97}
 
 
@@ -47,56 +47,57 @@ def test_counts_per_module_of_a_recorded_run():
     m = tool()
     status = recorded()
     assert len(status) == 999 + 95
-    sel = m.selected(status, ["cosim.analysis.*"])
-    assert len(sel) == 999 and all(n.startswith("cosim.analysis.") for n in sel)
-    c = m.count(sel, ["cosim.analysis.*"], {})
+    sel = m.selected(status, ["cosim.analysis.gait.*"])
+    assert len(sel) == 999 and all(n.startswith("cosim.analysis.gait.") for n in sel)
+    c = m.count(sel, ["cosim.analysis.gait.*"], {})
     assert (c["killed"], c["survived"], c["equivalent"], len(c["no_tests"])) == (RUN["killed"], RUN["survived"], 0,
                                                                                   RUN["no_tests"])
     assert c["score"] == pytest.approx(819 / (819 + 83))
-    assert c["modules"] == {"cosim.analysis": {"killed": 819, "survived": 83, "equivalent": 0, "timeout": 0,
+    assert c["modules"] == {"cosim.analysis.gait": {"killed": 819, "survived": 83, "equivalent": 0, "timeout": 0,
                                                "no_tests": 97, "other": 0, "score": pytest.approx(819 / 902)}}
     assert c["problems"] == [] and c["other"] == {}
     assert len(c["survivors"]) == 83 and c["survivors"] == sorted(c["survivors"])
-    assert "cosim.analysis.x_classify_transitions__mutmut_1" in c["no_tests"]
+    assert "cosim.analysis.gait.x_classify_transitions__mutmut_1" in c["no_tests"]
 
     # two survivors listed as equivalent: out of the score, counted apart; an entry for a
     # killed mutant is stale
     eq = {n: {"reason": "r"} for n in c["survivors"][:2]}
-    eq["cosim.analysis.x_classify__mutmut_1"] = {"reason": "r"}
-    assert sel["cosim.analysis.x_classify__mutmut_1"] == "killed"
-    c2 = m.count(sel, ["cosim.analysis.*"], eq)
+    eq["cosim.analysis.gait.x_classify__mutmut_1"] = {"reason": "r"}
+    assert sel["cosim.analysis.gait.x_classify__mutmut_1"] == "killed"
+    c2 = m.count(sel, ["cosim.analysis.gait.*"], eq)
     assert (c2["killed"], c2["survived"], c2["equivalent"]) == (819, 81, 2)
-    assert c2["score"] == pytest.approx(819 / 900) and c2["modules"]["cosim.analysis"]["equivalent"] == 2
-    assert c2["stale_equivalents"] == ["cosim.analysis.x_classify__mutmut_1"]
+    assert c2["score"] == pytest.approx(819 / 900) and c2["modules"]["cosim.analysis.gait"]["equivalent"] == 2
+    assert c2["stale_equivalents"] == ["cosim.analysis.gait.x_classify__mutmut_1"]
     assert set(c2["equivalents"]) == set(c["survivors"][:2])
 
 
 def test_two_modules_a_timeout_and_the_other_statuses():
     m = tool()
     status = dict(recorded())
-    status["cosim.sensor.x_a__mutmut_1"] = "timeout"
-    status["cosim.sensor.x_a__mutmut_2"] = "suspicious"
-    status["cosim.sensor.x_a__mutmut_3"] = "survived"
-    c = m.count(m.selected(status, ["cosim.analysis.*", "cosim.sensor.*"]), ["cosim.analysis.*", "cosim.sensor.*"], {})
-    s = c["modules"]["cosim.sensor"]
+    status["cosim.plant.sensor.x_a__mutmut_1"] = "timeout"
+    status["cosim.plant.sensor.x_a__mutmut_2"] = "suspicious"
+    status["cosim.plant.sensor.x_a__mutmut_3"] = "survived"
+    patterns = ["cosim.analysis.gait.*", "cosim.plant.sensor.*"]
+    c = m.count(m.selected(status, patterns), patterns, {})
+    s = c["modules"]["cosim.plant.sensor"]
     assert (s["killed"], s["timeout"], s["survived"], s["other"]) == (1, 1, 1, 95 + 1)
     assert s["score"] == 0.5 and c["killed"] == 820 and c["survived"] == 84
-    assert c["other"]["cosim.sensor.x_a__mutmut_2"] == "suspicious"
+    assert c["other"]["cosim.plant.sensor.x_a__mutmut_2"] == "suspicious"
 
 
 def test_a_pattern_without_mutants_and_a_run_without_a_mutant_run_are_problems():
     m = tool()
     status = recorded()
-    pats = ["cosim.analysis.*", "cosim.analysys.*"]
+    pats = ["cosim.analysis.gait.*", "cosim.analysys.*"]
     c = m.count(m.selected(status, pats), pats, {})
     assert len(c["problems"]) == 1 and "'cosim.analysys.*' selected no mutant" in c["problems"][0]
     # the sensor's mutants were generated but none ran in that run
-    sensor = m.selected(status, ["cosim.sensor.*"])
+    sensor = m.selected(status, ["cosim.plant.sensor.*"])
     assert set(sensor.values()) == {"not checked"}
-    c = m.count(sensor, ["cosim.sensor.*"], {})
+    c = m.count(sensor, ["cosim.plant.sensor.*"], {})
     assert c["score"] is None and c["problems"] == ["no mutant ran (95 selected, none killed or survived)"]
-    assert m.count({}, ["cosim.sensor.*"], {})["problems"] == [
-        "pattern 'cosim.sensor.*' selected no mutant: no such module or function in [tool.mutmut] source_paths, "
+    assert m.count({}, ["cosim.plant.sensor.*"], {})["problems"] == [
+        "pattern 'cosim.plant.sensor.*' selected no mutant: no such module or function in [tool.mutmut] source_paths, "
         "or it has no mutants", "no mutant ran (0 selected, none killed or survived)"]
 
 

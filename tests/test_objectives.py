@@ -1,4 +1,4 @@
-"""Known answers of cosim/objectives.py (issue 26): the fidelity shortfalls and the pattern
+"""Known answers of cosim/analysis/objectives.py (issue 26): the fidelity shortfalls and the pattern
 distances of constructed summaries, each term set to a stated shortfall (0.5 where it is
 not met) so the sum is known."""
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from cosim import objectives as O
-from cosim.objectives import Objective, ObjectiveError, fidelity, fidelity_terms, pattern_distance
+from cosim.analysis import objectives as O
+from cosim.analysis.objectives import Objective, ObjectiveError, fidelity, fidelity_terms, pattern_distance
 from lc_core.interface import LEGS
 
 BETA, L_STR, V_NOM = 0.76, 0.064, 0.05

@@ -1,5 +1,5 @@
-"""Tests of the robot (urdf/quadruped.urdf, cosim.robot), the foot force sensor model
-(cosim.sensor) and the PyBullet plant (cosim.plant).  Real PyBullet physics, no mocks."""
+"""Tests of the robot (urdf/quadruped.urdf, cosim.plant.urdf), the foot force sensor model
+(cosim.plant.sensor) and the PyBullet plant (cosim.plant.bullet_plant).  Real PyBullet physics, no mocks."""
 
 import math
 import xml.etree.ElementTree as ET
@@ -8,9 +8,9 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from cosim.plant import LEGS, Plant, controller_to_joint, general_fk, joint_to_controller, torque_to_joint
+from cosim.plant.bullet_plant import LEGS, Plant, controller_to_joint, general_fk, joint_to_controller, torque_to_joint
+from cosim.plant.sensor import ForceSensor, SensorParams
 from cosim.robot import DEFAULT_URDF, load_robot
-from cosim.sensor import ForceSensor, SensorParams
 from lc_core import kinematics
 
 SPEC = load_robot()
@@ -48,14 +48,14 @@ def random_theta(rng, pantograph=False):
 
 @pytest.fixture
 def plant():
-    with Plant() as pl:
+    with Plant(DEFAULT_URDF) as pl:
         yield pl
 
 
 @pytest.fixture
 def hanging():
     """The robot with its trunk fixed in the air (useFixedBase)."""
-    with Plant(fixed_base=True) as pl:
+    with Plant(DEFAULT_URDF, fixed_base=True) as pl:
         yield pl
 
 
@@ -247,7 +247,7 @@ def test_reset_places_lowest_foot_on_ground_level_and_at_rest(plant):
 
 
 def test_step_timing_and_arguments():
-    with Plant(comm_step=2e-3, substeps=4) as pl:
+    with Plant(DEFAULT_URDF, comm_step=2e-3, substeps=4) as pl:
         assert pl.dt == pytest.approx(5e-4)
         assert p.getPhysicsEngineParameters(physicsClientId=pl.client)["fixedTimeStep"] == pytest.approx(5e-4)
         pl.reset({leg: nominal_theta() for leg in LEGS})
@@ -255,13 +255,13 @@ def test_step_timing_and_arguments():
             pl.step()
         assert pl.time == pytest.approx(6e-3)
     with pytest.raises(ValueError):
-        Plant(comm_step=0.0)
+        Plant(DEFAULT_URDF, comm_step=0.0)
     with pytest.raises(ValueError):
-        Plant(substeps=0)
+        Plant(DEFAULT_URDF, substeps=0)
 
 
 def test_plants_coexist_and_close():
-    a, b = Plant(), Plant()
+    a, b = Plant(DEFAULT_URDF), Plant(DEFAULT_URDF)
     try:
         assert a.client != b.client
         theta = {leg: nominal_theta() for leg in LEGS}
@@ -285,7 +285,7 @@ def test_gui_without_display_raises(monkeypatch):
     if not __import__("sys").platform.startswith("linux"):
         pytest.skip("display check is Linux-specific")
     with pytest.raises(RuntimeError, match="display"):
-        Plant(gui=True)
+        Plant(DEFAULT_URDF, gui=True)
 
 
 def test_camera_image(plant):
@@ -372,7 +372,7 @@ def test_sensor_params_defaults_and_checks():
 # ------------------------------------------------------------------ foot force in the plant
 @pytest.mark.parametrize("substeps", [1, 2])
 def test_standing_robot_feet_carry_its_weight(substeps):
-    with Plant(substeps=substeps) as pl:
+    with Plant(DEFAULT_URDF, substeps=substeps) as pl:
         ref = {leg: nominal_theta() for leg in LEGS}
         pl.reset(ref)
         run_pd(pl, ref, 1500)

@@ -339,11 +339,11 @@ def test_fmu_state_round_trip_at_random_moments(fmu_dir, model_description, beta
                           finite(-9.0, 9.0), finite(-9.0, 9.0)), min_size=1, max_size=6),
        st.sampled_from(["flat", "nested", "single"]))
 def test_plant_mappings_array_forms_are_the_tuple_forms(rows, shape):
-    """cosim.plant's joint/torque mappings on an array of shape (..., 3) (a single leg,
+    """cosim.plant.bullet_plant's joint/torque mappings on an array of shape (..., 3) (a single leg,
     several legs, legs by robot) give, row by row, the tuple form's values."""
     import numpy as np
 
-    from cosim.plant import controller_to_joint, joint_to_controller, torque_to_joint
+    from cosim.plant.bullet_plant import controller_to_joint, joint_to_controller, torque_to_joint
 
     data = np.array(rows, dtype=float)
     if shape == "single":
@@ -372,12 +372,12 @@ def test_plant_mappings_array_forms_are_the_tuple_forms(rows, shape):
     assert np.array_equal(tq.reshape(-1, 3), [torque_to_joint(tuple(r)) for r in flat_dth])
 
 
-# ------------------------------------------------------------------ force sensor (cosim/sensor.py)
+# ------------------------------------------------------------------ force sensor (cosim/plant/sensor.py)
 
 @pytest.mark.parametrize("name", ["filter_tau", "release_floor"])
 @pytest.mark.parametrize("bad", [True, -1e-9, math.inf, math.nan, "0.1"])
 def test_sensor_parameter_out_of_range_is_refused_naming_it(name, bad):
-    from cosim.sensor import ForceSensor, SensorParams
+    from cosim.plant.sensor import ForceSensor, SensorParams
 
     with pytest.raises(ValueError, match=rf"sensor parameter {name} = .* must be a finite number >= 0"):
         SensorParams(**{name: bad})
@@ -387,16 +387,16 @@ def test_sensor_parameter_out_of_range_is_refused_naming_it(name, bad):
 
 @pytest.mark.parametrize("dt", [0.0, -1e-3, math.inf, math.nan])
 def test_sensor_step_must_be_positive(dt):
-    from cosim.sensor import ForceSensor
+    from cosim.plant.sensor import ForceSensor
 
     with pytest.raises(ValueError, match=r"sensor step dt = .* must be a finite number > 0"):
         ForceSensor(dt=dt)
 
 
 def test_sensor_default_step_is_the_default_communication_step():
+    from cosim.plant.sensor import ForceSensor
     from cosim.robot import load_robot
-    from cosim.scenario import Scenario
-    from cosim.sensor import ForceSensor
+    from cosim.scenario.model import Scenario
 
     assert ForceSensor().dt == Scenario.load(None, [], load_robot().l).sim.comm_step
 
@@ -405,7 +405,7 @@ def test_sensor_default_step_is_the_default_communication_step():
 @given(finite(0.0, 5.0))
 def test_sensor_releases_strictly_below_the_floor(floor):
     """Without contact, f_n at or above release_floor is kept (unfiltered here), below it 0."""
-    from cosim.sensor import ForceSensor
+    from cosim.plant.sensor import ForceSensor
 
     def first(x):
         return ForceSensor(filter_tau=0.0, release_floor=floor, dt=1e-3).update(x, False)

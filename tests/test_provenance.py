@@ -7,9 +7,10 @@ import tomllib
 from importlib.metadata import version
 from pathlib import Path
 
-from cosim import provenance, tune
+from cosim import provenance
 from cosim.cli import build_parser
-from cosim.results import write_summary
+from cosim.output.results import write_summary
+from cosim.studies import tune
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
-"""Tests of cosim/robot_model.py: the named robot values and the URDF generated from them."""
+"""Tests of cosim/robot/design.py: the named robot values and the URDF generated from them."""
 
 import subprocess
 import sys
@@ -6,9 +6,9 @@ import sys
 import pybullet as p
 import pytest
 
-from cosim.plant import Plant
+from cosim.plant.bullet_plant import Plant
 from cosim.robot import DEFAULT_URDF, JOINT_KINDS, LEGS, load_robot
-from cosim.robot_model import (
+from cosim.robot.design import (
     PARAMETERS_BY_NAME,
     ROBOT_PARAMETERS,
     RobotValueError,
@@ -33,13 +33,13 @@ def test_default_urdf_file_is_the_generated_default():
 
 
 def test_cli_entry_prints_the_urdf():
-    out = subprocess.run([sys.executable, "-m", "cosim.robot_model"], capture_output=True, text=True,
+    out = subprocess.run([sys.executable, "-m", "cosim.robot.design"], capture_output=True, text=True,
                          check=True).stdout
     assert out == generate_urdf()
-    out = subprocess.run([sys.executable, "-m", "cosim.robot_model", "robot.hip_y=0.11"],
+    out = subprocess.run([sys.executable, "-m", "cosim.robot.design", "robot.hip_y=0.11"],
                          capture_output=True, text=True, check=True).stdout
     assert out == generate_urdf({"hip_y": 0.11}) != generate_urdf()
-    bad = subprocess.run([sys.executable, "-m", "cosim.robot_model", "hip_y=-1"], capture_output=True, text=True)
+    bad = subprocess.run([sys.executable, "-m", "cosim.robot.design", "hip_y=-1"], capture_output=True, text=True)
     assert bad.returncode != 0 and "robot.hip_y" in bad.stderr
 
 
@@ -171,13 +171,13 @@ def test_the_urdf_carries_the_derived_trunk_tensor():
 
 # ------------------------------------------------------------------ runs use the scenario's robot
 def _scenario(*overrides):
-    from cosim.scenario import Scenario
+    from cosim.scenario.model import Scenario
     return Scenario.load(None, ["sim.duration=0.05", "sim.settle=0.05", *overrides])
 
 
 def test_a_walk_simulates_and_writes_the_scenarios_robot(tmp_path):
-    from cosim.master import run_walk
-    from cosim.results import write_all
+    from cosim.masters.native import run_walk
+    from cosim.output.results import write_all
 
     res = run_walk(_scenario("robot.hip_y=0.11", "robot.l1=0.075"), backend="direct")
     assert res.urdf.read_text() == generate_urdf({"hip_y": 0.11, "l1": 0.075})
@@ -191,8 +191,8 @@ def test_a_walk_simulates_and_writes_the_scenarios_robot(tmp_path):
 
 
 def test_explicit_urdf_and_robot_values_conflict(tmp_path):
-    from cosim.master import run_walk
-    from cosim.scenario import ScenarioError
+    from cosim.masters.native import run_walk
+    from cosim.scenario.model import ScenarioError
 
     path = tmp_path / "mine.urdf"
     path.write_text(generate_urdf({"foot_mass": 0.07}))
@@ -202,8 +202,8 @@ def test_explicit_urdf_and_robot_values_conflict(tmp_path):
 
 
 def test_ssp_masters_refuse_a_non_default_robot(tmp_path):
-    from cosim.scenario import ScenarioError
-    from cosim.ssp_masters import run_walk_ssp, write_ssp
+    from cosim.masters.ssp import run_walk_ssp, write_ssp
+    from cosim.scenario.model import ScenarioError
 
     sc = _scenario("robot.trunk_mass=3.5")
     with pytest.raises(ScenarioError, match=r"robot\.trunk_mass = 3\.5 needs --master native"):

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from cosim import robustness as R
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.scenario.model import Scenario
+from cosim.studies.robustness import margins as R
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -114,7 +114,7 @@ def test_each_target_is_walked_at_its_phases_with_its_value():
     """The pushes a quarter cycle apart from PUSH_TIME, the steps a quarter stride apart from
     TERRAIN_AT, rough ground with 4 seeds, the slopes and the payload (+25 % of the robot's
     mass) once."""
-    from cosim import robustness_targets as T
+    from cosim.studies.robustness import targets as T
     sc = Scenario.load(None, [], load_robot().l)
     mass = load_robot().total_mass
     by = {t.margin: t.variants(sc, mass) for t in T.TARGETS}
@@ -135,7 +135,7 @@ def test_each_target_is_walked_at_its_phases_with_its_value():
 
 
 def test_met_counts_a_target_met_only_when_every_walk_passes():
-    from cosim import robustness_targets as T
+    from cosim.studies.robustness import targets as T
     table = [{"label": "a", "target": "x", "passed": True}, {"label": "a", "target": "x", "passed": False},
              {"label": "a", "target": "y", "passed": True}, {"label": "a", "target": "", "passed": ""}]
     assert T.met(table) == {"a": {"x": (1, 2), "y": (1, 1)}}

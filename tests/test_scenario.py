@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from cosim.robot import load_robot
-from cosim.robot_model import ROBOT_PARAMETERS
-from cosim.scenario import DEFAULT_SCENARIO, Scenario, ScenarioError
+from cosim.robot.design import ROBOT_PARAMETERS
+from cosim.scenario.model import DEFAULT_SCENARIO, Scenario, ScenarioError
 from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]

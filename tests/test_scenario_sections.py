@@ -1,4 +1,4 @@
-"""The scenario's sections are written out as plain dataclasses (cosim/scenario_sections.py);
+"""The scenario's sections are written out as plain dataclasses (cosim/scenario/sections.py);
 their fields must stay the names of the lists they stand for, in the same order, with the
 same ranges."""
 
@@ -6,8 +6,8 @@ import dataclasses
 
 import pytest
 
-from cosim import scenario_sections as ss
-from cosim.robot_model import ROBOT_PARAMETERS
+from cosim.robot.design import ROBOT_PARAMETERS
+from cosim.scenario import sections as ss
 from lc_core import coordination as lc_coordination
 from lc_core.interface import LEGS, PARAMETERS
 

@@ -1,4 +1,4 @@
-"""The named scenarios (cosim/scenarios/): each walks its stated pattern, and the default
+"""The named scenarios (cosim/scenario/shipped/): each walks its stated pattern, and the default
 scenario is the locked diagonal-sequence walk with the statics beside each leg."""
 
 import subprocess
@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from cosim import named_scenarios
-from cosim.master import run_walk
+from cosim.analysis.verdict import LOCKED_COHERENCE, liftoffs_by_unloading, verdict_fields, verdict_line
+from cosim.masters.native import run_walk
 from cosim.robot import load_robot
-from cosim.scenario import Scenario, ScenarioError
-from cosim.verdict import LOCKED_COHERENCE, liftoffs_by_unloading, verdict_fields, verdict_line
+from cosim.scenario import named as named_scenarios
+from cosim.scenario.model import Scenario, ScenarioError
 from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]

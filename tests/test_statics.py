@@ -1,4 +1,4 @@
-"""The static leg loads of the nominal patterns (cosim/statics.py): equilibrium, the
+"""The static leg loads of the nominal patterns (cosim/analysis/statics.py): equilibrium, the
 tripod's unloaded diagonal, the stances the unloading rule cuts, the command."""
 
 import math
@@ -6,11 +6,11 @@ import random
 
 import pytest
 
-from cosim import statics
+from cosim.analysis import statics
 from cosim.cli import main
 from cosim.robot import load_robot
-from cosim.robot_model import robot_values, urdf_for
-from cosim.scenario import Scenario
+from cosim.robot.design import robot_values, urdf_for
+from cosim.scenario.model import Scenario
 from lc_core.interface import LEGS
 
 ROBOT = load_robot()

@@ -1,4 +1,4 @@
-"""Known answers of cosim/statics.py worked by hand (issue 26) on a robot of stated geometry:
+"""Known answers of cosim/analysis/statics.py worked by hand (issue 26) on a robot of stated geometry:
 hips at (+-a, +-b), the trunk's CoM where stated, the legs' masses at the hips, and
 feet under the hips (L_str = 0) so that every support is a fixed rectangle, tripod or pair.
 
@@ -14,7 +14,7 @@ import math
 
 import pytest
 
-from cosim import statics
+from cosim.analysis import statics
 from cosim.robot import load_robot
 from lc_core.interface import LEGS
 

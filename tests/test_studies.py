@@ -1,5 +1,5 @@
 """Every committed study input loads with today's code: each scenario TOML under studies/
-(scenario.toml, best.toml) through cosim.scenario.Scenario.load with the robot's segment
+(scenario.toml, best.toml) through cosim.scenario.model.Scenario.load with the robot's segment
 lengths, each study.toml through the tuner's reader into the problem its study.db was made
 with; and each trials.csv is what its study.db holds (studies/regenerate.py rewrites it).
 A schema change that breaks a committed study breaks a test here."""
@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from cosim import tune
 from cosim.cli import build_parser
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.scenario.model import Scenario
+from cosim.studies import tune
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "studies"

@@ -1,4 +1,4 @@
-"""summary.json's schema (cosim/summary.schema.json, issue 26): a real walk's summary follows
+"""summary.json's schema (cosim/analysis/summary.schema.json, issue 26): a real walk's summary follows
 it, a renamed, removed or retyped field does not (and the error names it), the optional
 fields of long walks, SSP runs and issue 22's verdict are typed, and tests/conftest.py's
 check of the summaries the tests write can fail."""
@@ -8,17 +8,17 @@ import json
 
 import pytest
 
-from cosim import summary_schema
-from cosim.summary_schema import SummarySchemaError, problems, validate
+from cosim.analysis import schema as summary_schema
+from cosim.analysis.schema import SummarySchemaError, problems, validate
 
 
 @pytest.fixture(scope="module")
 def summary():
     """A 1.5 s walk's summary (the cores in-process), as summary.json holds it."""
-    from cosim.master import run_walk
-    from cosim.results import write_summary
+    from cosim.masters.native import run_walk
+    from cosim.output.results import write_summary
     from cosim.robot import load_robot
-    from cosim.scenario import Scenario
+    from cosim.scenario.model import Scenario
 
     sc = Scenario.load(None, ["sim.duration=1.5", "sim.warmup=0.2"], load_robot().l)
     res = run_walk(sc, backend="direct")

@@ -1,4 +1,4 @@
-"""Parameter sweeps on Dask (cosim/sweep/): a LocalCluster against in-process walks,
+"""Parameter sweeps on Dask (cosim/studies/sweep/): a LocalCluster against in-process walks,
 failures, resuming, the CLI."""
 
 import csv
@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from cosim import sweep
 from cosim.cli import main
-from cosim.master import run_walk
-from cosim.results import write_summary
+from cosim.masters.native import run_walk
+from cosim.output.results import write_summary
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.scenario.model import Scenario
+from cosim.studies import sweep
 from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -125,8 +125,8 @@ def test_zip_varies_its_names_in_lockstep_as_one_dimension_after_the_grid():
 
 
 def test_start_sets_are_lockstep_columns_of_the_scenarios_start_sets():
-    from cosim.scenario_sections import START_SETS
-    from cosim.sweep.cli import start_set_columns
+    from cosim.scenario.sections import START_SETS
+    from cosim.studies.sweep.cli import start_set_columns
 
     cols = start_set_columns(3, ["dy_AEP"])
     pts = sweep.plan([], None, SHORT, 1, L, cols)

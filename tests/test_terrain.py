@@ -9,11 +9,12 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from cosim import recovery, terrain
-from cosim.master import run_walk
-from cosim.plant import Plant
-from cosim.robot import load_robot
-from cosim.scenario import Scenario, ScenarioError
+from cosim.analysis import recovery
+from cosim.masters.native import run_walk
+from cosim.plant import terrain
+from cosim.plant.bullet_plant import Plant
+from cosim.robot import DEFAULT_URDF, load_robot
+from cosim.scenario.model import Scenario, ScenarioError
 from lc_core import kinematics
 from lc_core.interface import LEGS
 
@@ -48,7 +49,7 @@ def test_steps_and_stairs_are_where_ground_height_says():
              kind("stairs", rise=0.015, run=0.2, count=3, position=0.4),
              kind("stairs", rise=0.015, run=0.2, count=3, position=0.4, direction="down")]
     for t in cases:
-        with Plant(terrain=t) as plant:
+        with Plant(DEFAULT_URDF, terrain=t) as plant:
             for x in (-0.3, 0.0, 0.39, 0.45, 0.55, 0.65, 0.85, 1.5, 3.0):
                 # beside the robot (it hangs at x = y = 0 until reset): the boxes span y = +-5 m
                 assert ray_height(plant.client, x, 2.0) == pytest.approx(terrain.ground_height(t, x), abs=1e-6), (t, x)
@@ -60,7 +61,7 @@ def test_rough_ground_is_seeded_and_within_its_range():
     rows = terrain.rough_heights(t)
     assert rows == terrain.rough_heights(t) != terrain.rough_heights({**t, "seed": 8})
     assert len(rows) == 21 and 0.0 <= min(map(min, rows)) and max(map(max, rows)) <= 0.01
-    with Plant(terrain=t) as plant:
+    with Plant(DEFAULT_URDF, terrain=t) as plant:
         for i in (5, 10, 19):                      # at inner vertices: the grid's heights
             assert ray_height(plant.client, 0.5 + i * 0.05, 0.0) == pytest.approx(rows[i][len(rows[0]) // 2], abs=1e-5)
         assert ray_height(plant.client, 0.2) == pytest.approx(0.0, abs=1e-9)   # before the patch: the plane
@@ -76,7 +77,7 @@ def test_a_heightfield_from_csv_and_png(tmp_path):
     got = np.array(terrain.heights_from_file(tmp_path / "h.png", 0.05))
     assert got == pytest.approx(np.array(grid), abs=0.05 / 255)
     t = kind("heightfield", file=str(tmp_path / "h.csv"), scale=0.01, cell=0.1, position=1.0)
-    with Plant(terrain=t) as plant:
+    with Plant(DEFAULT_URDF, terrain=t) as plant:
         assert ray_height(plant.client, 1.1, 0.0) == pytest.approx(0.04, abs=1e-6)     # row 1, middle column
         assert ray_height(plant.client, 1.25, 0.0) == pytest.approx(0.01, abs=1e-6)    # between rows 2 and 3
 
@@ -92,7 +93,7 @@ def test_a_foot_on_any_terrain_body_is_sensed():
     """On a platform (a step down ahead: the robot starts on the box) every foot reads its
     load: the sensor sums contacts with every terrain body, not only the plane."""
     t = kind("step", height=0.03, position=0.5, direction="down")
-    with Plant(terrain=t) as plant:
+    with Plant(DEFAULT_URDF, terrain=t) as plant:
         pose = standing_pose()
         plant.reset(pose)
         hold = {leg: pose[leg] for leg in LEGS}
@@ -122,7 +123,7 @@ def test_a_push_moves_the_trunk_its_way_and_is_reported():
 
 
 def test_a_push_in_the_trunk_frame_turns_with_the_trunk():
-    with Plant() as plant:
+    with Plant(DEFAULT_URDF) as plant:
         plant.reset(standing_pose())
         yaw = math.radians(90)
         pos, _ = p.getBasePositionAndOrientation(plant.robot, physicsClientId=plant.client)
@@ -141,7 +142,7 @@ def test_a_push_in_the_trunk_frame_turns_with_the_trunk():
 
 
 def test_a_payload_adds_its_weight_to_the_feet():
-    with Plant() as plant:
+    with Plant(DEFAULT_URDF) as plant:
         pose = standing_pose()
         plant.reset(pose)
         plant.attach_payload(1.0, (0.0, 0.0, 0.05))
@@ -196,7 +197,7 @@ def test_a_walk_with_terrain_a_push_and_a_payload_is_the_same_in_native_and_fmpy
     """QuadrupedPlant.fmu takes the terrain and the payload as parameters (the SSV) and the
     push as inputs (set by fmpy-ssp from the scenario's schedule): in native's coupling order
     the records and transitions are those of the native master, bit for bit."""
-    from cosim.ssp_masters import run_walk_ssp
+    from cosim.masters.ssp import run_walk_ssp
     sc = Scenario.load(None, ["sim.duration=5", 'terrain.kind="step"', "terrain.height=0.01", "terrain.position=0.2",
                               "push=[{time = 3, duration = 0.1, force = [0, 20, 0]}]", "payload.mass=0.3",
                               "payload.time=1", "adaptation.weight_threshold=false"])
@@ -211,7 +212,7 @@ def test_a_walk_with_terrain_a_push_and_a_payload_is_the_same_in_native_and_fmpy
 
 
 def test_the_ssp_masters_refuse_what_only_the_native_master_does(tmp_path):
-    from cosim.ssp_masters import run_walk_ssp
+    from cosim.masters.ssp import run_walk_ssp
     (tmp_path / "h.csv").write_text("0,0\n0,0\n")
     cases = [("fmpy-ssp", ["ablation.timed_transitions=true"], "ablation"),
              ("fmpy-ssp", ['terrain.kind="heightfield"', f'terrain.file="{tmp_path / "h.csv"}"'], "heightfield"),

@@ -1,4 +1,4 @@
-"""The tuner (cosim/tune.py) and its objectives (cosim/objectives.py): the objectives on
+"""The tuner (cosim/studies/tune.py) and its objectives (cosim/analysis/objectives.py): the objectives on
 constructed summaries, the search-space syntax, a small real study on a LocalCluster,
 resumed, and the command's argument errors."""
 
@@ -8,14 +8,14 @@ import json
 import numpy as np
 import pytest
 
-from cosim import objectives as ob
-from cosim import tune
-from cosim.analysis import GAIT_TEMPLATES
+from cosim.analysis import objectives as ob
+from cosim.analysis.gait import GAIT_TEMPLATES
 from cosim.cli import main
-from cosim.master import run_walk
+from cosim.masters.native import run_walk
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
-from cosim.sweep import connect
+from cosim.scenario.model import Scenario
+from cosim.studies import tune
+from cosim.studies.sweep import connect
 from lc_core.interface import LEGS
 
 L = load_robot().l
@@ -224,7 +224,7 @@ def test_values_the_scenario_rejects_are_caught_before_a_walk():
 # ---------------------------------------------------------------------------- a real study
 @pytest.fixture(scope="module")
 def client():
-    """The tuner's own cluster (cosim.sweep.connect) of 2 worker processes, for the module."""
+    """The tuner's own cluster (cosim.studies.sweep.connect) of 2 worker processes, for the module."""
     c, cluster = connect(None, 2)
     yield c
     c.close()
@@ -316,7 +316,7 @@ def test_rejected_values_are_errored_trials_and_the_study_goes_on(client, fmu_pa
 
 
 def test_a_study_over_start_sets_walks_each_trial_from_each_set(client, fmu_path, tmp_path):
-    from cosim.scenario_sections import START_SETS, TUNE_START_ORDER
+    from cosim.scenario.sections import START_SETS, TUNE_START_ORDER
 
     out = tmp_path / "starts"
     problem = tune.make_problem(SPACE[:1], "fidelity", None, SHORT, L, starts=2)

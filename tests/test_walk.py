@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.master import run_walk
-from cosim.results import read_csv, write_all
+from cosim.masters.native import run_walk
+from cosim.output.results import read_csv, write_all
 from cosim.robot import load_robot
-from cosim.scenario import Scenario, ScenarioError
+from cosim.scenario.model import Scenario, ScenarioError
 from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]

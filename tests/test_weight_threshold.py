@@ -1,14 +1,14 @@
-"""The weight-following unloading threshold (cosim/weight_threshold.py): its estimate and dead
+"""The weight-following unloading threshold (cosim/adaptation/weight_threshold.py): its estimate and dead
 band, that it leaves the nominal robot's walks bit for bit the seed's controller's, and that
 a payload is weighed (its ablation's walks: studies/robustness/weight-threshold/)."""
 
 import numpy as np
 import pytest
 
-from cosim import weight_threshold as WT
-from cosim.master import run_walk
+from cosim.adaptation import weight_threshold as WT
+from cosim.masters.native import run_walk
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.scenario.model import Scenario
 
 ON = "adaptation.weight_threshold=true"
 

@@ -10,7 +10,7 @@
 The default folder is fmus/ of a checkout, else the user's cache folder (cosim.paths).
 fmus.py holds the FMU builder (and the loader's compilation), which builds what each model
 folder's fmu_src/<Model>/build.py declares; fmi3.py the FMI 3.0 route; ssp.py the SSP writer
-(the SSV values come from cosim.ssp_pack, which places the robot in the plant).
+(the SSV values come from cosim.masters.ssp.pack, which places the robot in the plant).
 """
 
 import argparse
@@ -19,9 +19,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from .. import paths
-from . import fmus
-from .fmus import (  # noqa: F401
+from cosim import paths
+from cosim.build import fmus
+from cosim.build.fmus import (  # noqa: F401
     COORDINATION_IDENTIFIER,
     GUID_PLACEHOLDER,
     LICENSING,
@@ -40,7 +40,7 @@ from .fmus import (  # noqa: F401
     python_runtime,
     source_files,
 )
-from .ssp import COORDINATED_SSP_NAME, SSP_NAME, pack_ssp  # noqa: F401
+from cosim.build.ssp import COORDINATED_SSP_NAME, SSP_NAME, pack_ssp  # noqa: F401
 
 _KINDS = {   # kind -> modelIdentifier (fmu_src/*/build.py)
     "controller": MODEL_IDENTIFIER,
@@ -138,7 +138,7 @@ def run(args) -> int:
         if args.ssp:
             # the simulator (pybullet: the SSV values hold the start pose read back from the plant),
             # only for --ssp: the builders never import it
-            from ..ssp_pack import build_ssp
+            from cosim.masters.ssp.pack import build_ssp
             print(f"wrote {build_ssp(out, controller_fmu=path, plant_fmu=plant)}")
             coordinated = build_ssp(out, controller_fmu=path, plant_fmu=plant, coordinated=True,
                                     coordination_fmu=coordination)

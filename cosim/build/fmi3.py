@@ -26,7 +26,7 @@ from xml.dom import minidom
 from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
 
-from . import fmus, loader
+from cosim.build import fmus, loader
 
 PLATFORM = "x86_64-linux"
 GENERATION_TOOL = "quadruped-lc-cosim cosim/build/fmi3.py (pythonfmu 0.7.0, FMI 3.0 interface fmu_src/loader/lc_fmi3.c)"

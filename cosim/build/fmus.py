@@ -45,8 +45,8 @@ import zipfile
 from pathlib import Path
 from typing import Callable, NamedTuple, Optional
 
-from .. import paths
-from . import loader
+from cosim import paths
+from cosim.build import loader
 
 # the builder's own sources: a change in them rebuilds the FMUs
 BUILDER_SOURCES = tuple(sorted(Path(__file__).resolve().parent.glob("*.py")))

@@ -9,10 +9,7 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from lc_core.interface import BOOLEAN_OUTPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS, STEP_OUTPUTS
-from lc_core.interface import LEG_INPUTS as CONTROLLER_INPUTS
-
-from .fmus import (
+from cosim.build.fmus import (
     COORDINATION_IDENTIFIER,
     PLANT_IDENTIFIER,
     ZIP_DATE,
@@ -21,6 +18,8 @@ from .fmus import (
     build_plant,
     write_atomic,
 )
+from lc_core.interface import BOOLEAN_OUTPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS, STEP_OUTPUTS
+from lc_core.interface import LEG_INPUTS as CONTROLLER_INPUTS
 
 SSP_NAME = "QuadrupedWalk.ssp"
 COORDINATED_SSP_NAME = "QuadrupedWalkCoordinated.ssp"
@@ -176,7 +175,7 @@ def pack_ssp(out_dir: Path, scenario, sets: dict, controller_fmu=None, plant_fmu
              name: str = None, coordinated: bool = False, coordination_fmu=None) -> Path:
     """Write QuadrupedWalk.ssp into out_dir: the scenario's system (its step and duration)
     with the SSV parameter sets `sets` ({component: {variable: value}},
-    cosim.ssp_pack.ssp_parameter_sets); coordinated: QuadrupedWalkCoordinated.ssp, the same
+    cosim.masters.ssp.pack.ssp_parameter_sets); coordinated: QuadrupedWalkCoordinated.ssp, the same
     with the coordination.
 
     controller_fmu / plant_fmu / coordination_fmu: the FMUs to pack (default: built into

@@ -1,20 +1,20 @@
 """QuadrupedPlant: the PyBullet quadruped as an FMI 2.0 co-simulation FMU (pythonfmu adapter).
 
-The physics is the project's plant, unchanged: cosim/plant.py, sensor.py and robot.py are
+The physics is the project's plant, unchanged: the modules of cosim/plant/ are
 bundled in the FMU's resources as the private package `<prefix>_cosim` (so that a `cosim`
 package of the host, or another FMU's module, is never used in its place), with
 urdf/quadruped.urdf next to it.  This module keeps the plant's variables and its step on
-cosim.plant.Plant (whose to_state/from_state give the FMU state); everything an adapter
+cosim.plant.bullet_plant.Plant (whose to_state/from_state give the FMU state); everything an adapter
 shares (set/get and their checks, the doStep preamble, the never-raise discipline, the
 modelDescription writer, the FMU state envelope) is fmu_base.py, bundled as
 <prefix>_fmu_base, and the legs and the default gains come from the bundled lc_core
 (<prefix>_lc_core: lc_core.interface and lc_core.params; the private names: fmu_base.py).
 
-Interface (controller convention of cosim/plant.py: per leg, theta1 femur from the
+Interface (controller convention of cosim/plant/bullet_plant.py: per leg, theta1 femur from the
 downward vertical, theta2/theta3 interior angles, pi = straight):
 - inputs  XX.tau[1..3] [N.m] for each leg XX in LF, RF, LH, RH: held over the step
   (zero-order hold), clipped to the URDF's effort limits; a push on the trunk, push.force,
-  push.point, push.trunk_frame (cosim/plant_perturbations.py);
+  push.point, push.trunk_frame (cosim/plant/perturbations.py);
 - outputs XX.f_n [N] (foot force sensor), XX.theta[1..3] [rad], XX.dtheta[1..3] [rad/s],
   XX.p_foot[1..3] [m] (foot centre, world), XX.r_foot[1..2] [m] (foot centre in the hip
   frame, x forward, y down), trunk.r[1..3] [m], trunk.rpy[1..3] [rad], trunk.v[1..3] [m/s],
@@ -26,7 +26,7 @@ downward vertical, theta2/theta3 interior angles, pi = straight):
   hold law tau_j = settle_Kp[j] (XX.settle_theta_ref[j] - theta_j)
   + settle_Kd[j] (XX.settle_dtheta_ref[j] - dtheta_j), which is what the native master's
   settle phase applies (the controllers' own PD law with their initial references and
-  their clocks stopped); the terrain (terrain.*, cosim/terrain.py) and a payload (attached
+  their clocks stopped); the terrain (terrain.*, cosim/plant/terrain.py) and a payload (attached
   at the first step with t >= payload.time; with payload.time = 0 carried from the start:
   attached when the robot is placed, so that it settles with it, as in the native master).
 
@@ -76,20 +76,20 @@ _interface = importlib.import_module(PREFIX + "_lc_core.interface")
 LEGS, PARAMETER_DEFAULTS = _interface.LEGS, _interface.PARAMETER_DEFAULTS
 
 MODEL_NAME = "QuadrupedPlant"
-PACKAGE = PREFIX + "_cosim"                # resources/<prefix>_cosim/{plant,sensor,robot,paths}.py
+PACKAGE = PREFIX + "_cosim"                # resources/<prefix>_cosim/: the modules of cosim/plant/
 URDF_RESOURCE = ("urdf", "quadruped.urdf")  # resources/urdf/quadruped.urdf
 BUILD_INSTANCE = "dummyInstance"           # the instance pythonfmu's builder creates for to_xml
 
 
 
 def _bundled(name):
-    """A module of the plant that imports without pybullet (cosim/sensor.py, terrain.py; bundled
+    """A module of the plant that imports without pybullet (cosim/plant/sensor.py, terrain.py; bundled
     as PACKAGE.name): the sensor's and the terrain's defaults are this FMU's start values, so
     the FMU and the native master's scenario defaults are one value."""
     try:
         return importlib.import_module(f"{PACKAGE}.{name}")     # in the FMU
     except ImportError:
-        return importlib.import_module(f"cosim.{name}")         # building from the checkout
+        return importlib.import_module(f"cosim.plant.{name}")   # building from the checkout
 
 
 SENSOR_DEFAULTS = _bundled("sensor").SensorParams()
@@ -120,7 +120,7 @@ def _parameters():
         P("settle", "Real", "s", 0.0,
           "Settling before the start time (in Initialization Mode) under the PD hold law; 0 = none", 0.0),
         P("terrain.kind", "Integer", None, TERRAIN_KINDS.index(TERRAIN.DEFAULTS["kind"]),
-          "The ground: " + ", ".join(f"{i} {k}" for i, k in enumerate(TERRAIN_KINDS)) + " (cosim/terrain.py)",
+          "The ground: " + ", ".join(f"{i} {k}" for i, k in enumerate(TERRAIN_KINDS)) + " (cosim/plant/terrain.py)",
           0, len(TERRAIN_KINDS) - 1),
         P("terrain.down", "Boolean", None, TERRAIN.DEFAULTS["direction"] == "down",
           "Slope, step, stairs: down (true) or up (false)"),
@@ -237,7 +237,7 @@ def _load_bundle(resources):
             f"interpreter that runs the FMU, Python {sys.version.split()[0]} at {sys.prefix}: {e}. "
             "Install them there (python -m pip install pybullet numpy), or run the FMU from a Python "
             "host (fmpy, libcosimpy) whose interpreter has them") from None
-    return importlib.import_module(PACKAGE + ".plant"), importlib.import_module(PACKAGE + ".sensor")
+    return importlib.import_module(PACKAGE + ".bullet_plant"), importlib.import_module(PACKAGE + ".sensor")
 
 
 def _close_plant(holder):
@@ -293,7 +293,7 @@ class QuadrupedPlant(base.FmuModel):
                 self._terrain())
 
     def _terrain(self):
-        """The terrain parameters as cosim.terrain takes them (a tuple of items: hashable)."""
+        """The terrain parameters as cosim.plant.terrain takes them (a tuple of items: hashable)."""
         v = self.value
         t = dict(TERRAIN.DEFAULTS, kind=TERRAIN_KINDS[int(v("terrain.kind"))],
                  direction="down" if v("terrain.down") else "up")

@@ -19,7 +19,7 @@ describe an ascending ipsilateral mechanism:
 - descending term (off by default): rule 1 from the fore leg to the hind leg of its side:
   while the fore leg swings, the hind leg's lift-off is suppressed: chi_mod[hind] -=
   chi_descend.  With chi_contra, the swing inhibition of the default scenario
-  (cosim/scenario_sections.py Inhibition, docs/robustness.md).
+  (cosim/scenario/sections.py Inhibition, docs/robustness.md).
 
 The outputs depend on the inputs of the same communication point (direct feedthrough),
 but there is no algebraic loop through the controllers: their stance and phi change only

@@ -35,5 +35,5 @@ COORDINATION_LEG_INPUTS = ("stance", "phi")
 COORDINATION_LEG_OUTPUTS = COORDINATION_INPUTS
 
 # The FMI status names by value: fmi2Status 0..5 (fmi3Status has the first five), as FMU
-# messages are labelled by the hosts (cosim.controllers, cosim.controllers3, cosim.fmpy_ssp).
+# messages are labelled by the hosts (cosim.masters.banks, cosim.masters.banks3, cosim.masters.ssp.fmpy_loop).
 FMI_STATUS_LABELS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")

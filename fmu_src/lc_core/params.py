@@ -6,7 +6,7 @@ The defaults are the locked diagonal-sequence walk of the project's robot
 trot-sensor-stroke, trial 10; walked in studies/ds-sensor), kept to full precision because
 rounding them to 3 digits measurably shrinks the walk's basin (docs/walk-and-robot.md).
 The seed's own values (beta 0.76, T_sw 0.36 s, L_str 0.064 m, H 0.157 m, ...) are the
-named scenario seed-values (cosim/scenarios/seed-values.toml).  The master passes the
+named scenario seed-values (cosim/scenario/shipped/seed-values.toml).  The master passes the
 segment lengths read from the URDF, so the l[j] defaults only serve stand-alone use.
 
 Each Param states its own range (lo, hi, and whether each end is open), the one a host

@@ -37,7 +37,7 @@ from .oscillator import TWO_PI
 def start_point(stance, phi_start, beta, L_str, H):
     """The foot's position at the start phase on the nominal trajectory, from the parameters
     only: where the controller starts (LegController.reset) and where the native master
-    places the foot (cosim.scenario.Scenario.start_foot).
+    places the foot (cosim.scenario.model.Scenario.start_foot).
 
     In stance (phi_start in [phi_AEP, 2 pi]) the point of the nominal stance line, x from
     L_str/2 at touchdown (phi_AEP) to -L_str/2 at 2 pi, y = H:

@@ -17,8 +17,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[2]))
 
-from cosim.master import run_walk  # noqa: E402
-from cosim.scenario import Scenario  # noqa: E402
+from cosim.masters.native import run_walk  # noqa: E402
+from cosim.scenario.model import Scenario  # noqa: E402
 
 MASSES = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
 TIMES = (0.0, 10.0)

@@ -1,0 +1,202 @@
+"""Static leg loads of a nominal gait: which stances the seed's unloading rule would cut.
+
+cosim statics [--scenario F] [--set NAME=VALUE ...] [--pattern NAME ...]
+
+The seed ends a stance when the foot's load falls below chi_hat (+ chi_mod) once the phase
+gate is open (Section 4.4.3: phi > phi_AEP + pi/2, a quarter cycle after touchdown), and
+sets chi_hat "slightly less than one fourth of the model weight".  Whether a gait pattern
+can last under that rule is, to first order, a question of statics: at each moment of the
+pattern's nominal cycle, which load does each stance foot carry?
+
+The model, stated so it can be checked:
+- the pattern is the nominal one: every leg at duty beta, swings lasting (1 - beta) of the
+  cycle, lift-offs at the template's offsets (analysis.GAIT_TEMPLATES, vs LF);
+- a stance foot sits under its hip in y and moves in x from +L_str/2 (touchdown, r_AEP,x)
+  to -L_str/2 at constant speed (C.29's stance speed; the stance start and end ramps are
+  ignored);
+- the trunk is rigid and level, the stance legs are equal vertical springs, so the loads
+  are affine in the foot positions, F_i = a + b x_i + c y_i, with a, b, c from the three
+  equilibrium equations (sum F = W, the moments about x and y vanish at the CoM); with
+  three feet this is the determinate tripod, with four the equal-stiffness solution;
+  with two the lever rule at the CoM's projection onto their line (the body tips about
+  that line: the share of the cycle on two feet is reported as dynamic);
+- the CoM is the mass-weighted mean of the trunk's (trunk_com) and of the legs' masses
+  at their hips; W = m g, from the URDF (robot.load_robot: one source of truth).
+
+Per leg the result is its load over its stance, the smallest load once its gate is open,
+and the fraction of the stance at which it first falls below chi_hat there: a "cut" below
+1 means the rule would end that stance early (unloading), i.e. the nominal pattern is not
+self-consistent at this threshold.  The leg diagonal to a swinging one carries almost
+nothing in a tripod (the CoM lies near the other diagonal), which is why single-swing
+walks lose their diagonal leg early at chi_hat ~ W/4.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from cosim.analysis.gait import GAIT_TEMPLATES
+from cosim.analysis.objectives import ObjectiveError, template_key
+from cosim.robot import load_robot
+from cosim.robot.design import urdf_for
+from cosim.scenario.model import Scenario, ScenarioError
+from lc_core.interface import LEGS
+
+PATTERNS = tuple(GAIT_TEMPLATES)
+SAMPLES = 400                    # moments per cycle
+GATE_CYCLES = 0.25               # phi > phi_AEP + pi/2: a quarter cycle after touchdown at omega_hat
+
+
+class StaticsError(ScenarioError):
+    """A support the statics cannot solve (fewer than three feet, or collinear ones), or an
+    unknown pattern; the command exits 3 with the message."""
+
+
+def support_loads(feet, com, weight):
+    """Vertical loads [N] of the feet {leg: (x, y)} holding `weight` [N] with its CoM at
+    com = (x, y): equal vertical springs under a rigid body, F_i = a + b x_i + c y_i.
+    Raises StaticsError for fewer than three feet or feet on one line."""
+    if len(feet) == 2:
+        return _lever(feet, com, weight)
+    if len(feet) < 2:
+        raise StaticsError(f"{len(feet)} foot on the ground: no static support")
+    P = np.array([(1.0, x, y) for x, y in feet.values()])
+    # sum F = W, sum F x = W cx, sum F y = W cy with F = P (a, b, c)
+    m = P.T @ P
+    if abs(np.linalg.det(m)) < 1e-12:
+        raise StaticsError(f"feet {sorted(feet)} are on one line: no static support")
+    abc = np.linalg.solve(m, [weight, weight * com[0], weight * com[1]])
+    return {leg: float(f) for leg, f in zip(feet, P @ abc)}
+
+
+def _lever(feet, com, weight):
+    """Two feet: the lever rule at the CoM's projection onto their line (the moment about
+    that line is not balanced: the body tips about it, a dynamic support)."""
+    (l0, (x0, y0)), (l1, (x1, y1)) = feet.items()
+    dx, dy = x1 - x0, y1 - y0
+    n2 = dx * dx + dy * dy
+    if n2 < 1e-12:
+        raise StaticsError(f"feet {l0} and {l1} at one point: no static support")
+    s = ((com[0] - x0) * dx + (com[1] - y0) * dy) / n2
+    return {l0: (1.0 - s) * weight, l1: s * weight}
+
+
+def robot_com(robot):
+    """(x, y) of the whole robot's CoM in the trunk frame: the trunk's CoM and each leg's
+    mass at its hip (the legs' own offsets are small against the hip base)."""
+    m_legs = robot.leg_mass
+    cx = robot.trunk_mass * robot.trunk_com[0] + sum(m_legs * robot.hip_positions[leg][0] for leg in LEGS)
+    cy = robot.trunk_mass * robot.trunk_com[1] + sum(m_legs * robot.hip_positions[leg][1] for leg in LEGS)
+    m = robot.trunk_mass + 4 * m_legs
+    return cx / m, cy / m
+
+
+def liftoff_offsets(pattern):
+    """{leg: lift-off time as a fraction of the cycle} of a template (LF at 0)."""
+    if pattern not in GAIT_TEMPLATES:
+        raise KeyError(f"unknown pattern {pattern!r} (known: {', '.join(PATTERNS)})")
+    return {"LF": 0.0, **dict(zip(("RF", "LH", "RH"), GAIT_TEMPLATES[pattern]))}
+
+
+def leg_state(s, beta):
+    """(in_stance, fraction of the stance done) of a leg s cycles after its lift-off."""
+    s %= 1.0
+    if s < 1.0 - beta:
+        return False, None
+    return True, (s - (1.0 - beta)) / beta
+
+
+def pattern_loads(pattern, beta, L_str, robot, samples=SAMPLES):
+    """[(t, {leg: load N or None (swing)}, dynamic, {leg in stance: fraction of its
+    stance done})] over one nominal cycle of `pattern` (t in cycles from LF's lift-off);
+    dynamic: fewer than three feet down (two: the lever rule's loads; one or none: every
+    load None)."""
+    offs = liftoff_offsets(pattern)
+    com, weight = robot_com(robot), robot.weight
+    out = []
+    for k in range(samples):
+        t = k / samples
+        feet, done = {}, {}
+        for leg in LEGS:
+            down, u = leg_state(t - offs[leg], beta)
+            if down:
+                hx, hy, _ = robot.hip_positions[leg]
+                feet[leg] = (hx + L_str * (0.5 - u), hy)
+                done[leg] = u
+        try:
+            loads = support_loads(feet, com, weight)
+        except StaticsError:
+            loads = {}
+        out.append((t, {leg: loads.get(leg) for leg in LEGS}, len(feet) < 3, done))
+    return out
+
+
+def stance_report(pattern, beta, L_str, robot, chi, samples=SAMPLES):
+    """{leg: {"min_load_N", "mean_load_N", "min_load_gate_open_N", "cut"}} and the share
+    of the cycle with fewer than three feet down: per leg, over its stance, the smallest
+    and the mean load, the smallest once its gate is open (a quarter cycle after
+    touchdown), and `cut`: the fraction of its stance at which its load first falls below
+    chi once the gate is open (1.0 = it carries >= chi to the stance's end)."""
+    rows = pattern_loads(pattern, beta, L_str, robot, samples)
+    gate_u = GATE_CYCLES / beta
+    legs = {}
+    for leg in LEGS:
+        seq = sorted((done[leg], loads[leg]) for _, loads, _, done in rows if leg in done)
+        known = [f for _, f in seq if f is not None]
+        gated = [(u, f) for u, f in seq if u >= gate_u]
+        cut = next((u for u, f in gated if f is None or f < chi), 1.0)
+        legs[leg] = {
+            "min_load_N": min(known) if known else None,
+            "mean_load_N": sum(known) / len(known) if known else None,
+            "min_load_gate_open_N": min((f for _, f in gated if f is not None), default=None),
+            "cut": cut,
+        }
+    dynamic = sum(1 for _, _, d, _ in rows if d) / len(rows)
+    return legs, dynamic
+
+
+def cmd_statics(args):
+    patterns, unknown = [], []
+    for x in args.pattern or PATTERNS:
+        try:
+            patterns.append(template_key(x))
+        except ObjectiveError:
+            unknown.append(x)
+    if unknown:
+        raise StaticsError(f"--pattern {', '.join(unknown)}: unknown (known: "
+                           f"{', '.join(x.replace(' ', '-') for x in PATTERNS)})")
+    sc = Scenario.load(args.scenario, list(args.set or []), load_robot().l)
+    robot = load_robot(urdf_for(sc.robot))
+    c = sc.controllers
+    beta, L_str, chi = (sum(getattr(c[leg], n) for leg in LEGS) / 4 for n in ("beta", "L_str", "chi_hat"))
+    com = robot_com(robot)
+    print(f"W = {robot.weight:.2f} N, W/4 = {robot.weight / 4:.2f} N, chi_hat = {chi:.2f} N "
+          f"({chi / (robot.weight / 4):.3f} W/4); beta = {beta:.3f}, L_str = {L_str * 1000:.1f} mm; "
+          f"CoM at ({com[0] * 1000:+.1f}, {com[1] * 1000:+.1f}) mm")
+    print("per leg: min / mean load over the stance, min once the gate is open [N]; cut = stance fraction at "
+          "which the load first falls below chi_hat with the gate open (1 = never)")
+
+    def f(v):
+        return "    -" if v is None else f"{v:5.1f}"
+
+    for name in patterns:
+        legs, dynamic = stance_report(name, beta, L_str, robot, chi)
+        print(f"{name} (on two feet or fewer {dynamic:.0%} of the cycle):")
+        for leg in LEGS:
+            r = legs[leg]
+            print(f"  {leg}: {f(r['min_load_N'])} / {f(r['mean_load_N'])}, gate open "
+                  f"{f(r['min_load_gate_open_N'])}; cut {r['cut']:.2f}")
+    return 0
+
+
+def add_parser(sub):
+    """Register the `statics` subcommand on the cli's subparsers."""
+    s = sub.add_parser("statics", help="static leg loads of the nominal gait patterns: which stances "
+                                       "the unloading rule would cut", description=__doc__.split("\n\n")[0])
+    s.add_argument("--scenario", type=Path, help="TOML scenario file (defaults: cosim/scenario/default_scenario.toml)")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="a scenario override, as in walk --set (beta, L_str, robot.hip_x, ...)")
+    s.add_argument("--pattern", action="append", metavar="NAME",
+                   help=f"a gait template (default: all): {', '.join(x.replace(' ', '-') for x in PATTERNS)}")
+    s.set_defaults(func=cmd_statics)
+    return s

@@ -1,0 +1,1 @@
+"""A walk's output folder: results.csv, summary.json, transitions and the plots."""

@@ -1,0 +1,1 @@
+"""Studies of many walks on a Dask cluster: sweeps, the tuner and the robustness margins."""
