@@ -4,7 +4,7 @@
 
 import sys
 
-from cosim.build import main
+from cosim.cli import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(["build", *sys.argv[1:]]))

@@ -43,7 +43,7 @@ def _open_instances(fmu, unzipdir, sc, first_row):
     md = fmpy.read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     vr_in, vr_tau = [vr[x] for x in LEG_INPUTS], [vr[x] for x in TAU_NAMES]
-    params = {"LF": sc.controller_params("LF", load_robot().l)}
+    params = {"LF": sc.controller_params("LF")}
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName="bench")
     slave.instantiate(loggingOn=False)

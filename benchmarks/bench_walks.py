@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 
 from cosim.masters.native import run_walk
-from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
 from lc_core.interface import LEGS
 
@@ -19,7 +18,7 @@ def log(*a):
 
 
 def scenario(overrides=()):
-    return Scenario.load(None, list(overrides), load_robot().l)
+    return Scenario.load(None, list(overrides))
 
 
 def walk_overrides(duration, comm_step=None, record=True):

@@ -13,28 +13,28 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from cosim import paths
-from cosim.analysis.statics import add_parser as add_statics_parser
+from cosim.analysis import statics
+from cosim.analysis.objectives import ObjectiveError, template_key
 from cosim.analysis.verdict import verdict_line
 from cosim.build import add_parser as add_build_parser
-from cosim.masters.native import run_walk
-from cosim.masters.ssp import MASTERS, run_walk_ssp
+from cosim.masters import MASTERS, run_walk
+from cosim.masters.ssp.pack import write_ssps
 from cosim.output.results import new_run_dir, write_all
-from cosim.robot import load_robot
 from cosim.scenario.model import Scenario, ScenarioError
 from cosim.scenario.named import add_parser as add_scenarios_parser
 from cosim.studies.robustness.run import add_parser as add_robustness_parser
 from cosim.studies.sweep import add_parser as add_sweep_parser
 from cosim.studies.tune import add_parser as add_tune_parser
+from lc_core.interface import LEGS
 
 
 def cmd_walk(args):
-    robot = load_robot(args.urdf)
     overrides = list(args.set or [])
     if args.duration is not None:
         overrides.append(f"sim.duration={args.duration}")
     if args.comm_step is not None:
         overrides.append(f"sim.comm_step={args.comm_step}")
-    scenario = Scenario.load(args.scenario, overrides, robot.l)
+    scenario = Scenario.load(args.scenario, overrides, args.urdf)
     out = new_run_dir("walk", args.out)
     frames = []
     fps = 25
@@ -49,10 +49,10 @@ def cmd_walk(args):
                            ("--fmi 3", getattr(args, "fmi", 2) == 3)):
             if used:
                 raise ScenarioError(f"{flag} needs --master native (the SSP masters run the plant as an FMU)")
-        result = run_walk_ssp(scenario, master=master, urdf=args.urdf, progress=not args.quiet)
+        result = run_walk(scenario, master, urdf=args.urdf, progress=not args.quiet)
     else:
-        result = run_walk(scenario, urdf=args.urdf, backend=args.backend, progress=not args.quiet,
-                          gui=args.gui, frame_every=frame_every, on_frame=frames.append, fmi=getattr(args, "fmi", 2))
+        result = run_walk(scenario, backend=args.backend, progress=not args.quiet, gui=args.gui,
+                          frame_every=frame_every, on_frame=frames.append, fmi=getattr(args, "fmi", 2))
     write_all(out, result)
     if frames:
         import imageio.v2 as imageio  # imageio: only for --gif
@@ -95,6 +95,54 @@ def _version():
         return "unknown (not installed)"
 
 
+def cmd_statics(args):
+    """`cosim statics`: the static leg loads of the nominal patterns (cosim.analysis.statics)."""
+    patterns, unknown = [], []
+    for x in args.pattern or statics.PATTERNS:
+        try:
+            patterns.append(template_key(x))
+        except ObjectiveError:
+            unknown.append(x)
+    if unknown:
+        raise statics.StaticsError(f"--pattern {', '.join(unknown)}: unknown (known: "
+                           f"{', '.join(x.replace(' ', '-') for x in statics.PATTERNS)})")
+    sc = Scenario.load(args.scenario, list(args.set or []))
+    robot = sc.robot_spec
+    c = sc.controllers
+    beta, L_str, chi = (sum(getattr(c[leg], n) for leg in LEGS) / 4 for n in ("beta", "L_str", "chi_hat"))
+    com = statics.robot_com(robot)
+    print(f"W = {robot.weight:.2f} N, W/4 = {robot.weight / 4:.2f} N, chi_hat = {chi:.2f} N "
+          f"({chi / (robot.weight / 4):.3f} W/4); beta = {beta:.3f}, L_str = {L_str * 1000:.1f} mm; "
+          f"CoM at ({com[0] * 1000:+.1f}, {com[1] * 1000:+.1f}) mm")
+    print("per leg: min / mean load over the stance, min once the gate is open [N]; cut = stance fraction at "
+          "which the load first falls below chi_hat with the gate open (1 = never)")
+
+    def f(v):
+        return "    -" if v is None else f"{v:5.1f}"
+
+    for name in patterns:
+        legs, dynamic = statics.stance_report(name, beta, L_str, robot, chi)
+        print(f"{name} (on two feet or fewer {dynamic:.0%} of the cycle):")
+        for leg in LEGS:
+            r = legs[leg]
+            print(f"  {leg}: {f(r['min_load_N'])} / {f(r['mean_load_N'])}, gate open "
+                  f"{f(r['min_load_gate_open_N'])}; cut {r['cut']:.2f}")
+    return 0
+
+
+def add_statics_parser(sub):
+    """Register the `statics` subcommand on the cli's subparsers."""
+    s = sub.add_parser("statics", help="static leg loads of the nominal gait patterns: which stances "
+                                       "the unloading rule would cut", description=statics.__doc__.split("\n\n")[0])
+    s.add_argument("--scenario", type=Path, help="TOML scenario file (defaults: cosim/scenario/default_scenario.toml)")
+    s.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="a scenario override, as in walk --set (beta, L_str, robot.hip_x, ...)")
+    s.add_argument("--pattern", action="append", metavar="NAME",
+                   help=f"a gait template (default: all): {', '.join(x.replace(' ', '-') for x in statics.PATTERNS)}")
+    s.set_defaults(func=cmd_statics)
+    return s
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="cosim", description=__doc__.splitlines()[0])
     ap.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
@@ -132,7 +180,7 @@ def build_parser():
     # scenarios: the named scenarios shipped with the package (cosim/scenario/named.py)
     add_scenarios_parser(sub)
     # build: the FMUs and SSPs; arguments in cosim/build/__init__.py
-    add_build_parser(sub)
+    add_build_parser(sub, write_ssps)
     b = sub.add_parser("bench", help="run the benchmarks (benchmarks/run.py of a checkout; "
                                      "`cosim bench -- --help` for theirs)")
     b.add_argument("args", nargs=argparse.REMAINDER, help="arguments for benchmarks/run.py")
@@ -144,7 +192,7 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, FileNotFoundError) as e:
+    except (ScenarioError, statics.StaticsError, FileNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 3
 

@@ -36,10 +36,9 @@ KEYS = ["distance_m", "lateral_displacement_m", "heading_change_deg", "min_trunk
 
 def reference(backend="direct", fmu_path=None):
     from cosim.masters.native import run_walk
-    from cosim.robot import load_robot
     from cosim.scenario.model import Scenario
 
-    res = run_walk(Scenario.load(None, OVERRIDES, load_robot().l), backend=backend, fmu_path=fmu_path)
+    res = run_walk(Scenario.load(None, OVERRIDES), backend=backend, fmu_path=fmu_path)
     out = {k: res.summary[k] for k in KEYS}
     out["legs"] = {leg: {k: d[k] for k in LEG_KEYS} for leg, d in res.summary["legs"].items()}
     out["transitions"] = [[t, leg, kind] for t, leg, kind, *_ in res.transitions]
@@ -62,10 +61,9 @@ def figures(summary, transitions, keys=DEFAULT_KEYS, leg_keys=DEFAULT_LEG_KEYS):
 
 def default_walk(backend="direct", fmu_path=None):
     from cosim.masters.native import run_walk
-    from cosim.robot import load_robot
     from cosim.scenario.model import Scenario
 
-    res = run_walk(Scenario.load(None, DEFAULT_WALK, load_robot().l), backend=backend, fmu_path=fmu_path)
+    res = run_walk(Scenario.load(None, DEFAULT_WALK), backend=backend, fmu_path=fmu_path)
     return figures(res.summary, res.transitions)
 
 

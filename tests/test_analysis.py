@@ -263,11 +263,9 @@ def test_drift_figures_compare_the_first_and_the_last_minute():
 def run_recorded_walk(*overrides):
     """4 s at the default scenario, the cores in-process, recorded at every communication step."""
     from cosim.masters.native import run_walk
-    from cosim.robot import load_robot
     from cosim.scenario.model import Scenario
 
-    sc = Scenario.load(None, ["sim.duration=4", "sim.warmup=1", "sim.output_interval=0.001", *overrides],
-                       load_robot().l)
+    sc = Scenario.load(None, ["sim.duration=4", "sim.warmup=1", "sim.output_interval=0.001", *overrides])
     return sc, run_walk(sc, backend="direct")
 
 

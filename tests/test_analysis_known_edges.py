@@ -123,7 +123,7 @@ def test_mechanism_figures_of_a_long_walk_and_of_no_records():
     from cosim.scenario.model import Scenario
 
     robot = load_robot()
-    sc = Scenario.load(None, ["beta=0.75", "sim.warmup=0.5"], robot.l)
+    sc = Scenario.load(None, ["beta=0.75", "sim.warmup=0.5"])
     d = 0.001
     p = Pattern({"LF": 0.0, "RF": 0.5, "LH": 0.75, "RH": 0.5}, n=131, drift={"RH": d})
     rec = records(p, dt_per_cycle=100)[:12901]

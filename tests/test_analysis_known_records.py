@@ -76,12 +76,12 @@ def test_summarize_recovers_the_stated_walk():
     """The whole summary (cosim.masters.native.summarize) of the stated walk: a straight line at
     0.08 m per 1 s cycle along yaw 0.3 rad, 12 mm to its left, the transitions and records
     of the lateral-sequence walk at duty 0.8, the default scenario at beta = 0.75."""
-    from cosim.masters.native import summarize
+    from cosim.analysis.summary import WalkEnd, summarize
     from cosim.robot import load_robot
     from cosim.scenario.model import Scenario
 
     robot = load_robot()
-    sc = Scenario.load(None, ["beta=0.75", "sim.warmup=1.0", "sim.duration=10"], robot.l)
+    sc = Scenario.load(None, ["beta=0.75", "sim.warmup=1.0", "sim.duration=10"])
     p = lsw(duty=0.8, n=10)
     yaw0, v, off = 0.3, 0.08, 0.012
     t_end = 10.0 - 1e-3
@@ -91,7 +91,7 @@ def test_summarize_recovers_the_stated_walk():
     rec["x"] = v * t * math.cos(yaw0) - off * math.sin(yaw0)
     rec["y"] = v * t * math.sin(yaw0) + off * math.cos(yaw0)
     rec["z"][500] = 0.11
-    s = summarize(rec, p.transitions(), sc, t_end, 2.0, False, "ok", 0.0, 0.0, yaw0, robot=robot)
+    s = summarize(rec, p.transitions(), sc, WalkEnd(t_end, 2.0, False, "ok", (0.0, 0.0, yaw0)))
     assert s["duration_s"] == t_end and s["comm_step_s"] == sc.comm_step
     assert s["distance_m"] == approx(v * t[-1]) and s["lateral_displacement_m"] == approx(off)
     assert s["lateral_drift_m"] == approx(off) and s["heading_change_deg"] == approx(0.0)

@@ -15,7 +15,6 @@ from pathlib import Path
 import pytest
 
 from cosim.masters.native import run_walk
-from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
 from lc_core.interface import LEGS
 
@@ -34,7 +33,7 @@ def bench(part):
 
 def scenario(*overrides):
     # the default scenario, 2 s; no warm-up, so that every leg has a duty factor in 2 s
-    return Scenario.load(None, ["sim.duration=2", "sim.warmup=0", *overrides], load_robot().l)
+    return Scenario.load(None, ["sim.duration=2", "sim.warmup=0", *overrides])
 
 
 def figures(res):
@@ -107,7 +106,7 @@ def test_physics_floor_replays_the_walk_exactly():
     """The floor the ratios use: the plant alone, driven by the walk's recorded torques,
     follows the walk's trunk trajectory bit for bit (so it has the walk's contacts)."""
     b = bench("physics")
-    sc = Scenario.load(None, ["sim.duration=0.5"], load_robot().l)
+    sc = Scenario.load(None, ["sim.duration=0.5"])
     rec, ref = b.record_walk(sc)
     out, traj = b.floor_run(sc, rec, "replay")
     assert out["steps"] == 500 and out["loop_s"] > 0

@@ -10,7 +10,6 @@ import pytest
 
 from cosim import build as build_fmu
 from cosim.masters.native import run_walk
-from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
 
 
@@ -26,7 +25,7 @@ def slow_fmu(tmp_path_factory):
 
 
 def scenario(*overrides):
-    return Scenario.load(None, ["sim.duration=1.5", "sim.warmup=0", *overrides], load_robot().l)
+    return Scenario.load(None, ["sim.duration=1.5", "sim.warmup=0", *overrides])
 
 
 def loader_bytes(fmu):

@@ -388,15 +388,13 @@ def test_fmi3_walk_equals_fmi2_walk_bit_for_bit(fmu3, coordinated):
     import numpy as np
 
     from cosim.masters.native import run_walk
-    from cosim.robot import load_robot
     from cosim.scenario.model import Scenario
 
-    robot = load_robot(None)
     overrides = ["sim.duration=0.5", "coordination.enabled=true"] if coordinated else ["sim.duration=1.0"]
     coordination = cs.fmu_file("Coordination") if coordinated else None
     walks = {}
     for fmi, path in ((2, cs.fmu_file("LegController")), (3, fmu3)):
-        scenario = Scenario.load(None, overrides, robot.l)
+        scenario = Scenario.load(None, overrides)
         walks[fmi] = run_walk(scenario, fmu_path=path, fmi=fmi, coordination_fmu=coordination)
     a, b = walks[2], walks[3]
     assert a.summary["status"] == b.summary["status"] == "ok"

@@ -45,7 +45,7 @@ def test_do_step_returns_ok_through_a_60s_walk(new):
                sensor=SensorParams(filter_tau=sc.plant.filter_tau, release_floor=sc.plant.release_floor)) as plant:
         plant.reset(theta0)
         start = plant.read_inputs()
-        insts = [new(leg, params=sc.controller_params(leg, l), inputs=dict(zip(LEG_INPUTS, start[i])))
+        insts = [new(leg, params=sc.controller_params(leg), inputs=dict(zip(LEG_INPUTS, start[i])))
                  for i, leg in enumerate(LEGS)]
         # the FMI functions on prebuilt ctypes arrays (fmpy's setReal/getReal build them per call)
         in_vr = (ctypes.c_uint * 7)(*[insts[0].vr[n] for n in LEG_INPUTS])

@@ -395,10 +395,9 @@ def test_sensor_step_must_be_positive(dt):
 
 def test_sensor_default_step_is_the_default_communication_step():
     from cosim.plant.sensor import ForceSensor
-    from cosim.robot import load_robot
     from cosim.scenario.model import Scenario
 
-    assert ForceSensor().dt == Scenario.load(None, [], load_robot().l).sim.comm_step
+    assert ForceSensor().dt == Scenario.load(None, []).sim.comm_step
 
 
 @examples(100)

@@ -170,9 +170,9 @@ def test_the_urdf_carries_the_derived_trunk_tensor():
 
 
 # ------------------------------------------------------------------ runs use the scenario's robot
-def _scenario(*overrides):
+def _scenario(*overrides, urdf=None):
     from cosim.scenario.model import Scenario
-    return Scenario.load(None, ["sim.duration=0.05", "sim.settle=0.05", *overrides])
+    return Scenario.load(None, ["sim.duration=0.05", "sim.settle=0.05", *overrides], urdf)
 
 
 def test_a_walk_simulates_and_writes_the_scenarios_robot(tmp_path):
@@ -196,9 +196,9 @@ def test_explicit_urdf_and_robot_values_conflict(tmp_path):
 
     path = tmp_path / "mine.urdf"
     path.write_text(generate_urdf({"foot_mass": 0.07}))
-    assert load_robot(run_walk(_scenario(), urdf=path, backend="direct").urdf).link_masses["LF_foot"] == 0.07
+    assert load_robot(run_walk(_scenario(urdf=path), backend="direct").urdf).link_masses["LF_foot"] == 0.07
     with pytest.raises(ScenarioError, match=r"--urdf .*mine\.urdf and robot\.hip_x = 0\.15 conflict"):
-        run_walk(_scenario("robot.hip_x=0.15"), urdf=path, backend="direct")
+        _scenario("robot.hip_x=0.15", urdf=path)
 
 
 def test_ssp_masters_refuse_a_non_default_robot(tmp_path):

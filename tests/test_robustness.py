@@ -72,7 +72,7 @@ def test_judge_reads_the_criteria_from_the_summary():
 def test_every_margin_makes_a_valid_scenario_that_does_what_it_says(name):
     m = R.MARGINS[name]
     assert m.overrides(0.0) == []
-    sc = Scenario.load(None, m.overrides(m.hi / 2), load_robot().l)
+    sc = Scenario.load(None, m.overrides(m.hi / 2))
     if m.kind == "push":
         (p,) = sc.pushes
         assert p.impulse == pytest.approx(m.hi / 2) and p.time == R.PUSH_TIME
@@ -115,22 +115,22 @@ def test_each_target_is_walked_at_its_phases_with_its_value():
     TERRAIN_AT, rough ground with 4 seeds, the slopes and the payload (+25 % of the robot's
     mass) once."""
     from cosim.studies.robustness import targets as T
-    sc = Scenario.load(None, [], load_robot().l)
+    sc = Scenario.load(None, [])
     mass = load_robot().total_mass
     by = {t.margin: t.variants(sc, mass) for t in T.TARGETS}
     cycle = sc.controller.T_sw / (1.0 - sc.controller.beta)
     assert [len(v) for v in by.values()] == [1, 1, 4, 4, 4, 4, 4, 1]
-    pushes = [Scenario.load(None, sets, load_robot().l).pushes[0] for _, sets in by["push_fore_aft"]]
+    pushes = [Scenario.load(None, sets).pushes[0] for _, sets in by["push_fore_aft"]]
     assert [p.time for p in pushes] == pytest.approx([R.PUSH_TIME + k * cycle / 4 for k in range(4)])
     assert all(p.force == (20.0, 0.0, 0.0) and p.duration == R.PUSH_DURATION for p in pushes)
-    lateral = Scenario.load(None, by["push_lateral"][0][1], load_robot().l).pushes[0]
+    lateral = Scenario.load(None, by["push_lateral"][0][1]).pushes[0]
     assert lateral.force == (0.0, 20.0, 0.0)
-    steps = [Scenario.load(None, sets, load_robot().l).terrain for _, sets in by["step_down"]]
+    steps = [Scenario.load(None, sets).terrain for _, sets in by["step_down"]]
     stride = sc.controller.L_str / sc.controller.beta
     assert [s.position for s in steps] == pytest.approx([R.TERRAIN_AT + k * stride / 4 for k in range(4)])
     assert all(s.kind == "step" and s.direction == "down" and s.height == 0.02 for s in steps)
-    assert [Scenario.load(None, sets, load_robot().l).terrain.seed for _, sets in by["rough"]] == [0, 1, 2, 3]
-    payload = Scenario.load(None, by["payload"][0][1], load_robot().l).payload
+    assert [Scenario.load(None, sets).terrain.seed for _, sets in by["rough"]] == [0, 1, 2, 3]
+    payload = Scenario.load(None, by["payload"][0][1]).payload
     assert payload.mass == pytest.approx(0.25 * mass) and payload.time == 0.0
 
 

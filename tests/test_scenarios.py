@@ -30,8 +30,8 @@ def test_the_catalog_lists_the_shipped_scenarios_default_first():
 
 
 def test_the_default_name_is_the_defaults():
-    assert (Scenario.load(named_scenarios.DEFAULT_NAME, [], ROBOT.l).flat()
-            == Scenario.load(None, [], ROBOT.l).flat())
+    assert (Scenario.load(named_scenarios.DEFAULT_NAME, []).flat()
+            == Scenario.load(None, []).flat())
 
 
 @pytest.mark.parametrize("name", [n for n in SHIPPED if n != "seed-values"])   # seed-values: no study file
@@ -39,8 +39,8 @@ def test_a_named_scenario_has_the_values_of_its_study(name):
     """Each shipped scenario holds only differences from the defaults; resolved, it is its
     study's scenario value for value (but the study's duration)."""
     s = named_scenarios.load(name)
-    got = Scenario.load(name, [], ROBOT.l).flat()
-    study = Scenario.load(ROOT / s.source, [], ROBOT.l).flat()
+    got = Scenario.load(name, []).flat()
+    study = Scenario.load(ROOT / s.source, []).flat()
     # the default walk is its study's with the swing inhibition, which leaves that walk's motion
     # as it was (tests/test_inhibition.py); its study was made without it
     skip = ("sim.duration", "inhibition.enabled") if name == named_scenarios.DEFAULT_NAME else ("sim.duration",)
@@ -50,7 +50,7 @@ def test_a_named_scenario_has_the_values_of_its_study(name):
 @pytest.mark.parametrize("name", SHIPPED)
 def test_each_named_scenario_walks_its_pattern_for_20_s(name, fmu_path, coordination_fmu):
     s = named_scenarios.load(name)
-    sc = Scenario.load(name, ["sim.duration=20"], ROBOT.l)
+    sc = Scenario.load(name, ["sim.duration=20"])
     res = run_walk(sc, fmu_path=fmu_path, coordination_fmu=coordination_fmu if sc.coordination.enabled else None)
     summary = res.summary
     assert summary["status"] == "ok" and not summary["fell"]
@@ -72,7 +72,7 @@ def test_the_default_walk_is_the_locked_walk_with_its_tripod_statics(fmu_path):
     """The default's fore legs keep about two thirds of their stance, as the tripod statics
     predicts for a diagonal-sequence walk (the leg diagonal to a swinging one is unloaded);
     the hind legs keep theirs."""
-    res = run_walk(Scenario.load(None, ["sim.duration=20"], ROBOT.l), fmu_path=fmu_path)
+    res = run_walk(Scenario.load(None, ["sim.duration=20"]), fmu_path=fmu_path)
     s = res.summary
     assert s["verdict"] == "diagonal-sequence walk, locked, 100% of lift-offs by unloading"
     legs = s["legs"]
@@ -95,7 +95,7 @@ def _legs(coherence, loads):
 
 
 def test_locked_needs_every_leg_coherent_in_a_classified_pattern():
-    sc = Scenario.load(None, [], ROBOT.l)
+    sc = Scenario.load(None, [])
     loads = [(10, 1.0)] * 4
     assert verdict_fields(_legs([1.0, 0.95, 0.99, 0.97], loads), "trot", sc, ROBOT)["locked"]
     assert not verdict_fields(_legs([1.0, 0.949, 0.99, 0.97], loads), "trot", sc, ROBOT)["locked"]
@@ -110,7 +110,7 @@ def test_liftoffs_by_unloading_pools_the_legs_by_their_counts():
 
 
 def test_stroke_fraction_is_the_stroke_over_each_legs_own_L_str():
-    sc = Scenario.load(None, ["controller.LF.L_str=0.08"], ROBOT.l)
+    sc = Scenario.load(None, ["controller.LF.L_str=0.08"])
     legs = _legs([1.0] * 4, [(1, 1.0)] * 4)
     verdict_fields(legs, "pronk", sc, ROBOT)
     assert legs["LF"]["stroke_fraction"] == pytest.approx(0.05 / 0.08)
@@ -119,7 +119,7 @@ def test_stroke_fraction_is_the_stroke_over_each_legs_own_L_str():
 
 def test_unknown_scenario_name_lists_the_known_ones(tmp_path):
     with pytest.raises(ScenarioError) as e:
-        Scenario.load("no-such-walk", [], ROBOT.l)
+        Scenario.load("no-such-walk", [])
     assert "not a named scenario" in str(e.value) and "diagonal-sequence-walk" in str(e.value)
 
 
@@ -135,4 +135,4 @@ def test_a_bad_about_table_is_named(tmp_path, about, word):
     f.write_text("[about]\n" + "\n".join(f"{k} = {v}" for k, v in full.items()) + "\n")
     tomllib.loads(f.read_text())
     with pytest.raises(ScenarioError, match=word):
-        Scenario.load(f, [], ROBOT.l)
+        Scenario.load(f, [])

@@ -16,7 +16,7 @@ from lc_core.interface import LEGS
 ROBOT = load_robot()
 # The seed-values robot: its trunk's CoM is centred between the hips, where the tripod
 # statics has the closed forms tested below (the default robot's CoM is 4 mm aft).
-SEED_ROBOT = load_robot(urdf_for(Scenario.load("seed-values", [], ROBOT.l).robot))
+SEED_ROBOT = load_robot(urdf_for(Scenario.load("seed-values", []).robot))
 W = 40.0
 
 

@@ -13,7 +13,6 @@ from pathlib import Path
 import pytest
 
 from cosim.cli import build_parser
-from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
 from cosim.studies import tune
 
@@ -45,7 +44,7 @@ def test_the_studies_are_found():
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=rel)
 def test_every_scenario_toml_loads(path):
-    sc = Scenario.load(path, [], load_robot().l)
+    sc = Scenario.load(path, [])
     assert sc.sim.duration > 0 and sc.comm_step > 0
 
 

@@ -17,10 +17,9 @@ def summary():
     """A 1.5 s walk's summary (the cores in-process), as summary.json holds it."""
     from cosim.masters.native import run_walk
     from cosim.output.results import write_summary
-    from cosim.robot import load_robot
     from cosim.scenario.model import Scenario
 
-    sc = Scenario.load(None, ["sim.duration=1.5", "sim.warmup=0.2"], load_robot().l)
+    sc = Scenario.load(None, ["sim.duration=1.5", "sim.warmup=0.2"])
     res = run_walk(sc, backend="direct")
     return res.summary, write_summary
 

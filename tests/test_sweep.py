@@ -85,7 +85,7 @@ def test_point_ids_are_stable_and_repeats_perturb_only_the_settling():
     f0, f1 = r0.scenario.flat(), r1.scenario.flat()
     assert f1["sim.settle"] == pytest.approx(f0["sim.settle"] + sweep.SETTLE_STEP)
     assert {k for k in f0 if f0[k] != f1[k]} == {"sim.settle"}
-    assert r0.scenario == Scenario.load(None, SHORT + ["dy_AEP=0.0", "beta=0.75"], L)
+    assert r0.scenario == Scenario.load(None, SHORT + ["dy_AEP=0.0", "beta=0.75"])
 
 
 def test_scenario_file_content_is_part_of_the_id(tmp_path):
@@ -152,7 +152,7 @@ def test_worker_extracts_the_fmu_once_per_process(fmu_path):
     b = sweep.worker_fmu(sha, data)
     assert a == b and Path(a[1], "modelDescription.xml").is_file()
     assert len(sweep.EXTRACTIONS) - n <= 1 and sweep.EXTRACTIONS.count(sha) == 1
-    bad = sweep.run_point("x", Scenario.load(None, SHORT, L).to_tables(), "0" * 64, data)
+    bad = sweep.run_point("x", Scenario.load(None, SHORT).to_tables(), "0" * 64, data)
     assert bad["summary"] is None and bad["status"].startswith("error: RuntimeError")
 
 

@@ -191,7 +191,7 @@ def test_unknown_objectives_are_clear_errors(spec):
 def test_param_specs():
     from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
 
-    base = Scenario.load(None, [], L)
+    base = Scenario.load(None, [])
     name, d = tune.parse_param("beta=0.6:0.9", base)
     assert name == "beta" and d == FloatDistribution(0.6, 0.9)
     assert tune.parse_param("plant.filter_tau=0.002:0.05:log", base)[1] == FloatDistribution(0.002, 0.05, log=True)
@@ -208,7 +208,7 @@ def test_param_specs():
     ("beta=0.7,0.7", "repeated"), ("beta=nan:1", "finite"), ("beta=0.6:0.7:log:x", "lo:hi:log"),
 ])
 def test_bad_param_specs_are_clear_errors(spec, word):
-    base = Scenario.load(None, [], L)
+    base = Scenario.load(None, [])
     with pytest.raises(tune.TuneError, match="--param") as e:
         tune.parse_param(spec, base)
     assert word in str(e.value)
@@ -268,7 +268,7 @@ def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu
 
     # best.toml is a scenario file giving the best trial's walk
     best = min(study.trials, key=lambda t: t.value)
-    sc = Scenario.load(out / "best.toml", [], L)
+    sc = Scenario.load(out / "best.toml", [])
     assert sc.plant.filter_tau == best.params["plant.filter_tau"]
     assert sc.controller.Kp[0] == best.params["Kp[1]"]
     walk = run_walk(sc, fmu_path=fmu_path).summary

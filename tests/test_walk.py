@@ -25,7 +25,7 @@ LEG_KEYS = ["duty_factor", "swing_duration_s", "stance_duration_s", "stride_leng
 
 
 def scenario(*overrides):
-    return Scenario.load(None, list(overrides), ROBOT.l)
+    return Scenario.load(None, list(overrides))
 
 
 @pytest.fixture(scope="module")
@@ -147,7 +147,7 @@ def test_cli_bad_value_fails_fast_and_writes_nothing(tmp_path):
 
 def test_missing_scenario_file_is_a_clear_error(tmp_path):
     with pytest.raises(ScenarioError, match="no such file"):
-        Scenario.load(tmp_path / "nope.toml", [], ROBOT.l)
+        Scenario.load(tmp_path / "nope.toml", [])
 
 
 def test_fall_ends_the_run_and_keeps_what_was_recorded(fmu_path, tmp_path):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from cosim.adaptation import weight_threshold as WT
+from cosim.adaptation.base import WalkContext
 from cosim.masters.native import run_walk
 from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
@@ -84,4 +85,4 @@ def test_a_payload_put_on_mid_walk_engages_it_when_the_estimate_leaves_the_band(
 
 def test_the_load_following_threshold_supersedes_it():
     sc = Scenario.load(None, ["adaptation.load_threshold=true", ON])
-    assert WT.weight_threshold(sc, {}, (), 44.0, 1e-3) is None
+    assert WT.weight_threshold(sc, WalkContext((), {}, 44.0, 1e-3)) is None

@@ -16,9 +16,14 @@ adaptation.load_threshold = false (the seed's controller) nothing is computed an
 is bit for bit the one without this module.
 """
 
+from cosim.adaptation.base import Adaptation, WalkContext
 
-class LoadThreshold:
+
+class LoadThreshold(Adaptation):
     """chi_mod per leg from the legs' f_n: update(f_n) once per communication step h."""
+
+    name = "load_threshold"
+    modulates = True
 
     def __init__(self, chi_hats, quarter_weight, tau_s, h):
         if not tau_s > 0:
@@ -33,3 +38,15 @@ class LoadThreshold:
         a = self.a
         self.mean = [m + a * (f - m) for m, f in zip(self.mean, f_n)]
         return [r * m - c for r, m, c in zip(self.ratios, self.mean, self.chi_hats)]
+
+    def modulation(self, t, f_n, stance, phi):
+        """chi_mod from this step's f_n (no omega_mod)."""
+        return None, self.update(f_n, t)
+
+
+def load_threshold(scenario, context: WalkContext) -> LoadThreshold | None:
+    """The scenario's LoadThreshold (adaptation.load_threshold), or None when it is off."""
+    if not scenario.adaptation.load_threshold:
+        return None
+    return LoadThreshold([context.params[leg]["chi_hat"] for leg in context.legs], context.weight / 4,
+                         scenario.adaptation.tau_s, context.h)

@@ -15,6 +15,7 @@ its last step (the value the next doStep starts from).  Never the default: the s
 ablation.timed_transitions switches it on (native master only).
 """
 
+from cosim.adaptation.base import Adaptation, WalkContext
 from cosim.scenario.model import ScenarioError
 from lc_core.oscillator import TWO_PI, phi_AEP
 
@@ -49,3 +50,22 @@ def phi_aeps(scenario, legs):
     if problems:
         raise ScenarioError(problems)
     return [phi_AEP(scenario.controllers[leg].beta) for leg in legs]
+
+
+class TimedBaseline(Adaptation):
+    """The baseline as an adaptation: the f_n each controller receives, timed by its phase."""
+
+    name = "timed_baseline"
+    transforms_inputs = True
+
+    def __init__(self, phi_aeps: list):
+        self.phi_aeps = phi_aeps
+
+    def inputs(self, rows, stance, phi):
+        """The plant's rows with f_n replaced by timed_f_n."""
+        return timed_inputs(rows, stance, phi, self.phi_aeps)
+
+
+def timed_baseline(scenario, context: WalkContext) -> TimedBaseline | None:
+    """The scenario's timed baseline (ablation.timed_transitions), or None when it is off."""
+    return TimedBaseline(phi_aeps(scenario, context.legs)) if scenario.ablation.timed_transitions else None

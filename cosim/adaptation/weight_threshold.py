@@ -22,11 +22,16 @@ normal forces add up to more than the weight).  Off by default (adaptation.weigh
 its ablation in docs/robustness.md); native master only where it acts (a payload).
 """
 
+from cosim.adaptation.base import Adaptation, WalkContext
+
 DEAD_BAND = 0.05     # |estimate / W - 1| at or below which chi_mod is 0
 
 
-class WeightThreshold:
+class WeightThreshold(Adaptation):
     """chi_mod per leg from the sum of the legs' f_n: update(f_n) once per communication step h."""
+
+    name = "weight_threshold"
+    modulates = True
 
     def __init__(self, chi_hats, weight, tau_s, h):
         if not tau_s > 0:
@@ -55,14 +60,23 @@ class WeightThreshold:
             self.engaged_at = t
         return [c * e for c in self.chi_hats]
 
+    def settle(self, f_n):
+        """It weighs the standing robot (a payload carried from the start)."""
+        self.update(f_n)
+
+    def modulation(self, t, f_n, stance, phi):
+        """chi_mod from this step's f_n (no omega_mod)."""
+        return None, self.update(f_n, t)
+
     def report(self):
         """What the walk's summary says of it."""
         return {"engaged_at_s": self.engaged_at, "weight_ratio": 1.0 + self.ratio, "dead_band": DEAD_BAND}
 
 
-def weight_threshold(scenario, params, legs, weight, h):
+def weight_threshold(scenario, context: WalkContext) -> WeightThreshold | None:
     """The scenario's WeightThreshold, or None when it is off or superseded by the per-leg
     load-following threshold (adaptation.load_threshold, which already follows the load)."""
     if not scenario.adaptation.weight_threshold or scenario.adaptation.load_threshold:
         return None
-    return WeightThreshold([params[leg]["chi_hat"] for leg in legs], weight, scenario.adaptation.tau_s, h)
+    return WeightThreshold([context.params[leg]["chi_hat"] for leg in context.legs], context.weight,
+                           scenario.adaptation.tau_s, context.h)

@@ -482,3 +482,12 @@ def mechanism_figures(rec, transitions, scenario, legs, robot):
         "weight_N": weight,
         "chi_hat_over_quarter_weight": chi_hat / (weight / 4.0),
     }
+
+
+LOCKED_COHERENCE = 0.95      # every leg's phase coherence at least this: the pattern is locked
+
+
+def is_locked(gait, coherence):
+    """A classified pattern with every leg's phase coherence ({leg: R}) >= LOCKED_COHERENCE."""
+    return gait in GAIT_TEMPLATES and all(
+        coherence[leg] is not None and coherence[leg] >= LOCKED_COHERENCE for leg in LEGS)

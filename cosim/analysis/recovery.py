@@ -16,8 +16,7 @@ walk's own distance and speed tell.
 
 import numpy as np
 
-from cosim.analysis.gait import classify, window_offsets
-from cosim.analysis.verdict import is_locked
+from cosim.analysis.gait import classify, is_locked, window_offsets
 
 RELOCK_WINDOW = 4        # LF cycles per window
 RELOCK_CYCLES = 5        # "locked again within 5 cycles"

@@ -31,15 +31,10 @@ nothing in a tripod (the CoM lies near the other diagonal), which is why single-
 walks lose their diagonal leg early at chi_hat ~ W/4.
 """
 
-from pathlib import Path
 
 import numpy as np
 
 from cosim.analysis.gait import GAIT_TEMPLATES
-from cosim.analysis.objectives import ObjectiveError, template_key
-from cosim.robot import load_robot
-from cosim.robot.design import urdf_for
-from cosim.scenario.model import Scenario, ScenarioError
 from lc_core.interface import LEGS
 
 PATTERNS = tuple(GAIT_TEMPLATES)
@@ -47,7 +42,7 @@ SAMPLES = 400                    # moments per cycle
 GATE_CYCLES = 0.25               # phi > phi_AEP + pi/2: a quarter cycle after touchdown at omega_hat
 
 
-class StaticsError(ScenarioError):
+class StaticsError(ValueError):
     """A support the statics cannot solve (fewer than three feet, or collinear ones), or an
     unknown pattern; the command exits 3 with the message."""
 
@@ -153,50 +148,3 @@ def stance_report(pattern, beta, L_str, robot, chi, samples=SAMPLES):
         }
     dynamic = sum(1 for _, _, d, _ in rows if d) / len(rows)
     return legs, dynamic
-
-
-def cmd_statics(args):
-    patterns, unknown = [], []
-    for x in args.pattern or PATTERNS:
-        try:
-            patterns.append(template_key(x))
-        except ObjectiveError:
-            unknown.append(x)
-    if unknown:
-        raise StaticsError(f"--pattern {', '.join(unknown)}: unknown (known: "
-                           f"{', '.join(x.replace(' ', '-') for x in PATTERNS)})")
-    sc = Scenario.load(args.scenario, list(args.set or []), load_robot().l)
-    robot = load_robot(urdf_for(sc.robot))
-    c = sc.controllers
-    beta, L_str, chi = (sum(getattr(c[leg], n) for leg in LEGS) / 4 for n in ("beta", "L_str", "chi_hat"))
-    com = robot_com(robot)
-    print(f"W = {robot.weight:.2f} N, W/4 = {robot.weight / 4:.2f} N, chi_hat = {chi:.2f} N "
-          f"({chi / (robot.weight / 4):.3f} W/4); beta = {beta:.3f}, L_str = {L_str * 1000:.1f} mm; "
-          f"CoM at ({com[0] * 1000:+.1f}, {com[1] * 1000:+.1f}) mm")
-    print("per leg: min / mean load over the stance, min once the gate is open [N]; cut = stance fraction at "
-          "which the load first falls below chi_hat with the gate open (1 = never)")
-
-    def f(v):
-        return "    -" if v is None else f"{v:5.1f}"
-
-    for name in patterns:
-        legs, dynamic = stance_report(name, beta, L_str, robot, chi)
-        print(f"{name} (on two feet or fewer {dynamic:.0%} of the cycle):")
-        for leg in LEGS:
-            r = legs[leg]
-            print(f"  {leg}: {f(r['min_load_N'])} / {f(r['mean_load_N'])}, gate open "
-                  f"{f(r['min_load_gate_open_N'])}; cut {r['cut']:.2f}")
-    return 0
-
-
-def add_parser(sub):
-    """Register the `statics` subcommand on the cli's subparsers."""
-    s = sub.add_parser("statics", help="static leg loads of the nominal gait patterns: which stances "
-                                       "the unloading rule would cut", description=__doc__.split("\n\n")[0])
-    s.add_argument("--scenario", type=Path, help="TOML scenario file (defaults: cosim/scenario/default_scenario.toml)")
-    s.add_argument("--set", action="append", metavar="NAME=VALUE",
-                   help="a scenario override, as in walk --set (beta, L_str, robot.hip_x, ...)")
-    s.add_argument("--pattern", action="append", metavar="NAME",
-                   help=f"a gait template (default: all): {', '.join(x.replace(' ', '-') for x in PATTERNS)}")
-    s.set_defaults(func=cmd_statics)
-    return s

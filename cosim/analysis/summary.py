@@ -2,9 +2,12 @@
 every sim.output_interval), the WalkResult, and its summary (summary.json: the distance,
 speed and attitude figures, the gait figures of cosim.analysis.gait, the verdict of cosim.analysis.verdict)."""
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -12,10 +15,30 @@ from cosim import provenance
 from cosim.analysis.gait import gait_figures, mechanism_figures
 from cosim.analysis.recovery import end_figures, push_figures, terrain_figures
 from cosim.analysis.schema import VERSION as SCHEMA_VERSION
-from cosim.analysis.verdict import verdict_fields
-from cosim.masters.disturbance import STALLED
-from cosim.robot import load_robot
+from cosim.analysis.verdict import STALLED, verdict_fields
 from lc_core.interface import LEGS
+
+
+class Transition(NamedTuple):
+    """One leg's swing/stance transition, as every master records it."""
+    t: float                       # [s] when the controller decided it (in doStep(t))
+    leg: str
+    kind: str                      # "touchdown" or "liftoff"
+    foot_xy: tuple                 # (x, y) [m] of the foot, world frame, at the transition
+    x_hip: float                   # [m] the foot's x in the hip frame (the stroke's end)
+    seen: tuple | None             # (f_n, phi, chi) at t: what the decision read
+    seen_before: tuple | None      # (f_n, phi, chi) a step earlier: what ended the phase
+
+
+@dataclass(frozen=True)
+class WalkEnd:
+    """How a walk ended, besides its records and transitions."""
+    t_end: float                   # [s] the last communication point
+    wall: float                    # [s] wall-clock time of the walk
+    fell: bool
+    status: str                    # "ok", a fall's, a stall's or a controller's failure
+    start: tuple = (0.0, 0.0, 0.0)  # (x0 [m], y0 [m], yaw0 [rad]) of the trunk after the settle
+    reports: dict = field(default_factory=dict)   # adaptation name -> its report()
 
 
 def record_dtype():
@@ -38,11 +61,14 @@ class WalkResult:
     urdf: Path = None       # the URDF simulated (None: urdf/quadruped.urdf, as the plant FMU bundles)
 
 
-def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw0, robot=None, weight_threshold=None):
-    """The walk's summary (summary.json); robot: the RobotSpec walked (default: the default URDF's);
-    weight_threshold: WeightThreshold.report() of the walk (None: not run, as in the SSP masters)."""
+def summarize(rec: np.ndarray, transitions: list, scenario, end: WalkEnd) -> dict:
+    """The walk's summary (summary.json) from its records, transitions and end, for the
+    scenario's resolved robot."""
     h = scenario.comm_step
-    duration = float(t_end)
+    duration = float(end.t_end)
+    x0, y0, yaw0 = end.start
+    wall, fell, status = end.wall, end.fell, end.status
+    robot = scenario.robot_spec
     if len(rec):
         dx, dy = rec["x"][-1] - x0, rec["y"][-1] - y0
         c, s = math.cos(yaw0), math.sin(yaw0)
@@ -81,13 +107,13 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
         "footfall_order": order,
         "gait": gait,
         "gait_template_distance": gait_dist,
-        **verdict_fields(legs, gait, scenario, robot or load_robot()),
+        **verdict_fields(legs, gait, scenario, robot),
         "stalled": status.startswith(STALLED),
         "terrain": terrain_figures(scenario, rec, x0, transitions),
         "pushes": push_figures(scenario, transitions),
-        "weight_threshold": weight_threshold,
+        "weight_threshold": end.reports.get("weight_threshold"),
         **end_figures(transitions),
-        **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
+        **mechanism_figures(rec, transitions, scenario, legs, robot),
         "parameters": scenario.flat(),
         "provenance": provenance.record(),
     }

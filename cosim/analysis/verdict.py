@@ -17,11 +17,11 @@ pattern), liftoffs_by_unloading (the share of all lift-offs after the warm-up tr
 the load condition, Section 4.4.3, the phase gate already open) and verdict (one line).
 """
 
-from cosim.analysis.gait import GAIT_TEMPLATES
+from cosim.analysis.gait import GAIT_TEMPLATES, LOCKED_COHERENCE, is_locked  # noqa: F401  (the verdict's)
 from cosim.analysis.statics import stance_report
 from lc_core.interface import LEGS
 
-LOCKED_COHERENCE = 0.95      # every leg's phase coherence at least this: the pattern is locked
+STALLED = "stalled"       # the first word of a stall's status (cosim.masters.stall)
 
 
 def _mean(scenario, name):
@@ -40,10 +40,6 @@ def leg_statics(pattern, scenario, robot):
                   "min_load_gate_open_N": r["min_load_gate_open_N"]} for leg, r in legs.items()}
 
 
-def is_locked(gait, coherence):
-    """A classified pattern with every leg's phase coherence ({leg: R}) >= LOCKED_COHERENCE."""
-    return gait in GAIT_TEMPLATES and all(
-        coherence[leg] is not None and coherence[leg] >= LOCKED_COHERENCE for leg in LEGS)
 
 
 def liftoffs_by_unloading(legs):

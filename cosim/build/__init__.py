@@ -13,7 +13,6 @@ folder's fmu_src/<Model>/build.py declares; fmi3.py the FMI 3.0 route; ssp.py th
 (the SSV values come from cosim.masters.ssp.pack, which places the robot in the plant).
 """
 
-import argparse
 import fcntl
 import subprocess
 import sys
@@ -121,7 +120,10 @@ def add_arguments(ap):
     return ap
 
 
-def run(args) -> int:
+def run(args, write_ssps=None) -> int:
+    """`cosim build`: the FMUs, and with --ssp the SSPs that write_ssps(out, controller,
+    plant, coordination) packs (the masters' packing, cosim.masters.ssp.pack.write_ssps,
+    handed in by the command line: the builders never import the simulator)."""
     out = Path(args.out) if args.out is not None else paths.fmu_dir()
     if getattr(args, "fmi", 2) == 3 and args.ssp:
         print("cosim build: --ssp holds the FMI 2.0 FMUs; build them without --fmi 3", file=sys.stderr)
@@ -136,29 +138,15 @@ def run(args) -> int:
         plant = build_plant(out)
         print(f"wrote {plant}")
         if args.ssp:
-            # the simulator (pybullet: the SSV values hold the start pose read back from the plant),
-            # only for --ssp: the builders never import it
-            from cosim.masters.ssp.pack import build_ssp
-            print(f"wrote {build_ssp(out, controller_fmu=path, plant_fmu=plant)}")
-            coordinated = build_ssp(out, controller_fmu=path, plant_fmu=plant, coordinated=True,
-                                    coordination_fmu=coordination)
-            print(f"wrote {coordinated}")
+            for ssp in write_ssps(out, path, plant, coordination):
+                print(f"wrote {ssp}")
     return 0
 
 
-def add_parser(sub):
-    """Register the `build` subcommand on the cli's subparsers."""
+def add_parser(sub, write_ssps):
+    """Register the `build` subcommand on the cli's subparsers (write_ssps: see run)."""
     b = sub.add_parser("build", help="build the FMUs (and the SSPs) into a folder",
                        description=__doc__.split("\n\n")[0])
     add_arguments(b)
-    b.set_defaults(func=run)
+    b.set_defaults(func=lambda args: run(args, write_ssps))
     return b
-
-
-def main(argv=None) -> int:
-    ap = add_arguments(argparse.ArgumentParser(prog="build_fmu.py", description=__doc__.split("\n\n")[0]))
-    return run(ap.parse_args(argv))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,2 +1,24 @@
 """The co-simulation masters: the native fmpy loop (native), its FMU banks (banks, banks3),
-the disturbances it applies, and the SSP masters (ssp: packing, fmpy's and libcosim's loops)."""
+the coordination as an adaptation, the disturbances and the stall watch it applies, and
+the SSP masters (ssp: packing, fmpy's and libcosim's loops).
+
+    result = run_walk(scenario)                          # native (the default)
+    result = run_walk(scenario, master="libcosim")       # or "fmpy-ssp": the SSP masters
+"""
+
+from __future__ import annotations
+
+MASTERS = ("native", "fmpy-ssp", "libcosim")
+
+
+def run_walk(scenario, master: str = "native", **options):
+    """One walk of a resolved scenario with a master; a WalkResult (cosim.analysis.summary).
+    The options are cosim.masters.native.run_walk's (native) or
+    cosim.masters.ssp.run_walk_ssp's (the SSP masters)."""
+    if master == "native":
+        from cosim.masters.native import run_walk as native
+        return native(scenario, **options)
+    if master in MASTERS:
+        from cosim.masters.ssp import run_walk_ssp
+        return run_walk_ssp(scenario, master=master, **options)
+    raise ValueError(f"unknown master {master!r} (known: {', '.join(MASTERS)})")

@@ -3,7 +3,8 @@ trunk and a payload fixed to it.
 
 set_external_force(force, point, frame) applies a force [N] to the trunk at a point of the
 trunk frame, held at every physics step until changed (a push); attach_payload(mass,
-position) fixes a mass to the trunk.  What a scenario applies when is cosim.masters.disturbance's.
+position) fixes a mass to the trunk.  What a scenario applies when is cosim.masters.disturbance's;
+when a payload is attached is payload_due's, the one rule of the native master and the plant FMU.
 """
 
 import math
@@ -11,9 +12,18 @@ import math
 import pybullet as p
 
 
+def payload_due(time: float, t: float | None) -> bool:
+    """Whether a payload scheduled at `time` [s] is attached now: at the robot's placement
+    (t None) when time is 0 (carried from the start, it settles with the robot), else at the
+    first communication step with t >= time."""
+    return time == 0.0 if t is None else t >= time
+
+
 class Perturbations:
     """Mixed into cosim.plant.bullet_plant.Plant: uses its client, robot, _trunk_frame() and _external
     (None, or the (force, point, frame) its step applies at every physics step)."""
+
+    payload_due = staticmethod(payload_due)
 
     def set_external_force(self, force=None, point=(0.0, 0.0, 0.0), frame="world"):
         """A force [N] on the trunk at `point` [m] (trunk frame, from its centre of mass),

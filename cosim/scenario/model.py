@@ -1,7 +1,8 @@
 """Walk scenarios, typed: a TOML file with defaults (default_scenario.toml), an optional
 scenario file, command-line overrides, validated before anything starts.
 
-    sc = Scenario.load(path, ["beta=0.7", "sim.duration=5"], robot.l)
+    sc = Scenario.load(path, ["beta=0.7", "sim.duration=5"])     # or urdf=FILE: an explicit robot
+    sc.spec (the robot's RobotSpec, resolved from the robot values), sc.spec.l,
     sc.sim.duration, sc.plant.substeps, sc.fall.min_height, sc.start.LF,
     sc.controller.beta (the four legs' common values), sc.controllers["LF"].Kp (one leg's),
     sc.coordination.enabled
@@ -19,7 +20,9 @@ Names in overrides (--set NAME=VALUE):
 - one leg's controller parameter: controller.LF.beta, controller.RH.Kp[2];
 - any other value by its dotted path: sim.duration, plant.substeps, start.LF, ...
 
-Validation reports every problem at once: ScenarioError.problems lists them all.
+Loading resolves the robot once (the URDF of the [robot] values, or an explicit one) and
+validates every value against it; a Scenario is always resolved and valid.  Validation
+reports every problem at once: ScenarioError.problems lists them all.
 Adding a key to a section (sim, plant, fall, coordination): a field (with its check) in
 the section's dataclass (cosim/scenario/sections.py) and its default value in
 default_scenario.toml.
@@ -30,11 +33,13 @@ import dataclasses
 import functools
 import math
 import tomllib
-from dataclasses import dataclass
+from collections.abc import Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.plant import terrain
 from cosim.plant.sensor import SensorParams
+from cosim.robot import RobotSpec, RobotValueError, load_robot, urdf_for
 from cosim.robot.design import ROBOT_PARAMETERS
 from cosim.scenario import named as named_scenarios
 from cosim.scenario.sections import (
@@ -62,6 +67,7 @@ from cosim.scenario.sections import (
     controller_defaults,
 )
 from lc_core import coordination as lc_coordination
+from lc_core import kinematics as lc_kinematics
 from lc_core import params as lc_params
 from lc_core import trajectory as lc_trajectory
 from lc_core.interface import LEGS, PARAMETER_DEFAULTS
@@ -80,6 +86,13 @@ class ScenarioError(ValueError):
             text = f"{len(self.problems)} problems in the scenario:\n" + "\n".join(
                 f"  - {p}" for p in self.problems)
         super().__init__(text)
+
+
+@functools.lru_cache(maxsize=64)
+def _robot(values: tuple, urdf: str | None) -> RobotSpec:
+    """The RobotSpec of robot values ({name: value} items) or of an explicit URDF (cached:
+    loading a scenario is cheap)."""
+    return load_robot(urdf_for(dict(values), urdf))
 
 
 def leg_params(controller, start, segment_lengths):
@@ -298,14 +311,19 @@ class Scenario:
     adaptation: Adaptation
     inhibition: Inhibition
     pushes: tuple = ()                      # Push, in time order
+    spec: RobotSpec | None = field(default=None, compare=False, repr=False)   # the resolved robot
+    urdf_override: Path | None = field(default=None, compare=False, repr=False)  # an explicit URDF (--urdf)
+
+    def __reduce__(self):
+        """Pickled as its tables (the robot is resolved again where it is unpickled)."""
+        return (Scenario.from_tables, (self.to_tables(), None, self.urdf_override))
 
     @classmethod
-    def load(cls, path=None, overrides=(), segment_lengths=None):
-        """Defaults, then the file at path (if any), then NAME=VALUE overrides; validated,
-        every problem reported in one ScenarioError.
-
-        segment_lengths (l1, l2, l3) from the URDF are needed to check the controller
-        parameters against the leg's reach."""
+    def load(cls, path: str | Path | None = None, overrides: Iterable[str] = (),
+             urdf: str | Path | None = None) -> "Scenario":
+        """Defaults, then the file at path (if any), then NAME=VALUE overrides; the robot
+        resolved (the URDF of the [robot] values, or the explicit urdf) and every value
+        validated against it, every problem reported in one ScenarioError."""
         tables = default_tables()
         problems = []
         if path is not None:
@@ -316,11 +334,12 @@ class Scenario:
                 continue
             name, raw = item.split("=", 1)
             _set(tables, name.strip(), raw.strip(), problems)
-        return cls.from_tables(tables, segment_lengths, problems)
+        return cls.from_tables(tables, problems, urdf)
 
     @classmethod
-    def from_tables(cls, tables, segment_lengths=None, problems=None):
-        """A scenario from complete nested tables (as to_tables() gives them)."""
+    def from_tables(cls, tables: dict, problems: list | None = None,
+                    urdf: str | Path | None = None) -> "Scenario":
+        """A resolved, validated scenario from complete nested tables (as to_tables() gives them)."""
         problems = list(problems or [])
         sections = {name: build_section(sc, name, tables.get(name, {}), problems) for name, sc in SECTIONS.items()}
         pushes = build_pushes(tables.get("push", []), problems)
@@ -333,12 +352,21 @@ class Scenario:
             controllers[leg], _ = build_controller(
                 {**common, **own}, lambda k, leg=leg, own=own: f"controller.{leg}" if k in own else "controller",
                 problems)
+        spec = None
+        if dataclasses.is_dataclass(sections["robot"]):        # (else its problems are listed)
+            try:
+                spec = _robot(tuple(sorted(dataclasses.asdict(sections["robot"]).items())),
+                              None if urdf is None else str(urdf))
+            except RobotValueError as e:
+                problems.append(str(e))
+        if dataclasses.is_dataclass(sections["start"]):
+            # (bad values replaced by defaults above; a bad robot's legs checked on the default robot)
+            problems += _controller_problems(controllers, sections["start"], (spec or _robot((), None)).l)
         problems = list(dict.fromkeys(problems))      # a common value's problem once, not per leg
-        if segment_lengths is not None:               # (bad values replaced by defaults above)
-            problems += _controller_problems(controllers, sections["start"], segment_lengths)
         if problems:
             raise ScenarioError(problems)
-        return cls(controller=controller, controllers=controllers, pushes=pushes, **sections)
+        return cls(controller=controller, controllers=controllers, pushes=pushes, spec=spec,
+                   urdf_override=None if urdf is None else Path(urdf), **sections)
 
     def to_tables(self):
         """The scenario as nested tables (plain dicts, lists for Kp/Kd); from_tables inverts it."""
@@ -355,13 +383,13 @@ class Scenario:
         out["controller"] = ctrl
         return out
 
-    def copy_with(self, overrides, segment_lengths=None):
-        """A copy with {NAME: value} overrides (names as in --set), validated."""
+    def copy_with(self, overrides: dict) -> "Scenario":
+        """A copy with {NAME: value} overrides (names as in --set), resolved and validated."""
         tables = copy.deepcopy(self.to_tables())
-        problems = []
+        problems: list = []
         for name, value in overrides.items():
             _set(tables, name, value, problems)
-        return Scenario.from_tables(tables, segment_lengths, problems)
+        return Scenario.from_tables(tables, problems, self.urdf_override)
 
     def knows(self, name):
         """Whether NAME (as in --set) names a value of the scenario."""
@@ -369,15 +397,6 @@ class Scenario:
         _set(copy.deepcopy(self.to_tables()), name, 0.0, problems)
         return not problems
 
-    # ------------------------------------------------------------------ checks
-    def validate(self, segment_lengths=None):
-        """Check the four legs' controller parameters with these segment lengths (the
-        core's checks, lc_core.params.validate); raise one ScenarioError listing every problem."""
-        if segment_lengths is None:
-            return
-        problems = _controller_problems(self.controllers, self.start, segment_lengths)
-        if problems:
-            raise ScenarioError(problems)
 
     # ------------------------------------------------------------------ views
     @property
@@ -388,9 +407,16 @@ class Scenario:
     def comm_step(self):
         return self.sim.comm_step
 
-    def controller_params(self, leg, segment_lengths):
-        """The FMU parameters of one leg, by FMU name (l[j] from the URDF)."""
-        return leg_params(self.controllers[leg], getattr(self.start, leg), segment_lengths)
+    @property
+    def robot_spec(self) -> RobotSpec:
+        """The resolved robot (every Scenario from load/from_tables has one)."""
+        if self.spec is None:
+            raise ScenarioError("this Scenario was not resolved: make it with Scenario.load or from_tables")
+        return self.spec
+
+    def controller_params(self, leg: str) -> dict:
+        """The FMU parameters of one leg, by FMU name (l[j] from the resolved robot's URDF)."""
+        return leg_params(self.controllers[leg], getattr(self.start, leg), self.robot_spec.l)
 
     @property
     def coordinated(self):
@@ -425,6 +451,17 @@ class Scenario:
         """The fall test of every master (Fall.status) on the trunk's height above the
         terrain's steps under its x [m] (cosim.plant.terrain.ground_height)."""
         return self.fall.status(t, z - terrain.ground_height(self.terrain_values, x), roll, pitch)
+
+    def start_pose(self) -> dict:
+        """{leg: (theta1, theta2, theta3)} [rad]: the joint angles every master places the robot
+        in, the inverse kinematics (lc_core.kinematics) of each leg's start_foot, clamped to
+        the workspace of the resolved robot's segments."""
+        l = self.robot_spec.l
+        out = {}
+        for leg in LEGS:
+            rc, _, _ = lc_kinematics.clamp_to_workspace(self.start_foot(leg), (0.0, 0.0), *l)
+            out[leg] = lc_kinematics.inverse(rc, (0.0, 0.0), *l)[0]
+        return out
 
     def start_foot(self, leg):
         """Initial foot position in the hip frame for the leg's start phase: on its

@@ -359,7 +359,7 @@ class QuadrupedPlant(base.FmuModel):
         self._place()
         v, position = self.value, tuple(self.value(f"payload.position[{j + 1}]") for j in range(3))
         self._payload = (v("payload.time"), v("payload.mass"), position) if v("payload.mass") > 0.0 else None
-        if self._payload is not None and self._payload[0] == 0.0:     # carried from the start: settles with it
+        if self._payload is not None and self.plant.payload_due(self._payload[0], None):   # settles with it
             self.plant.attach_payload(*self._payload[1:])
             self._payload = None
         n = self._settle()
@@ -493,7 +493,7 @@ class QuadrupedPlant(base.FmuModel):
 
     def _perturb(self, t, force, point, trunk_frame):   # the push over this step; the payload once due
         self.plant.set_external_force(force, point, "trunk" if trunk_frame else "world")
-        if self._payload is not None and t >= self._payload[0]:
+        if self._payload is not None and self.plant.payload_due(self._payload[0], t):
             self.plant.attach_payload(*self._payload[1:])
             self._payload = None
 

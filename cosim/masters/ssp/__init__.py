@@ -54,10 +54,10 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from cosim.masters import MASTERS
 from cosim.masters.ssp.fmpy_loop import COUPLINGS, run_fmpy
 from cosim.masters.ssp.pack import check_robot, write_ssp  # noqa: F401  (write_ssp: the packing, for the callers of run_walk_ssp)
 
-MASTERS = ("native", "fmpy-ssp", "libcosim")
 __all__ = ["COUPLINGS", "MASTERS", "run_walk_ssp", "write_ssp"]
 
 
@@ -73,7 +73,6 @@ def run_walk_ssp(scenario, master="fmpy-ssp", coupling=None, urdf=None, ssp_path
     time_grid (fmpy-ssp): "float", communication points k h and step size h (as fmpy's
     simulate_ssp); "ns", libcosim's: t_k = (k h_ns) / 1e9 s from the integer step h_ns in
     nanoseconds and step sizes t_{k+1} - t_k, which differ from h in the last bits."""
-    scenario.validate()
     check_robot(scenario, master)
     tmp = None
     try:

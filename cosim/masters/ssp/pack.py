@@ -13,10 +13,10 @@ from cosim.build import ensure
 from cosim.build.ssp import COORDINATION_COMPONENT, LEG_COMPONENT, PLANT_COMPONENT, pack_ssp
 from cosim.plant import terrain
 from cosim.plant.bullet_plant import Plant
-from cosim.robot import DEFAULT_URDF, load_robot
+from cosim.robot import DEFAULT_URDF
 from cosim.robot.design import non_defaults
 from cosim.scenario.model import Scenario, ScenarioError
-from lc_core import LegController, kinematics
+from lc_core import LegController
 from lc_core.coordination import Coordination
 from lc_core.interface import COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS
 from lc_core.interface import LEG_INPUTS as CONTROLLER_INPUTS
@@ -36,20 +36,15 @@ def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
     gets the step, sub-steps, sensor, start pose and the settling: the PD hold law of the
     native master's settle phase, i.e. the controllers' gains and their initial references
     (computed here with lc_core: the controllers' start, a function of their parameters)."""
-    robot = load_robot(urdf)
     if scenario is None:
-        scenario = Scenario.load(None, (), robot.l)
-    l = robot.l
-    scenario.validate(l)
+        scenario = Scenario.load(None, (), urdf)
+    robot = scenario.robot_spec
     pl, c = scenario.plant, scenario.controller
     # the plant's settle law has one set of gains: per-leg gains would settle differently than native
     if any((cl.Kp, cl.Kd) != (c.Kp, c.Kd) for cl in scenario.controllers.values()):
         raise ScenarioError("the SSP's plant settles with one set of gains Kp, Kd for the four legs: "
                             "per-leg controller.LEG.Kp / Kd need the native master")
-    theta0 = {}
-    for leg in LEGS:   # as cosim.masters.native.run_walk places the robot
-        rc, _, _ = kinematics.clamp_to_workspace(scenario.start_foot(leg), (0.0, 0.0), *l)
-        theta0[leg] = kinematics.inverse(rc, (0.0, 0.0), *l)[0]
+    theta0 = scenario.start_pose()      # as every master places the robot
     with Plant(urdf=robot.urdf, comm_step=scenario.comm_step, terrain=scenario.terrain_values) as plant:
         plant.reset(theta0)
         read = plant.read_legs()
@@ -62,7 +57,7 @@ def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
         plant_set[f"settle_Kp[{j + 1}]"] = c.Kp[j]
         plant_set[f"settle_Kd[{j + 1}]"] = c.Kd[j]
     for leg in LEGS:
-        params = scenario.controller_params(leg, l)
+        params = scenario.controller_params(leg)
         th, dth, fn = read[leg]
         core = LegController(params)
         core.set_inputs(f_n=fn, theta=th, dtheta=dth)
@@ -127,7 +122,7 @@ def build_ssp(out_dir: Path, scenario=None, urdf=None, controller_fmu=None, plan
     controller_fmu / plant_fmu / coordination_fmu: the FMUs to pack (default: built into
     out_dir first)."""
     if scenario is None:
-        scenario = Scenario.load(None, (), load_robot(urdf).l)
+        scenario = Scenario.load(None, ())
     return pack_ssp(out_dir, scenario, ssp_parameter_sets(scenario, urdf, coordinated), controller_fmu=controller_fmu,
                     plant_fmu=plant_fmu, name=name, coordinated=coordinated, coordination_fmu=coordination_fmu)
 
@@ -181,3 +176,11 @@ def write_ssp(scenario, out_dir, urdf=None, log=print):
         return build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant,
                          coordinated=True, coordination_fmu=ensure("coordination", None, log))
     return build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant)
+
+
+def write_ssps(out_dir: Path, controller_fmu: Path, plant_fmu: Path, coordination_fmu: Path) -> list[Path]:
+    """`cosim build --ssp`: QuadrupedWalk.ssp and QuadrupedWalkCoordinated.ssp of the default
+    scenario into out_dir, from the FMUs built there."""
+    return [build_ssp(out_dir, controller_fmu=controller_fmu, plant_fmu=plant_fmu),
+            build_ssp(out_dir, controller_fmu=controller_fmu, plant_fmu=plant_fmu, coordinated=True,
+                      coordination_fmu=coordination_fmu)]

@@ -9,7 +9,7 @@ transitions and the summary, as cosim.masters.native.run_walk does (cosim.analys
 
 import numpy as np
 
-from cosim.analysis.summary import WalkResult, record_dtype, summarize
+from cosim.analysis.summary import Transition, WalkEnd, WalkResult, record_dtype, summarize
 from lc_core.interface import COORDINATION_LEG_OUTPUTS, LEGS
 
 
@@ -84,7 +84,7 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
                 # (f_n, phi, chi) at t_{k-1} (the deciding step) and t_{k-2}, as run_walk's
                 def seen(r, leg=leg):
                     return float(r[f"{leg}_f_n"]), float(r[f"{leg}_phi"]), chi_hat[leg] + float(r[f"{leg}_chi_mod"])
-                transitions.append((float(cur["time"]) - h, leg, "touchdown" if s1 else "liftoff",
+                transitions.append(Transition(float(cur["time"]) - h, leg, "touchdown" if s1 else "liftoff",
                                     (float(cur[f"{leg}_foot_x"]), float(cur[f"{leg}_foot_y"])),
                                     float(cur[f"{leg}_hip_x"]), seen(prev),
                                     seen(series[k - 2]) if k >= 2 else None))
@@ -93,7 +93,7 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
         x0, y0, yaw0 = (float(series[0][k]) for k in ("x", "y", "yaw"))
     else:
         x0 = y0 = yaw0 = 0.0
-    summary = summarize(records, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw0)
+    summary = summarize(records, transitions, scenario, WalkEnd(t_end, wall, fell, status, (x0, y0, yaw0)))
     if extra:
         summary.update(extra)
     return WalkResult(records, summary, transitions)

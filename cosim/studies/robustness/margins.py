@@ -223,7 +223,7 @@ def check_scenarios(var, overrides, segment_lengths):
     for label, sc, extra in var:
         for m in MARGINS.values():
             try:
-                Scenario.load(sc, [*overrides, *extra, *m.overrides(m.hi)], segment_lengths)
+                Scenario.load(sc, [*overrides, *extra, *m.overrides(m.hi)])
             except ScenarioError as e:
                 problems += [f"{label}, {m.name}: {p}" for p in e.problems]
     if problems:

@@ -33,7 +33,7 @@ from cosim.studies.sweep import SweepError, connect, fmu_payload, run_point
 
 
 def _tables(sc_file, overrides, segment_lengths):
-    return Scenario.load(sc_file, overrides, segment_lengths).to_tables()
+    return Scenario.load(sc_file, overrides).to_tables()
 
 
 def run_robustness(scenarios, out, margins=None, baseline=False, rounds=ROUNDS, duration=20.0, overrides=(),

@@ -95,12 +95,12 @@ def walks(var, overrides, segment_lengths):
     walk and each target's walks."""
     out = []
     for label, sc, extra in var:
-        base = Scenario.load(sc, [*overrides, *extra], segment_lengths)
+        base = Scenario.load(sc, [*overrides, *extra])
         mass = load_robot(urdf_for(base.robot)).total_mass
         out.append((label, None, 0.0, "", base.to_tables()))
         for t in TARGETS:
             for phase, sets in t.variants(base, mass):
-                sc_t = Scenario.load(sc, [*overrides, *extra, *sets], segment_lengths)
+                sc_t = Scenario.load(sc, [*overrides, *extra, *sets])
                 out.append((label, t, t.applied(mass), phase, sc_t.to_tables()))
     return out
 

@@ -127,7 +127,7 @@ def plan(grid, scenario_file=None, overrides=(), repeats=1, segment_lengths=None
     names = [n for n, _ in grid] + [n for n, _ in zipped]
     if len(set(names)) != len(names):
         raise SweepError(f"--grid: a name is given twice ({', '.join(names)})")
-    base = Scenario.load(scenario_file, list(overrides), segment_lengths)
+    base = Scenario.load(scenario_file, list(overrides))
     for name in names:
         if not base.knows(name):
             raise SweepError(f"--grid {name}: unknown scenario value (known: an FMU parameter name such as "
@@ -138,7 +138,7 @@ def plan(grid, scenario_file=None, overrides=(), repeats=1, segment_lengths=None
         values = {k: v for choice in combo for k, v in choice.items()}
         ov = list(overrides) + [f"{n}={v!r}" for n, v in values.items()]
         try:
-            sc = Scenario.load(scenario_file, ov, segment_lengths)
+            sc = Scenario.load(scenario_file, ov)
             err = None
         except ScenarioError as e:
             sc, err = None, str(e)
@@ -152,6 +152,6 @@ def plan(grid, scenario_file=None, overrides=(), repeats=1, segment_lengths=None
             if r:
                 settle = sc.sim.settle + r * SETTLE_STEP
                 pov = ov + [f"sim.settle={settle!r}"]
-                psc = sc.copy_with({"sim.settle": settle}, segment_lengths)
+                psc = sc.copy_with({"sim.settle": settle})
             points.append(Point(point_id(resolved, r), values, r, pov, psc))
     return points

@@ -127,8 +127,7 @@ class Problem:
         """The scenario of a trial's walk from its start-th start set (start 0 of a one-start
         study: the base scenario's own start phases)."""
         extra = [f"start.{leg}={v!r}" for leg, v in self.start_sets[start].items()] if self.starts > 1 else []
-        return Scenario.load(self.scenario_file, list(self.overrides) + overrides_for(params) + extra,
-                             self.segment_lengths)
+        return Scenario.load(self.scenario_file, list(self.overrides) + overrides_for(params) + extra)
 
 
 def make_problem(params, objective="fidelity", scenario_file=None, overrides=(), segment_lengths=None, starts=1,
@@ -149,7 +148,7 @@ def make_problem(params, objective="fidelity", scenario_file=None, overrides=(),
         obj = Objective(objective)
     except ObjectiveError as e:
         raise TuneError(str(e)) from None
-    base = Scenario.load(scenario_file, list(overrides), segment_lengths)
+    base = Scenario.load(scenario_file, list(overrides))
     space = {}
     for spec in params:
         name, dist = parse_param(spec, base)
