@@ -1,0 +1,147 @@
+"""The published figures stay true: the tables of the README and of docs/ that cite measured
+numbers are the ones benchmarks/figures.py renders from docs/figures.json, every figure of
+that file was measured at an ancestor of HEAD with no change since to the sources it
+depends on, and the checker itself finds a changed number and a stale commit."""
+
+import importlib
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT / "benchmarks") not in sys.path:
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+figures = importlib.import_module("figures")
+DATA = json.loads(figures.FIGURES.read_text()) if figures.FIGURES.exists() else {"figures": {}}
+REMEASURE = "then `python benchmarks/figures.py --render`"
+
+
+def test_the_figures_file_exists_and_holds_figures():
+    assert figures.FIGURES.exists(), f"{figures.FIGURES} is missing: python benchmarks/figures.py"
+    assert DATA["figures"], f"{figures.FIGURES} holds no figure"
+
+
+@pytest.mark.parametrize("name", figures.BLOCKS)
+def test_the_docs_tables_are_the_figures_files(name):
+    doc, _ = figures.BLOCKS[name]
+    body = figures.blocks_in((ROOT / doc).read_text(encoding="utf-8")).get(name)
+    assert body is not None, f"{doc} has no block <!-- figures: {name} --> ... <!-- /figures -->"
+    want = figures.rendered(name, DATA["figures"])
+    differ = [f"  {doc}: {a}\n  file: {b}" for a, b in zip(body.splitlines(), want.splitlines()) if a != b]
+    assert body == want, (f"{doc}'s block {name} is not what docs/figures.json gives "
+                          f"(python benchmarks/figures.py --render):\n" + "\n".join(differ[:5]))
+
+
+def test_the_headline_figures_are_all_measured():
+    """No row of the README's headline table is a figure the file does not hold."""
+    missing = [(what, fid) for what, _, fids in figures.headline(DATA["figures"]) for fid in fids
+               if fid not in DATA["figures"]]
+    assert not missing, "headline figures not in docs/figures.json: " + "; ".join(
+        f"{what} ({fid}): measure with `{figures.PARTS[fid.split('.')[0]].command}`, {REMEASURE}"
+        for what, fid in missing)
+
+
+@pytest.mark.parametrize("fid", sorted(DATA["figures"]))
+def test_the_figure_is_not_stale(fid):
+    f = DATA["figures"][fid]
+    why = figures.stale(f)
+    assert not why, f"figure {fid} is stale ({'; '.join(why)}): measure it again with `{f['command']}`, {REMEASURE}"
+
+
+@pytest.mark.parametrize("part", figures.PARTS)
+def test_every_declared_source_exists(part):
+    """A dependency that matches no tracked file would make its figures never stale."""
+    for path in figures.PARTS[part].depends_on:
+        assert figures.git("ls-files", "--", path), f"part {part}: depends on {path}, which matches no tracked file"
+
+
+def test_every_figure_records_its_measurement():
+    for fid, f in DATA["figures"].items():
+        assert f["part"] == fid.split(".")[0] and f["part"] in figures.PARTS, fid
+        assert f["command"] and len(f["commit"]) == 40 and f["depends_on"], fid
+        assert "machine" in f and "dirty_sources" in f, fid
+
+
+# ------------------------------------------------------------------ the checker, on a made-up tree
+def sh(root, *args):
+    return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=root, check=True,
+                          capture_output=True, text=True).stdout.strip()
+
+
+WALK = {"pattern": "diagonal-sequence walk", "phase_coherence_min": 0.999, "liftoffs_by_unloading": 1.0,
+        "mean_speed_mps": 0.115, "nominal_speed_mps": 0.108, "heading_change_deg": -0.1, "duration_s": 60.0,
+        "duty_fore": 0.63, "duty_hind": 0.8, "stroke_fore": 0.655, "stroke_hind": 0.8, "statics_fore": 0.68}
+
+
+@pytest.fixture
+def tree(tmp_path):
+    """A git repository with a source and a README whose headline block is rendered from a
+    made-up figures file measured at its first commit."""
+    sh(tmp_path, "init", "-q", "-b", "main")
+    (tmp_path / "cosim").mkdir()
+    (tmp_path / "cosim" / "walk.py").write_text("speed = 1\n")
+    (tmp_path / "other.txt").write_text("a\n")
+    sh(tmp_path, "add", ".")
+    sh(tmp_path, "commit", "-q", "-m", "one")
+    first = sh(tmp_path, "rev-parse", "HEAD")
+    prov = {"part": "walk", "command": figures.PARTS["walk"].command, "commit": first, "dirty_sources": [],
+            "machine": {}, "depends_on": ["cosim/"]}
+    data = {"figures": {f"walk.{k}": {"value": v, **prov} for k, v in WALK.items()}}
+    readme = "# x\n\n<!-- figures: headline -->\n<!-- /figures -->\n"
+    (tmp_path / "README.md").write_text(readme)
+    body = figures.rendered("headline", data["figures"])
+    (tmp_path / "README.md").write_text(readme.replace("-->\n<!-- /figures", "-->\n" + body + "<!-- /figures"))
+    sh(tmp_path, "add", ".")
+    sh(tmp_path, "commit", "-q", "-m", "two")
+    return tmp_path, data
+
+
+def readme_problems(data, root):
+    return [p for p in figures.check(data, root) if p.startswith(("README.md: block", "figure "))]
+
+
+def test_the_checker_passes_a_true_file(tree):
+    root, data = tree
+    assert readme_problems(data, root) == []
+    (root / "other.txt").write_text("b\n")          # a change outside the figures' sources
+    sh(root, "commit", "-qam", "three")
+    assert readme_problems(data, root) == []
+
+
+def test_the_checker_finds_a_changed_number(tree):
+    root, data = tree
+    data["figures"]["walk.mean_speed_mps"]["value"] = 0.121
+    problems = readme_problems(data, root)
+    assert len(problems) == 1 and "block headline differs" in problems[0], problems
+    assert "0.115 m/s" in problems[0] and "0.121 m/s" in problems[0], problems[0]
+
+
+def test_the_checker_finds_a_stale_commit(tree):
+    root, data = tree
+    (root / "cosim" / "walk.py").write_text("speed = 2\n")
+    sh(root, "commit", "-qam", "the walk changed")
+    problems = readme_problems(data, root)
+    assert len(problems) == len(WALK), problems
+    p = [x for x in problems if x.startswith("figure walk.mean_speed_mps ")]
+    assert p and "cosim/walk.py" in p[0] and "python -m cosim walk --duration 60" in p[0], problems
+
+
+def test_the_checker_finds_an_uncommitted_change_and_a_foreign_commit(tree):
+    root, data = tree
+    (root / "cosim" / "new.py").write_text("x = 1\n")            # untracked, under the sources
+    assert any("cosim/new.py" in w for w in figures.stale(data["figures"]["walk.pattern"], root))
+    (root / "cosim" / "new.py").unlink()
+    sh(root, "checkout", "-q", "--orphan", "elsewhere")
+    sh(root, "commit", "-qm", "unrelated")
+    foreign = sh(root, "rev-parse", "HEAD")
+    sh(root, "checkout", "-q", "main")
+    f = dict(data["figures"]["walk.pattern"], commit=foreign)
+    assert figures.stale(f, root) == [f"its commit {foreign[:12]} is not an ancestor of HEAD"]
+
+
+def test_a_missing_figure_renders_as_not_measured():
+    rows = dict((what, fig) for what, fig, _ in figures.headline({}))
+    assert rows["mutation score"].startswith("(not measured: `nice -n 10 python benchmarks/mutation.py")
