@@ -623,9 +623,19 @@ def rendered(name: str, figs: dict) -> str:
     return "\n".join(BLOCKS[name][1](figs)) + "\n"
 
 
+# the pictures of docs/ and the study's file each is (written with the study's figures)
+PICTURES = {"docs/robustness.png": "studies/robustness/robustness.png"}
+
+
 def render(data: dict, root: Path = ROOT) -> list[str]:
-    """Write every block of BLOCKS into its doc from the figures; the docs changed."""
+    """Write every block of BLOCKS into its doc from the figures, and copy each picture of
+    PICTURES from its study; the files changed."""
     changed = []
+    for doc, src in PICTURES.items():
+        if (root / src).is_file() and (not (root / doc).is_file()
+                                       or (root / doc).read_bytes() != (root / src).read_bytes()):
+            (root / doc).write_bytes((root / src).read_bytes())
+            changed.append(doc)
     for doc in sorted({d for d, _ in BLOCKS.values()}):
         path = root / doc
         text = path.read_text(encoding="utf-8")
@@ -658,6 +668,8 @@ def check(data: dict, root: Path = ROOT) -> list[str]:
             diff = [f"    doc:  {a}\n    file: {b}" for a, b in zip(body.splitlines(), want.splitlines()) if a != b]
             problems.append(f"{doc}: block {name} differs from {FIGURES.name} "
                             "(python benchmarks/figures.py --render):\n" + "\n".join(diff[:5]))
+    problems += [f"{doc} is not {src} (python benchmarks/figures.py --render)" for doc, src in PICTURES.items()
+                 if (root / src).is_file() and (root / doc).read_bytes() != (root / src).read_bytes()]
     problems += [f"figure {fid} is stale ({'; '.join(why)}): measure it again with `{f['command']}`"
                  for fid, f in data["figures"].items() if (why := stale(f, root))]
     return problems

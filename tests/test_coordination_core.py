@@ -54,6 +54,51 @@ def test_contralateral_term_lowers_threshold_while_the_pair_partner_swings():
     assert chi == {"LF": -2.0, "RF": 0.0, "LH": 0.0, "RH": 0.0}
 
 
+def swing_inhibition(stance, chi_contra, chi_descend):
+    """The swing inhibition's chi_mod as docs/robustness.md states it: every leg's lowered by
+    chi_contra while the other leg of its pair swings, a hind leg's by chi_descend while the
+    fore leg of its side swings."""
+    swings = dict(zip(LEGS, (not s for s in stance)))
+    pair = {"LF": "RF", "RF": "LF", "LH": "RH", "RH": "LH"}
+    fore_of = {"LH": "LF", "RH": "RF"}
+    return {leg: -chi_contra * swings[pair[leg]] - chi_descend * (leg in fore_of and swings[fore_of[leg]])
+            for leg in LEGS}
+
+
+INHIBITION_ONLY = dict(chi_swing=0.0, chi_touchdown=0.0, omega_swing=0.0)
+
+
+@pytest.mark.parametrize("gains", [(10.0, 10.0), (2.0, 7.0), (0.0, 7.0), (2.0, 0.0)])
+@pytest.mark.parametrize("k", range(16))
+def test_swing_inhibition_of_every_stance_pattern(k, gains):
+    """The contralateral and the descending terms, alone and together, for each of the 16
+    stance patterns: chi_mod is exactly their sum, omega_mod stays 0."""
+    stance = tuple(bool(k >> j & 1) for j in range(4))
+    omega, chi = outputs(stance, (1.0, 2.0, 3.0, 4.0), chi_contra=gains[0], chi_descend=gains[1], **INHIBITION_ONLY)
+    assert chi == swing_inhibition(stance, *gains)
+    assert omega == dict.fromkeys(LEGS, 0.0)
+
+
+def test_descending_term_lowers_only_the_hind_leg_of_the_swinging_fore_legs_side():
+    _, chi = outputs((False, True, True, True), (1.0, 5.0, 5.0, 5.0), chi_descend=3.0, chi_contra=0.0,
+                     **INHIBITION_ONLY)
+    assert chi == {"LF": 0.0, "RF": 0.0, "LH": -3.0, "RH": 0.0}
+    _, chi = outputs((True, False, True, True), (5.0, 1.0, 5.0, 5.0), chi_descend=3.0, chi_contra=0.0,
+                     **INHIBITION_ONLY)
+    assert chi == {"LF": 0.0, "RF": 0.0, "LH": 0.0, "RH": -3.0}
+    # a swinging hind leg does not act on its fore leg through this term
+    _, chi = outputs((True, True, False, True), (5.0, 5.0, 1.0, 5.0), chi_descend=3.0, chi_contra=0.0,
+                     **INHIBITION_ONLY)
+    assert chi == dict.fromkeys(LEGS, 0.0)
+
+
+def test_inhibition_adds_to_rule1():
+    """Rule 1 and the inhibition's terms add up on a leg (LF: its hind and its contralateral swing)."""
+    _, chi = outputs((True, False, False, True), (5.0, 1.0, 1.0, 5.0), chi_swing=1.5, chi_touchdown=0.0,
+                     omega_swing=0.0, chi_contra=2.0, chi_descend=7.0)
+    assert chi == {"LF": -3.5, "RF": 0.0, "LH": 0.0, "RH": -9.0}
+
+
 def test_disabled_outputs_zero_whatever_the_inputs():
     omega, chi = outputs((False, False, False, False), (1.0, 1.0, 1.0, 1.0), enabled=False, omega_swing=3.0,
                          chi_contra=5.0)

@@ -35,6 +35,13 @@ def test_the_docs_tables_are_the_figures_files(name):
                           f"(python benchmarks/figures.py --render):\n" + "\n".join(differ[:5]))
 
 
+@pytest.mark.parametrize("doc", figures.PICTURES)
+def test_the_docs_pictures_are_the_studies(doc):
+    src = figures.PICTURES[doc]
+    assert (ROOT / doc).read_bytes() == (ROOT / src).read_bytes(), (
+        f"{doc} is not {src}, the picture the study drew with its figures: python benchmarks/figures.py --render")
+
+
 def test_the_headline_figures_are_all_measured():
     """No row of the README's headline table is a figure the file does not hold."""
     missing = [(what, fid) for what, _, fids in figures.headline(DATA["figures"]) for fid in fids
