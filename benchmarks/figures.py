@@ -297,6 +297,8 @@ def measure(only: list[str], from_json: dict[str, Path], out: Path) -> dict:
                 values, mprov, _ = robustness_figures()
                 prov = provenance(p, commit=mprov["commit"], dirty=["(the study's tree)"] if mprov["dirty"] else [],
                                   machine_info={"python": mprov.get("python"), "recorded": "not by the study"})
+                prov["measured_utc"] = None           # the study's files record no time
+                prov["read_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
             elif p in ("speed", "mutation") and p in from_json:
                 r = json.loads(Path(from_json[p]).read_text())
                 values = speed_figures(r) if p == "speed" else mutation_figures(r)
@@ -325,7 +327,7 @@ class Missing:
         self.fid = fid
 
     def __format__(self, spec: str) -> str:
-        return f"(not measured: `{PARTS[self.fid.split('.')[0]].command}`)"
+        return f"not measured (`benchmarks/figures.py --only {self.fid.split('.')[0]}`)"
 
     def __getitem__(self, key):
         return self
@@ -605,14 +607,14 @@ def render_targets(figs: dict) -> list[str]:
     return table(("target", *(c for c, _ in MARGIN_COLUMNS)), rows)
 
 
-# the blocks of the docs, between <!-- figures: NAME --> and <!-- /figures -->
+# the blocks of the docs, between <!--figures:NAME--> and <!--/figures-->
 BLOCKS = {"headline": ("README.md", render_headline),
           "walk-results": ("docs/walk-and-robot.md", render_walk_results),
           "speed": ("docs/benchmarks.md", render_speed),
           "mutation": ("docs/benchmarks.md", render_mutation),
           "robustness-targets": ("docs/robustness.md", render_targets),
           "robustness-margins": ("docs/robustness.md", render_margins)}
-BLOCK = re.compile(r"(<!-- figures: (?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- /figures -->)", re.S)
+BLOCK = re.compile(r"(<!--figures:(?P<name>[\w-]+)-->\n)(?P<body>.*?)(<!--/figures-->)", re.S)
 
 
 def blocks_in(text: str) -> dict[str, str]:
@@ -663,7 +665,7 @@ def check(data: dict, root: Path = ROOT) -> list[str]:
         body = blocks_in((root / doc).read_text(encoding="utf-8")).get(name)
         want = rendered(name, data["figures"])
         if body is None:
-            problems.append(f"{doc}: no block <!-- figures: {name} -->")
+            problems.append(f"{doc}: no block <!--figures:{name}-->")
         elif body != want:
             diff = [f"    doc:  {a}\n    file: {b}" for a, b in zip(body.splitlines(), want.splitlines()) if a != b]
             problems.append(f"{doc}: block {name} differs from {FIGURES.name} "

@@ -28,7 +28,7 @@ def test_the_figures_file_exists_and_holds_figures():
 def test_the_docs_tables_are_the_figures_files(name):
     doc, _ = figures.BLOCKS[name]
     body = figures.blocks_in((ROOT / doc).read_text(encoding="utf-8")).get(name)
-    assert body is not None, f"{doc} has no block <!-- figures: {name} --> ... <!-- /figures -->"
+    assert body is not None, f"{doc} has no block <!--figures:{name}--> ... <!--/figures-->"
     want = figures.rendered(name, DATA["figures"])
     differ = [f"  {doc}: {a}\n  file: {b}" for a, b in zip(body.splitlines(), want.splitlines()) if a != b]
     assert body == want, (f"{doc}'s block {name} is not what docs/figures.json gives "
@@ -97,10 +97,10 @@ def tree(tmp_path):
     prov = {"part": "walk", "command": figures.PARTS["walk"].command, "commit": first, "dirty_sources": [],
             "machine": {}, "depends_on": ["cosim/"]}
     data = {"figures": {f"walk.{k}": {"value": v, **prov} for k, v in WALK.items()}}
-    readme = "# x\n\n<!-- figures: headline -->\n<!-- /figures -->\n"
+    readme = "# x\n\n<!--figures:headline-->\n<!--/figures-->\n"
     (tmp_path / "README.md").write_text(readme)
     body = figures.rendered("headline", data["figures"])
-    (tmp_path / "README.md").write_text(readme.replace("-->\n<!-- /figures", "-->\n" + body + "<!-- /figures"))
+    (tmp_path / "README.md").write_text(readme.replace("-->\n<!--/figures", "-->\n" + body + "<!--/figures"))
     sh(tmp_path, "add", ".")
     sh(tmp_path, "commit", "-q", "-m", "two")
     return tmp_path, data
@@ -151,4 +151,4 @@ def test_the_checker_finds_an_uncommitted_change_and_a_foreign_commit(tree):
 
 def test_a_missing_figure_renders_as_not_measured():
     rows = dict((what, fig) for what, fig, _ in figures.headline({}))
-    assert rows["mutation score"].startswith("(not measured: `nice -n 10 python benchmarks/mutation.py")
+    assert rows["mutation score"].startswith("not measured (`benchmarks/figures.py --only mutation`)")
