@@ -117,6 +117,31 @@ def test_to_state_from_state_round_trip_bit_for_bit():
         assert sum(1 for x, y in zip(a, a[1:]) if x[1] != y[1]) >= 2
 
 
+@pytest.mark.parametrize("phi_start, steps", [(PHI_AEP + 0.4, 0), (PHI_AEP + 0.4, 120), (PHI_AEP, 60)])
+def test_a_stance_state_without_a_plan_restores_the_starts_plan(phi_start, steps):
+    """A stance state whose plan is None (a state written without one) restores with the
+    plan of the start from the parameters: from start_foot() at phi~_0 = phi - phi_AEP, the
+    current phase's, and the references it gives there."""
+    lc = LegController({**SEED, "stance_start": True, "phi_start": phi_start})
+    lc.set_inputs(f_n=20.0, theta=theta_at((0.0, 0.16), lc.l))
+    lc.reset(0.0)
+    for _ in range(steps):
+        lc.step(lc.t, 1e-3)
+    assert lc.stance
+    s = json.loads(json.dumps(lc.to_state()))
+    s["plan"] = None
+    other = LegController(s["params"])
+    other.from_state(s)
+    assert other.plan.to_dict() == {"r_TD": list(other.start_foot()), "ph0": lc.phi - PHI_AEP}
+    expected = T.StancePlan(other.start_foot(), lc.phi - PHI_AEP, PHI_AEP, SEED["L_str"], SEED["H"], SEED["a_td"],
+                            SEED["a_m"], SEED["a_d"], SEED["kappa"]).reference(lc.phi - PHI_AEP, W_HAT)
+    assert (other.r_ref, other.v_ref) == expected
+    assert (other.theta_ref, other.dtheta_ref) == other.leg.inverse(*expected)
+    if steps == 0:        # at the start the plan is the start's: the same references
+        assert (other.r_ref, other.v_ref, other.theta_ref, other.dtheta_ref) == (
+            lc.r_ref, lc.v_ref, lc.theta_ref, lc.dtheta_ref)
+
+
 def test_update_advances_to_the_given_time_like_step():
     """update(t) is doStep(current time, t - current time) (the clock contract)."""
     a, b = make_leg(stance=False, f_n=0.0), make_leg(stance=False, f_n=0.0)
