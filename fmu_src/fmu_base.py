@@ -89,6 +89,24 @@ def _json_to_bytes(d):
     return base64.b64decode(d["__bytes__"]) if set(d) == {"__bytes__"} else d
 
 
+def _non_finite(obj, where="state"):
+    """The path of the first float in a JSON-like state that is not finite (NaN, inf), or None:
+    no field of a restored state may be (a state from a host's file, or changed by a host)."""
+    if isinstance(obj, float):
+        return None if math.isfinite(obj) else where
+    if isinstance(obj, dict):
+        items = obj.items()
+    elif isinstance(obj, (list, tuple)):
+        items = enumerate(obj)
+    else:
+        return None
+    for key, value in items:
+        bad = _non_finite(value, f"{where}[{key!r}]" if isinstance(key, int) else f"{where}.{key}")
+        if bad:
+            return bad
+    return None
+
+
 # ------------------------------------------------------------------ the base class
 class FmuModel(_description.ModelDescription, Fmi2Slave):
     """A pythonfmu slave with the project's conventions.  A model sets the class attributes
@@ -452,6 +470,9 @@ class FmuModel(_description.ModelDescription, Fmi2Slave):
                              + (f": {why}" if why else "") + "; the instance is unchanged")
         # a deep copy: the host may set one state many times
         state = json.loads(json.dumps(state, default=_bytes_to_json), object_hook=_json_to_bytes)
+        bad = _non_finite(state)
+        if bad:
+            raise ModelError(f"the FMU state's {bad} is not finite; the instance is unchanged")
         if len(state["values"]) != len(self._types):
             raise ModelError(f"the state has {len(state['values'])} values, {self.MODEL_NAME} {len(self._types)}")
         values = [None if v is None else {"Real": float, "Integer": int, "Boolean": bool}[t](v)

@@ -18,9 +18,11 @@ where a check is about that model's own behaviour.
 
 import atexit
 import os
+import platform
 import shutil
 import subprocess
 import sys
+import sysconfig
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
@@ -88,18 +90,20 @@ def fmpy_c_code() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def c_host() -> Path:
-    """The C host, compiled with the system's C compiler against fmpy's FMI 2.0 headers."""
-    if "host" not in _cache:
-        exe = work_dir() / "fmi2_host"
+def c_host(source: Path = C_HOST_SRC) -> Path:
+    """A C host of tests/c_host/ (fmi2_host.c by default), compiled once with the system's C
+    compiler against fmpy's FMI 2.0 headers."""
+    key = ("host", Path(source).name)
+    if key not in _cache:
+        exe = work_dir() / Path(source).stem
         cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
         cmd = [cc, "-std=gnu11", "-O1", "-Wall", "-Wextra", "-Werror", f"-I{fmpy_c_code()}",
-               str(C_HOST_SRC), "-o", str(exe), "-ldl", "-pthread"]
+               str(source), "-o", str(exe), "-ldl", "-pthread"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"compiling the C host failed: {' '.join(cmd)}\n{proc.stderr}")
-        _cache["host"] = exe
-    return _cache["host"]
+        _cache[key] = exe
+    return _cache[key]
 
 
 # ---------------------------------------------------------------- the model
@@ -285,10 +289,40 @@ def script_dir(lines) -> Path:
     return fmu_dir(ident)
 
 
+def needs_packages(directory: Path) -> bool:
+    """Whether the extracted FMU's loader takes only an interpreter with packages (the plant's
+    pybullet and numpy: LC_REQUIRED_MODULES in its sources/lc_model.h)."""
+    return "LC_REQUIRED_MODULES" in (Path(directory) / "sources" / "lc_model.h").read_text()
+
+
+def package_env() -> dict:
+    """What a host without Python is given for an FMU that needs packages: QUADRUPED_FMU_PYTHON
+    naming this process's python (a venv's, with pybullet): nothing of the build machine is in
+    the FMU, so the loader finds pybullet by its run-time search only."""
+    return {"QUADRUPED_FMU_PYTHON": sys.executable}
+
+
+def build_interpreter() -> dict:
+    """The CPython running the tests, which built the FMUs: its libpython, home (the base
+    prefix), prefix (the venv) and site-packages (a host that starts its own interpreter, as
+    a Python host does, uses them)."""
+    import site
+    cfg = sysconfig.get_config_var
+    names = [cfg("INSTSONAME"), f"libpython{cfg('VERSION')}{cfg('ABIFLAGS') or ''}.so.1.0"]
+    dirs = [cfg("LIBDIR"), os.path.join(cfg("LIBDIR") or "", cfg("MULTIARCH") or ""), cfg("LIBPL")]
+    libs = [os.path.join(d, n) for d in dirs for n in names if d and n and n.endswith((".so", ".so.1.0"))]
+    return {"version": platform.python_version(), "libpython": next((p for p in libs if os.path.isfile(p)), ""),
+            "home": sys.base_prefix, "prefix": sys.prefix,
+            "site": os.pathsep.join(d for d in site.getsitepackages() if os.path.isdir(d))}
+
+
 def run_c_host(lines, directory=None, timeout=120, env=None) -> Run:
-    """The C host in a subprocess with an empty environment (no PYTHON*, no LD_*, no PATH)."""
+    """The C host in a subprocess with an empty environment (no PYTHON*, no LD_*, no PATH), but
+    for an FMU that needs packages, package_env() (which `env` may override)."""
     script = write_script(lines, "c")
-    proc = subprocess.run([str(c_host()), str(directory or script_dir(lines)), str(script)], env=env or {},
+    directory = directory or script_dir(lines)
+    env = {**(package_env() if needs_packages(directory) else {}), **(env or {})}
+    proc = subprocess.run([str(c_host()), str(directory), str(script)], env=env,
                           capture_output=True, text=True, timeout=timeout)
     return Run(proc)
 

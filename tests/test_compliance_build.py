@@ -1,9 +1,10 @@
 """Reproducible build of every FMU of the project, and no build-machine path inside it.
 
-Building twice from the same sources (once through the CLI) gives the same bytes, with the
-loader compiled in; no file of the FMU contains the repository path, the temporary build
-folders or the output folder; the only absolute paths are the recorded interpreter and the
-environment that built the FMU (its prefix and site-packages), in resources/python_runtime.txt.
+Building twice from the same sources (once through the CLI, once from another path of the
+same venv) gives the same bytes, with the loader compiled in; no file of the FMU contains a
+path of the build machine: the repository, the temporary build folders, the output folder,
+the interpreter or the venv (resources/python_runtime.txt holds the build's CPython version
+only); the project's licence text is in documentation/licenses/.
 """
 
 import os
@@ -74,22 +75,34 @@ def forbidden_needles(tmp_out):
 def test_no_build_machine_path_in_the_fmu(two_builds):
     a, b = two_builds
     problems = []
+    rt = cs.build_interpreter()
+    machine = [rt["home"], rt["prefix"], os.path.realpath(rt["home"]), os.path.realpath(rt["prefix"]),
+               *rt["site"].split(os.pathsep), sys.executable]
     with zipfile.ZipFile(a) as z:
-        runtime = z.read(RUNTIME).decode()
-        recorded = [line.split("=", 1)[1] for line in runtime.splitlines()
-                    if line and not line.startswith("#") and line.split("=", 1)[1].startswith("/")]
         for name in z.namelist():
             data = z.read(name)
-            if name == RUNTIME:  # the recorded interpreter: the one absolute path allowed
-                for path in sorted(recorded, key=len, reverse=True):
-                    data = data.replace(path.encode(), b"<interpreter>")
-            for needle in forbidden_needles(a.parent) + forbidden_needles(b.parent):
+            for needle in forbidden_needles(a.parent) + forbidden_needles(b.parent) + [p.encode() for p in machine]:
                 if needle in data:
                     problems.append(f"{name}: contains {needle.decode(errors='replace')!r}")
+        runtime = z.read(RUNTIME).decode()
+        licence = z.read("documentation/licenses/LICENSE.txt").decode()
     assert not problems, problems
-    # what is recorded is the interpreter that built the FMU and its environment, nothing else
-    assert f"home={sys.base_prefix}\n" in runtime and f"prefix={sys.prefix}\n" in runtime
-    import site
-    roots = (sys.base_prefix, sys.prefix, os.path.realpath(sys.base_prefix), os.path.realpath(sys.prefix),
-             site.getuserbase())
-    assert all(q.startswith(roots) for p in recorded for q in p.split(os.pathsep)), recorded
+    assert [ln for ln in runtime.splitlines() if not ln.startswith("#")] == [
+        "implementation=CPython", f"version={rt['version']}"]
+    assert licence.startswith("MIT License") and licence == (cs.ROOT / "LICENSE").read_text()
+
+
+def test_builds_from_two_paths_of_the_venv_give_the_same_bytes(tmp_path):
+    """The build run through another path of the same venv (a symlink: its sys.prefix differs)
+    gives the same bytes and GUID as the session's build."""
+    link = tmp_path / "venv-elsewhere"
+    link.symlink_to(Path(sys.prefix), target_is_directory=True)
+    python = link / "bin" / Path(sys.executable).name
+    out = tmp_path / "out"
+    code = "import pathlib, sys; from cosim import build; build.build(pathlib.Path(sys.argv[1]))"
+    proc = subprocess.run([str(python), "-c", code, str(out)], capture_output=True, text=True, cwd=str(cs.ROOT),
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    probe = subprocess.run([str(python), "-c", "import sys; print(sys.prefix)"], capture_output=True, text=True)
+    assert probe.stdout.strip() != sys.prefix           # the case this test is about: another prefix
+    assert (out / "LegController.fmu").read_bytes() == cs.fmu_file("LegController").read_bytes()

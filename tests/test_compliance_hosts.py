@@ -4,14 +4,16 @@ that built them.
 - a C host (tests/c_host/fmi2_host.c, compiled here against the official FMI 2.0 headers that
   fmpy ships) under an empty environment: no PYTHONHOME, no PYTHONPATH, no LD_PRELOAD, no
   PATH; its outputs are bit-identical to the same run through fmpy;
-- the recorded interpreter gone: the loader's search finds another and logs it; an
-  unusable interpreter named by QUADRUPED_FMU_PYTHON: instantiation fails with what was tried;
+- no interpreter recorded in the FMU (only the build's version): the loader's search finds one
+  and logs it; an unusable interpreter named by QUADRUPED_FMU_PYTHON: instantiation fails with
+  what was tried;
 - a strict importer's time grid (accumulated t += h, then a sliver step onto the stop time):
   fmi2OK throughout; a changed step size: fmi2Discard with the state intact for a fixed-step
   model, fmi2OK for one that handles variable steps;
 - a host that exits with its instances alive exits normally; a host whose own interpreter is
   finalized before its last FMI calls gets statuses, not a crash;
-- the plant FMU built from a venv runs in a host without Python on that venv's pybullet;
+- the plant FMU built from a venv runs in a host without Python on that venv's pybullet, found
+  by the run-time search (the venv's python on PATH);
 - libcosim (libcosimpy; FMI Library) and Ecos (ecospy), four LegController instances with a fixed step,
   in-process and, for Ecos, through its proxyfmu process as well: bit-identical to fmpy on
   the communication points each engine uses (tolerance 0).
@@ -95,19 +97,16 @@ def test_python_host_with_a_static_interpreter_gets_no_second_libpython(lc):
 
 def test_c_host_is_not_python(m):
     """The host really has never heard of Python: no libpython among its dependencies, and the
-    interpreter comes from the loader (here the recorded one, which still exists)."""
+    interpreter comes from the loader's run-time search; the FMU records only the version of
+    the CPython that built it (its minor version is searched first), no path."""
     exe = cs.c_host()
     out = subprocess.run(["ldd", str(exe)], capture_output=True, text=True).stdout
     assert "libpython" not in out
     rt = runtime(m.dir)
-    assert rt["implementation"] == "CPython"
-    assert rt["version"] == ".".join(map(str, sys.version_info[:3]))
-    assert Path(rt["libpython"]).is_file() and Path(rt["home"]) == Path(sys.base_prefix)
-    # the environment that built it, site-packages included (a venv's, not only its base's)
-    assert Path(rt["prefix"]) == Path(sys.prefix)
-    import site
-    assert ({os.path.realpath(d) for d in site.getsitepackages() if os.path.isdir(d)}
-            <= set(rt["site"].split(os.pathsep)))
+    assert rt == {"implementation": "CPython", "version": ".".join(map(str, sys.version_info[:3]))}
+    run = cs.run_c_host(cs.header(m, logging=1)).check()
+    assert run.statuses("instantiate") == ["ok"], run.stderr
+    assert re.search(r"fmi2Instantiate: Python: CPython 3\.\d+\.\d+ from \S+, found as: ", run.stderr), run.stderr
 
 
 def runtime(directory):
@@ -139,40 +138,24 @@ def copy_fmu_dir(tmp_path, m):
     return dest
 
 
-def rewrite_runtime(directory, **changes):
-    p = directory / "resources" / "python_runtime.txt"
-    lines = []
-    for line in p.read_text().splitlines():
-        key = line.split("=", 1)[0]
-        lines.append(f"{key}={changes[key]}" if key in changes else line)
-    p.write_text("\n".join(lines) + "\n")
-
-
-def test_a_gone_build_interpreter_is_replaced_by_the_search(m, tmp_path):
-    """The interpreter recorded at build time is one candidate: gone (or no record at all), the
-    loader searches the host (here Debian's python3 on the default path, or a pyenv one) and
-    logs what it passed over and what it took."""
+def test_the_search_finds_an_interpreter_with_no_record_at_all(m, tmp_path):
+    """Without resources/python_runtime.txt (or with it: it names no interpreter) the loader
+    searches the host (here Debian's python3 on the default path, or a pyenv one) and logs
+    what it took; the plant takes only one in which pybullet imports, and says what it tried
+    when there is none (QUADRUPED_FMU_PYTHON set empty, no PATH: this venv is not found)."""
     d = copy_fmu_dir(tmp_path, m)
-    gone = tmp_path / "gone" / "lib" / "libpython3.11.so.1.0"
-    rewrite_runtime(d, libpython=gone, home=tmp_path / "gone")
+    (d / "resources" / "python_runtime.txt").unlink()
     run = cs.run_c_host(cs.header(m, logging=1), directory=d).check()
-    assert run.statuses("instantiate") == ["ok"], run.stderr
-    assert f"the build's interpreter: {gone} does not exist" in run.stderr
     assert re.search(r"\[OK\] leg logAll: fmi2Instantiate: Python: CPython 3\.\d+\.\d+.* from \S+libpython3\.\d+"
                      r"\.so\.1\.0 \(home \S+\), found as: ", run.stderr), run.stderr
-    d2 = copy_fmu_dir(tmp_path / "b", m)
-    (d2 / "resources" / "python_runtime.txt").unlink()
-    run = cs.run_c_host(cs.header(m, logging=1), directory=d2).check()
-    assert "the build's interpreter: no resources/python_runtime.txt" in run.stderr
-    if "LC_REQUIRED_MODULES" in (m.dir / "sources" / "lc_model.h").read_text():
-        # the plant: no record, so not the build's site-packages, and no interpreter here has pybullet
-        assert run.statuses("instantiate") == ["null"]
+    assert run.statuses("instantiate") == ["ok"], run.stderr
+    if cs.needs_packages(d):
+        bare = cs.run_c_host(cs.header(m, logging=1), directory=d, env={"QUADRUPED_FMU_PYTHON": ""}).check()
+        if bare.statuses("instantiate") == ["ok"]:
+            pytest.skip("an interpreter of this machine's search has pybullet: the refusal cannot be shown")
         assert ("no usable CPython 3.9+ found in which pybullet and numpy import. Set the environment variable "
-                "QUADRUPED_FMU_PYTHON to ") in run.stderr
-        assert "in which pybullet and numpy import. Tried: the build's interpreter: " in run.stderr
-        assert "has no pybullet in its site-packages" in run.stderr
-    else:
-        assert run.statuses("instantiate") == ["ok"], run.stderr
+                "QUADRUPED_FMU_PYTHON to ") in bare.stderr
+        assert "has no pybullet in its site-packages" in bare.stderr
 
 
 def test_an_unusable_named_interpreter_fails_instantiation_with_what_was_tried(m, tmp_path):
@@ -278,7 +261,7 @@ def test_no_fmi_call_reaches_python_after_the_hosts_interpreter_is_finalized(m):
     last FMI calls: those return statuses without reaching Python (fmi2Terminate fmi2OK, the
     others fmi2Error), fmi2FreeInstance frees what it can, a new fmi2Instantiate fails, and
     the process exits with status 0 (with pythonfmu reached after Py_FinalizeEx it crashed)."""
-    rt = runtime(m.dir)
+    rt = cs.build_interpreter()
     lines = [f"python_init {rt['libpython']}", *cs.header(m), *cs.init_lines(m, params=m.case.parameters),
              *cs.step_lines(m, 0, 0, 5), "get_state 0 0", f"instantiate 1 alive {m.guid} 0", "python_finalize",
              f"step 0 {cs.fmt(5 * m.case.step)} {cs.fmt(m.case.step)}", *cs.get_lines(m, 0), "set_state 0 0",
@@ -355,10 +338,9 @@ def test_ecos_proxyfmu_process_matches_fmpy(tmp_path):
 # ------------------------------------------------------------------ an FMU built from a venv
 def test_plant_fmu_built_in_a_venv_runs_in_a_c_host_on_the_venvs_packages(tmp_path):
     """The path most users take: a venv (not --system-site-packages) with pybullet, numpy and
-    pythonfmu installed, the FMUs built there.  QuadrupedPlant.fmu records the venv (prefix,
-    site-packages) besides its base interpreter, and a host without Python under an empty
-    environment runs it on the venv's pybullet (the base interpreter's site-packages are not
-    used: before, the FMU recorded only the base interpreter, and failed where it has none)."""
+    pythonfmu installed, the FMUs built there.  QuadrupedPlant.fmu records no path of it, and a
+    host without Python whose only setting is the venv on PATH (as after `. venv/bin/activate`)
+    runs it on the venv's pybullet, found by the loader's search (python3 on PATH)."""
     from cosim import build as build_fmu
 
     venv = tmp_path / "venv"
@@ -378,12 +360,11 @@ def test_plant_fmu_built_in_a_venv_runs_in_a_c_host_on_the_venvs_packages(tmp_pa
                            capture_output=True, text=True, timeout=300, cwd=str(tmp_path))
     assert build.returncode == 0, build.stderr
     d = cs.extract(out / "QuadrupedPlant.fmu", tmp_path / "x")
-    rt = runtime(d)
-    assert Path(rt["prefix"]) == venv and rt["site"].split(os.pathsep) == [site_dir], rt
-    assert Path(rt["home"]) == Path(sys.base_prefix)
+    assert str(venv).encode() not in (d / "resources" / "python_runtime.txt").read_bytes()
     m = cs.Model(d)
     lines = [*cs.header(m, name="plant", logging=1), *cs.init_lines(m), *cs.step_lines(m, 0, 0, 20), "terminate 0",
              "free 0"]
-    run = cs.run_c_host(lines, directory=d, env={}).check()              # env -i
+    run = cs.run_c_host(lines, directory=d, env={"QUADRUPED_FMU_PYTHON": "", "PATH": f"{venv / 'bin'}"}).check()
+    assert "found as: python3 on PATH" in run.stderr, run.stderr[-2000:]
     assert set(run.statuses()) == {"ok", "OK"}, run.stderr[-2000:]
     assert f"physics: pybullet {site_dir}/pybullet" in run.stderr, run.stderr[-2000:]

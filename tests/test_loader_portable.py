@@ -5,7 +5,7 @@
   under a tmpfs, with the FMU pointed at Debian's CPython or at each pyenv CPython 3.9-3.13 by
   QUADRUPED_FMU_PYTHON (as an executable or as a libpython), and with no variable at all
   (found by the search): the outputs of a 0.1 s run are bit-identical to fmpy's in-process
-  run; the plant with only the building interpreter hidden (its venv's pybullet kept);
+  run;
 - fmpy under another CPython (a venv of another minor version, made here with pip when
   absent) loading the FMUs: the same outputs;
 - the source build: binaries/ removed, the binary built from the FMU's sources/ by fmpy's
@@ -44,9 +44,10 @@ MATRIX = [("debian-3.11", 11, "exe"), ("pyenv-3.9", 9, "exe"), ("pyenv-3.10", 10
 OTHER_FMPY_VENV = Path(tempfile.gettempdir()) / "lc-fmpy-other-cpython"
 
 
-def runtime(directory):
-    return dict(line.split("=", 1) for line in (Path(directory) / "resources" / "python_runtime.txt")
-                .read_text().splitlines() if line and not line.startswith("#"))
+def building_folders():
+    """The building interpreter's folder and the venv's (real paths), to hide."""
+    rt = cs.build_interpreter()
+    return [os.path.realpath(rt["home"]), os.path.realpath(rt["prefix"])]
 
 
 def pyenv_prefix(minor):
@@ -124,8 +125,7 @@ def taken(run):
 @pytest.mark.parametrize("label,minor,form", MATRIX, ids=[c[0] for c in MATRIX])
 def test_c_host_runs_on_the_host_cpython_with_the_building_one_hidden(namespaces, ident, label, minor, form):
     m = cs.model(ident)
-    rt = runtime(m.dir)
-    hide = [os.path.realpath(rt["home"]), os.path.realpath(rt["prefix"])]   # the building interpreter, the venv
+    hide = building_folders()
     env, lib = {}, None
     if form is not None:
         value, lib = interpreter(label, minor, form)
@@ -138,27 +138,7 @@ def test_c_host_runs_on_the_host_cpython_with_the_building_one_hidden(namespaces
     if lib is not None:
         assert os.path.realpath(used) == os.path.realpath(lib) and version.startswith(f"CPython 3.{minor}.")
         assert why.startswith(ENV_VAR)
-    else:
-        assert f"the build's interpreter: {rt['libpython']} does not exist" in run.stderr
     assert run.values() == fmpy_reference(m)                      # bit-identical (%.17g)
-
-
-def test_plant_runs_on_another_cpython_with_the_build_venvs_packages(namespaces):
-    """Only the building interpreter hidden: the search takes a CPython of the same minor
-    version (Debian's 3.11 here) with the build venv's site-packages (pybullet, numpy)."""
-    m = cs.model(PLANT)
-    rt = runtime(m.dir)
-    build_minor = int(rt["version"].split(".")[1])
-    run = hidden_run(short_script(m), m.dir, [os.path.realpath(rt["home"])], {}).check()
-    if run.statuses("instantiate") != ["ok"]:
-        assert "no usable CPython 3.9+ found in which pybullet and numpy import" in run.stderr
-        pytest.skip(f"no CPython 3.{build_minor} other than the building one here, and none with pybullet: "
-                    f"{run.stderr[:300]}")
-    version, used, home, why = taken(run)
-    print(f"{PLANT}: {version} from {used}, found as: {why}")
-    assert (version.startswith(f"CPython 3.{build_minor}.")
-            and "with the build environment's site-packages" in run.stderr)
-    assert run.values() == fmpy_reference(m)
 
 
 def test_plant_refuses_an_interpreter_without_pybullet_with_a_clear_message():
@@ -186,13 +166,11 @@ def test_fmi3_binary_runs_on_another_cpython_with_the_building_one_hidden(namesp
     lines = [ln.replace(f"instantiate leg {v.token} 0", f"instantiate leg {v.token} 1")
              for ln in nominal_script(v, n=round(SIM_TIME / cs.STEP))]
     script = cs.write_script(lines, "fmi3")
-    rt = runtime(d)
     prefix = next((p for p in (pyenv_prefix(x) for x in (12, 13, 10)) if p), None)
     if prefix is None:
         pytest.skip("no pyenv CPython 3.12, 3.13 or 3.10 here")
     lib = next(prefix.glob("lib/libpython3.*.so.1.0"))
-    moved = hidden([host3, d, IDENT3], [os.path.realpath(rt["home"]), os.path.realpath(rt["prefix"])],
-                   {ENV_VAR: str(lib)}, stdin=script)
+    moved = hidden([host3, d, IDENT3], building_folders(), {ENV_VAR: str(lib)}, stdin=script)
     assert moved.returncode == 0, moved.stderr
     assert f"fmi3InstantiateCoSimulation: Python: CPython 3.{lib.name.split('.')[1]}" in moved.stderr
     assert "found as: QUADRUPED_FMU_PYTHON" in moved.stderr
@@ -349,6 +327,8 @@ def test_shipped_binary_needs_glibc_2_17_at_most_and_no_libstdcxx(ident):
     dyn = subprocess.run(["readelf", "-d", str(path)], capture_output=True, text=True, check=True).stdout
     needed = set(re.findall(r"\(NEEDED\)\s+Shared library: \[(.+?)\]", dyn))
     assert needed <= NEEDED_OK, needed
+    # glibc < 2.34 has dlopen & co in libdl and pthread_key_create in libpthread only
+    assert {"libdl.so.2", "libpthread.so.0"} <= needed, needed
 
 
 def test_the_python_table_is_the_limited_api_of_3_9():

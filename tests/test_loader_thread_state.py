@@ -10,7 +10,6 @@ its own: the loader's interpreter), each thread_begin ... thread_end block on a 
 
 import compliance_fmus as cs
 import pytest
-from test_compliance_hosts import runtime
 
 
 @pytest.fixture(scope="module", params=cs.IDENTS)
@@ -70,7 +69,7 @@ def test_a_host_interpreter_and_its_finalization():
     of that host is kept too; after the host finalized its interpreter a new thread's calls
     return statuses without reaching Python, and the host exits normally."""
     m = cs.model(cs.MODEL_IDENTIFIER)
-    rt = runtime(m.dir)
+    rt = cs.build_interpreter()
     lines = [f"python_init {rt['libpython']}", *cs.header(m), "py_thread_state",
              "thread_begin", "py_thread_state", "setup 0 0", "py_thread_state", "thread_end",
              "python_finalize",

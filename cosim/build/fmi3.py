@@ -172,7 +172,8 @@ def add_loader(entries: dict, build_dir: Path, fmu, prefix: str) -> dict:
     entries["modelDescription.xml"] = md3
     build_dir = Path(build_dir)
     build_dir.mkdir(parents=True, exist_ok=True)
-    (build_dir / "fmi3.map").write_text("{ global: fmi3*; local: *; };\n", encoding="utf-8")
+    # fmi3* and the process's registry (fmu_src/loader/lc_process.h: one interpreter start per process)
+    (build_dir / "fmi3.map").write_text("{ global: fmi3*; lc_process_registry_v1; local: *; };\n", encoding="utf-8")
     headers = {"lc_fmi3_vars.h": header}
     entries[f"binaries/{PLATFORM}/{ident}.so"] = loader.compile_loader(
         build_dir, md3, ident, fmu.pool, source=loader.FMI3_SOURCE, headers=headers,

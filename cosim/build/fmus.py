@@ -20,14 +20,16 @@ pythonfmu packs the adapter script, the bundled controller core and its own runt
 In place of pythonfmu's binaries the builder compiles the loader fmu_src/loader/ (with
 the system's C compiler, $CC or gcc: cosim/build/loader.py) into
 binaries/linux64/LegController.so, the FMU's only binary, and ships its C sources in
-sources/; it records the CPython running the build in resources/python_runtime.txt, one
-of the interpreters the loader may take in a host without Python (a C program, an FMI
-Library based tool): it takes any CPython 3.9+ it finds.  See docs/fmu-in-other-tools.md.
+sources/; resources/python_runtime.txt records the version of the CPython running the build
+(no path: nothing of the build machine goes into the FMU), whose minor version the loader
+searches first in a host without Python (a C program, an FMI Library based tool): it takes
+any CPython 3.9+ it finds.  See docs/fmu-in-other-tools.md.
 
 The archive is then rewritten reproducibly: sorted entries, fixed timestamps and
 permissions, no __pycache__, and a GUID derived from the content; the loader is compiled
 deterministically (-g0, stripped, source paths mapped), so building twice from the same
-sources with the same interpreter and compiler gives the same bytes.
+sources with the same interpreter version and compiler gives the same bytes, from any
+folder and any environment (venv) path.
 """
 
 import ast
@@ -35,10 +37,8 @@ import hashlib
 import importlib.metadata
 import importlib.util
 import io
-import os
 import platform
 import sys
-import sysconfig
 import tempfile
 import uuid
 import zipfile
@@ -68,6 +68,8 @@ PYTHONFMU_VERSION = "0.7.0"  # the loader (lc_pymodel.h) speaks this version's r
 # pythonfmu's run-time part, bundled as resources/<prefix>_pythonfmu/ (its __init__.py imports the builder)
 PYTHONFMU_RUNTIME = ("_version.py", "default_experiment.py", "enums.py", "fmi2slave.py", "logmsg.py", "variables.py")
 PYTHONFMU_LICENSE = "documentation/licenses/pythonfmu-LICENSE.txt"
+PROJECT_LICENSE = "documentation/licenses/LICENSE.txt"       # the project's own (MIT)
+DISTRIBUTION = "quadruped-lc-cosim"
 HASH_LENGTH = 10                # hex digits of the bundled files' hash in the private prefix
 # the packages beyond the stdlib that the loader's interpreter must have
 REQUIRED_MODULES = {PLANT_IDENTIFIER: ("pybullet", "numpy")}
@@ -138,58 +140,29 @@ def source_files(identifier: str = MODEL_IDENTIFIER) -> list:
 
 
 # ------------------------------------------------------------------ the interpreter
-def _site_dirs() -> list:
-    """The site-packages of the environment running this script, in the order `site` put them
-    on sys.path: a venv's (and, with --system-site-packages, its base's), a conda env's, the
-    user site if enabled; only existing folders."""
-    import site
-    dirs = list(site.getsitepackages()) if hasattr(site, "getsitepackages") else []
-    if site.ENABLE_USER_SITE:
-        dirs.append(site.getusersitepackages())
-    seen, out = set(), []
-    for d in dirs:
-        d = os.path.realpath(d)
-        if os.path.isdir(d) and d not in seen:
-            seen.add(d)
-            out.append(d)
-    order = {os.path.realpath(p): i for i, p in enumerate(sys.path)}
-    return sorted(out, key=lambda d: order.get(d, len(order)))
-
-
 def python_runtime() -> dict:
-    """The CPython running this script, as recorded in resources/python_runtime.txt: its base
-    interpreter (libpython, home, stdlib), which the loader starts in a host without Python,
-    and the environment it runs in (prefix: the venv or conda env; site: its site-packages),
-    which the loader adds to that interpreter's sys.path for the modules an FMU requires
-    (REQUIRED_MODULES: the plant's pybullet and numpy)."""
-    cfg = sysconfig.get_config_var
-    version = platform.python_version()
-    home = sys.base_prefix
-    stdlib = sysconfig.get_paths()["stdlib"]
-    executable = getattr(sys, "_base_executable", None) or sys.executable
-    names = [cfg("INSTSONAME"), f"libpython{cfg('VERSION')}{cfg('ABIFLAGS') or ''}.so.1.0"]
-    dirs = [cfg("LIBDIR"), os.path.join(cfg("LIBDIR") or "", cfg("MULTIARCH") or ""), cfg("LIBPL")]
-    libpython = ""
-    for d in dirs:
-        for n in names:
-            if d and n and n.endswith((".so", ".so.1.0")) and os.path.isfile(os.path.join(d, n)):
-                libpython = os.path.join(d, n)
-                break
-        if libpython:
-            break
-    return {"implementation": platform.python_implementation(), "version": version,
-            "libpython": libpython, "home": home, "stdlib": stdlib, "executable": executable,
-            "shared": str(bool(cfg("Py_ENABLE_SHARED"))).lower(), "prefix": sys.prefix,
-            "site": os.pathsep.join(_site_dirs())}
+    """The CPython running this script, as recorded in resources/python_runtime.txt: its
+    implementation and version only (the loader searches its minor version first), no path of
+    this machine."""
+    return {"implementation": platform.python_implementation(), "version": platform.python_version()}
 
 
 def _runtime_text(rt: dict, ident: str = MODEL_IDENTIFIER) -> bytes:
-    lines = [f"# The CPython that built this FMU; binaries/linux64/{ident}.so loads it in a host",
-             "# without Python (written by build_fmu.py), with the site-packages of the environment",
-             "# that built it (prefix, site). It must stay installed at this place.",
-             *(f"{k}={rt[k]}" for k in ("implementation", "version", "libpython", "home", "stdlib",
-                                        "executable", "shared", "prefix", "site"))]
+    lines = [f"# The CPython version that built this FMU: binaries/linux64/{ident}.so searches this minor",
+             "# version first in a host without Python (docs/fmu-in-other-tools.md).",
+             *(f"{k}={rt[k]}" for k in ("implementation", "version"))]
     return ("\n".join(lines) + "\n").encode("utf-8")
+
+
+def project_license() -> bytes:
+    """The project's licence text (LICENSE of the checkout, or of the installed distribution)."""
+    checkout = paths.PACKAGE.parent / "LICENSE"
+    if paths.CHECKOUT and checkout.is_file():
+        return checkout.read_bytes()
+    for f in importlib.metadata.distribution(DISTRIBUTION).files or ():
+        if f.name.upper().startswith(("LICENSE", "LICENCE")):
+            return Path(f.locate()).read_bytes()
+    raise RuntimeError(f"no LICENSE in the checkout nor in the installed {DISTRIBUTION} to bundle with the FMU")
 
 
 # ------------------------------------------------------------------ the loader
@@ -283,6 +256,7 @@ def _pythonfmu_runtime() -> dict:
     if not licences:
         raise RuntimeError("the installed pythonfmu carries no licence file to bundle with its code")
     files[PYTHONFMU_LICENSE] = Path(licences[0].locate()).read_bytes()
+    files[PROJECT_LICENSE] = project_license()
     return files
 
 

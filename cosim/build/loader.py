@@ -11,7 +11,8 @@ binaries/<platform>/<id>.so, deterministically (-g0, stripped, paths mapped): th
 and compiler give the same bytes.
 
 The shipped .so needs nothing newer than glibc 2.17 and no libstdc++: the loader is C, binds
-dlopen/dlsym/dladdr/dlerror to their GLIBC_2.2.5 versions (lc_platform.h) and avoids stat();
+dlopen/dlsym/dladdr/dlerror/dlclose to their GLIBC_2.2.5 versions (lc_platform.h), lists
+libdl.so.2 and libpthread.so.0 in NEEDED (where glibc < 2.34 has those functions) and avoids stat();
 max_glibc_version() reads what a binary needs from its dynamic symbol table
 (tests/test_loader_portable.py checks it).
 """
@@ -150,7 +151,8 @@ def compile_loader(build_dir: Path, md_xml: bytes, ident: str, pool: bool = True
            f"-ffile-prefix-map={build_dir}=.", *(f"-ffile-prefix-map={d}={Path(d).name}" for d in include_dirs),
            f"-I{SOURCES_DIR}", *(f"-I{d}" for d in include_dirs), f"{SOURCES_DIR}/{source}", "-o", f"{ident}.so",
            "-Wl,-s", "-Wl,-Bsymbolic", "-Wl,-z,nodelete", "-Wl,--hash-style=gnu", "-Wl,--as-needed", *link_flags,
-           "-ldl", "-lpthread"]
+           # in NEEDED even where glibc >= 2.34 has these in libc: older glibc has dlopen & co in libdl only
+           "-Wl,--no-as-needed", "-l:libdl.so.2", "-l:libpthread.so.0"]
     env = {**os.environ, "LC_ALL": "C", "SOURCE_DATE_EPOCH": "315532800"}
     proc = subprocess.run(cmd, cwd=build_dir, env=env, capture_output=True, text=True)
     if proc.returncode != 0:

@@ -257,7 +257,7 @@ class QuadrupedPlant(base.FmuModel):
                    "in; foot forces (sensor model), joint states in the leg controller's convention, feet and "
                    "trunk out. Needs the Python packages pybullet and numpy in the interpreter that runs it "
                    "(the host's Python, or in a host without Python the environment that built the FMU)")
-    variable_step = True      # any whole multiple of comm_step (and a rounding sliver); other steps: fmi2Discard
+    variable_step = False     # a fixed step: whole multiples of comm_step (and a rounding sliver); others: fmi2Discard
     default_experiment = dict(base.FmuModel.default_experiment, stepSize=repr(COMM_STEP))
 
     def __init__(self, **kwargs):
@@ -503,7 +503,8 @@ class QuadrupedPlant(base.FmuModel):
     # ------------------------------------------------------------- FMU state
     def model_state(self):
         return {"time": self.time, "built_with": list(self._built_with),
-                "height": self._height, "prepared": None if self._prepared is None else list(self._prepared),
+                "height": None if self._height != self._height else self._height,      # NaN: not measured yet
+                "prepared": None if self._prepared is None else list(self._prepared),
                 "plant": self.plant.to_state()}
 
     def restore_model_state(self, state):
@@ -515,7 +516,7 @@ class QuadrupedPlant(base.FmuModel):
             self._build_plant(config)
         self.plant.from_state(state["plant"])
         self.time = float(state["time"])
-        self._height = float(state["height"])
+        self._height = float("nan") if state["height"] is None else float(state["height"])   # None: not yet measured
         prepared = state["prepared"]
         self._prepared = None if prepared is None else tuple(prepared)
         self._stepped = True         # a restored world: a later preparation starts from a fresh one

@@ -122,7 +122,7 @@ static PyObject *vr_list(Model *m, int kind, const fmi2ValueReference vr[], size
     PyObject *list = py.PyList_New((Py_ssize_t)nvr);
     if (!list) return NULL;
     for (size_t i = 0; i < nvr; i++)
-        if (py.PyList_SetItem(list, (Py_ssize_t)i, py.PyLong_FromLong((long)(int)vr[i])) < 0) {
+        if (py.PyList_SetItem(list, (Py_ssize_t)i, py.PyLong_FromUnsignedLong((unsigned long)vr[i])) < 0) {
             py.Py_DecRef(list);
             return NULL;
         }
@@ -236,7 +236,21 @@ static fmi2Component model_instantiate(fmi2String name, fmi2Type type, fmi2Strin
         ok = i < n || py.PyList_Insert(sys_path, 0, res) == 0;
     }
     py_xdecref(res);
+    /* no .pyc written into the unpacked FMU, in any interpreter (a host's own too): the
+     * import with sys.dont_write_bytecode set, then the host's setting back */
+    PyObject *dont = py.PySys_GetObject("dont_write_bytecode"); /* borrowed */
+    if (dont) py.Py_IncRef(dont);
+    PyObject *yes = py.PyBool_FromLong(1);
+    if (yes && py.PySys_SetObject("dont_write_bytecode", yes) < 0) py.PyErr_Clear();
+    py_xdecref(yes);
     PyObject *mod = ok ? py.PyImport_ImportModule(module) : NULL;
+    if (dont) {
+        PyObject *exc_type = NULL, *exc_value = NULL, *exc_tb = NULL;
+        py.PyErr_Fetch(&exc_type, &exc_value, &exc_tb);
+        if (py.PySys_SetObject("dont_write_bytecode", dont) < 0) py.PyErr_Clear();
+        py.PyErr_Restore(exc_type, exc_value, exc_tb);
+        py.Py_DecRef(dont);
+    }
     if (mod) {
         m->cls = find_slave_class(mod);
         py.Py_DecRef(mod);

@@ -30,6 +30,7 @@ typedef int PyGILState_STATE;
     X(PyThreadState *, PyGILState_GetThisThreadState, (void))                                           \
     X(PyObject *, PyImport_ImportModule, (const char *))                                                \
     X(PyObject *, PySys_GetObject, (const char *))                                                      \
+    X(int, PySys_SetObject, (const char *, PyObject *))                                                 \
     X(PyObject *, PyObject_GetAttrString, (PyObject *, const char *))                                   \
     X(PyObject *, PyObject_CallObject, (PyObject *, PyObject *))                                        \
     X(PyObject *, PyObject_Call, (PyObject *, PyObject *, PyObject *))                                  \
@@ -43,6 +44,7 @@ typedef int PyGILState_STATE;
     X(PyObject *, PyFloat_FromDouble, (double))                                                         \
     X(double, PyFloat_AsDouble, (PyObject *))                                                           \
     X(PyObject *, PyLong_FromLong, (long))                                                              \
+    X(PyObject *, PyLong_FromUnsignedLong, (unsigned long))                                             \
     X(long, PyLong_AsLong, (PyObject *))                                                                \
     X(PyObject *, PyBool_FromLong, (long))                                                              \
     X(PyObject *, PyList_New, (Py_ssize_t))                                                             \
@@ -62,17 +64,22 @@ typedef int PyGILState_STATE;
     X(PyObject *, PyErr_Occurred, (void))                                                               \
     X(void, PyErr_Clear, (void))                                                                        \
     X(void, PyErr_Fetch, (PyObject **, PyObject **, PyObject **))                                       \
+    X(void, PyErr_Restore, (PyObject *, PyObject *, PyObject *))                                        \
     X(void, Py_IncRef, (PyObject *))                                                                    \
     X(void, Py_DecRef, (PyObject *))
 
 #define LC_PY_FIELD(ret, name, params) ret(*name) params;
 static struct {
-    int loaded; /* 1: every function and Py_None resolved */
+    int resolved; /* 1: every function and Py_None resolved */
+    int loaded;   /* 1: and the interpreter is started and checked (set last: python_gone reads it) */
     LC_PY_FUNCTIONS(LC_PY_FIELD)
     PyObject *none;                              /* _Py_NoneStruct */
     void (*Py_SetPythonHome)(const wchar_t *);   /* optional: deprecated since 3.11 */
     void (*Py_SetProgramName)(const wchar_t *);  /* optional */
     int (*finalizing)(void);                     /* optional: Py_IsFinalizing (3.13), _Py_IsFinalizing (3.9-3.12) */
+    /* optional, the pre-initialization flags (global variables, deprecated since 3.12 but read by
+     * Py_InitializeEx in 3.9-3.13; the limited API has no PyConfig) */
+    int *isolated_flag, *ignore_environment_flag, *no_user_site_flag, *dont_write_bytecode_flag;
 } py;
 #undef LC_PY_FIELD
 
@@ -80,7 +87,7 @@ static struct {
  * NULL, or the name of the first symbol missing. */
 static const char *py_load_api(void *(*lookup)(void *, const char *), void *handle)
 {
-    if (py.loaded) return NULL;
+    if (py.resolved) return NULL;
 #define LC_PY_GET(ret, name, params)                                                                    \
     *(void **)(&py.name) = lookup(handle, #name);                                                       \
     if (!py.name) return #name;
@@ -92,7 +99,11 @@ static const char *py_load_api(void *(*lookup)(void *, const char *), void *hand
     *(void **)(&py.Py_SetProgramName) = lookup(handle, "Py_SetProgramName");
     *(void **)(&py.finalizing) = lookup(handle, "Py_IsFinalizing");
     if (!py.finalizing) *(void **)(&py.finalizing) = lookup(handle, "_Py_IsFinalizing");
-    py.loaded = 1;
+    py.isolated_flag = lookup(handle, "Py_IsolatedFlag");
+    py.ignore_environment_flag = lookup(handle, "Py_IgnoreEnvironmentFlag");
+    py.no_user_site_flag = lookup(handle, "Py_NoUserSiteDirectory");
+    py.dont_write_bytecode_flag = lookup(handle, "Py_DontWriteBytecodeFlag");
+    py.resolved = 1;
     return NULL;
 }
 

@@ -33,21 +33,26 @@
 static const char *const REQUIRED_MODULES[] = LC_REQUIRED_MODULES;
 
 #define LC_ENV_PYTHON "QUADRUPED_FMU_PYTHON"
+#define LC_PROBE_END "lc-probe-end" /* the last line of a python executable's answer (from_exe) */
 #define LC_MIN_MINOR 9
 #define LC_MAX_MINOR 13 /* the newest minor version searched for by file name */
 
 typedef struct {
     int present;
-    char version[64], libpython[PATH_MAX], home[PATH_MAX], stdlib[PATH_MAX], executable[PATH_MAX], site[8192];
+    char version[64]; /* the CPython version that built the FMU: its minor is searched first */
 } Runtime;
 
 typedef struct {
     char lib[PATH_MAX], home[PATH_MAX], exe[PATH_MAX];
     int minor;
-    int build_site; /* add the build environment's site-packages (same minor, the model needs packages) */
     char env_site[4096]; /* an executable's environment's site-packages (a venv's), when not its base's */
-    char why[160];  /* which rule found it */
+    char sites[8192];    /* the site-packages folders that hold the required modules (has_required) */
+    char why[160];       /* which rule found it */
 } Candidate;
+
+/* >= 0: only a candidate of this minor version counts (the site-packages search for an
+ * interpreter already running, ensure_python) */
+static int g_want_minor = -1;
 
 static char g_tried[6144]; /* what was tried, for the failure message */
 #define LC_MAX_SEEN 64
@@ -105,14 +110,7 @@ static void read_runtime(const char *resources, Runtime *rt)
         char *eq = strchr(line, '=');
         if (line[0] == '#' || !eq) continue;
         *eq = 0;
-#define KEY(k) if (strcmp(line, #k) == 0) snprintf(rt->k, sizeof rt->k, "%s", eq + 1)
-        KEY(version);
-        KEY(libpython);
-        KEY(home);
-        KEY(stdlib);
-        KEY(executable);
-        KEY(site);
-#undef KEY
+        if (strcmp(line, "version") == 0) snprintf(rt->version, sizeof rt->version, "%s", eq + 1);
     }
     free(text);
 }
@@ -184,28 +182,30 @@ static int split_dirs(const char *list, char (*dirs)[PATH_MAX], int max)
     return n;
 }
 
-/* Whether the candidate's site-packages (and the build's, for the same minor) hold every
- * required module; the first one missing into `missing`. */
-static int has_required(Candidate *k, const Runtime *rt, char *missing, size_t n)
+/* Whether the candidate's site-packages (its own and its environment's) hold every required
+ * module; the first one missing into `missing`, the folders that hold them into k->sites. */
+static int has_required(Candidate *k, char *missing, size_t n)
 {
+    k->sites[0] = 0;
     if (!REQUIRED_MODULES[0]) return 1;
     char dirs[16][PATH_MAX];
     int nd = 0;
     const char *own[] = {"%s/lib/python3.%d/site-packages", "%s/lib/python3.%d/dist-packages",
                          "%s/local/lib/python3.%d/dist-packages", "%s/lib/python3/dist-packages"};
-    for (int i = 0; i < 4; i++) snprintf(dirs[nd++], PATH_MAX, own[i], k->home, k->minor);
     nd += split_dirs(k->env_site, dirs + nd, 16 - nd);
-    int builds = rt->present && minor_of(rt->version) == k->minor;
-    if (builds) nd += split_dirs(rt->site, dirs + nd, 16 - nd);
+    for (int i = 0; i < 4; i++) snprintf(dirs[nd++], PATH_MAX, own[i], k->home, k->minor);
     for (int m = 0; REQUIRED_MODULES[m]; m++) {
         int found = 0;
-        for (int d = 0; d < nd && !found; d++) found = has_module(dirs[d], REQUIRED_MODULES[m], k->minor);
+        for (int d = 0; d < nd && !found; d++)
+            if ((found = has_module(dirs[d], REQUIRED_MODULES[m], k->minor)) && !strstr(k->sites, dirs[d])) {
+                size_t l = strlen(k->sites);
+                snprintf(k->sites + l, sizeof k->sites - l, l ? "%c%s" : "%.0d%s", l ? LC_PATH_SEP : 0, dirs[d]);
+            }
         if (!found) {
             snprintf(missing, n, "%s", REQUIRED_MODULES[m]);
             return 0;
         }
     }
-    k->build_site = builds;
     return 1;
 }
 
@@ -277,16 +277,20 @@ static int from_exe(Candidate *k, const char *exe, const char *why)
     snprintf(cmd, sizeof cmd, "'%s' -I -c \"import sys, sysconfig; v = sysconfig.get_config_var; "
              "print(sys.version_info[1]); print(sys.base_prefix); print(v('LIBDIR') or ''); "
              "print(v('MULTIARCH') or ''); print(v('INSTSONAME') or ''); print(v('LDLIBRARY') or ''); "
-             "p = sysconfig.get_paths(); print(sys.prefix); print(p['purelib']); print(p['platlib'])\" "
-             "2>/dev/null", exe);
+             "p = sysconfig.get_paths(); print(sys.prefix); print(p['purelib']); print(p['platlib']); "
+             "print('" LC_PROBE_END "')\" 2>/dev/null", exe);
     FILE *p = lc_popen(cmd, "r");
     char out[4 * PATH_MAX] = "";
     size_t n = p ? fread(out, 1, sizeof out - 1, p) : 0;
     out[n] = 0;
+    errno = 0;
     int rc = p ? lc_pclose(p) : -1;
-    char *rest = out, *f[9] = {0};
-    for (int i = 0; i < 9; i++) f[i] = next_line(&rest);
-    if (rc != 0 || !f[8]) {
+    /* A host that ignores SIGCHLD (or sets SA_NOCLDWAIT) has its children reaped by the kernel:
+     * pclose cannot get the status (-1, ECHILD).  The answer is then judged by its last line. */
+    if (rc == -1 && errno == ECHILD) rc = 0;
+    char *rest = out, *f[10] = {0};
+    for (int i = 0; i < 10; i++) f[i] = next_line(&rest);
+    if (rc != 0 || !f[9] || strcmp(f[9], LC_PROBE_END) != 0) {
         tried("%s: %s did not answer as a CPython 3 (exit status %d)", why, exe, rc);
         return -1;
     }
@@ -329,14 +333,18 @@ static int minor_order(const Runtime *rt, int out[])
     return n;
 }
 
-/* take k if it is usable and holds the required modules */
+/* take k if it is usable and holds the required modules (and is of g_want_minor, if set) */
 static int accept(Candidate *k, const Runtime *rt, int found)
 {
+    (void)rt;
     if (found != 0) return 0;
+    if (g_want_minor >= 0 && k->minor != g_want_minor) {
+        tried("%s: CPython 3.%d at %s, not the running 3.%d", k->why, k->minor, k->home, g_want_minor);
+        return 0;
+    }
     char missing[64];
-    if (!has_required(k, rt, missing, sizeof missing)) {
-        tried("%s: CPython 3.%d at %s has no %s in its site-packages%s", k->why, k->minor, k->home, missing,
-              rt->present && minor_of(rt->version) == k->minor ? " nor in the build's" : "");
+    if (!has_required(k, missing, sizeof missing)) {
+        tried("%s: CPython 3.%d at %s has no %s in its site-packages", k->why, k->minor, k->home, missing);
         return 0;
     }
     return 1;
@@ -429,6 +437,22 @@ static int search(Candidate *k, const Runtime *rt)
     return 0;
 }
 
+/* The opt-in local choice of the machine's user: the first line of
+ * $XDG_CONFIG_HOME/quadruped-fmu/python (default ~/.config/quadruped-fmu/python), a python
+ * executable or a libpython file.  Outside every FMU: `cosim build --remember-python` writes it. */
+static int user_named_python(char *out, size_t n, char *file, size_t nf)
+{
+    const char *xdg = getenv("XDG_CONFIG_HOME"), *home = lc_home_dir();
+    if (xdg && *xdg) snprintf(file, nf, "%s/quadruped-fmu/python", xdg);
+    else if (home) snprintf(file, nf, "%s/.config/quadruped-fmu/python", home);
+    else return 0;
+    char *text = read_text(file, PATH_MAX), *rest = text, *line = text ? next_line(&rest) : NULL;
+    int ok = line && *line;
+    if (ok) snprintf(out, n, "%s", line);
+    free(text);
+    return ok;
+}
+
 /* The interpreter to start, in the documented order; 0 if found. */
 static int find_runtime(const Runtime *rt, Candidate *k, int *env_failed)
 {
@@ -440,11 +464,12 @@ static int find_runtime(const Runtime *rt, Candidate *k, int *env_failed)
         *env_failed = 1; /* named, but unusable: not replaced by another */
         return -1;
     }
-    if (rt->present && rt->libpython[0]) {
-        if (accept(k, rt, from_lib(k, rt->libpython, "the build's interpreter"))) return 0;
-    } else {
-        tried("the build's interpreter: %s", rt->present ? "none with a shared libpython recorded"
-                                                          : "no resources/" LC_RUNTIME_FILE);
+    char named[PATH_MAX], file[PATH_MAX + 64];
+    if (user_named_python(named, sizeof named, file, sizeof file)) {
+        char why[PATH_MAX + 96];
+        snprintf(why, sizeof why, "the interpreter named in %s", file);
+        int found = looks_like_lib(named) ? from_lib(k, named, why) : from_exe(k, named, why);
+        if (accept(k, rt, found)) return 0;
     }
     return search(k, rt) ? 0 : -1;
 }
@@ -517,13 +542,19 @@ static int start_python(const Candidate *k, const Runtime *rt, char *why, size_t
         home = py.Py_DecodeLocale(k->home, NULL);
         if (home && py.Py_SetPythonHome) py.Py_SetPythonHome(home);
         if (k->exe[0] && (exe = py.Py_DecodeLocale(k->exe, NULL)) && py.Py_SetProgramName) py.Py_SetProgramName(exe);
+        /* isolated (as python -I): the host's PYTHON* variables and the user site are not used,
+         * and no .pyc is written (into the unpacked FMU's resources, among others) */
+        if (py.isolated_flag) *py.isolated_flag = 1;
+        if (py.ignore_environment_flag) *py.ignore_environment_flag = 1;
+        if (py.no_user_site_flag) *py.no_user_site_flag = 1;
+        if (py.dont_write_bytecode_flag) *py.dont_write_bytecode_flag = 1;
         py.Py_InitializeEx(0); /* no signal handlers: they are the host's */
         if (!py.Py_IsInitialized()) {
             snprintf(why, n, "Py_InitializeEx of %s failed", k->lib);
             return -1;
         }
         add_site_dirs(k->env_site);
-        if (k->build_site) add_site_dirs(rt->site);
+        add_site_dirs(k->sites);
         int bad = import_required(why, n);
         py.PyEval_SaveThread(); /* the calls take the GIL with PyGILState_Ensure */
         return bad;

@@ -20,7 +20,8 @@
  *     step I T H                       -> step STATUS
  *     debug_logging I ON [CATEGORY ...]
  *     get_state I S | set_state I S | free_state I S       (S: state slot 0..7)
- *     serialize I S FILE | deserialize I S FILE
+ *     serialize I S FILE [EXTRA] | deserialize I S FILE   (EXTRA: a buffer EXTRA bytes larger than
+ *                                         fmi2SerializedFMUstateSize's, all of it written to FILE)
  *     last_successful_time I           -> last_successful_time STATUS t
  *     free I                           -> free ok
  *     cycles N WARMUP GUID VR X ...    -> N x (instantiate, setup, enter, set_real, exit, 10 steps,
@@ -36,6 +37,10 @@
  *                                         reach Python; the FMUs are not freed first)
  *     thread_begin ... thread_end      -> the commands in between run on a new thread (one pthread,
  *                                         started at thread_end and joined), then thread_end ok
+ *     resource_uri URI                 -> resource_uri ok (the fmuResourceLocation of the next
+ *                                         instantiations, instead of the file: URI of FMU_DIR/resources)
+ *     ignore_sigchld                   -> ignore_sigchld ok (SIGCHLD set to SIG_IGN, as some servers do:
+ *                                         the kernel then reaps the children, nobody gets their status)
  *     py_thread_state                  -> py_thread_state yes|no|nopython: whether the calling thread
  *                                         has a Python thread state (PyGILState_GetThisThreadState)
  * STATUS is OK, Warning, Discard, Error, Fatal or Pending.  Log messages go to standard error as
@@ -44,6 +49,7 @@
 #define _GNU_SOURCE
 #include <dlfcn.h>
 #include <pthread.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -270,6 +276,17 @@ static void command(int argc, char **argv)
         printf("py_thread_state %s\n", answer);
         return;
     }
+    if (!strcmp(cmd, "resource_uri")) {
+        if (argc < 2) die("resource_uri URI");
+        snprintf(resource_uri, sizeof resource_uri, "%s", argv[1]);
+        printf("resource_uri ok\n");
+        return;
+    }
+    if (!strcmp(cmd, "ignore_sigchld")) {
+        signal(SIGCHLD, SIG_IGN);
+        printf("ignore_sigchld ok\n");
+        return;
+    }
     if (!strcmp(cmd, "load")) {
         load(argv[1]);
         return;
@@ -355,7 +372,9 @@ static void command(int argc, char **argv)
         size_t size = 0;
         fmi2Status s = F.SerializedFMUstateSize(c, states[slot(argv[2])], &size);
         if (s <= fmi2Warning) {
+            size += argc > 4 ? (size_t)atol(argv[4]) : 0;
             fmi2Byte *buf = malloc(size ? size : 1);
+            memset(buf, 0x55, size ? size : 1); /* not zero: what the FMU leaves unwritten shows */
             s = F.SerializeFMUstate(c, states[slot(argv[2])], buf, size);
             FILE *f = fopen(argv[3], "wb");
             if (!f || fwrite(buf, 1, size, f) != size) die("cannot write %s", argv[3]);
