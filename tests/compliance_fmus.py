@@ -254,6 +254,25 @@ def nominal_script(m: Model, n=N_STEPS, logging=0):
             *step_lines(m, 0, 0, n), "terminate 0", "free 0"]
 
 
+# ---------------------------------------------------------------- serialized FMU states
+SER_HEADER = 32     # fmu_src/loader/lc_loader.c: magic[8], version, state, lastSuccessfulTime, checksum
+
+
+def fnv1a64(data: bytes) -> int:
+    h = 0xcbf29ce484222325
+    for b in data:
+        h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def with_checksum(blob: bytes) -> bytes:
+    """A serialized state (the 32-byte header, then the payload) with its checksum (FNV-1a 64
+    of the header's first 24 bytes and the payload) computed again, as after a deliberate edit."""
+    import struct
+    blob = blob.rstrip(b"\0")
+    return blob[:24] + struct.pack("<Q", fnv1a64(blob[:24] + blob[SER_HEADER:])) + blob[SER_HEADER:]
+
+
 # ---------------------------------------------------------------- running scripts
 class Run:
     def __init__(self, proc):

@@ -106,7 +106,8 @@ def test_c_host_is_not_python(m):
     assert rt == {"implementation": "CPython", "version": ".".join(map(str, sys.version_info[:3]))}
     run = cs.run_c_host(cs.header(m, logging=1)).check()
     assert run.statuses("instantiate") == ["ok"], run.stderr
-    assert re.search(r"fmi2Instantiate: Python: CPython 3\.\d+\.\d+ from \S+, found as: ", run.stderr), run.stderr
+    assert re.search(r"fmi2Instantiate: Python: CPython 3\.\d+\.\d+ from \S+ \(home \S+\), found as: ", run.stderr), \
+        run.stderr
 
 
 def runtime(directory):

@@ -164,7 +164,8 @@ print("released", ref() is None, "left", len(alive()))
 
 def test_corrupt_serialized_state_is_refused(m, tmp_path):
     blob = tmp_path / "junk.bin"
-    blob.write_bytes(b"LCFMUS01" + b"\x01\x00\x00\x00" + b"\x04\x00\x00\x00" + b"\x00" * 8 + b"{not json")
+    blob.write_bytes(cs.with_checksum(b"LCFMUS01" + b"\x02\x00\x00\x00" + b"\x04\x00\x00\x00" + b"\x00" * 16
+                                      + b"{not json"))
     junk2 = tmp_path / "short.bin"
     junk2.write_bytes(b"xx")
     run = cs.run_c_host([*cs.header(m), f"deserialize 0 0 {blob}", "reset 0", f"deserialize 0 1 {junk2}",

@@ -18,7 +18,6 @@ threads, under any environment, stepped and restored by the rules.
 import os
 import re
 import shutil
-import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -183,21 +182,8 @@ def test_the_variable_step_flag_is_honest(m):
 
 
 # ------------------------------------------------------------------ FMU states
-SER_HEADER = 32
-
-
-def fnv1a64(data: bytes) -> int:
-    h = 0xcbf29ce484222325
-    for b in data:
-        h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
-    return h
-
-
-def with_checksum(blob: bytes) -> bytes:
-    """A serialized state (fmu_src/loader/lc_loader.c: the 32-byte header, then the payload)
-    with its checksum computed again, as after a deliberate edit."""
-    blob = blob.rstrip(b"\0")
-    return blob[:24] + struct.pack("<Q", fnv1a64(blob[:24] + blob[SER_HEADER:])) + blob[SER_HEADER:]
+SER_HEADER = cs.SER_HEADER
+with_checksum = cs.with_checksum
 
 
 def test_a_non_finite_field_of_a_state_is_refused(tmp_path):
@@ -255,3 +241,50 @@ def test_a_resource_uri_that_is_not_file_is_named_in_a_warning():
     assert re.search(r"\[Warning\] leg logStatusWarning: fmi2Instantiate: fmuResourceLocation "
                      r"http://example\.org/resources is not a file: URI of an existing folder; using the resources "
                      r"folder beside the binary, /\S+/resources", run.stderr), run.stderr
+
+
+# ------------------------------------------------------------------ what stays in the host
+SIMULATE_TWICE = """
+import os, sys
+from fmpy import simulate_fmu
+for fmu in sys.argv[1:]:
+    for _ in range(2):
+        simulate_fmu(fmu, stop_time=0.01, output_interval=0.001)
+print("dead", [p for p in sys.path if p.endswith("resources") and not os.path.exists(p)])
+"""
+
+
+def test_sys_path_keeps_no_dead_folder_after_simulate_fmu(tmp_path):
+    """fmpy's simulate_fmu unpacks each FMU into a temporary folder and removes it after the
+    run: the FMU's resources folder is on sys.path only while an instance of it is alive, so
+    nothing of it is left; and the plant's pybullet prints nothing on the host's output."""
+    proc = subprocess.run([sys.executable, "-c", SIMULATE_TWICE, str(cs.fmu_file(LC)), str(cs.fmu_file(PLANT))],
+                          capture_output=True, text=True, timeout=300, cwd=str(tmp_path))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.splitlines()[-1] == "dead []", proc.stdout
+    assert "build time" not in proc.stdout + proc.stderr
+
+
+def test_the_plant_prints_nothing_on_the_hosts_outputs():
+    m = cs.model(PLANT)
+    run = cs.run_c_host(cs.nominal_script(m, n=3)).check()
+    assert "build time" not in run.stdout + run.stderr, (run.stdout[:500], run.stderr[:500])
+    assert set(run.statuses()) <= {"ok", "OK"}, run.stderr[-2000:]
+
+
+def test_the_users_file_names_the_interpreter(tmp_path):
+    """`cosim build --remember-python` writes this python into the user's file, outside the
+    FMU; a host without Python then takes it, with its venv's pybullet, with no variable set
+    but where the file is (XDG_CONFIG_HOME)."""
+    config = tmp_path / "config"
+    proc = subprocess.run([sys.executable, str(cs.ROOT / "build_fmu.py"), "--remember-python", "--out",
+                           str(tmp_path / "fmus")], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "XDG_CONFIG_HOME": str(config)}, cwd=str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    named = config / "quadruped-fmu" / "python"
+    assert named.read_text() == sys.executable + "\n"
+    m = cs.model(PLANT)
+    run = cs.run_c_host(cs.header(m, logging=1) + ["free 0"],
+                        env={"QUADRUPED_FMU_PYTHON": "", "XDG_CONFIG_HOME": str(config)}).check()
+    assert run.statuses("instantiate") == ["ok"], run.stderr[-2000:]
+    assert f"found as: the interpreter named in {named} ({sys.executable})" in run.stderr, run.stderr[-2000:]

@@ -38,6 +38,7 @@ from .fmus import (  # noqa: F401
     build_plant,
     compile_loader,
     python_runtime,
+    remember_python,
     source_files,
 )
 from .ssp import COORDINATED_SSP_NAME, SSP_NAME, pack_ssp  # noqa: F401
@@ -118,6 +119,10 @@ def add_arguments(ap):
                     help="build the FMUs, QuadrupedWalk.ssp (the default scenario's legs and plant, uncoupled) and "
                          "QuadrupedWalkCoordinated.ssp (the same with Coordination.fmu: the default walk with its "
                          "swing inhibition)")
+    ap.add_argument("--remember-python", action="store_true",
+                    help="also write this python's path into ~/.config/quadruped-fmu/python ($XDG_CONFIG_HOME), "
+                         "where the FMUs' loader looks in a host without Python (a local choice of this machine's "
+                         "user, not in any FMU)")
     return ap
 
 
@@ -128,6 +133,8 @@ def run(args) -> int:
         return 3
     path = (build_controller3 if getattr(args, "fmi", 2) == 3 else build)(out)
     print(f"wrote {path}")
+    if getattr(args, "remember_python", False):
+        print(f"wrote {remember_python()}")
     coordination = None
     if args.coordination or args.ssp:
         coordination = build_coordination(out)

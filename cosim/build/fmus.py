@@ -154,6 +154,23 @@ def _runtime_text(rt: dict, ident: str = MODEL_IDENTIFIER) -> bytes:
     return ("\n".join(lines) + "\n").encode("utf-8")
 
 
+def user_python_file() -> Path:
+    """The user's file naming the interpreter the FMUs' loader takes in a host without Python
+    (after QUADRUPED_FMU_PYTHON; fmu_src/loader/lc_runtime.h): $XDG_CONFIG_HOME/quadruped-fmu/python,
+    by default ~/.config/quadruped-fmu/python."""
+    import os
+    config = os.environ.get("XDG_CONFIG_HOME") or str(Path.home() / ".config")
+    return Path(config) / "quadruped-fmu" / "python"
+
+
+def remember_python() -> Path:
+    """Write this interpreter (sys.executable: a venv's python brings the venv's packages) into
+    user_python_file(): an opt-in local convenience of this machine, outside every FMU."""
+    path = user_python_file()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return write_atomic(path, (sys.executable + "\n").encode("utf-8"))
+
+
 def project_license() -> bytes:
     """The project's licence text (LICENSE of the checkout, or of the installed distribution)."""
     checkout = paths.PACKAGE.parent / "LICENSE"

@@ -5,13 +5,16 @@
  * against libpython: the Python C API is CPython's stable ABI, resolved at run time
  * (lc_python_abi.h), so one binary works with any CPython 3.9+.
  *
- *   fmi2Instantiate  - the first one takes an interpreter (lc_runtime.h, in this order: the host
- *                      process's own; $QUADRUPED_FMU_PYTHON; the build's, where it still exists;
- *                      a search of PATH, the system's, pyenv's and conda's folders), logs which
- *                      one and why, or fails with what it tried; then creates the model's Python
- *                      instance (lc_pymodel.h);
+ *   fmi2Instantiate  - the first one of the process, of any of the project's FMUs, on any thread
+ *                      (lc_process.h), takes an interpreter (lc_runtime.h, in this order: the
+ *                      host process's own; $QUADRUPED_FMU_PYTHON; the user's file; a search of
+ *                      PATH, the system's, pyenv's and conda's folders), logs which one and why,
+ *                      or fails with what it tried; a later FMU checks that its packages import
+ *                      in it; then creates the model's Python instance (lc_pymodel.h);
  *   every call       - tracks the FMI 2.0 co-simulation state machine and refuses calls out of
- *                      order with fmi2Error; checks the arguments; returns fmi2Error (not
+ *                      order with fmi2Error; checks the arguments (fmi2DoStep: a step starts
+ *                      where the last one ended, and is finite, > 0 and at most LC_MAX_STEP;
+ *                      a serialized state carries a checksum); returns fmi2Error (not
  *                      fmi2Discard, not fmi2Fatal) when the model logged an error or raised a
  *                      Python exception; always passes warnings and errors to the host's logger,
  *                      and debug messages (status OK) only when logging is on for their category.
@@ -713,6 +716,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     if (slot) {
         slot->next = NULL;
         slot->owner = c;
+        model_attach(slot->inner);
     } else {
         slot = calloc(1, sizeof *slot);
         if (!slot || !(slot->resources = strdup(resources)) || !(slot->guid = strdup(fmuGUID ? fmuGUID : ""))) {
@@ -765,6 +769,7 @@ EXPORT void fmi2FreeInstance(fmi2Component comp)
         slot->owner = NULL;
         int pooled = 0;
         if (LC_POOL_MAX > 0) pooled = g_api.Reset(slot->inner) == fmi2OK;
+        if (pooled) model_detach(slot->inner);
         if (pooled) {
             pooled = 0;
             lc_lock(&g_lock);

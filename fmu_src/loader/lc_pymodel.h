@@ -44,7 +44,92 @@ typedef struct Model {
     fmi2CallbackFunctions cb; /* inner_logger and the slot */
     char *name, *resources;
     int visible;
+    int attached;             /* counted in its resources folder's PathRef (alive, not pooled) */
 } Model;
+
+/* sys.path holds an FMU's resources folder (first, as pythonfmu put it) while an instance of it
+ * is alive, not pooled: pythonfmu left it there for good, so a host that unpacks each FMU into
+ * a temporary folder (fmpy's simulate_fmu) kept one dead folder on sys.path per run.  One
+ * PathRef per folder, counting its live instances; all under the GIL. */
+typedef struct PathRef {
+    char *dir;
+    int count, inserted; /* inserted: put there by the loader (else it was on sys.path already) */
+    struct PathRef *next;
+} PathRef;
+static PathRef *g_paths;
+
+/* the index of `dir` in sys.path, or -1 */
+static Py_ssize_t path_index(PyObject *sys_path, const char *dir)
+{
+    Py_ssize_t n = py.PyList_Size(sys_path);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        char s[PATH_MAX];
+        py_text(py.PyList_GetItem(sys_path, i), s, sizeof s);
+        if (strcmp(s, dir) == 0) return i;
+    }
+    return -1;
+}
+
+static PathRef *path_ref(const char *dir)
+{
+    for (PathRef *r = g_paths; r; r = r->next)
+        if (strcmp(r->dir, dir) == 0) return r;
+    PathRef *r = calloc(1, sizeof *r);
+    if (!r || !(r->dir = strdup(dir))) {
+        free(r);
+        return NULL;
+    }
+    r->next = g_paths;
+    g_paths = r;
+    return r;
+}
+
+/* The instance is alive: its resources folder first on sys.path (GIL held); 0 on success. */
+static int model_attach_gil(Model *m)
+{
+    if (m->attached) return 0;
+    PathRef *r = path_ref(m->resources);
+    PyObject *sys_path = py.PySys_GetObject("path"); /* borrowed */
+    if (!r || !sys_path) return -1;
+    if (r->count == 0 && path_index(sys_path, m->resources) < 0) {
+        PyObject *res = py.PyUnicode_FromString(m->resources);
+        int bad = !res || py.PyList_Insert(sys_path, 0, res) != 0;
+        py_xdecref(res);
+        if (bad) return -1;
+        r->inserted = 1;
+    }
+    r->count++;
+    m->attached = 1;
+    return 0;
+}
+
+/* The instance is freed or pooled: the last one of its folder takes the folder off sys.path
+ * (if the loader put it there).  GIL held. */
+static void model_detach_gil(Model *m)
+{
+    if (!m->attached) return;
+    m->attached = 0;
+    PathRef *r = path_ref(m->resources);
+    if (!r || --r->count > 0 || !r->inserted) return;
+    r->inserted = 0;
+    PyObject *sys_path = py.PySys_GetObject("path");
+    Py_ssize_t i = sys_path ? path_index(sys_path, m->resources) : -1;
+    if (i >= 0 && py.PyList_SetSlice(sys_path, i, i + 1, NULL) < 0) py.PyErr_Clear();
+}
+
+static void model_attach(fmi2Component c)
+{
+    PyGILState_STATE g = py.PyGILState_Ensure();
+    if (model_attach_gil(c) != 0 && py.PyErr_Occurred()) py.PyErr_Clear();
+    py.PyGILState_Release(g);
+}
+
+static void model_detach(fmi2Component c)
+{
+    PyGILState_STATE g = py.PyGILState_Ensure();
+    model_detach_gil(c);
+    py.PyGILState_Release(g);
+}
 
 static void model_log(Model *m, fmi2Status st, const char *text)
 {
@@ -192,10 +277,11 @@ static PyObject *find_slave_class(PyObject *module)
 static void model_free(Model *m)
 {
     if (!m) return;
-    if (m->cls) {
+    if (m->cls || m->attached) {
         PyGILState_STATE g = py.PyGILState_Ensure();
         model_drop_instance(m);
-        py.Py_DecRef(m->cls);
+        py_xdecref(m->cls);
+        model_detach_gil(m);
         py.PyGILState_Release(g);
     }
     free(m->name), free(m->resources), free(m);
@@ -225,17 +311,7 @@ static fmi2Component model_instantiate(fmi2String name, fmi2Type type, fmi2Strin
         return NULL;
     }
     PyGILState_STATE g = py.PyGILState_Ensure();
-    PyObject *sys_path = py.PySys_GetObject("path"), *res = py.PyUnicode_FromString(resources); /* borrowed, new */
-    int ok = sys_path && res;
-    if (ok) { /* first on sys.path (as pythonfmu), once */
-        Py_ssize_t n = py.PyList_Size(sys_path), i = 0;
-        for (char s[PATH_MAX]; i < n; i++) {
-            py_text(py.PyList_GetItem(sys_path, i), s, sizeof s);
-            if (strcmp(s, resources) == 0) break;
-        }
-        ok = i < n || py.PyList_Insert(sys_path, 0, res) == 0;
-    }
-    py_xdecref(res);
+    int ok = model_attach_gil(m) == 0; /* first on sys.path (as pythonfmu), while the instance lives */
     /* no .pyc written into the unpacked FMU, in any interpreter (a host's own too): the
      * import with sys.dont_write_bytecode set, then the host's setting back */
     PyObject *dont = py.PySys_GetObject("dont_write_bytecode"); /* borrowed */

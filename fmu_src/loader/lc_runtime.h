@@ -1,27 +1,33 @@
-/* Finding and starting a CPython (3.9 or newer) for the model, at the first fmi2Instantiate.
+/* Finding and starting a CPython (3.9 or newer) for the model, at the first fmi2Instantiate of
+ * any of the project's FMUs in the process (lc_process.h: one start per process).
  *
  * The candidates, in this order (the first usable one is taken; each is logged, with why it
  * was taken or passed over):
  *   1. the interpreter already in the host process (Py_IsInitialized among the process's
- *      symbols: fmpy, any Python host): the model runs in it, nothing is started;
- *      a libpython loaded but not initialised (a host linked against it) is started as in 3;
+ *      symbols: fmpy, any Python host, or one another FMU of the project started): the model
+ *      runs in it, nothing is started; a libpython loaded but not initialised (a host linked
+ *      against it) is started as below;
  *   2. the one named by the environment variable QUADRUPED_FMU_PYTHON: a python executable
  *      (its libpython is found by asking it: sysconfig's LIBDIR, MULTIARCH and INSTSONAME)
  *      or a libpython file; when set it must be usable, else fmi2Instantiate fails;
- *   3. the interpreter that built the FMU (resources/python_runtime.txt), where it still exists;
+ *   3. the one named in the user's file $XDG_CONFIG_HOME/quadruped-fmu/python (default
+ *      ~/.config/quadruped-fmu/python), an opt-in of the machine's user, outside every FMU;
  *   4. a search: python3 on PATH (the system's default path when PATH is unset, as under
  *      env -i), then libpython3.X in the system's library folders (/usr/lib/x86_64-linux-gnu,
  *      /usr/lib64, /usr/lib, /usr/local/lib), then pyenv's versions ($PYENV_ROOT, ~/.pyenv,
  *      the superuser's ~/.pyenv), then conda's environments ($CONDA_PREFIX, ~/miniconda3, ~/anaconda3,
- *      ~/miniforge3, ~/mambaforge, /opt/conda); in a folder the build's minor version first,
- *      then the newest.
+ *      ~/miniforge3, ~/mambaforge, /opt/conda); in a folder the build's minor version
+ *      (resources/python_runtime.txt holds the build's version, no path) first, then the newest.
  * A model that needs packages (LC_REQUIRED_MODULES in lc_model.h: the plant's pybullet and
- * numpy) takes only a candidate whose site-packages hold them, counting the build
- * environment's site-packages for a candidate of the build's minor version; these are then
- * added to its sys.path, and the modules must import.
- * An executable in a venv brings the venv's site-packages (checked, then added) too.
- * A started interpreter: Py_SetPythonHome (the prefix holding lib/python3.X/os.py),
- * Py_InitializeEx(0) (no signal handlers), the normal site import.
+ * numpy) takes only a candidate whose site-packages (or its venv's) hold them, and they must
+ * import.  An executable in a venv brings the venv's site-packages (checked, then added).
+ * When the interpreter is already running (1) and one of the project's FMUs started it, the
+ * same order finds the site-packages of a CPython of the running minor version that hold the
+ * model's packages, and adds them to the running interpreter's sys.path.
+ * A started interpreter: isolated (the pre-initialization flags of python -I: the host's
+ * PYTHON* variables and the user site are not read) and writing no .pyc, Py_SetPythonHome (the
+ * prefix holding lib/python3.X/os.py), Py_InitializeEx(0) (no signal handlers), the normal
+ * site import.
  *
  * Part of lc_loader.c (included once, after the instance and logging code). */
 #ifndef LC_RUNTIME_H
@@ -508,11 +514,35 @@ static void add_site_dirs(const char *list)
     py_xdecref(add), py_xdecref(site);
 }
 
+/* Import a module with the process's standard output and error (file descriptors 1 and 2) on
+ * the null device: an extension that prints from C when imported (pybullet: its build time)
+ * writes nothing into the host's output.  A failure is reported by the exception.  GIL held. */
+static PyObject *import_quietly(const char *name)
+{
+#ifdef _WIN32
+    return py.PyImport_ImportModule(name);
+#else
+    fflush(stdout), fflush(stderr);
+    int saved[2] = {dup(1), dup(2)}, null = open("/dev/null", O_WRONLY);
+    for (int i = 0; i < 2; i++)
+        if (saved[i] >= 0 && null >= 0) dup2(null, i + 1);
+    if (null >= 0) close(null);
+    PyObject *mod = py.PyImport_ImportModule(name);
+    fflush(stdout), fflush(stderr); /* what the import left in the C library's buffers goes there too */
+    for (int i = 0; i < 2; i++)
+        if (saved[i] >= 0) {
+            dup2(saved[i], i + 1);
+            close(saved[i]);
+        }
+    return mod;
+#endif
+}
+
 /* Import each required module (GIL held); 0 if all import, else the failure in `why`. */
 static int import_required(char *why, size_t n)
 {
     for (int m = 0; REQUIRED_MODULES[m]; m++) {
-        PyObject *mod = py.PyImport_ImportModule(REQUIRED_MODULES[m]);
+        PyObject *mod = import_quietly(REQUIRED_MODULES[m]);
         if (!mod) {
             char text[1024];
             py_exception_text(text, sizeof text);
