@@ -17,6 +17,7 @@ threads, under any environment, stepped and restored by the rules.
 
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -40,9 +41,29 @@ def venv_path() -> str:
     return f"{Path(sys.executable).parent}{os.pathsep}/usr/bin{os.pathsep}/bin"
 
 
-def multi(mode, idents, env, steps=20):
-    proc = subprocess.run([str(cs.c_host(MULTI_HOST_SRC)), mode, str(steps), *(str(cs.fmu_dir(i)) for i in idents)],
-                          capture_output=True, text=True, timeout=180, env=env)
+def base_pybullet() -> list:
+    """pybullet's extension in the site-packages of the base interpreter of this venv, if any:
+    hidden (see multi) so that an interpreter started from that base has no pybullet, as on a
+    machine where only the venv has it."""
+    base = Path(sys.base_prefix) / "lib" / f"python3.{sys.version_info[1]}" / "site-packages"
+    return sorted(str(p) for p in base.glob("pybullet.*.so"))
+
+
+def can_hide() -> bool:
+    return (os.geteuid() == 0 and shutil.which("unshare") is not None
+            and subprocess.run(["unshare", "-m", "true"], capture_output=True).returncode == 0)
+
+
+def multi(mode, idents, env, steps=20, hide=()):
+    """multi_host MODE STEPS over the FMUs `idents` under exactly `env`; with `hide`, in a
+    mount namespace where each of those files reads as empty (needs root and unshare)."""
+    argv = [str(cs.c_host(MULTI_HOST_SRC)), mode, str(steps), *(str(cs.fmu_dir(i)) for i in idents)]
+    if hide:
+        mounts = "".join(f"mount --bind /dev/null {shlex.quote(f)} && " for f in hide)
+        assign = " ".join(shlex.quote(f"{k}={v}") for k, v in env.items())
+        argv = ["unshare", "-m", "sh", "-c", f"{mounts}exec env -i {assign} {' '.join(map(shlex.quote, argv))}"]
+        env = None
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=180, env=env)
     lines = [ln.split() for ln in proc.stdout.splitlines() if ln.strip()]
     return proc, lines
 
@@ -53,22 +74,29 @@ def multi(mode, idents, env, steps=20):
 def test_two_fmus_share_the_interpreter_in_either_order(order, path):
     """The first FMU starts the interpreter, the second takes it with what it needs on its
     path: with the system's python3 first on PATH (no pybullet) and the controller first, the
-    plant adds the site-packages of the venv's CPython of the same minor version."""
+    plant adds the site-packages of the venv's CPython of the same minor version.  The base
+    interpreter's own pybullet, if it has one, is hidden (where a mount namespace can)."""
     dirs = venv_path().split(os.pathsep)
     env = {"PATH": os.pathsep.join(dirs if path == "venv-first" else dirs[1:] + dirs[:1])}
-    proc, lines = multi("seq", order, env)
+    proc, lines = multi("seq+log", order, env, hide=base_pybullet() if can_hide() else ())
     assert proc.returncode == 0, (proc.stdout, proc.stderr[-3000:])
     assert [ln[1:] for ln in lines] == [[i, "instantiate", "ok", "steps", "20", "worst", "OK"] for i in order]
+    if order[0] == LC and "found as: python3 on PATH (/usr/bin/python3)" in proc.stderr:
+        # the controller took the system's python3: the plant added the venv's site-packages
+        assert re.search(r"\[OK\] QuadrupedPlant1 logAll: fmi2Instantiate: Python: CPython \S+ from \S+ \(home \S+\), "
+                         r"started by LegController's fmi2Instantiate in this process; with the site-packages \S+",
+                         proc.stderr), proc.stderr[-3000:]
 
 
 def test_a_later_fmu_the_running_interpreter_cannot_serve_is_refused_naming_both():
     """No interpreter of this machine's search has pybullet (no PATH, no QUADRUPED_FMU_PYTHON):
     the controller starts one, and the plant's fmi2Instantiate says which FMU started which
     interpreter, what is missing, and what to do."""
-    alone, _ = multi("seq", [PLANT], {})
+    hide = base_pybullet() if can_hide() else ()
+    alone, _ = multi("seq", [PLANT], {}, hide=hide)
     if alone.returncode == 0:
         pytest.skip("an interpreter of this machine's search has pybullet: the refusal cannot be shown")
-    proc, lines = multi("seq", [LC, PLANT], {})
+    proc, lines = multi("seq", [LC, PLANT], {}, hide=hide)
     assert [ln[1:4] for ln in lines] == [[LC, "instantiate", "ok"], [PLANT, "instantiate", "null"]]
     assert re.search(r"fmi2Instantiate: QuadrupedPlant needs pybullet and numpy, and the Python interpreter already "
                      r"running in this process cannot import them: CPython 3\.\d+\.\d+ from \S+ \(home \S+\), "

@@ -56,7 +56,7 @@ def test_plant_fmu_describes_its_interface(built, plant_md):
     assert md.coSimulation.modelIdentifier == "QuadrupedPlant"
     assert "pybullet" in md.description
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
-    assert md.coSimulation.canHandleVariableCommunicationStepSize        # whole multiples of comm_step
+    assert not md.coSimulation.canHandleVariableCommunicationStepSize    # a fixed step: whole multiples of comm_step
     assert float(md.defaultExperiment.stepSize) == float(next(v.start for v in md.modelVariables
                                                               if v.name == "comm_step"))
     by_causality = {}

@@ -543,6 +543,7 @@ static int check_running(LC *c, LcRegistry *r, const Runtime *rt)
     }
     py.PyGILState_Release(g);
     const char *req = required_list();
+    if (bad && !r->started) bad = 0; /* the host's own Python: the model's import says what to install */
     if (bad)
         return python_fail(c, 0, "%s needs %s, and the Python interpreter already running in this process cannot "
                            "import them: %s; %s%s%s. One interpreter serves every FMU of a process: %s",
@@ -615,7 +616,7 @@ static int start_or_check(LC *c, LcRegistry *r, const char *resources)
                            "another CPython 3.%d+%s%s%s", k.minor, k.lib, k.home, k.why, why, LC_ENV_PYTHON,
                            LC_MIN_MINOR, *req ? " in which " : "", req, *req ? " import" : "");
     lc_log(c, fmi2OK, "fmi2Instantiate: Python: CPython %s from %s (home %s), found as: %s%s%s%s", r->version, k.lib,
-           k.home, k.why, r->sites[0] ? "; with the site-packages " : "", r->sites,
+           k.home, k.why, k.env_site[0] ? "; with its environment's site-packages " : "", k.env_site,
            g_tried[0] ? "; passed over before it: " : "");
     if (g_tried[0]) lc_log(c, fmi2OK, "%s", g_tried);
     return python_ready();

@@ -9,7 +9,8 @@
  * set up at t = 0, initialized and stepped STEPS times by 1 ms, then terminated and freed.
  *   MODE seq:     one after the other, each fully instantiated before the next, on the main thread;
  *   MODE threads: one thread per instance, all released at the same moment (a barrier) into
- *                 fmi2Instantiate, each then stepping its own instance.
+ *                 fmi2Instantiate, each then stepping its own instance;
+ *   MODE seq+log, threads+log: the same with loggingOn (the FMUs' debug messages too).
  * Output, one line per instance, in argument order: "<i> <id> instantiate ok|null steps <n> worst
  * <STATUS>"; log messages on standard error as "[STATUS] instance category: message".
  * The exit status is 0 when every instance was instantiated and every call returned fmi2OK.
@@ -67,7 +68,7 @@ typedef struct {
 } Fmu;
 
 static Fmu fmus[MAX_FMUS];
-static int n_fmus, n_steps;
+static int n_fmus, n_steps, logging_on;
 static pthread_barrier_t barrier;
 
 static void die(const char *fmt, ...)
@@ -126,7 +127,8 @@ static void worse(Fmu *f, fmi2Status s)
 
 static void instantiate(Fmu *f)
 {
-    f->c = f->Instantiate(f->name, fmi2CoSimulation, f->guid, f->uri, &callbacks, fmi2False, fmi2False);
+    f->c = f->Instantiate(f->name, fmi2CoSimulation, f->guid, f->uri, &callbacks, fmi2False,
+                          logging_on ? fmi2True : fmi2False);
 }
 
 static void run(Fmu *f)
@@ -157,8 +159,9 @@ static void *thread_main(void *arg)
 int main(int argc, char **argv)
 {
     if (argc < 4) die("usage: multi_host seq|threads STEPS FMU_DIR [FMU_DIR ...]");
-    int threads = !strcmp(argv[1], "threads");
-    if (!threads && strcmp(argv[1], "seq")) die("MODE is seq or threads, not %s", argv[1]);
+    int threads = !strncmp(argv[1], "threads", 7);
+    logging_on = strstr(argv[1], "+log") != NULL;
+    if (!threads && strncmp(argv[1], "seq", 3)) die("MODE is seq or threads (+log), not %s", argv[1]);
     n_steps = atoi(argv[2]);
     n_fmus = argc - 3;
     if (n_fmus > MAX_FMUS) die("at most %d FMUs", MAX_FMUS);
