@@ -12,7 +12,7 @@ from pathlib import Path
 import fmpy
 from fmpy.fmi2 import FMU2Slave
 
-from cosim.controllers import DirectBank, FMUBank
+from cosim.masters.banks import DirectBank, FMUBank
 from cosim.robot import load_robot
 from lc_core import kinematics
 from lc_core.interface import LEG_INPUTS, TAU_NAMES
@@ -43,7 +43,7 @@ def _open_instances(fmu, unzipdir, sc, first_row):
     md = fmpy.read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     vr_in, vr_tau = [vr[x] for x in LEG_INPUTS], [vr[x] for x in TAU_NAMES]
-    params = {"LF": sc.controller_params("LF", load_robot().l)}
+    params = {"LF": sc.controller_params("LF")}
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName="bench")
     slave.instantiate(loggingOn=False)

@@ -1,4 +1,4 @@
-"""The static leg loads of the nominal patterns (cosim/statics.py): equilibrium, the
+"""The static leg loads of the nominal patterns (cosim/analysis/statics.py): equilibrium, the
 tripod's unloaded diagonal, the stances the unloading rule cuts, the command."""
 
 import math
@@ -6,17 +6,17 @@ import random
 
 import pytest
 
-from cosim import statics
+from cosim.analysis import statics
 from cosim.cli import main
 from cosim.robot import load_robot
-from cosim.robot_model import robot_values, urdf_for
-from cosim.scenario import Scenario
+from cosim.robot.design import robot_values, urdf_for
+from cosim.scenario.model import Scenario
 from lc_core.interface import LEGS
 
 ROBOT = load_robot()
 # The seed-values robot: its trunk's CoM is centred between the hips, where the tripod
 # statics has the closed forms tested below (the default robot's CoM is 4 mm aft).
-SEED_ROBOT = load_robot(urdf_for(Scenario.load("seed-values", [], ROBOT.l).robot))
+SEED_ROBOT = load_robot(urdf_for(Scenario.load("seed-values", []).robot))
 W = 40.0
 
 

@@ -1,14 +1,15 @@
-"""The weight-following unloading threshold (cosim/weight_threshold.py): its estimate and dead
+"""The weight-following unloading threshold (cosim/adaptation/weight_threshold.py): its estimate and dead
 band, that it leaves the nominal robot's walks bit for bit the seed's controller's, and that
 a payload is weighed (its ablation's walks: studies/robustness/weight-threshold/)."""
 
 import numpy as np
 import pytest
 
-from cosim import weight_threshold as WT
-from cosim.master import run_walk
+from cosim.adaptation import weight_threshold as WT
+from cosim.adaptation.base import WalkContext
+from cosim.masters.native import run_walk
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.scenario.model import Scenario
 
 ON = "adaptation.weight_threshold=true"
 
@@ -84,4 +85,4 @@ def test_a_payload_put_on_mid_walk_engages_it_when_the_estimate_leaves_the_band(
 
 def test_the_load_following_threshold_supersedes_it():
     sc = Scenario.load(None, ["adaptation.load_threshold=true", ON])
-    assert WT.weight_threshold(sc, {}, (), 44.0, 1e-3) is None
+    assert WT.weight_threshold(sc, WalkContext((), {}, 44.0, 1e-3)) is None
