@@ -118,6 +118,10 @@ def add_arguments(ap):
                     help="build the FMUs, QuadrupedWalk.ssp (the default scenario's legs and plant, uncoupled) and "
                          "QuadrupedWalkCoordinated.ssp (the same with Coordination.fmu: the default walk with its "
                          "swing inhibition)")
+    ap.add_argument("--cross-check", type=Path, default=None, metavar="DIR",
+                    help="also write the FMUs in the FMI Cross-Check layout under DIR (fmus/2.0/cs/linux64/..., the "
+                         "FMI 3.0 controller under fmus/3.0, fmpy's results under results/), validated with "
+                         "fmpy.cross_check (cosim/build/cross_check.py)")
     ap.add_argument("--remember-python", action="store_true",
                     help="also write this python's path into ~/.config/quadruped-fmu/python ($XDG_CONFIG_HOME), "
                          "where the FMUs' loader looks in a host without Python (a local choice of this machine's "
@@ -137,6 +141,15 @@ def run(args, write_ssps=None) -> int:
     print(f"wrote {path}")
     if getattr(args, "remember_python", False):
         print(f"wrote {remember_python()}")
+    if getattr(args, "cross_check", None) is not None:
+        from . import cross_check
+        for d in cross_check.write_tree(args.cross_check):
+            print(f"wrote {d}")
+        problems = cross_check.validate(args.cross_check)[2]
+        for problem in problems:
+            print(f"cosim build --cross-check: {problem}", file=sys.stderr)
+        if problems:
+            return 1
     coordination = None
     if args.coordination or args.ssp:
         coordination = build_coordination(out)
