@@ -347,7 +347,8 @@ def test_plant_fmu_built_in_a_venv_runs_in_a_c_host_on_the_venvs_packages(tmp_pa
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     py = venv / "bin" / "python"
-    pip = subprocess.run([str(py), "-m", "pip", "install", "-q", "pybullet", "numpy",
+    # fmpy: build_fmu.py's command line imports the masters, which import it
+    pip = subprocess.run([str(py), "-m", "pip", "install", "-q", "pybullet", "numpy", "fmpy",
                           f"pythonfmu=={build_fmu.PYTHONFMU_VERSION}"], capture_output=True, text=True, timeout=900)
     if pip.returncode != 0:
         pytest.skip(f"pip cannot install pybullet/numpy/pythonfmu into a venv here: {pip.stderr[-500:]}")
