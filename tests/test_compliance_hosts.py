@@ -347,8 +347,7 @@ def test_plant_fmu_built_in_a_venv_runs_in_a_c_host_on_the_venvs_packages(tmp_pa
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
     py = venv / "bin" / "python"
-    # fmpy: build_fmu.py's command line imports the masters, which import it
-    pip = subprocess.run([str(py), "-m", "pip", "install", "-q", "pybullet", "numpy", "fmpy",
+    pip = subprocess.run([str(py), "-m", "pip", "install", "-q", "pybullet", "numpy",
                           f"pythonfmu=={build_fmu.PYTHONFMU_VERSION}"], capture_output=True, text=True, timeout=900)
     if pip.returncode != 0:
         pytest.skip(f"pip cannot install pybullet/numpy/pythonfmu into a venv here: {pip.stderr[-500:]}")
@@ -358,7 +357,9 @@ def test_plant_fmu_built_in_a_venv_runs_in_a_c_host_on_the_venvs_packages(tmp_pa
     out = tmp_path / "fmus"
     env = {**os.environ, "PYTHONPATH": f"{cs.ROOT / 'fmu_src'}{os.pathsep}{cs.ROOT}"}
     env.pop("VIRTUAL_ENV", None)
-    build = subprocess.run([str(py), str(cs.ROOT / "build_fmu.py"), "--plant", "--out", str(out)], env=env,
+    # the builders alone (build_fmu.py's command line imports the masters and their packages)
+    code = "import sys; from cosim.build import build_plant; build_plant(sys.argv[1])"
+    build = subprocess.run([str(py), "-c", code, str(out)], env=env,
                            capture_output=True, text=True, timeout=300, cwd=str(tmp_path))
     assert build.returncode == 0, build.stderr
     d = cs.extract(out / "QuadrupedPlant.fmu", tmp_path / "x")
