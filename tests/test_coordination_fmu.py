@@ -193,11 +193,11 @@ def test_output_dependencies_match_perturbation(md, unzipped, params, exact):
     try:
         inst.start(params)
         observed = {o: set() for o in OUTPUTS}
-        for inputs in configurations():
+        for k, inputs in enumerate(configurations()):
             for o, names in _observed(inst, inputs).items():
                 observed[o] |= names
                 assert names <= decl[o], (o, names - decl[o])
-            inst.f.doStep(0.0, 1e-3)
+            inst.f.doStep(k * 1e-3, 1e-3)          # each step where the last one ended
     finally:
         inst.free()
     if exact:

@@ -1204,8 +1204,12 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPo
         return fmi2Error;
     }
     if (h > LC_MAX_STEP || !(t + h > t)) {
-        lc_log(c, fmi2Error, "fmi2DoStep at t = %.17g s: communicationStepSize = %.17g s is %s", t, h,
-               h > LC_MAX_STEP ? "longer than the longest step taken (3600 s)" : "below the resolution of t");
+        if (h > LC_MAX_STEP)
+            lc_log(c, fmi2Error, "fmi2DoStep at t = %.17g s: communicationStepSize = %.17g s is longer than the "
+                   "longest step taken (%g s)", t, h, LC_MAX_STEP);
+        else
+            lc_log(c, fmi2Error, "fmi2DoStep at t = %.17g s: communicationStepSize = %.17g s is below the resolution "
+                   "of t", t, h);
         c->state = ST_ERROR;
         return fmi2Error;
     }
