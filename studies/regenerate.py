@@ -17,7 +17,8 @@ from pathlib import Path
 
 import optuna
 
-from cosim.studies import tune
+from cosim.studies.tune.plots import make_plots
+from cosim.studies.tune.store import write_trials_csv
 
 HERE = Path(__file__).resolve().parent
 
@@ -28,7 +29,8 @@ def load_study(folder):
     shutil.copy(Path(folder) / "study.db", tmp / "study.db")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     storage = optuna.storages.RDBStorage(f"sqlite:///{tmp / 'study.db'}")
-    return optuna.load_study(study_name="cosim-tune", storage=storage), tmp   # cosim.studies.tune.open_study's name
+    # the study's name: cosim.studies.tune.study.open_study's
+    return optuna.load_study(study_name="cosim-tune", storage=storage), tmp
 
 
 def regenerate(folder, out=None, plots=True, log=print):
@@ -37,10 +39,10 @@ def regenerate(folder, out=None, plots=True, log=print):
     out = Path(out or folder)
     study, tmp = load_study(folder)
     try:
-        rows = tune.write_trials_csv(study, out / "trials.csv")
+        rows = write_trials_csv(study, out / "trials.csv")
         written = [out / "trials.csv"]
         if plots:
-            written += tune.make_plots(study, out, rows, log=log)
+            written += make_plots(study, out, rows, log=log)
         return written
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -10,7 +10,7 @@ from pathlib import Path
 from cosim import provenance
 from cosim.cli import build_parser
 from cosim.output.results import write_summary
-from cosim.studies import tune
+from cosim.studies.tune.cli import SPEC_FILE, apply_spec, spec_text
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,11 +38,11 @@ def test_summary_json_carries_the_provenance(tmp_path):
 
 def test_study_toml_carries_the_provenance_and_still_reads(tmp_path):
     args = build_parser().parse_args(["tune", "--study", str(tmp_path), "--param", "beta=0.7:0.9", "--trials", "3"])
-    (tmp_path / tune.SPEC_FILE).write_text(tune._spec_text(args))
-    spec = tomllib.loads((tmp_path / tune.SPEC_FILE).read_text())
+    (tmp_path / SPEC_FILE).write_text(spec_text(args))
+    spec = tomllib.loads((tmp_path / SPEC_FILE).read_text())
     rec = provenance.record()
     assert spec["provenance"]["package"] == rec["package"]
     assert spec["provenance"]["versions"] == {k: v for k, v in rec["versions"].items() if v is not None}
     assert spec["provenance"].get("commit") == rec["commit"]
     again = build_parser().parse_args(["tune", "--study", str(tmp_path)])
-    assert tune._apply_spec(again) and again.param == ["beta=0.7:0.9"] and again.trials == "3"
+    assert apply_spec(again) and again.param == ["beta=0.7:0.9"] and again.trials == "3"

@@ -15,13 +15,17 @@ import pytest
 from cosim.cli import build_parser
 from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
-from cosim.studies import tune
+from cosim.scenario.sections import TUNE_START_ORDER
+from cosim.studies.tune.cli import SPEC_FILE, apply_spec
+from cosim.studies.tune.problem import TuneError, make_problem
+from cosim.studies.tune.store import write_trials_csv
+from cosim.studies.tune.study import open_study
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "studies"
 TOMLS = sorted(STUDIES.rglob("*.toml"))
-SCENARIOS = [p for p in TOMLS if p.name != tune.SPEC_FILE]
-SPECS = [p for p in TOMLS if p.name == tune.SPEC_FILE]
+SCENARIOS = [p for p in TOMLS if p.name != SPEC_FILE]
+SPECS = [p for p in TOMLS if p.name == SPEC_FILE]
 # the scenarios other parts of the project (the named scenarios, the docs) take their values from
 REFERENCED = ("ds-sensor/scenario.toml", "trot-sensor/scenario.toml", "coordination-ls-gait/best.toml")
 
@@ -54,14 +58,14 @@ def problem_of(spec, monkeypatch):
     in a study.toml are relative to the checkout)."""
     monkeypatch.chdir(ROOT)
     args = build_parser().parse_args(["tune", "--study", str(spec.parent)])
-    assert tune._apply_spec(args)
+    assert apply_spec(args)
     overrides = list(args.set or [])
     if args.duration is not None:
         overrides.append(f"sim.duration={float(args.duration)!r}")
-    order = tuple(int(k) for k in (getattr(args, "start_order", None) or tune.TUNE_START_ORDER))
+    order = tuple(int(k) for k in (getattr(args, "start_order", None) or TUNE_START_ORDER))
     starts = int(args.starts) if args.starts is not None else 1
-    return tune.make_problem(args.param, args.objective or "fidelity", args.scenario, overrides, starts=starts,
-                             start_order=order)
+    return make_problem(args.param, args.objective or "fidelity", args.scenario, overrides, starts=starts,
+                        start_order=order)
 
 
 # These study.toml files name `scenario = "seed-values"` (the named scenario of the former
@@ -89,7 +93,7 @@ def _check_trials_csv(spec, tmp_path):
     """The definition its study.db stored; its trials.csv is what the db holds, byte for byte."""
     study, tmp = regenerate_module().load_study(spec.parent)
     try:
-        tune.write_trials_csv(study, tmp_path / "trials.csv")
+        write_trials_csv(study, tmp_path / "trials.csv")
         definition = study.user_attrs["definition"]
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -114,7 +118,7 @@ def test_a_study_of_the_former_defaults_differs_only_by_its_recorded_base(spec, 
     assert stored["base"]["scenario_sha256"] is None and now["base"]["scenario_sha256"] is not None
     assert {k: v for k, v in stored.items() if k != "base"} == {k: v for k, v in now.items() if k != "base"}
     assert stored["base"]["overrides"] == now["base"]["overrides"]
-    with pytest.raises(tune.TuneError, match="another base"):
+    with pytest.raises(TuneError, match="another base"):
         _resume(spec, problem, tmp_path)
 
 
@@ -126,7 +130,7 @@ def test_a_study_whose_base_was_marked_differs_only_by_its_base_files_text(spec,
     assert stored["base"]["scenario_sha256"] not in (None, now["base"]["scenario_sha256"])
     assert {k: v for k, v in stored.items() if k != "base"} == {k: v for k, v in now.items() if k != "base"}
     assert stored["base"]["overrides"] == now["base"]["overrides"]
-    with pytest.raises(tune.TuneError, match="another base"):
+    with pytest.raises(TuneError, match="another base"):
         _resume(spec, problem, tmp_path)
 
 
@@ -140,13 +144,13 @@ def test_the_marked_bases_are_the_studies_made_before_the_swing_inhibition():
 def _resume(spec, problem, tmp_path):
     copy = tmp_path / "copy"
     copy.mkdir()
-    for name in ("study.db", tune.SPEC_FILE):        # what a resume reads (not the old walks' summaries)
+    for name in ("study.db", SPEC_FILE):        # what a resume reads (not the old walks' summaries)
         shutil.copyfile(spec.parent / name, copy / name)
-    tune.open_study(copy, problem)
+    open_study(copy, problem)
 
 
 def test_regenerate_writes_the_tables_and_plots(tmp_path):
-    spec = STUDIES / "ds-sensor-fore" / tune.SPEC_FILE
+    spec = STUDIES / "ds-sensor-fore" / SPEC_FILE
     written = regenerate_module().regenerate(spec.parent, out=tmp_path, log=lambda *a: None)
     names = {p.name for p in written}
     assert {"trials.csv", "history.png"} <= names

@@ -1,4 +1,4 @@
-"""The tuner (cosim/studies/tune.py) and its objectives (cosim/analysis/objectives.py): the objectives on
+"""The tuner (cosim/studies/tune/) and its objectives (cosim/analysis/objectives.py): the objectives on
 constructed summaries, the search-space syntax, a small real study on a LocalCluster,
 resumed, and the command's argument errors."""
 
@@ -13,9 +13,13 @@ from cosim.analysis.gait import GAIT_TEMPLATES
 from cosim.cli import main
 from cosim.masters.native import run_walk
 from cosim.robot import load_robot
-from cosim.scenario.model import Scenario
-from cosim.studies import tune
-from cosim.studies.sweep import connect
+from cosim.scenario.model import Scenario, ScenarioError
+from cosim.scenario.sections import LEGACY_START_ORDER, TUNE_START_ORDER
+from cosim.studies.cluster import connect
+from cosim.studies.tune.cli import SPEC_FILE, apply_spec, spec_text
+from cosim.studies.tune.problem import TuneError, make_problem, parse_param
+from cosim.studies.tune.run import run_tune
+from cosim.studies.tune.study import open_study
 from lc_core.interface import LEGS
 
 L = load_robot().l
@@ -192,13 +196,13 @@ def test_param_specs():
     from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
 
     base = Scenario.load(None, [], L)
-    name, d = tune.parse_param("beta=0.6:0.9", base)
+    name, d = parse_param("beta=0.6:0.9", base)
     assert name == "beta" and d == FloatDistribution(0.6, 0.9)
-    assert tune.parse_param("plant.filter_tau=0.002:0.05:log", base)[1] == FloatDistribution(0.002, 0.05, log=True)
-    assert tune.parse_param("plant.substeps=1:4", base)[1] == IntDistribution(1, 4)     # an integer value
-    assert tune.parse_param("Kp[1]=10:30", base)[1] == FloatDistribution(10.0, 30.0)    # a float value
-    assert tune.parse_param("plant.substeps=1,2,4", base)[1] == CategoricalDistribution([1, 2, 4])
-    assert tune.parse_param("coordination.enabled=true,false", base)[1] == CategoricalDistribution([True, False])
+    assert parse_param("plant.filter_tau=0.002:0.05:log", base)[1] == FloatDistribution(0.002, 0.05, log=True)
+    assert parse_param("plant.substeps=1:4", base)[1] == IntDistribution(1, 4)     # an integer value
+    assert parse_param("Kp[1]=10:30", base)[1] == FloatDistribution(10.0, 30.0)    # a float value
+    assert parse_param("plant.substeps=1,2,4", base)[1] == CategoricalDistribution([1, 2, 4])
+    assert parse_param("coordination.enabled=true,false", base)[1] == CategoricalDistribution([True, False])
 
 
 @pytest.mark.parametrize("spec, word", [
@@ -209,14 +213,14 @@ def test_param_specs():
 ])
 def test_bad_param_specs_are_clear_errors(spec, word):
     base = Scenario.load(None, [], L)
-    with pytest.raises(tune.TuneError, match="--param") as e:
-        tune.parse_param(spec, base)
+    with pytest.raises(TuneError, match="--param") as e:
+        parse_param(spec, base)
     assert word in str(e.value)
 
 
 def test_values_the_scenario_rejects_are_caught_before_a_walk():
-    p = tune.make_problem(["beta=0.6:0.9"], "fidelity", None, SHORT, L)
-    with pytest.raises(tune.ScenarioError, match="beta"):
+    p = make_problem(["beta=0.6:0.9"], "fidelity", None, SHORT, L)
+    with pytest.raises(ScenarioError, match="beta"):
         p.scenario({"beta": 1.5})
     assert p.scenario({"beta": 0.7}).controller.beta == 0.7
 
@@ -224,7 +228,7 @@ def test_values_the_scenario_rejects_are_caught_before_a_walk():
 # ---------------------------------------------------------------------------- a real study
 @pytest.fixture(scope="module")
 def client():
-    """The tuner's own cluster (cosim.studies.sweep.connect) of 2 worker processes, for the module."""
+    """The tuner's own cluster (cosim.studies.cluster.connect) of 2 worker processes, for the module."""
     c, cluster = connect(None, 2)
     yield c
     c.close()
@@ -241,8 +245,8 @@ def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu
     from optuna.trial import TrialState
 
     out = tmp_path / "study"
-    problem = tune.make_problem(SPACE, "fidelity", None, SHORT, L)
-    rep = tune.run_tune(problem, out, 2, seed=3, client=client, fmu_path=fmu_path, progress=False)
+    problem = make_problem(SPACE, "fidelity", None, SHORT, L)
+    rep = run_tune(problem, out, 2, seed=3, client=client, fmu_path=fmu_path, progress=False)
     assert (rep.trials, rep.ran, rep.errors, rep.workers) == (2, 2, 0, 2)
     for f in ("study.db", "trials.csv", "best.toml", "history.png", "importance.png"):
         assert (out / f).is_file(), f
@@ -261,9 +265,9 @@ def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu
     assert float(rows[0]["plant.filter_tau"]) == first[0][1]["plant.filter_tau"]
 
     # the sampler is seeded: the same seed asks the same values, another seed others
-    twin = tune.open_study(tmp_path / "twin", problem, seed=3)
+    twin = open_study(tmp_path / "twin", problem, seed=3)
     assert [twin.ask(problem.space).params for _ in first] == [p for _, p, _ in first]
-    other = tune.open_study(tmp_path / "other", problem, seed=4)
+    other = open_study(tmp_path / "other", problem, seed=4)
     assert other.ask(problem.space).params != first[0][1]
 
     # best.toml is a scenario file giving the best trial's walk
@@ -277,7 +281,7 @@ def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu
 
     # a trial left running by a killed run: failed on resume, its values run again first
     killed = study.ask(problem.space)
-    rep2 = tune.run_tune(problem, out, 3, seed=3, client=client, fmu_path=fmu_path, progress=False)
+    rep2 = run_tune(problem, out, 3, seed=3, client=client, fmu_path=fmu_path, progress=False)
     assert (rep2.trials, rep2.ran, rep2.errors) == (3, 1, 0)
     study = optuna.load_study(study_name="cosim-tune", storage=f"sqlite:///{out / 'study.db'}")
     trials = study.trials
@@ -288,25 +292,25 @@ def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu
     assert trials[3].state == TrialState.COMPLETE and trials[3].params == killed.params
     assert len(read_csv(out / "trials.csv")) == 4
     # the study already holds 3: nothing runs
-    rep3 = tune.run_tune(problem, out, 3, seed=3, client=client, fmu_path=fmu_path, progress=False)
+    rep3 = run_tune(problem, out, 3, seed=3, client=client, fmu_path=fmu_path, progress=False)
     assert (rep3.trials, rep3.ran) == (3, 0)
 
     # another space, objective or base scenario is not this study
-    for other in (tune.make_problem(SPACE[:1], "fidelity", None, SHORT, L),
-                  tune.make_problem(SPACE, "pattern=trot", None, SHORT, L),
-                  tune.make_problem(SPACE, "fidelity", None, SHORT + ["beta=0.7"], L)):
-        with pytest.raises(tune.TuneError, match="another"):
-            tune.run_tune(other, out, 4, client=client, fmu_path=fmu_path, progress=False)
+    for other in (make_problem(SPACE[:1], "fidelity", None, SHORT, L),
+                  make_problem(SPACE, "pattern=trot", None, SHORT, L),
+                  make_problem(SPACE, "fidelity", None, SHORT + ["beta=0.7"], L)):
+        with pytest.raises(TuneError, match="another"):
+            run_tune(other, out, 4, client=client, fmu_path=fmu_path, progress=False)
 
 
 def test_rejected_values_are_errored_trials_and_the_study_goes_on(client, fmu_path, tmp_path):
     # beta = 0.2 is outside the core's range (beta > 1/4): the scenario rejects it, no walk runs
-    problem = tune.make_problem(["beta=0.2:0.8"], "fidelity", None, SHORT, L)
-    with pytest.raises(tune.ScenarioError, match="beta"):
+    problem = make_problem(["beta=0.2:0.8"], "fidelity", None, SHORT, L)
+    with pytest.raises(ScenarioError, match="beta"):
         problem.scenario({"beta": 0.2})
     out = tmp_path / "s"
-    tune.open_study(out, problem).enqueue_trial({"beta": 0.2})     # the first trial asked
-    rep = tune.run_tune(problem, out, 2, seed=0, client=client, fmu_path=fmu_path, progress=False)
+    open_study(out, problem).enqueue_trial({"beta": 0.2})     # the first trial asked
+    rep = run_tune(problem, out, 2, seed=0, client=client, fmu_path=fmu_path, progress=False)
     assert (rep.trials, rep.errors, rep.ran) == (2, 1, 1)
     rows = read_csv(out / "trials.csv")
     assert rows[0]["state"] == "FAIL" and float(rows[0]["beta"]) == 0.2
@@ -316,15 +320,15 @@ def test_rejected_values_are_errored_trials_and_the_study_goes_on(client, fmu_pa
 
 
 def test_a_study_over_start_sets_walks_each_trial_from_each_set(client, fmu_path, tmp_path):
-    from cosim.scenario.sections import START_SETS, TUNE_START_ORDER
+    from cosim.scenario.sections import START_SETS
 
     out = tmp_path / "starts"
-    problem = tune.make_problem(SPACE[:1], "fidelity", None, SHORT, L, starts=2)
+    problem = make_problem(SPACE[:1], "fidelity", None, SHORT, L, starts=2)
     assert problem.definition()["starts"] == 2
     assert problem.definition()["start_order"] == list(TUNE_START_ORDER)
     # the all-in-phase set, which a symmetric robot never leaves, is walked last
     assert problem.start_sets == [START_SETS[0], START_SETS[2]]
-    rep = tune.run_tune(problem, out, 1, seed=0, client=client, fmu_path=fmu_path, progress=False)
+    rep = run_tune(problem, out, 1, seed=0, client=client, fmu_path=fmu_path, progress=False)
     assert (rep.trials, rep.ran, rep.errors) == (1, 1, 0)
     sums = [json.loads((out / "trials" / "0" / sub / "summary.json").read_text()) for sub in ("", "start-1")]
     for k, sm in enumerate(sums):                # each walk from its own start set, the same tuned value
@@ -337,9 +341,9 @@ def test_a_study_over_start_sets_walks_each_trial_from_each_set(client, fmu_path
     assert [float(x) for x in row["start_values"].split()] == pytest.approx(
         [problem.objective(sm)[0] for sm in sums], rel=1e-3)
     # a one-start study of the same space is another study
-    with pytest.raises(tune.TuneError, match="another"):
-        tune.run_tune(tune.make_problem(SPACE[:1], "fidelity", None, SHORT, L), out, 2, client=client,
-                      fmu_path=fmu_path, progress=False)
+    with pytest.raises(TuneError, match="another"):
+        run_tune(make_problem(SPACE[:1], "fidelity", None, SHORT, L), out, 2, client=client,
+                 fmu_path=fmu_path, progress=False)
 
 
 # ---------------------------------------------------------------------------- the command
@@ -370,7 +374,7 @@ def test_cli_bad_arguments_exit_3_and_run_nothing(tmp_path, capsys, args, word):
 
 def test_cli_resume_with_another_space_exits_3(tmp_path, capsys):
     out = tmp_path / "s"
-    tune.open_study(out, tune.make_problem(["beta=0.6:0.9"], "fidelity", None, [], L))
+    open_study(out, make_problem(["beta=0.6:0.9"], "fidelity", None, [], L))
     assert main(["tune", "--study", str(out), "--param", "beta=0.6:0.8", "--trials", "1"]) == 3
     err = capsys.readouterr().err
     assert "another space" in err and "--study DIR" in err
@@ -384,26 +388,26 @@ def test_the_first_run_writes_study_toml_and_study_dir_alone_reruns_it(tmp_path)
                                        "Kp[1]=10:20:log", "--set", "sim.warmup=0.5", "--trials", "3",
                                        "--duration", "1.5", "--objective", "pattern=trot", "--starts", "3"])
     out.mkdir()
-    (out / tune.SPEC_FILE).write_text(tune._spec_text(first))
+    (out / SPEC_FILE).write_text(spec_text(first))
     again = build_parser().parse_args(["tune", "--study", str(out)])
-    assert tune._apply_spec(again)
+    assert apply_spec(again)
     assert again.param == ["beta=0.6:0.9", "Kp[1]=10:20:log"] and again.set == ["sim.warmup=0.5"]
     assert (again.trials, again.seed, again.duration, again.objective) == ("3", "0", "1.5", "pattern=trot")
-    assert again.starts == "3" and again.start_order == tune.TUNE_START_ORDER
+    assert again.starts == "3" and again.start_order == TUNE_START_ORDER
     # a study.toml written before start_order existed resumes in the order it was made with
     legacy = tmp_path / "legacy"
     legacy.mkdir()
-    (legacy / tune.SPEC_FILE).write_text('param = ["beta=0.6:0.9"]\nstarts = 2\n')
+    (legacy / SPEC_FILE).write_text('param = ["beta=0.6:0.9"]\nstarts = 2\n')
     old = build_parser().parse_args(["tune", "--study", str(legacy)])
-    tune._apply_spec(old)
-    assert old.start_order == tune.LEGACY_START_ORDER
-    problem = tune.make_problem(old.param, "fidelity", None, [], L, starts=2, start_order=old.start_order)
+    apply_spec(old)
+    assert old.start_order == LEGACY_START_ORDER
+    problem = make_problem(old.param, "fidelity", None, [], L, starts=2, start_order=old.start_order)
     assert "start_order" not in problem.definition()        # the definition such a study stored
-    with pytest.raises(tune.TuneError, match="start_order"):
-        tune.make_problem(old.param, "fidelity", None, [], L, starts=2, start_order=(0, 1, 1, 3, 4))
+    with pytest.raises(TuneError, match="start_order"):
+        make_problem(old.param, "fidelity", None, [], L, starts=2, start_order=(0, 1, 1, 3, 4))
     grow = build_parser().parse_args(["tune", "--study", str(out), "--trials", "5"])
-    tune._apply_spec(grow)
+    apply_spec(grow)
     assert grow.trials == "5" and grow.param == again.param
-    (out / tune.SPEC_FILE).write_text("param = [1\n")
-    with pytest.raises(tune.TuneError, match="study.toml"):
-        tune._apply_spec(build_parser().parse_args(["tune", "--study", str(out)]))
+    (out / SPEC_FILE).write_text("param = [1\n")
+    with pytest.raises(TuneError, match="study.toml"):
+        apply_spec(build_parser().parse_args(["tune", "--study", str(out)]))

@@ -1,8 +1,9 @@
 """Objectives of `cosim tune`: one scalar per walk, lower is better, from the walk's
 summary (summary.json) and, where a figure is not in the summary, its records.
 
-`fidelity`: the targets of issue 16 ("Done when"), each as a normalized shortfall in
-[0, 1] (0 = met, 1 = as far off as it can be, or the figure is missing), summed:
+`fidelity`: the gait study's targets (docs/studies.md, "The gait study"), each as a
+normalized shortfall in [0, 1] (0 = met, 1 = as far off as it can be, or the figure is
+missing), summed:
 
   coherence   phase coherence of RF, LH, RH vs LF >= 0.95:   (0.95 - R) / 0.95
   unloading   share of each leg's lift-offs triggered by unloading (the phase gate
@@ -114,7 +115,7 @@ def fidelity_terms(summary, records=None):
     rate = _num(summary.get("heading_change_deg_per_60s"))
     h, T = _num(summary.get("heading_change_deg")), _num(summary.get("duration_s"))
     if rate is None and h is not None and T:
-        rate = h * 60.0 / T          # an older summary: over the whole walk
+        rate = h * 60.0 / T          # a summary without the rate: over the whole walk
     if rate is None:
         missing.append("heading_change_deg_per_60s")
         terms["heading"] = 1.0

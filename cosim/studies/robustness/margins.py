@@ -13,7 +13,7 @@ A margin is one value swept from 0 (the undisturbed walk) to its range's end (MA
     push_fore_aft           impulse [N.s] of a 0.1 s push forward at PUSH_TIME
     payload                 mass [kg] on the trunk's centre from the start
 
-and three criteria, each with its own bisection (a walk passes or fails each):
+and four criteria, each with its own bisection (a walk passes or fails each):
 
     no_fall     the walk ends without falling;
     no_stall    and without stalling (it walks to the end);
@@ -26,20 +26,22 @@ and three criteria, each with its own bisection (a walk passes or fails each):
 
 The margin of a criterion is the largest value of the ROUNDS-step bisection that passes
 (0 when the undisturbed walk itself fails; the range's end, marked "at_least", when it
-passes).  Every walk is an ordinary `cosim walk` on a Dask worker (cosim.studies.sweep's cluster:
-local by default); each is appended to DIR/robustness.csv as it ends, and a rerun into the
-same DIR reuses the walks already there (resumable).  --baseline adds, for each scenario,
+passes).  Every walk is an ordinary `cosim walk` on a Dask worker (cosim.studies.cluster:
+local by default); each is appended to DIR/robustness.csv as it ends (cosim.studies.store),
+and a rerun into the same DIR reuses the walks already there (resumable).  --baseline adds, for each scenario,
 the timed baseline (ablation.timed_transitions: the oscillator alone, f_n ignored) on the
 same cases.  Writes robustness.csv, robustness.json (the margins) and robustness.png.
 """
 
-import csv
 import json
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cosim.analysis.recovery import RELOCK_CYCLES
 from cosim.scenario.model import Scenario, ScenarioError
+from cosim.studies.store import Row, RowStore
 
 PUSH_TIME = 8.0          # s, when the pushes start
 PUSH_DURATION = 0.1      # s
@@ -54,17 +56,22 @@ UNDISTURBED = "none"     # the margin name of a label's undisturbed walk (value 
 CSV_COLUMNS = ("label", "margin", "value", "status", "fell", "stalled", "pattern", "locked_after",
                "cycles_to_relock", "speed_ratio", "heading_deg_per_60s", "no_fall", "no_stall", "on_course",
                "locked")
+CSV_NAME = "robustness.csv"
+WalkKey = tuple[str, str, float]            # (label, margin or UNDISTURBED, value)
+Variant = tuple[str, Any, list[str]]        # (label, scenario file or name or None, extra --set values)
 
 
 @dataclass(frozen=True)
 class Margin:
+    """One disturbance swept from 0 to hi, and the --set values that apply it."""
+
     name: str
     unit: str
     hi: float            # the range's end (the range starts at 0)
     kind: str            # "terrain", "push", "payload"
     description: str
 
-    def overrides(self, v, at=None):
+    def overrides(self, v: float, at: float | None = None) -> list[str]:
         """The --set values of the walk at value v (0: the undisturbed walk); at: when a push
         starts [s] (default PUSH_TIME) or where a step or rough ground begins [m] (default
         TERRAIN_AT)."""
@@ -104,8 +111,9 @@ class RobustnessError(ScenarioError):
     """Bad arguments (an unknown margin, ...); the command exits 3."""
 
 
-def judge(summary, base_pattern):
-    """{criterion: passed} and the figures behind them, for one walk's summary."""
+def judge(summary: Mapping[str, Any], base_pattern: str | None) -> dict[str, Any]:
+    """{criterion: passed} and the figures behind them, for one walk's summary; base_pattern:
+    the undisturbed walk's, which the pattern must come back to."""
     fell, stalled = bool(summary["fell"]), bool(summary.get("stalled"))
     event = None                    # what the pattern must come back after: a push, the terrain's start
     if summary["pushes"]:
@@ -133,12 +141,13 @@ class Bisection:
     """One criterion's bisection over [0, hi]: pass_at (largest passing value known),
     fail_at (smallest failing value known); next() the value to walk, None when done."""
 
-    def __init__(self, hi, rounds):
+    def __init__(self, hi: float, rounds: int) -> None:
         self.hi, self.rounds = hi, rounds
         self.pass_at, self.fail_at = None, None
         self.steps = 0
 
-    def next(self):
+    def next(self) -> float | None:
+        """The value to walk next: 0, then hi, then the middle of the bracket; None when done."""
         if self.pass_at is None:
             return 0.0 if self.fail_at is None else None       # the undisturbed walk first
         if self.fail_at is None:
@@ -147,7 +156,8 @@ class Bisection:
             return None
         return (self.pass_at + self.fail_at) / 2.0
 
-    def record(self, v, passed):
+    def record(self, v: float, passed: bool) -> None:
+        """The verdict of the walk at v."""
         if v not in (0.0, self.hi):
             self.steps += 1
         if passed:
@@ -155,46 +165,30 @@ class Bisection:
         else:
             self.fail_at = v if self.fail_at is None else min(self.fail_at, v)
 
-    def result(self):
+    def result(self) -> dict[str, Any]:
+        """The margin (largest passing value), whether the range's end passed, the first failure."""
         margin = 0.0 if self.pass_at is None else self.pass_at
         return {"margin": margin, "at_least": self.fail_at is None and self.pass_at == self.hi,
                 "first_fail": self.fail_at}
 
 
-def read_done(path):
-    """{(label, margin, value): row} of robustness.csv (a resume)."""
-    path = Path(path)
-    if not path.is_file():
-        return {}
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    out = {}
-    for r in rows:
-        judged = {c: r[c] == "True" for c in CRITERIA}
-        out[(r["label"], r["margin"], float(r["value"]))] = {**r, **judged}
-    return out
+def walk_key(row: Row) -> WalkKey:
+    """A robustness.csv row's walk: (label, margin, value)."""
+    return row["label"], row["margin"], float(row["value"])
 
 
-class Store:
-    """robustness.csv, a row appended (and flushed) per walk."""
-
-    def __init__(self, path):
-        self.path = Path(path)
-        new = not self.path.is_file()
-        self.f = open(self.path, "a", newline="")
-        self.w = csv.DictWriter(self.f, fieldnames=CSV_COLUMNS)
-        if new:
-            self.w.writeheader()
-
-    def write(self, row):
-        self.w.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in CSV_COLUMNS})
-        self.f.flush()
-
-    def close(self):
-        self.f.close()
+def open_store(out: str | Path) -> RowStore:
+    """DIR/robustness.csv read back (a resume): its walks by walk_key, an "error: ..." walk kept
+    (its criteria count as failed; it is not walked again)."""
+    return RowStore(Path(out) / CSV_NAME, key=walk_key, retry_errors=False)
 
 
-def variants(scenarios, baseline):
+def judged(row: Row) -> dict[str, Any]:
+    """A robustness.csv row with its criteria as bools, as judge() gives them."""
+    return {**row, **{c: row[c] == "True" for c in CRITERIA}}
+
+
+def variants(scenarios: Sequence[Any], baseline: bool) -> list[Variant]:
     """[(label, scenario file or name, extra overrides)] of the scenarios (and their baselines)."""
     out = []
     for s in scenarios:
@@ -205,7 +199,7 @@ def variants(scenarios, baseline):
     return out
 
 
-def margin_table(results):
+def margin_table(results: Mapping[str, Mapping[str, Mapping[str, Bisection]]]) -> dict[str, Any]:
     """robustness.json's content from {label: {margin: {criterion: Bisection}}}."""
     return {label: {name: {"unit": MARGINS[name].unit, "range": [0.0, MARGINS[name].hi],
                            **{c: b.result() for c, b in crits.items()}}
@@ -213,11 +207,13 @@ def margin_table(results):
             for label, by_margin in results.items()}
 
 
-def write_json(path, table, meta):
+def write_json(path: str | Path, table: Mapping[str, Any], meta: Mapping[str, Any]) -> None:
+    """robustness.json: the margins and what they were found with (meta)."""
     Path(path).write_text(json.dumps({"margins": table, **meta}, indent=1, allow_nan=False) + "\n")
 
 
-def check_scenarios(var, overrides, segment_lengths):
+def check_scenarios(var: Sequence[Variant], overrides: Sequence[str],
+                    segment_lengths: Sequence[float] | None) -> None:
     """Every variant's scenario loads with every margin's overrides (all problems at once)."""
     problems = []
     for label, sc, extra in var:

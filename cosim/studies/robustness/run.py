@@ -5,40 +5,50 @@ robustness.csv; its criteria count as failed); 3 invalid arguments or scenario, 
 scheduler cannot be reached; 130 interrupted (rerun the same command to resume).
 """
 
+import argparse
 import time
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 from cosim.output.results import new_run_dir
 from cosim.provenance import record as provenance
 from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
+from cosim.studies.cluster import Cluster, Log, Result, finished, open_cluster
 from cosim.studies.robustness.margins import (
     CRITERIA,
+    CSV_COLUMNS,
     MARGINS,
     ROUNDS,
     UNDISTURBED,
     Bisection,
     RobustnessError,
-    Store,
+    Variant,
+    WalkKey,
     check_scenarios,
     judge,
+    judged,
     margin_table,
-    read_done,
+    open_store,
     variants,
     write_json,
 )
 from cosim.studies.robustness.margins import __doc__ as ROBUSTNESS_DOC
 from cosim.studies.robustness.targets import met, run_targets
-from cosim.studies.sweep import SweepError, connect, fmu_payload, run_point
 
 
-def _tables(sc_file, overrides, segment_lengths):
+def _tables(sc_file: Any, overrides: Sequence[str], segment_lengths: Sequence[float] | None) -> dict[str, Any]:
     return Scenario.load(sc_file, overrides, segment_lengths).to_tables()
 
 
-def run_robustness(scenarios, out, margins=None, baseline=False, rounds=ROUNDS, duration=20.0, overrides=(),
-                   scheduler=None, workers=None, fmu_path=None, log=print):
-    """Find the margins; returns (robustness.json's table, the number of task errors)."""
+def run_robustness(scenarios: Sequence[Any], out: str | Path, margins: Sequence[str] | None = None,
+                   baseline: bool = False, rounds: int = ROUNDS, duration: float = 20.0, overrides: Sequence[str] = (),
+                   scheduler: str | None = None, workers: int | None = None, fmu_path: str | Path | None = None,
+                   log: Log = print) -> tuple[dict[str, Any], int]:
+    """Find the margins by rounds of bisection walks on Dask, resuming from DIR/robustness.csv;
+    writes robustness.json and robustness.png.  Returns (robustness.json's table, the number
+    of walks that failed as a task)."""
     names = list(margins or MARGINS)
     unknown = [m for m in names if m not in MARGINS]
     if unknown:
@@ -49,72 +59,87 @@ def run_robustness(scenarios, out, margins=None, baseline=False, rounds=ROUNDS, 
     check_scenarios(var, base, l)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    done = read_done(out / "robustness.csv")
-    bis = {label: {m: {c: Bisection(MARGINS[m].hi, rounds) for c in CRITERIA} for m in names} for label, _, _ in var}
-    pattern0 = {}
+    store = open_store(out)
+    done = {k: judged(r) for k, r in store.done.items()}
+    search = _Search(var, names, rounds)
     errors = 0
-    store = Store(out / "robustness.csv")
-    client = cluster = None
-    try:
-        from dask.distributed import as_completed  # dask.distributed: heavy, only for the walks
-        sha, data = fmu_payload(fmu_path, log=log)
-        client, cluster = connect(scheduler, workers)
-        data_f = client.scatter(data, broadcast=True)
-        while True:
-            wanted = {}
-            for label, sc, extra in var:
-                for m in names:
-                    for c in CRITERIA:
-                        v = bis[label][m][c].next()
-                        if v is not None:
-                            key = (label, UNDISTURBED if v == 0.0 else m, v)
-                            wanted[key] = (sc, extra)
-            if not wanted:
-                break
+    with store.open(CSV_COLUMNS), open_cluster(scheduler, workers, None, fmu_path, log) as cluster:
+        while wanted := search.wanted():
             todo = [k for k in wanted if k not in done]
             log(f"robustness: {len(wanted)} walks this round, {len(todo)} to run")
-            futures = {client.submit(run_point, f"{k}", _tables(wanted[k][0], [
-                *base, *wanted[k][1], *([] if k[1] == UNDISTURBED else MARGINS[k[1]].overrides(k[2]))], l),
-                sha, data_f, pure=False): k for k in todo}
-            for fut in as_completed(futures):
-                key = futures[fut]
-                res = fut.result()
-                label, m, v = key
-                if res["summary"] is None:
-                    errors += 1
-                    row = {"label": label, "margin": m, "value": v, "status": res["status"],
-                           **dict.fromkeys(CRITERIA, False)}
-                else:
-                    s = res["summary"]
-                    ref = s["end_pattern"] if m == UNDISTURBED else pattern0[label]
-                    row = {"label": label, "margin": m, "value": v, "status": s["status"], **judge(s, ref)}
+            for key, res in _walk_round(cluster, todo, wanted, base, l):
+                errors += res["summary"] is None
+                row = _row(key, res, search.pattern0)
                 store.write(row)
                 done[key] = row
-            for label, _, _ in var:
-                if label not in pattern0 and (label, UNDISTURBED, 0.0) in done:
-                    pattern0[label] = done[(label, UNDISTURBED, 0.0)].get("pattern") or None
-                for m in names:
-                    for c in CRITERIA:
-                        b = bis[label][m][c]
-                        v = b.next()
-                        key = (label, UNDISTURBED if v == 0.0 else m, v)
-                        if v is not None and key in done:
-                            b.record(v, bool(done[key][c]))
-    finally:
-        store.close()
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
-    table = margin_table(bis)
-    meta = {"undisturbed_pattern": pattern0, "rounds": rounds, "duration_s": duration, "overrides": list(overrides),
-            "provenance": provenance()}
+            search.record(done)
+    table = margin_table(search.bisections)
+    meta = {"undisturbed_pattern": search.pattern0, "rounds": rounds, "duration_s": duration,
+            "overrides": list(overrides), "provenance": provenance()}
     write_json(out / "robustness.json", table, meta)
     plot(out / "robustness.png", table)
     return table, errors
 
 
-def plot(path, table):
+class _Search:
+    """The bisections of every (variant, margin, criterion) and each variant's undisturbed
+    pattern; a round walks what the bisections want next, then records the verdicts."""
+
+    def __init__(self, var: Sequence[Variant], names: Sequence[str], rounds: int) -> None:
+        self.var, self.names = var, names
+        self.bisections = {label: {m: {c: Bisection(MARGINS[m].hi, rounds) for c in CRITERIA} for m in names}
+                           for label, _, _ in var}
+        self.pattern0: dict[str, str | None] = {}
+
+    def _next(self) -> Iterator[tuple[WalkKey | None, Bisection, str, Any, list[str]]]:
+        for label, sc, extra in self.var:
+            for m in self.names:
+                for c in CRITERIA:
+                    b = self.bisections[label][m][c]
+                    v = b.next()
+                    key = None if v is None else (label, UNDISTURBED if v == 0.0 else m, v)
+                    yield key, b, c, sc, extra
+
+    def wanted(self) -> dict[WalkKey, tuple[Any, list[str]]]:
+        """{walk: (scenario, extra --set values)} of the walks the bisections want next."""
+        return {key: (sc, extra) for key, _, _, sc, extra in self._next() if key is not None}
+
+    def record(self, done: Mapping[WalkKey, Mapping[str, Any]]) -> None:
+        """Each bisection's verdict of its walk, where done has it; the undisturbed patterns."""
+        for label, _, _ in self.var:
+            if label not in self.pattern0 and (label, UNDISTURBED, 0.0) in done:
+                self.pattern0[label] = done[(label, UNDISTURBED, 0.0)].get("pattern") or None
+        for key, b, c, _, _ in list(self._next()):
+            if key is not None and key in done:
+                b.record(key[2], bool(done[key][c]))
+
+
+def _walk_round(cluster: Cluster, todo: Sequence[WalkKey], wanted: Mapping[WalkKey, tuple[Any, list[str]]],
+                base: Sequence[str], segment_lengths: Sequence[float] | None) -> Iterator[tuple[WalkKey, Result]]:
+    """(walk, its result) of each walk of the round as it finishes."""
+    futures = {}
+    for key in todo:
+        label, m, v = key
+        sc, extra = wanted[key]
+        sets = [*base, *extra, *([] if m == UNDISTURBED else MARGINS[m].overrides(v))]
+        f = cluster.submit(f"{label}/{m}/{v!r}", _tables(sc, sets, segment_lengths))
+        futures[f.key] = (f, key)
+    for f, res in finished(f for f, _ in futures.values()):
+        yield futures[f.key][1], res
+
+
+def _row(key: WalkKey, res: Result, pattern0: Mapping[str, str | None]) -> dict[str, Any]:
+    """A walk's robustness.csv row: its verdicts against its variant's undisturbed pattern (all
+    failed when the walk has no summary)."""
+    label, m, v = key
+    s = res["summary"]
+    if s is None:
+        return {"label": label, "margin": m, "value": v, "status": res["status"], **dict.fromkeys(CRITERIA, False)}
+    ref = s["end_pattern"] if m == UNDISTURBED else pattern0[label]
+    return {"label": label, "margin": m, "value": v, "status": s["status"], **judge(s, ref)}
+
+
+def plot(path: str | Path, table: Mapping[str, Any]) -> None:
     """One panel per criterion: each margin's value as a share of its range, one bar per label."""
     import matplotlib  # matplotlib: only for the picture
     matplotlib.use("Agg")
@@ -145,30 +170,24 @@ def plot(path, table):
     plt.close(fig)
 
 
-def targets(scenarios, out, baseline, duration, overrides, scheduler=None, workers=None, log=print):
-    """`--targets`: each target of cosim.studies.robustness.targets walked once per variant."""
+def targets(scenarios: Sequence[Any], out: str | Path, baseline: bool, duration: float, overrides: Sequence[str],
+            scheduler: str | None = None, workers: int | None = None, log: Log = print) -> tuple[list[dict], int]:
+    """`--targets`: each target of cosim.studies.robustness.targets walked at its phases, once
+    per variant; (targets.csv's rows, the number of walks that failed as a task)."""
     l = load_robot().l
     var = variants(scenarios, baseline)
     check_scenarios(var, [*overrides, f"sim.duration={duration!r}"], l)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    fmu = fmu_payload(None, log=log)
-    client, cluster = connect(scheduler, workers)
-    try:
-        return run_targets(var, out, duration, overrides, client, fmu, l, log=log)
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    with open_cluster(scheduler, workers, log=log) as cluster:
+        return run_targets(var, out, duration, overrides, cluster, l, log=log)
 
 
-def cmd_targets(args, out):
+def cmd_targets(args: argparse.Namespace, out: Path) -> int:
+    """`cosim robustness --targets`: walk the targets into out, print which are met; the exit code."""
     t0 = time.perf_counter()
-    try:
-        table, errors = targets(args.scenario or [None], out, args.baseline, args.duration or 60.0, args.set or [],
-                                args.scheduler, args.workers)
-    except SweepError as e:
-        raise RobustnessError(str(e)) from None
+    table, errors = targets(args.scenario or [None], out, args.baseline, args.duration or 60.0, args.set or [],
+                            args.scheduler, args.workers)
     for row in table:
         if row["target"]:
             print(f"  {row['label']}: {'pass' if row['passed'] else 'FAIL'}  {row['target']} {row['phase']}: "
@@ -184,7 +203,8 @@ def cmd_targets(args, out):
     return 2 if errors else 0
 
 
-def cmd_robustness(args):
+def cmd_robustness(args: argparse.Namespace) -> int:
+    """`cosim robustness`: find the margins (or, with --targets, walk the targets); the exit code."""
     out = new_run_dir("robustness", args.out)
     if args.targets:
         return cmd_targets(args, out)
@@ -192,8 +212,6 @@ def cmd_robustness(args):
     try:
         table, errors = run_robustness(args.scenario or [None], out, args.margin, args.baseline, args.rounds,
                                        args.duration or 20.0, args.set or [], args.scheduler, args.workers)
-    except SweepError as e:
-        raise RobustnessError(str(e)) from None
     except KeyboardInterrupt:
         print(f"interrupted: what finished is in {out / 'robustness.csv'}; rerun the same command to resume")
         return 130
@@ -206,7 +224,7 @@ def cmd_robustness(args):
     return 2 if errors else 0
 
 
-def add_parser(sub):
+def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> argparse.ArgumentParser:
     """Register the `robustness` subcommand on the cli's subparsers."""
     s = sub.add_parser("robustness", help="margins of a walk against slopes, steps, rough ground, pushes and "
                                           "payloads, by bisection on Dask", description=ROBUSTNESS_DOC.split("\n\n")[0])

@@ -21,15 +21,17 @@ Writes targets.csv (a row per walk) and targets.json; exit code 0 when every wal
 (whether or not it passed), 2 when one failed as a task.
 """
 
-import csv
 import json
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cosim.provenance import record as provenance
 from cosim.robot import load_robot
 from cosim.robot.design import urdf_for
 from cosim.scenario.model import Scenario
+from cosim.studies.cluster import Cluster, Log, Result, finished
 from cosim.studies.robustness.margins import (
     CSV_COLUMNS,
     MARGINS,
@@ -37,29 +39,34 @@ from cosim.studies.robustness.margins import (
     PUSH_TIME,
     TERRAIN_AT,
     UNDISTURBED,
+    Variant,
     judge,
 )
+from cosim.studies.store import rewrite_rows
 
 PHASES = 4                # walks per push, step and rough-ground target
 
 
 @dataclass(frozen=True)
 class Target:
+    """A robustness target: a margin's value and the criterion every walk at it must pass."""
+
     margin: str          # a MARGINS name: how the value is applied
     value: float         # in the margin's unit; for the payload a share of the robot's mass
     criterion: str       # "locked", "locked_at_speed" or "on_course"
     text: str
 
-    def passed(self, judged):
+    def passed(self, judged: Mapping[str, Any]) -> bool:
+        """Whether a walk judged by robustness.judge passes this target."""
         if self.criterion == "locked_at_speed":
             return bool(judged["locked"]) and (judged["speed_ratio"] or 0.0) >= MIN_SPEED_RATIO
         return bool(judged[self.criterion])
 
-    def applied(self, robot_mass):
+    def applied(self, robot_mass: float) -> float:
         """The margin's value walked (the payload's share times the robot's mass)."""
         return self.value * robot_mass if self.margin == "payload" else self.value
 
-    def variants(self, scenario, robot_mass):
+    def variants(self, scenario: Scenario, robot_mass: float) -> list[tuple[str, list[str]]]:
         """[(phase label, --set values)] of this target's walks on the scenario."""
         m, v = MARGINS[self.margin], self.applied(robot_mass)
         c = scenario.controller
@@ -90,7 +97,8 @@ TARGETS = (
 TARGET_COLUMNS = ("passed", "target", "phase") + CSV_COLUMNS
 
 
-def walks(var, overrides, segment_lengths):
+def walks(var: Sequence[Variant], overrides: Sequence[str],
+          segment_lengths: Sequence[float] | None) -> list[tuple[str, Target | None, float, str, dict[str, Any]]]:
     """[(label, target or None, value, phase, scenario tables)]: per variant its undisturbed
     walk and each target's walks."""
     out = []
@@ -105,7 +113,7 @@ def walks(var, overrides, segment_lengths):
     return out
 
 
-def rows(results):
+def rows(results: Sequence[tuple[str, Target | None, float, str, Result]]) -> list[dict[str, Any]]:
     """targets.csv's rows from [(label, target, value, phase, walk result)] (undisturbed walks
     first per label)."""
     pattern0 = {label: (r["summary"] or {}).get("end_pattern") for label, t, _, _, r in results if t is None}
@@ -120,7 +128,7 @@ def rows(results):
     return out
 
 
-def met(table):
+def met(table: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, tuple[int, int]]]:
     """{label: {target text: (walks passed, walks)}}."""
     out = {}
     for row in table:
@@ -131,33 +139,27 @@ def met(table):
     return {label: {k: tuple(v) for k, v in by.items()} for label, by in out.items()}
 
 
-def write(out, table, meta):
+def write(out: str | Path, table: Sequence[Mapping[str, Any]], meta: Mapping[str, Any]) -> None:
+    """targets.csv (a row per walk) and targets.json (the rows and meta)."""
     out = Path(out)
-    with open(out / "targets.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=TARGET_COLUMNS)
-        w.writeheader()
-        for row in table:
-            w.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in TARGET_COLUMNS})
+    rewrite_rows(out / "targets.csv", TARGET_COLUMNS, table)
     (out / "targets.json").write_text(json.dumps({"targets": table, **meta}, indent=1, allow_nan=False) + "\n")
 
 
-def run_targets(var, out, duration, overrides, client, fmu, segment_lengths, log=print):
-    """Walk every target of every variant on the Dask client; returns (rows, task errors)."""
-    from dask.distributed import as_completed  # dask.distributed: heavy, only for the walks
-
-    from cosim.studies.sweep import run_point
-
-    sha, data = fmu
+def run_targets(var: Sequence[Variant], out: str | Path, duration: float, overrides: Sequence[str], cluster: Cluster,
+                segment_lengths: Sequence[float] | None, log: Log = print) -> tuple[list[dict[str, Any]], int]:
+    """Walk every target of every variant on the cluster, write targets.csv and targets.json;
+    returns (their rows, the number of walks that failed as a task)."""
     base = [*overrides, f"sim.duration={duration!r}"]
     todo = walks(var, base, segment_lengths)
     log(f"robustness --targets: {len(todo)} walks of {duration:g} s")
-    data_f = client.scatter(data, broadcast=True)
-    futures = {client.submit(run_point, f"{label}/{t.margin if t else UNDISTURBED}/{phase}", tables, sha, data_f,
-                             pure=False): k
-               for k, (label, t, _, phase, tables) in enumerate(todo)}
-    results = [None] * len(todo)
-    for fut in as_completed(futures):
-        results[futures[fut]] = fut.result()
+    futures = {}
+    for k, (label, t, _, phase, tables) in enumerate(todo):
+        f = cluster.submit(f"{label}/{t.margin if t else UNDISTURBED}/{phase}", tables)
+        futures[f.key] = (f, k)
+    results: list[Result] = [{"summary": None, "status": "error: not run"}] * len(todo)
+    for f, res in finished(f for f, _ in futures.values()):
+        results[futures[f.key][1]] = res
     table = rows([(label, t, v, phase, results[k]) for k, (label, t, v, phase, _) in enumerate(todo)])
     summary = {label: {k: {"passed": p, "walks": n, "met": p == n} for k, (p, n) in by.items()}
                for label, by in met(table).items()}

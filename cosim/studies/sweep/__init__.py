@@ -1,8 +1,8 @@
 """Parameter sweeps on Dask: python -m cosim sweep --grid NAME=SPEC [--grid ...] [...]
 
 Each grid point (the product of the --grid specs, times --repeats) is one walk: the same
-code path as `cosim walk` (Scenario.load(scenario_file, overrides, robot.l) on the
-client, run_walk on a worker).  Without --scheduler the walks run on a local
+code path as `cosim walk` (the scenario loaded on the client, run_walk on a worker:
+cosim.studies.cluster).  Without --scheduler the walks run on a local
 distributed.LocalCluster, one single-threaded worker process per core (--workers N to
 change); with --scheduler tcp://HOST:PORT on that existing cluster.
 
@@ -13,8 +13,9 @@ change); with --scheduler tcp://HOST:PORT on that existing cluster.
 - The FMU is built (ensure_fmu) once on the client; its bytes are broadcast to the
   workers, and each worker process writes and extracts it once (module-level cache
   keyed by its sha256) and reuses the extraction for all its walks.
-- Results are written as each point finishes: DIR/sweep.csv (one row per point) and
-  DIR/points/<point-id>/summary.json (run_walk's full summary) + point.json.  A point's
+- Results are written as each point finishes (cosim.studies.store): DIR/sweep.csv (one
+  row per point) and DIR/points/<point-id>/summary.json (run_walk's full summary) +
+  point.json.  A point's
   id is a short hash of its resolved scenario (defaults + scenario file + overrides +
   grid values) and its repeat index, so rerunning the same command into the same DIR
   skips the points already recorded (points recorded as "error: ..." are retried).
@@ -35,11 +36,7 @@ Exit codes of the command: 0 the sweep completed and every point has a walk resu
 (rejected value or failed task, see sweep.csv); 3 invalid arguments, scenario or grid,
 or the scheduler cannot be reached (nothing was run); 130 interrupted (what finished is
 kept: rerun the same command to resume).
-"""
 
-from cosim.studies.sweep.cli import add_parser, cmd_sweep  # noqa: F401
-from cosim.studies.sweep.cluster import CONNECT_TIMEOUT, EXTRACTIONS, connect, fmu_payload, run_point, worker_fmu  # noqa: F401
-from cosim.studies.sweep.grid import SETTLE_STEP, Point, SweepError, dimensions, parse_grid, plan, point_id  # noqa: F401
-from cosim.studies.sweep.plots import PAIRS, make_plots, pair_offsets  # noqa: F401
-from cosim.studies.sweep.run import SweepReport, run_sweep  # noqa: F401
-from cosim.studies.sweep.store import columns, make_row, read_rows, value  # noqa: F401
+The package: grid.py (the --grid specs and the points), run.py (run_sweep), store.py
+(sweep.csv's rows, points/<id>/), plots.py, cli.py (the command).
+"""

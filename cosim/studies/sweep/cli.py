@@ -2,6 +2,7 @@
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from cosim.output.results import new_run_dir
@@ -12,7 +13,7 @@ from cosim.studies.sweep.run import run_sweep
 from lc_core.interface import LEGS
 
 
-def start_set_columns(n, names):
+def start_set_columns(n: int, names: Sequence[str]) -> list[tuple[str, list[float]]]:
     """--start-sets N: the lockstep columns start.LF ... start.RH of the first N sets of
     scenario.START_SETS (the basin check's start phase sets)."""
     if not 1 <= n <= len(START_SETS):
@@ -23,7 +24,9 @@ def start_set_columns(n, names):
     return [(f"start.{leg}", [START_SETS[k][leg] for k in range(n)]) for leg in LEGS]
 
 
-def cmd_sweep(args):
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """`cosim sweep`: run (or resume) the sweep the arguments describe; the exit code
+    (cosim.studies.sweep).  Bad arguments raise SweepError before anything runs."""
     grid = [parse_grid(g) for g in (args.grid or [])]
     zipped = [parse_grid(z, "--zip") for z in (args.zip or [])]
     if args.start_sets is not None:
@@ -53,7 +56,7 @@ def cmd_sweep(args):
     return 2 if rep.errors else 0
 
 
-def add_parser(sub):
+def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> argparse.ArgumentParser:
     """Register the `sweep` subcommand on the cli's subparsers."""
     s = sub.add_parser("sweep", help="run a grid of walks on Dask (local cluster by default)",
                        description=package_doc.split("\n\n")[0],

@@ -4,20 +4,23 @@ import hashlib
 import itertools
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cosim.robot import load_robot
 from cosim.scenario.model import Scenario, ScenarioError
 
 SETTLE_STEP = 0.01  # s, added to sim.settle per repeat index
+Grid = Sequence[tuple[str, list]]   # [(name, [values]), ...]: --grid or --zip entries (parse_grid's)
 
 
 class SweepError(ScenarioError):
     """Invalid sweep arguments (a --grid spec, a name, the scheduler); nothing was run."""
 
 
-def _number(text, what):
+def _number(text: str, what: str) -> int | float:
     t = text.strip()
     try:
         return int(t)
@@ -32,7 +35,7 @@ def _number(text, what):
     return v
 
 
-def parse_grid(spec, flag="--grid"):
+def parse_grid(spec: str, flag: str = "--grid") -> tuple[str, list[int | float]]:
     """'NAME=SPEC' -> (name, [values]); SPEC is `a,b,c` or `start:stop:count`.  With
     flag="--zip" values may repeat (a lockstep column, e.g. one leg's start phase per set)."""
     if "=" not in spec:
@@ -67,7 +70,7 @@ def parse_grid(spec, flag="--grid"):
     return name, values
 
 
-def _canonical(obj):
+def _canonical(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {k: _canonical(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -77,23 +80,26 @@ def _canonical(obj):
     return obj
 
 
-def point_id(resolved, repeat):
-    """Short stable id of a point: its resolved scenario values (dict) and repeat index."""
+def point_id(resolved: dict[str, Any], repeat: int) -> str:
+    """Short stable id of a point: its resolved scenario values (dict) and repeat index, so
+    the same walk written another way (flag order, an int for a float) is the same point."""
     text = json.dumps({"scenario": _canonical(resolved), "repeat": int(repeat)}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
 @dataclass
 class Point:
+    """One walk of the sweep: its grid values, repeat index and scenario (or why it has none)."""
+
     id: str
-    values: dict            # grid name -> value
+    values: dict[str, Any]  # grid name -> value
     repeat: int
-    overrides: list         # every override applied, as NAME=VALUE strings
-    scenario: Scenario = None
-    error: str = None       # the ScenarioError, if the scenario rejected the point
+    overrides: list[str]    # every override applied, as NAME=VALUE strings
+    scenario: Scenario | None = None
+    error: str | None = None   # the ScenarioError, if the scenario rejected the point
 
 
-def check_zip(zipped):
+def check_zip(zipped: Grid) -> None:
     """--zip entries [(name, [values]), ...]: one dimension whose values vary in lockstep
     (the k-th point takes the k-th value of every name); all lists must have one length."""
     if zipped and len({len(v) for _, v in zipped}) != 1:
@@ -101,7 +107,7 @@ def check_zip(zipped):
                          + ", ".join(f"{n}: {len(v)}" for n, v in zipped) + ")")
 
 
-def dimensions(grid, zipped=()):
+def dimensions(grid: Grid, zipped: Grid = ()) -> list[list[dict]]:
     """The sweep's dimensions, each a list of {name: value} choices: one per --grid entry,
     and one for all the --zip entries together (after the grid's, so it varies fastest)."""
     dims = [[{name: v} for v in vals] for name, vals in grid]
@@ -111,7 +117,9 @@ def dimensions(grid, zipped=()):
     return dims
 
 
-def plan(grid, scenario_file=None, overrides=(), repeats=1, segment_lengths=None, zipped=()):
+def plan(grid: Grid, scenario_file: str | Path | None = None, overrides: Sequence[str] = (),
+         repeats: int = 1, segment_lengths: Sequence[float] | None = None,
+         zipped: Grid = ()) -> list[Point]:
     """The points of a sweep, in grid order (last --grid varies fastest, then the --zip
     dimension), repeats innermost.
 

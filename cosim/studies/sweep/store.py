@@ -1,13 +1,13 @@
-"""The sweep's results on disk: DIR/sweep.csv (one row per point, appended and fsync'd
-as each finishes, resumed by point id) and DIR/points/<id>/ (summary.json, point.json)."""
+"""The sweep's results on disk: DIR/sweep.csv (one row per point, cosim.studies.store.RowStore
+keyed by point id, "error: ..." rows retried) and DIR/points/<id>/ (summary.json, point.json)."""
 
-import csv
-import json
 import math
-import os
+from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
-from cosim.output.results import write_summary
+from cosim.studies.store import RowStore, write_walk
+from cosim.studies.sweep.grid import Point
 from lc_core.interface import LEGS
 
 SUMMARY_COLUMNS = ("distance_m", "mean_speed_mps", "fell", "status", "lateral_drift_m",
@@ -15,14 +15,32 @@ SUMMARY_COLUMNS = ("distance_m", "mean_speed_mps", "fell", "status", "lateral_dr
                    "limb_phase", "limb_phase_coherence", "duty_factor_hind")
 LEG_COLUMNS = ("duty_factor", "stride_length_m", "phase_offset")
 EXTRA_COLUMNS = ("duration_s", "wall_time_s", "worker")
+CSV_NAME = "sweep.csv"
 
 
-def columns(grid_names):
+def columns(grid_names: Sequence[str]) -> list[str]:
+    """sweep.csv's header for these grid (and --zip) names."""
     legs = [f"{leg}_{c}" for c in LEG_COLUMNS for leg in LEGS]
     return ["point_id", "repeat", *grid_names, *SUMMARY_COLUMNS, *legs, *EXTRA_COLUMNS]
 
 
-def _cell(v):
+def widened(old_header: Sequence[str], grid_names: Sequence[str]) -> list[str]:
+    """The header of a resumed sweep.csv: the grid names of the file kept before the current
+    ones (a rerun may add a --grid), and any other column of the file after."""
+    header = columns(grid_names)
+    if old_header:
+        old_grid = [c for c in old_header if c not in header and c not in columns([])]
+        header = columns([*old_grid, *grid_names])
+        header += [c for c in old_header if c not in header]
+    return header
+
+
+def open_store(out: str | Path) -> RowStore:
+    """DIR/sweep.csv read back: its done rows by point id, "error: ..." rows to retry."""
+    return RowStore(Path(out) / CSV_NAME, key=lambda row: row["point_id"], retry_errors=True)
+
+
+def _cell(v: Any) -> str:
     if v is None:
         return ""
     if isinstance(v, float):
@@ -32,7 +50,8 @@ def _cell(v):
     return str(v)
 
 
-def make_row(point, summary, status, worker=""):
+def make_row(point: Point, summary: dict | None, status: str, worker: str = "") -> dict[str, str]:
+    """A point's sweep.csv row: its grid values and the walk's main figures (none without a summary)."""
     row = {"point_id": point.id, "repeat": point.repeat, "status": status, "worker": worker}
     row.update(point.values)
     if summary is not None:
@@ -45,18 +64,7 @@ def make_row(point, summary, status, worker=""):
     return {k: _cell(v) for k, v in row.items()}
 
 
-def read_rows(path):
-    """sweep.csv -> (header, rows as dicts of strings); ([], []) if absent."""
-    path = Path(path)
-    if not path.is_file():
-        return [], []
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        rows = list(reader)
-        return list(reader.fieldnames or []), rows
-
-
-def value(text):
+def value(text: str | None) -> bool | float | str | None:
     """A sweep.csv cell as a Python value: None, bool, float or str."""
     if text is None or text == "":
         return None
@@ -68,61 +76,8 @@ def value(text):
         return text
 
 
-class RowWriter:
-    """Appends rows to sweep.csv, one flushed (fsync'd) line per finished point."""
-
-    def __init__(self, path, header):
-        self.path, self.header = Path(path), header
-        self.f = open(self.path, "a", newline="")
-        self.w = csv.DictWriter(self.f, fieldnames=header, extrasaction="ignore")
-
-    def write(self, row):
-        self.w.writerow(row)
-        self.f.flush()
-        os.fsync(self.f.fileno())
-
-    def close(self):
-        self.f.close()
-
-
-def done_rows(header, rows):
-    """{point id: row} of the complete rows that are not "error: ..." (a row cut short
-    by a crash has missing cells and is dropped: its point runs again)."""
-    done = {}
-    for row in rows:
-        complete = all(row.get(c) is not None for c in header) and None not in row
-        if complete and row.get("point_id") and row.get("status") and not row["status"].startswith("error"):
-            done[row["point_id"]] = row
-    return done
-
-
-def prepare_csv(path, grid_names):
-    """Read sweep.csv, drop "error:" rows (they are retried) and duplicate ids, widen the
-    header to the current grid; rewrite atomically if anything changed.
-    Returns (header, {point id: row})."""
-    old_header, rows = read_rows(path)
-    kept = done_rows(old_header, rows)
-    header = columns(grid_names)
-    if old_header:
-        old_grid = [c for c in old_header if c not in header and c not in columns([])]
-        header = columns([*[c for c in old_header if c in old_grid], *grid_names])
-        header += [c for c in old_header if c not in header]
-    if not old_header or header != old_header or len(kept) != len(rows):
-        tmp = Path(path).with_suffix(".csv.tmp")
-        with open(tmp, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=header, extrasaction="ignore")
-            w.writeheader()
-            for row in kept.values():
-                w.writerow(row)
-        os.replace(tmp, path)
-    return header, kept
-
-
-def write_point(out, point, summary, status, worker):
-    d = Path(out) / "points" / point.id
-    d.mkdir(parents=True, exist_ok=True)
-    if summary is not None:
-        write_summary(d / "summary.json", summary)
+def write_point(out: str | Path, point: Point, summary: dict | None, status: str, worker: str) -> Path:
+    """DIR/points/<id>/: the walk's summary.json (if it has one) and point.json."""
     info = {"point_id": point.id, "grid": point.values, "repeat": point.repeat, "overrides": point.overrides,
             "status": status, "worker": worker}
-    (d / "point.json").write_text(json.dumps(info, indent=2) + "\n")
+    return write_walk(Path(out) / "points" / point.id, summary, info)

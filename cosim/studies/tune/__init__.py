@@ -4,8 +4,8 @@ An optuna study (TPE sampler, SQLite storage DIR/study.db) over named scenario v
 each trial one walk (or, with --start-sets N, N walks from the first N start phase sets of
 scenario.START_SETS in the order scenario.TUNE_START_ORDER, recorded in study.toml as
 start_order, scored together: the basin of the pattern): the same code path as `cosim sweep`
-(Scenario.load(scenario_file, overrides, robot.l) on the client, sweep.run_point on a worker
-with the worker's cached FMU extraction), on the same cluster (a LocalCluster of one
+(the scenario loaded on the client, cosim.studies.cluster.run_point on a worker with the
+worker's cached FMU extraction), on the same cluster (a LocalCluster of one
 single-threaded worker process per core by default, --workers N, or --scheduler
 tcp://HOST:PORT).
 
@@ -16,7 +16,7 @@ tcp://HOST:PORT).
   an integer range.  --set NAME=VALUE fixes a value, --scenario FILE and --duration set
   the base scenario.
 - The objective (--objective, cosim/analysis/objectives.py): `fidelity` (default; 0 = every
-  target of issue 16 met, 7 = a fall) or `pattern=NAME` (distance to a gait template +
+  gait target met, 7 = a fall) or `pattern=NAME` (distance to a gait template +
   fidelity).  Each trial's per-target shortfalls are its user attrs shortfall_<target>;
   with --start-sets N the objective is the mean over the N walks plus same_pattern, each
   walk's value in trials.csv's start_values and its summary in trials/<n>/start-<k>/.
@@ -54,15 +54,3 @@ store.py (trials.csv, best.toml, each walk's figures), plots.py, cli.py (the com
 `--starts N` is the deprecated spelling of `--start-sets N` (the sweep's); study.toml keeps
 the key `starts`.
 """
-
-from cosim.scenario.model import ScenarioError  # noqa: F401
-from cosim.scenario.sections import LEGACY_START_ORDER, TUNE_START_ORDER  # noqa: F401
-from cosim.studies.tune.cli import SPEC_FILE, add_parser, apply_spec, cmd_tune, spec_text  # noqa: F401
-from cosim.studies.tune.plots import make_plots  # noqa: F401
-from cosim.studies.tune.problem import Problem, TuneError, make_problem, overrides_for, parse_param  # noqa: F401
-from cosim.studies.tune.run import TuneReport, run_tune  # noqa: F401
-from cosim.studies.tune.store import FIGURES, LEG_FIGURES, figures, trial_rows, write_best, write_trials_csv  # noqa: F401
-from cosim.studies.tune.study import N_STARTUP, finished, open_study, recover  # noqa: F401
-
-# the names tests/test_tune.py calls them by
-_apply_spec, _spec_text = apply_spec, spec_text

@@ -7,6 +7,7 @@ import time
 import tomllib
 import warnings
 from pathlib import Path
+from typing import Any
 
 from cosim import provenance
 from cosim.scenario.sections import LEGACY_START_ORDER, TUNE_START_ORDER
@@ -15,7 +16,8 @@ from cosim.studies.tune.problem import TuneError, make_problem
 from cosim.studies.tune.run import run_tune
 
 
-def parse_int(text, flag, lo):
+def parse_int(text: str | int | None, flag: str, lo: int) -> int:
+    """An integer argument of at least lo, or a TuneError naming the flag."""
     try:
         v = int(text)
     except (TypeError, ValueError):
@@ -29,7 +31,8 @@ class StartSetsOption(argparse.Action):
     """--start-sets N, or its deprecated spelling --starts N (warns); records the spelling given
     (start_sets_flag), which the errors name."""
 
-    def __call__(self, parser, namespace, values, option_string=None):
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
         if option_string == "--starts":
             warnings.warn("cosim tune: --starts is deprecated; use --start-sets (as cosim sweep does)",
                           FutureWarning, stacklevel=2)
@@ -40,9 +43,9 @@ class StartSetsOption(argparse.Action):
 SPEC_FILE = "study.toml"   # DIR/study.toml: the study's command-line inputs, written at its first run
 
 
-def spec_text(args):
+def spec_text(args: argparse.Namespace) -> str:
     """The study's inputs as TOML (DIR/study.toml), so `cosim tune --study DIR` alone reruns it."""
-    def q(v):
+    def q(v: Any) -> str:
         return '"' + str(v).replace("\\", "\\\\").replace('"', '\\"') + '"'
 
     lines = ["# cosim tune: the inputs of this study; `python -m cosim tune --study DIR` (DIR = this",
@@ -62,8 +65,9 @@ def spec_text(args):
     return "\n".join(lines + provenance.toml_lines()) + "\n"
 
 
-def apply_spec(args):
-    """Fill the arguments not given on the command line from DIR/study.toml, if it exists."""
+def apply_spec(args: argparse.Namespace) -> bool:
+    """Fill the arguments not given on the command line from DIR/study.toml; whether it exists
+    (a study is one command: `--study DIR` alone resumes it)."""
     path = Path(args.study) / SPEC_FILE
     if not path.is_file():
         return False
@@ -95,7 +99,9 @@ def apply_spec(args):
     return True
 
 
-def cmd_tune(args):
+def cmd_tune(args: argparse.Namespace) -> int:
+    """`cosim tune`: run (or resume) the study in --study DIR; the exit code (cosim.studies.tune).
+    Bad arguments raise TuneError before anything runs."""
     if args.study is None:
         raise TuneError("give --study DIR (the study lives in DIR/study.db)")
     had_spec = apply_spec(args)
@@ -139,7 +145,7 @@ def cmd_tune(args):
     return 2 if rep.errors else 0
 
 
-def add_parser(sub):
+def add_parser(sub: "argparse._SubParsersAction[argparse.ArgumentParser]") -> argparse.ArgumentParser:
     """Register the `tune` subcommand on the cli's subparsers."""
     s = sub.add_parser("tune", help="optimize scenario values with optuna on Dask (local cluster by default)",
                        description=package_doc.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -2,7 +2,9 @@
 
 import json
 import warnings
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import optuna
 from optuna.trial import TrialState
@@ -10,7 +12,8 @@ from optuna.trial import TrialState
 from cosim.output.plots import hildebrand_plot, plt  # (pyplot with the Agg backend cosim.output.plots selects)
 
 
-def make_plots(study, out, rows, log=print):
+def make_plots(study: optuna.Study, out: str | Path, rows: Sequence[Mapping[str, Any]],
+               log: Callable[..., object] = print) -> list[Path]:
     """history.png, importance.png, hildebrand.png where they can be drawn; the list written."""
     out = Path(out)
     written = []
@@ -18,7 +21,7 @@ def make_plots(study, out, rows, log=print):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
 
-        def save(ax, name, size):
+        def save(ax: Any, name: str, size: tuple[float, float]) -> None:
             ax.figure.set_size_inches(*size)
             ax.figure.tight_layout()
             ax.figure.savefig(out / name, dpi=100)

@@ -5,10 +5,18 @@ import hashlib
 import json
 import math
 import tomllib
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
-from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution, distribution_to_json
+from optuna.distributions import (
+    BaseDistribution,
+    CategoricalDistribution,
+    FloatDistribution,
+    IntDistribution,
+    distribution_to_json,
+)
 
 from cosim.analysis.objectives import Objective, ObjectiveError
 from cosim.robot import load_robot
@@ -21,7 +29,8 @@ class TuneError(ScenarioError):
     """Invalid tune arguments or a mismatch with the stored study; nothing was run."""
 
 
-def literal(text, what):
+def literal(text: str, what: str) -> Any:
+    """A --param value as TOML reads it (a bare word as text); a non-finite number is an error."""
     try:
         v = tomllib.loads(f"v = {text.strip()}")["v"]
     except tomllib.TOMLDecodeError:
@@ -31,20 +40,22 @@ def literal(text, what):
     return v
 
 
-def is_number(v):
+def is_number(v: Any) -> bool:
+    """An int or float, not a bool."""
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def knows(base, name):
+def knows(base: Any, name: str) -> bool:
+    """Whether the base scenario has a value called name."""
     return base.knows(name) if hasattr(base, "knows") else name in base.flat()
 
 
-def scenario_tables(sc):
+def scenario_tables(sc: Any) -> dict[str, Any]:
     """The scenario as the plain nested tables run_point and best.toml take."""
     return sc.to_tables() if hasattr(sc, "to_tables") else sc.values
 
 
-def parse_param(spec, base):
+def parse_param(spec: str, base: Scenario) -> tuple[str, BaseDistribution]:
     """'NAME=SPEC' -> (name, optuna distribution); base: the base Scenario."""
     what = f"--param {spec!r}"
     if "=" not in spec:
@@ -81,7 +92,8 @@ def parse_param(spec, base):
     return name, CategoricalDistribution(values)
 
 
-def toml_value(v):
+def toml_value(v: Any) -> str:
+    """A value as TOML writes it (--set, best.toml)."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
@@ -91,22 +103,25 @@ def toml_value(v):
     return repr(v)
 
 
-def overrides_for(params):
+def overrides_for(params: Mapping[str, Any]) -> list[str]:
+    """A trial's params as NAME=VALUE overrides."""
     return [f"{n}={toml_value(v)}" for n, v in params.items()]
 
 
 @dataclass
 class Problem:
     """What a study optimizes: the space, the objective and the base scenario."""
-    space: dict                      # name -> optuna distribution, in --param order
+    space: dict[str, BaseDistribution]   # name -> optuna distribution, in --param order
     objective: Objective
-    scenario_file: Path = None
-    overrides: list = field(default_factory=list)
-    segment_lengths: tuple = None
+    scenario_file: Path | None = None
+    overrides: list[str] = field(default_factory=list)
+    segment_lengths: Sequence[float] | None = None
     starts: int = 1                  # walks per trial, from the first `starts` sets of start_order
-    start_order: tuple = TUNE_START_ORDER   # indices into scenario.START_SETS
+    start_order: tuple[int, ...] = TUNE_START_ORDER   # indices into scenario.START_SETS
 
-    def definition(self):
+    def definition(self) -> dict[str, Any]:
+        """What makes the study this one (space, objective, base scenario, starts): stored in
+        study.db, compared on a resume."""
         text = named_scenarios.path_of(self.scenario_file).read_text() if self.scenario_file is not None else None
         d = {"space": {n: json.loads(distribution_to_json(d)) for n, d in self.space.items()},
              "objective": self.objective.spec,
@@ -119,11 +134,11 @@ class Problem:
         return d
 
     @property
-    def start_sets(self):
+    def start_sets(self) -> list[dict[str, float]]:
         """The start phase sets a trial walks from (with starts > 1)."""
         return [START_SETS[k] for k in self.start_order[:self.starts]]
 
-    def scenario(self, params, start=0):
+    def scenario(self, params: Mapping[str, Any], start: int = 0) -> Scenario:
         """The scenario of a trial's walk from its start-th start set (start 0 of a one-start
         study: the base scenario's own start phases)."""
         extra = [f"start.{leg}={v!r}" for leg, v in self.start_sets[start].items()] if self.starts > 1 else []
@@ -131,8 +146,9 @@ class Problem:
                              self.segment_lengths)
 
 
-def make_problem(params, objective="fidelity", scenario_file=None, overrides=(), segment_lengths=None, starts=1,
-                 start_order=TUNE_START_ORDER, starts_flag="--start-sets"):
+def make_problem(params: Sequence[str], objective: str = "fidelity", scenario_file: str | Path | None = None,
+                 overrides: Sequence[str] = (), segment_lengths: Sequence[float] | None = None, starts: int = 1,
+                 start_order: Sequence[int] = TUNE_START_ORDER, starts_flag: str = "--start-sets") -> Problem:
     """The Problem of the --param specs; starts_flag: the option that gave `starts`, named in errors."""
     if sorted(start_order) != list(range(len(START_SETS))):
         raise TuneError(f"start_order {list(start_order)}: must order all of 0..{len(START_SETS) - 1} "

@@ -1,14 +1,16 @@
-"""The tuner's outputs in DIR: each walk's main figures (a trial's user attr), trials.csv and
-best.toml."""
+"""The tuner's outputs in DIR: each walk's main figures (a trial's user attr), trials.csv (drawn
+from the study, rewritten whole: cosim.studies.store.rewrite_rows) and best.toml."""
 
-import csv
 import math
-import os
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-from optuna.trial import TrialState
+import optuna
+from optuna.trial import FrozenTrial, TrialState
 
-from cosim.studies.tune.problem import scenario_tables, toml_value
+from cosim.studies.store import rewrite_rows
+from cosim.studies.tune.problem import Problem, scenario_tables, toml_value
 from lc_core.interface import LEGS
 
 LEG_FIGURES = ("duty_factor", "stride_length_m", "phase_offset", "phase_coherence")
@@ -17,7 +19,7 @@ FIGURES = ("mean_speed_mps", "nominal_speed_mps", "heading_change_deg_per_60s", 
            "wall_time_s")
 
 
-def figures(summary):
+def figures(summary: Mapping[str, Any]) -> dict[str, Any]:
     """The main figures of a walk, flat (stored as the trial's user attr "figures")."""
     out = {k: summary.get(k) for k in FIGURES}
     for leg in LEGS:
@@ -30,7 +32,8 @@ def figures(summary):
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()}
 
 
-def trial_rows(study):
+def trial_rows(study: optuna.Study) -> list[dict[str, Any]]:
+    """trials.csv's rows: per trial its state, value, params, shortfalls, figures and status."""
     rows = []
     for t in study.get_trials(deepcopy=False):
         row = {"trial": t.number, "state": t.state.name, "value": t.value}
@@ -46,22 +49,18 @@ def trial_rows(study):
     return rows
 
 
-def write_trials_csv(study, path):
+def write_trials_csv(study: optuna.Study, path: str | Path) -> list[dict[str, Any]]:
+    """trials.csv rewritten from the study (every column any trial has); its rows."""
     rows = trial_rows(study)
-    header = []
+    header: list[str] = []
     for r in rows:
         header += [k for k in r if k not in header]
-    tmp = Path(path).with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=header)
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if v is None else v) for k, v in r.items()})
-    os.replace(tmp, path)
+    rewrite_rows(path, header, rows)
     return rows
 
 
-def toml_tables(values, prefix=""):
+def toml_tables(values: Mapping[str, Any], prefix: str = "") -> list[str]:
+    """Nested tables as TOML lines: the scalars under [prefix], then each sub-table."""
     scalars = [(k, v) for k, v in values.items() if not isinstance(v, dict)]
     lines = [f"[{prefix}]"] if prefix and scalars else []
     lines += [f"{k} = {toml_value(v)}" for k, v in scalars]
@@ -72,7 +71,7 @@ def toml_tables(values, prefix=""):
     return lines
 
 
-def write_best(study, problem, path):
+def write_best(study: optuna.Study, problem: Problem, path: str | Path) -> FrozenTrial | None:
     """best.toml: the best trial's full resolved scenario; None if no trial completed."""
     done = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     if not done:

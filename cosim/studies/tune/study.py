@@ -6,19 +6,19 @@ from pathlib import Path
 
 import optuna
 from optuna.storages import RDBStorage
-from optuna.trial import TrialState
+from optuna.trial import FrozenTrial, TrialState
 
-from cosim.studies.tune.problem import TuneError
+from cosim.studies.tune.problem import Problem, TuneError
 
 N_STARTUP = 8         # random trials before TPE models the results
 
 
-def study_storage(out):
+def study_storage(out: str | Path) -> RDBStorage:
     """The SQLite storage DIR/study.db."""
     return RDBStorage(f"sqlite:///{Path(out).resolve() / 'study.db'}")
 
 
-def open_study(out, problem, seed=0):
+def open_study(out: str | Path, problem: Problem, seed: int = 0) -> optuna.Study:
     """Create the study in out/study.db, or load it and check it optimizes the same
     problem; the TPE sampler is seeded with seed + the trials already there."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -44,7 +44,7 @@ def open_study(out, problem, seed=0):
     return study
 
 
-def recover(study):
+def recover(study: optuna.Study) -> None:
     """Trials left RUNNING by a killed run are failed (status "interrupted"); the values
     of every trial to run again (interrupted, or its task failed) not yet requeued are
     enqueued to run first."""
@@ -61,13 +61,13 @@ def recover(study):
     study.set_user_attr("requeued", requeued)
 
 
-def finished(study):
+def finished(study: optuna.Study) -> list[FrozenTrial]:
     """Trials that count toward --trials: completed, or failed because the scenario
     rejected their values (not those interrupted or whose task failed: they run again)."""
     return [t for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.FAIL))
             if not t.user_attrs.get("rerun")]
 
 
-def any_complete(study):
+def any_complete(study: optuna.Study) -> bool:
     """Whether a trial of the study completed."""
     return bool(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
