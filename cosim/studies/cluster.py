@@ -80,7 +80,7 @@ class Cluster:
     data: bytes
     workers: int = 0          # when the cluster was opened
     start_s: float = 0.0      # connecting and counting the workers [s]
-    _data_f: Future | None = field(default=None, repr=False)
+    _data_f: Future | None = field(default=None, init=False, repr=False)
 
     def broadcast(self) -> Future:
         """The FMU's bytes on every worker (scattered under a fresh key on the first call, and
