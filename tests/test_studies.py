@@ -13,7 +13,6 @@ from pathlib import Path
 import pytest
 
 from cosim.cli import build_parser
-from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
 from cosim.scenario.sections import TUNE_START_ORDER
 from cosim.studies.tune.cli import SPEC_FILE, apply_spec
@@ -49,7 +48,7 @@ def test_the_studies_are_found():
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=rel)
 def test_every_scenario_toml_loads(path):
-    sc = Scenario.load(path, [], load_robot().l)
+    sc = Scenario.load(path, [])
     assert sc.sim.duration > 0 and sc.comm_step > 0
 
 

@@ -73,45 +73,45 @@ def test_bad_grid_specs_are_clear_errors(spec, word):
 
 def test_point_ids_are_stable_and_repeats_perturb_only_the_settling():
     grid = [("dy_AEP", [0.0, 0.01]), ("beta", [0.75])]
-    a = plan(grid, None, SHORT, 2, L)
-    b = plan(list(reversed(grid)), None, SHORT, 2, L)
+    a = plan(grid, None, SHORT, 2)
+    b = plan(list(reversed(grid)), None, SHORT, 2)
     assert len(a) == 4 and len({p.id for p in a}) == 4
     assert {p.id for p in a} == {p.id for p in b}          # order of the --grid flags does not matter
     # the same resolved scenario written differently is the same point
-    c = plan([("dy_AEP", [0, 0.01])], None, ["sim.duration=1.5", "sim.warmup=0.5", "beta=0.75"], 2, L)
+    c = plan([("dy_AEP", [0, 0.01])], None, ["sim.duration=1.5", "sim.warmup=0.5", "beta=0.75"], 2)
     assert {p.id for p in a} == {p.id for p in c}
     # another duration is another point
-    d = plan(grid, None, ["sim.duration=2", "sim.warmup=0.5"], 2, L)
+    d = plan(grid, None, ["sim.duration=2", "sim.warmup=0.5"], 2)
     assert not {p.id for p in a} & {p.id for p in d}
     r0, r1 = a[0], a[1]
     assert (r0.repeat, r1.repeat) == (0, 1) and r0.values == r1.values
     f0, f1 = r0.scenario.flat(), r1.scenario.flat()
     assert f1["sim.settle"] == pytest.approx(f0["sim.settle"] + SETTLE_STEP)
     assert {k for k in f0 if f0[k] != f1[k]} == {"sim.settle"}
-    assert r0.scenario == Scenario.load(None, SHORT + ["dy_AEP=0.0", "beta=0.75"], L)
+    assert r0.scenario == Scenario.load(None, SHORT + ["dy_AEP=0.0", "beta=0.75"])
 
 
 def test_scenario_file_content_is_part_of_the_id(tmp_path):
     f = tmp_path / "s.toml"
     f.write_text("[sim]\nsettle = 0.5\n")
-    a = plan([("dy_AEP", [0.0])], f, SHORT, 1, L)[0].id
+    a = plan([("dy_AEP", [0.0])], f, SHORT, 1)[0].id
     f.write_text("[sim]\nsettle = 0.4\n")
-    assert plan([("dy_AEP", [0.0])], f, SHORT, 1, L)[0].id != a
+    assert plan([("dy_AEP", [0.0])], f, SHORT, 1)[0].id != a
 
 
 def test_unknown_grid_name_and_bad_base_scenario_are_rejected():
     with pytest.raises(SweepError, match="unknown"):
-        plan([("foo", [1])], None, SHORT, 1, L)
+        plan([("foo", [1])], None, SHORT, 1)
     with pytest.raises(SweepError, match="twice"):
-        plan([("beta", [0.7]), ("beta", [0.8])], None, SHORT, 1, L)
+        plan([("beta", [0.7]), ("beta", [0.8])], None, SHORT, 1)
     with pytest.raises(Exception, match="beta"):
-        plan([("dy_AEP", [0.0])], None, SHORT + ["beta=2"], 1, L)
+        plan([("dy_AEP", [0.0])], None, SHORT + ["beta=2"], 1)
 
 
 def test_zip_varies_its_names_in_lockstep_as_one_dimension_after_the_grid():
     grid = [("dy_AEP", [0.0, 0.01])]
     zipped = [("start.LF", [0.75, 0.1, 0.3]), parse_grid("start.RF=0.25,0.6,0.25", "--zip")]
-    pts = plan(grid, None, SHORT, 1, L, zipped)
+    pts = plan(grid, None, SHORT, 1, zipped)
     assert [p.values for p in pts[:3]] == [{"dy_AEP": 0.0, "start.LF": lf, "start.RF": rf}
                                            for lf, rf in ((0.75, 0.25), (0.1, 0.6), (0.3, 0.25))]
     assert len(pts) == 6 and len({p.id for p in pts}) == 6
@@ -119,12 +119,12 @@ def test_zip_varies_its_names_in_lockstep_as_one_dimension_after_the_grid():
     assert (f["dy_AEP"], f["start.LF"], f["start.RF"]) == (0.01, 0.1, 0.6)
     with pytest.raises(SweepError, match="repeated"):
         parse_grid("start.RF=0.25,0.25")           # a --grid value twice is a mistake
-    only = plan([], None, SHORT, 1, L, zipped)
+    only = plan([], None, SHORT, 1, zipped)
     assert [p.values["start.LF"] for p in only] == [0.75, 0.1, 0.3]
     with pytest.raises(SweepError, match="same number"):
-        plan(grid, None, SHORT, 1, L, [("start.LF", [0.1, 0.2]), ("start.RF", [0.3])])
+        plan(grid, None, SHORT, 1, [("start.LF", [0.1, 0.2]), ("start.RF", [0.3])])
     with pytest.raises(SweepError, match="twice"):
-        plan(grid, None, SHORT, 1, L, [("dy_AEP", [0.1])])
+        plan(grid, None, SHORT, 1, [("dy_AEP", [0.1])])
 
 
 def test_start_sets_are_lockstep_columns_of_the_scenarios_start_sets():
@@ -132,7 +132,7 @@ def test_start_sets_are_lockstep_columns_of_the_scenarios_start_sets():
     from cosim.studies.sweep.cli import start_set_columns
 
     cols = start_set_columns(3, ["dy_AEP"])
-    pts = plan([], None, SHORT, 1, L, cols)
+    pts = plan([], None, SHORT, 1, cols)
     assert [{leg: p.scenario.flat()[f"start.{leg}"] for leg in LEGS} for p in pts] == list(START_SETS[:3])
     with pytest.raises(SweepError, match="between 1 and 5"):
         start_set_columns(6, [])
@@ -155,7 +155,7 @@ def test_worker_extracts_the_fmu_once_per_process(fmu_path):
     b = cluster.worker_fmu(sha, data)
     assert a == b and Path(a[1], "modelDescription.xml").is_file()
     assert len(cluster.EXTRACTIONS) - n <= 1 and cluster.EXTRACTIONS.count(sha) == 1
-    bad = cluster.run_point("x", Scenario.load(None, SHORT, L).to_tables(), "0" * 64, data)
+    bad = cluster.run_point("x", Scenario.load(None, SHORT).to_tables(), "0" * 64, data)
     assert bad["summary"] is None and bad["status"].startswith("error: RuntimeError")
 
 
@@ -169,7 +169,7 @@ def test_cluster_sweep_equals_in_process_walks(client, fmu_path, tmp_path):
     assert 1 <= len(rep.extractions) <= 2 and set(rep.extractions.values()) == {1}
     by_id = {r["point_id"]: r for r in rows(tmp_path)}
     assert len(by_id) == 4
-    for p in plan(grid, None, SHORT, 2, L):
+    for p in plan(grid, None, SHORT, 2):
         ref = run_walk(p.scenario, fmu_path=fmu_path).summary
         write_summary(tmp_path / "ref.json", ref)
         got = json.loads((tmp_path / "points" / p.id / "summary.json").read_text())

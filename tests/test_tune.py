@@ -195,7 +195,7 @@ def test_unknown_objectives_are_clear_errors(spec):
 def test_param_specs():
     from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
 
-    base = Scenario.load(None, [], L)
+    base = Scenario.load(None, [])
     name, d = parse_param("beta=0.6:0.9", base)
     assert name == "beta" and d == FloatDistribution(0.6, 0.9)
     assert parse_param("plant.filter_tau=0.002:0.05:log", base)[1] == FloatDistribution(0.002, 0.05, log=True)
@@ -212,14 +212,14 @@ def test_param_specs():
     ("beta=0.7,0.7", "repeated"), ("beta=nan:1", "finite"), ("beta=0.6:0.7:log:x", "lo:hi:log"),
 ])
 def test_bad_param_specs_are_clear_errors(spec, word):
-    base = Scenario.load(None, [], L)
+    base = Scenario.load(None, [])
     with pytest.raises(TuneError, match="--param") as e:
         parse_param(spec, base)
     assert word in str(e.value)
 
 
 def test_values_the_scenario_rejects_are_caught_before_a_walk():
-    p = make_problem(["beta=0.6:0.9"], "fidelity", None, SHORT, L)
+    p = make_problem(["beta=0.6:0.9"], "fidelity", None, SHORT)
     with pytest.raises(ScenarioError, match="beta"):
         p.scenario({"beta": 1.5})
     assert p.scenario({"beta": 0.7}).controller.beta == 0.7
@@ -245,7 +245,7 @@ def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu
     from optuna.trial import TrialState
 
     out = tmp_path / "study"
-    problem = make_problem(SPACE, "fidelity", None, SHORT, L)
+    problem = make_problem(SPACE, "fidelity", None, SHORT)
     rep = run_tune(problem, out, 2, seed=3, client=client, fmu_path=fmu_path, progress=False)
     assert (rep.trials, rep.ran, rep.errors, rep.workers) == (2, 2, 0, 2)
     for f in ("study.db", "trials.csv", "best.toml", "history.png", "importance.png"):
@@ -272,7 +272,7 @@ def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu
 
     # best.toml is a scenario file giving the best trial's walk
     best = min(study.trials, key=lambda t: t.value)
-    sc = Scenario.load(out / "best.toml", [], L)
+    sc = Scenario.load(out / "best.toml", [])
     assert sc.plant.filter_tau == best.params["plant.filter_tau"]
     assert sc.controller.Kp[0] == best.params["Kp[1]"]
     walk = run_walk(sc, fmu_path=fmu_path).summary
@@ -296,16 +296,16 @@ def test_a_small_study_runs_resumes_and_its_best_scenario_reproduces(client, fmu
     assert (rep3.trials, rep3.ran) == (3, 0)
 
     # another space, objective or base scenario is not this study
-    for other in (make_problem(SPACE[:1], "fidelity", None, SHORT, L),
-                  make_problem(SPACE, "pattern=trot", None, SHORT, L),
-                  make_problem(SPACE, "fidelity", None, SHORT + ["beta=0.7"], L)):
+    for other in (make_problem(SPACE[:1], "fidelity", None, SHORT),
+                  make_problem(SPACE, "pattern=trot", None, SHORT),
+                  make_problem(SPACE, "fidelity", None, SHORT + ["beta=0.7"])):
         with pytest.raises(TuneError, match="another"):
             run_tune(other, out, 4, client=client, fmu_path=fmu_path, progress=False)
 
 
 def test_rejected_values_are_errored_trials_and_the_study_goes_on(client, fmu_path, tmp_path):
     # beta = 0.2 is outside the core's range (beta > 1/4): the scenario rejects it, no walk runs
-    problem = make_problem(["beta=0.2:0.8"], "fidelity", None, SHORT, L)
+    problem = make_problem(["beta=0.2:0.8"], "fidelity", None, SHORT)
     with pytest.raises(ScenarioError, match="beta"):
         problem.scenario({"beta": 0.2})
     out = tmp_path / "s"
@@ -323,7 +323,7 @@ def test_a_study_over_start_sets_walks_each_trial_from_each_set(client, fmu_path
     from cosim.scenario.sections import START_SETS
 
     out = tmp_path / "starts"
-    problem = make_problem(SPACE[:1], "fidelity", None, SHORT, L, starts=2)
+    problem = make_problem(SPACE[:1], "fidelity", None, SHORT, starts=2)
     assert problem.definition()["starts"] == 2
     assert problem.definition()["start_order"] == list(TUNE_START_ORDER)
     # the all-in-phase set, which a symmetric robot never leaves, is walked last
@@ -342,7 +342,7 @@ def test_a_study_over_start_sets_walks_each_trial_from_each_set(client, fmu_path
         [problem.objective(sm)[0] for sm in sums], rel=1e-3)
     # a one-start study of the same space is another study
     with pytest.raises(TuneError, match="another"):
-        run_tune(make_problem(SPACE[:1], "fidelity", None, SHORT, L), out, 2, client=client,
+        run_tune(make_problem(SPACE[:1], "fidelity", None, SHORT), out, 2, client=client,
                  fmu_path=fmu_path, progress=False)
 
 
@@ -374,7 +374,7 @@ def test_cli_bad_arguments_exit_3_and_run_nothing(tmp_path, capsys, args, word):
 
 def test_cli_resume_with_another_space_exits_3(tmp_path, capsys):
     out = tmp_path / "s"
-    open_study(out, make_problem(["beta=0.6:0.9"], "fidelity", None, [], L))
+    open_study(out, make_problem(["beta=0.6:0.9"], "fidelity", None, []))
     assert main(["tune", "--study", str(out), "--param", "beta=0.6:0.8", "--trials", "1"]) == 3
     err = capsys.readouterr().err
     assert "another space" in err and "--study DIR" in err
@@ -401,10 +401,10 @@ def test_the_first_run_writes_study_toml_and_study_dir_alone_reruns_it(tmp_path)
     old = build_parser().parse_args(["tune", "--study", str(legacy)])
     apply_spec(old)
     assert old.start_order == LEGACY_START_ORDER
-    problem = make_problem(old.param, "fidelity", None, [], L, starts=2, start_order=old.start_order)
+    problem = make_problem(old.param, "fidelity", None, [], starts=2, start_order=old.start_order)
     assert "start_order" not in problem.definition()        # the definition such a study stored
     with pytest.raises(TuneError, match="start_order"):
-        make_problem(old.param, "fidelity", None, [], L, starts=2, start_order=(0, 1, 1, 3, 4))
+        make_problem(old.param, "fidelity", None, [], starts=2, start_order=(0, 1, 1, 3, 4))
     grow = build_parser().parse_args(["tune", "--study", str(out), "--trials", "5"])
     apply_spec(grow)
     assert grow.trials == "5" and grow.param == again.param

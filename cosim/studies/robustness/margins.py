@@ -212,14 +212,13 @@ def write_json(path: str | Path, table: Mapping[str, Any], meta: Mapping[str, An
     Path(path).write_text(json.dumps({"margins": table, **meta}, indent=1, allow_nan=False) + "\n")
 
 
-def check_scenarios(var: Sequence[Variant], overrides: Sequence[str],
-                    segment_lengths: Sequence[float] | None) -> None:
+def check_scenarios(var: Sequence[Variant], overrides: Sequence[str]) -> None:
     """Every variant's scenario loads with every margin's overrides (all problems at once)."""
     problems = []
     for label, sc, extra in var:
         for m in MARGINS.values():
             try:
-                Scenario.load(sc, [*overrides, *extra, *m.overrides(m.hi)], segment_lengths)
+                Scenario.load(sc, [*overrides, *extra, *m.overrides(m.hi)])
             except ScenarioError as e:
                 problems += [f"{label}, {m.name}: {p}" for p in e.problems]
     if problems:

@@ -13,7 +13,6 @@ from typing import Any
 
 from cosim.output.results import new_run_dir
 from cosim.provenance import record as provenance
-from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
 from cosim.studies.cluster import Cluster, Log, Result, finished, open_cluster
 from cosim.studies.robustness.margins import (
@@ -38,8 +37,8 @@ from cosim.studies.robustness.margins import __doc__ as ROBUSTNESS_DOC
 from cosim.studies.robustness.targets import met, run_targets
 
 
-def _tables(sc_file: Any, overrides: Sequence[str], segment_lengths: Sequence[float] | None) -> dict[str, Any]:
-    return Scenario.load(sc_file, overrides, segment_lengths).to_tables()
+def _tables(sc_file: Any, overrides: Sequence[str]) -> dict[str, Any]:
+    return Scenario.load(sc_file, overrides).to_tables()
 
 
 def run_robustness(scenarios: Sequence[Any], out: str | Path, margins: Sequence[str] | None = None,
@@ -53,10 +52,9 @@ def run_robustness(scenarios: Sequence[Any], out: str | Path, margins: Sequence[
     unknown = [m for m in names if m not in MARGINS]
     if unknown:
         raise RobustnessError(f"--margin {', '.join(unknown)}: unknown (known: {', '.join(MARGINS)})")
-    l = load_robot().l
     base = [*overrides, f"sim.duration={duration!r}"]
     var = variants(scenarios, baseline)
-    check_scenarios(var, base, l)
+    check_scenarios(var, base)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     store = open_store(out)
@@ -67,7 +65,7 @@ def run_robustness(scenarios: Sequence[Any], out: str | Path, margins: Sequence[
         while wanted := search.wanted():
             todo = [k for k in wanted if k not in done]
             log(f"robustness: {len(wanted)} walks this round, {len(todo)} to run")
-            for key, res in _walk_round(cluster, todo, wanted, base, l):
+            for key, res in _walk_round(cluster, todo, wanted, base):
                 errors += res["summary"] is None
                 row = _row(key, res, search.pattern0)
                 store.write(row)
@@ -115,14 +113,14 @@ class _Search:
 
 
 def _walk_round(cluster: Cluster, todo: Sequence[WalkKey], wanted: Mapping[WalkKey, tuple[Any, list[str]]],
-                base: Sequence[str], segment_lengths: Sequence[float] | None) -> Iterator[tuple[WalkKey, Result]]:
+                base: Sequence[str]) -> Iterator[tuple[WalkKey, Result]]:
     """(walk, its result) of each walk of the round as it finishes."""
     futures = {}
     for key in todo:
         label, m, v = key
         sc, extra = wanted[key]
         sets = [*base, *extra, *([] if m == UNDISTURBED else MARGINS[m].overrides(v))]
-        f = cluster.submit(f"{label}/{m}/{v!r}", _tables(sc, sets, segment_lengths))
+        f = cluster.submit(f"{label}/{m}/{v!r}", _tables(sc, sets))
         futures[f.key] = (f, key)
     for f, res in finished(f for f, _ in futures.values()):
         yield futures[f.key][1], res
@@ -174,13 +172,12 @@ def targets(scenarios: Sequence[Any], out: str | Path, baseline: bool, duration:
             scheduler: str | None = None, workers: int | None = None, log: Log = print) -> tuple[list[dict], int]:
     """`--targets`: each target of cosim.studies.robustness.targets walked at its phases, once
     per variant; (targets.csv's rows, the number of walks that failed as a task)."""
-    l = load_robot().l
     var = variants(scenarios, baseline)
-    check_scenarios(var, [*overrides, f"sim.duration={duration!r}"], l)
+    check_scenarios(var, [*overrides, f"sim.duration={duration!r}"])
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     with open_cluster(scheduler, workers, log=log) as cluster:
-        return run_targets(var, out, duration, overrides, cluster, l, log=log)
+        return run_targets(var, out, duration, overrides, cluster, log=log)
 
 
 def cmd_targets(args: argparse.Namespace, out: Path) -> int:

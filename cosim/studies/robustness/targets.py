@@ -97,18 +97,20 @@ TARGETS = (
 TARGET_COLUMNS = ("passed", "target", "phase") + CSV_COLUMNS
 
 
-def walks(var: Sequence[Variant], overrides: Sequence[str],
-          segment_lengths: Sequence[float] | None) -> list[tuple[str, Target | None, float, str, dict[str, Any]]]:
+TargetWalk = tuple[str, Target | None, float, str, dict[str, Any]]   # (label, target, value, phase, tables)
+
+
+def walks(var: Sequence[Variant], overrides: Sequence[str]) -> list[TargetWalk]:
     """[(label, target or None, value, phase, scenario tables)]: per variant its undisturbed
     walk and each target's walks."""
     out = []
     for label, sc, extra in var:
-        base = Scenario.load(sc, [*overrides, *extra], segment_lengths)
+        base = Scenario.load(sc, [*overrides, *extra])
         mass = load_robot(urdf_for(base.robot)).total_mass
         out.append((label, None, 0.0, "", base.to_tables()))
         for t in TARGETS:
             for phase, sets in t.variants(base, mass):
-                sc_t = Scenario.load(sc, [*overrides, *extra, *sets], segment_lengths)
+                sc_t = Scenario.load(sc, [*overrides, *extra, *sets])
                 out.append((label, t, t.applied(mass), phase, sc_t.to_tables()))
     return out
 
@@ -147,11 +149,11 @@ def write(out: str | Path, table: Sequence[Mapping[str, Any]], meta: Mapping[str
 
 
 def run_targets(var: Sequence[Variant], out: str | Path, duration: float, overrides: Sequence[str], cluster: Cluster,
-                segment_lengths: Sequence[float] | None, log: Log = print) -> tuple[list[dict[str, Any]], int]:
+                log: Log = print) -> tuple[list[dict[str, Any]], int]:
     """Walk every target of every variant on the cluster, write targets.csv and targets.json;
     returns (their rows, the number of walks that failed as a task)."""
     base = [*overrides, f"sim.duration={duration!r}"]
-    todo = walks(var, base, segment_lengths)
+    todo = walks(var, base)
     log(f"robustness --targets: {len(todo)} walks of {duration:g} s")
     futures = {}
     for k, (label, t, _, phase, tables) in enumerate(todo):

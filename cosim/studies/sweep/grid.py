@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cosim.robot import load_robot
 from cosim.scenario.model import Scenario, ScenarioError
 
 SETTLE_STEP = 0.01  # s, added to sim.settle per repeat index
@@ -118,16 +117,13 @@ def dimensions(grid: Grid, zipped: Grid = ()) -> list[list[dict]]:
 
 
 def plan(grid: Grid, scenario_file: str | Path | None = None, overrides: Sequence[str] = (),
-         repeats: int = 1, segment_lengths: Sequence[float] | None = None,
-         zipped: Grid = ()) -> list[Point]:
+         repeats: int = 1, zipped: Grid = ()) -> list[Point]:
     """The points of a sweep, in grid order (last --grid varies fastest, then the --zip
     dimension), repeats innermost.
 
     grid: [(name, [values]), ...]; zipped: the same, varied in lockstep.  Raises
     SweepError for an unknown grid name or an invalid base scenario; a value the scenario
     rejects gives a Point with .error."""
-    if segment_lengths is None:
-        segment_lengths = load_robot().l
     if not grid and not zipped:
         raise SweepError("no --grid or --zip given")
     if repeats < 1:
@@ -135,7 +131,7 @@ def plan(grid: Grid, scenario_file: str | Path | None = None, overrides: Sequenc
     names = [n for n, _ in grid] + [n for n, _ in zipped]
     if len(set(names)) != len(names):
         raise SweepError(f"--grid: a name is given twice ({', '.join(names)})")
-    base = Scenario.load(scenario_file, list(overrides), segment_lengths)
+    base = Scenario.load(scenario_file, list(overrides))
     for name in names:
         if not base.knows(name):
             raise SweepError(f"--grid {name}: unknown scenario value (known: an FMU parameter name such as "
@@ -146,7 +142,7 @@ def plan(grid: Grid, scenario_file: str | Path | None = None, overrides: Sequenc
         values = {k: v for choice in combo for k, v in choice.items()}
         ov = list(overrides) + [f"{n}={v!r}" for n, v in values.items()]
         try:
-            sc = Scenario.load(scenario_file, ov, segment_lengths)
+            sc = Scenario.load(scenario_file, ov)
             err = None
         except ScenarioError as e:
             sc, err = None, str(e)
@@ -160,6 +156,6 @@ def plan(grid: Grid, scenario_file: str | Path | None = None, overrides: Sequenc
             if r:
                 settle = sc.sim.settle + r * SETTLE_STEP
                 pov = ov + [f"sim.settle={settle!r}"]
-                psc = sc.copy_with({"sim.settle": settle}, segment_lengths)
+                psc = sc.copy_with({"sim.settle": settle})
             points.append(Point(point_id(resolved, r), values, r, pov, psc))
     return points

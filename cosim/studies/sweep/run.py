@@ -12,7 +12,6 @@ from typing import Any
 from dask.distributed import Client
 from tqdm import tqdm
 
-from cosim.robot import load_robot
 from cosim.studies.cluster import Cluster, Log, finished, open_cluster
 from cosim.studies.store import RowStore
 from cosim.studies.sweep.grid import Grid, Point, plan
@@ -58,7 +57,7 @@ def run_sweep(grid: Grid, out: str | Path, scenario_file: str | Path | None = No
     there is a walk to run).  Nothing is written before the grid, the scenario and the
     connection are known to be good."""
     out = Path(out)
-    points = plan(grid, scenario_file, overrides, repeats, load_robot().l, zipped)
+    points = plan(grid, scenario_file, overrides, repeats, zipped)
     names = [n for n, _ in grid] + [n for n, _ in zipped]
     report = SweepReport(out=out, points=len(points))
     store = open_store(out)

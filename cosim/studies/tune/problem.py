@@ -19,7 +19,6 @@ from optuna.distributions import (
 )
 
 from cosim.analysis.objectives import Objective, ObjectiveError
-from cosim.robot import load_robot
 from cosim.scenario import named as named_scenarios
 from cosim.scenario.model import Scenario, ScenarioError
 from cosim.scenario.sections import LEGACY_START_ORDER, START_SETS, TUNE_START_ORDER
@@ -115,7 +114,6 @@ class Problem:
     objective: Objective
     scenario_file: Path | None = None
     overrides: list[str] = field(default_factory=list)
-    segment_lengths: Sequence[float] | None = None
     starts: int = 1                  # walks per trial, from the first `starts` sets of start_order
     start_order: tuple[int, ...] = TUNE_START_ORDER   # indices into scenario.START_SETS
 
@@ -142,12 +140,11 @@ class Problem:
         """The scenario of a trial's walk from its start-th start set (start 0 of a one-start
         study: the base scenario's own start phases)."""
         extra = [f"start.{leg}={v!r}" for leg, v in self.start_sets[start].items()] if self.starts > 1 else []
-        return Scenario.load(self.scenario_file, list(self.overrides) + overrides_for(params) + extra,
-                             self.segment_lengths)
+        return Scenario.load(self.scenario_file, list(self.overrides) + overrides_for(params) + extra)
 
 
 def make_problem(params: Sequence[str], objective: str = "fidelity", scenario_file: str | Path | None = None,
-                 overrides: Sequence[str] = (), segment_lengths: Sequence[float] | None = None, starts: int = 1,
+                 overrides: Sequence[str] = (), starts: int = 1,
                  start_order: Sequence[int] = TUNE_START_ORDER, starts_flag: str = "--start-sets") -> Problem:
     """The Problem of the --param specs; starts_flag: the option that gave `starts`, named in errors."""
     if sorted(start_order) != list(range(len(START_SETS))):
@@ -157,21 +154,19 @@ def make_problem(params: Sequence[str], objective: str = "fidelity", scenario_fi
         raise TuneError(f"{starts_flag} {starts}: must be between 1 and {len(START_SETS)} (scenario.START_SETS)")
     if starts > 1 and any(str(x).strip().startswith("start.") for x in list(params) + list(overrides)):
         raise TuneError(f"{starts_flag} {starts} sets the start phases itself: no --param/--set start.*")
-    if segment_lengths is None:
-        segment_lengths = load_robot().l
     if not params:
         raise TuneError("give at least one --param NAME=SPEC")
     try:
         obj = Objective(objective)
     except ObjectiveError as e:
         raise TuneError(str(e)) from None
-    base = Scenario.load(scenario_file, list(overrides), segment_lengths)
+    base = Scenario.load(scenario_file, list(overrides))
     space = {}
     for spec in params:
         name, dist = parse_param(spec, base)
         if name in space:
             raise TuneError(f"--param {name}: given twice")
         space[name] = dist
-    return Problem(space, obj, Path(scenario_file) if scenario_file else None, list(overrides), segment_lengths,
-                   starts, tuple(start_order))
+    return Problem(space, obj, Path(scenario_file) if scenario_file else None, list(overrides), starts,
+                   tuple(start_order))
 
