@@ -4,7 +4,14 @@
 
 import sys
 
-from cosim.cli import main
+from cosim.build import main
+
+
+def write_ssps(*args):
+    """--ssp: the masters' packing (it imports the simulator, which the builders never do)."""
+    from cosim.masters.ssp.pack import write_ssps as write
+    return write(*args)
+
 
 if __name__ == "__main__":
-    sys.exit(main(["build", *sys.argv[1:]]))
+    sys.exit(main(write_ssps=write_ssps))

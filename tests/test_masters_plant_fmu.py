@@ -17,6 +17,7 @@ import re
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import pytest
 from masters_support import _connections
@@ -85,8 +86,9 @@ def test_plant_fmu_bundles_the_plant_under_private_names(built):
         slave = z.read("resources/slavemodule.txt").decode().strip()
     prefix = slave[:-len("_quadruped_plant_fmu")]
     assert re.fullmatch(r"_QuadrupedPlant_[0-9a-f]{10}", prefix), slave
-    for f in ("plant.py", "sensor.py", "robot.py"):
-        assert f"resources/{prefix}_cosim/{f}" in names
+    plant_dir = Path(__file__).resolve().parents[1] / "cosim" / "plant"
+    bundled = {n.rsplit("/", 1)[1] for n in names if n.startswith(f"resources/{prefix}_cosim/")}
+    assert bundled == {p.name for p in plant_dir.glob("*.py")}      # the folder, as it is
     assert "resources/urdf/quadruped.urdf" in names
     # every Python file under the private prefix, none shared with the controller FMU
     assert all(n.startswith(f"resources/{prefix}_") for n in names if n.endswith(".py")), names

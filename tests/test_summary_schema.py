@@ -35,7 +35,7 @@ def test_a_walks_summary_follows_the_schema(summary, tmp_path):
     s = as_written(summary, tmp_path)
     assert problems(s) == []
     assert s["schema_version"] == summary_schema.VERSION == 1
-    assert summary_schema.SCHEMA_PATH.is_file() and summary_schema.SCHEMA_PATH.parent.name == "cosim"
+    assert summary_schema.SCHEMA_PATH.is_file() and summary_schema.SCHEMA_PATH.parent.name == "analysis"
     # every field summarize writes is required
     assert set(summary_schema.SCHEMA["required"]) == set(s)
     assert set(summary_schema.SCHEMA["$defs"]["leg"]["required"]) == set(s["legs"]["LF"])

@@ -125,6 +125,9 @@ def run(args, write_ssps=None) -> int:
     plant, coordination) packs (the masters' packing, cosim.masters.ssp.pack.write_ssps,
     handed in by the command line: the builders never import the simulator)."""
     out = Path(args.out) if args.out is not None else paths.fmu_dir()
+    if args.ssp and write_ssps is None:
+        print("cosim build: --ssp needs the simulator: run it as `cosim build --ssp`", file=sys.stderr)
+        return 3
     if getattr(args, "fmi", 2) == 3 and args.ssp:
         print("cosim build: --ssp holds the FMI 2.0 FMUs; build them without --fmi 3", file=sys.stderr)
         return 3
@@ -150,3 +153,11 @@ def add_parser(sub, write_ssps):
     add_arguments(b)
     b.set_defaults(func=lambda args: run(args, write_ssps))
     return b
+
+
+def main(argv=None, write_ssps=None) -> int:
+    """`python build_fmu.py ...` (write_ssps: see run; without it, --ssp is refused)."""
+    import argparse
+
+    ap = add_arguments(argparse.ArgumentParser(prog="build_fmu.py", description=__doc__.split("\n\n")[0]))
+    return run(ap.parse_args(argv), write_ssps)
