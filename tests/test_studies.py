@@ -54,7 +54,7 @@ def problem_of(spec, monkeypatch):
     in a study.toml are relative to the checkout)."""
     monkeypatch.chdir(ROOT)
     args = build_parser().parse_args(["tune", "--study", str(spec.parent)])
-    assert tune._apply_spec(args)
+    assert tune.apply_spec(args)
     overrides = list(args.set or [])
     if args.duration is not None:
         overrides.append(f"sim.duration={float(args.duration)!r}")
@@ -98,33 +98,27 @@ def _check_trials_csv(spec, tmp_path):
     return definition
 
 
-@pytest.mark.parametrize("spec", [s for s in SPECS if s not in OLD_BASE + MARKED_BASE], ids=rel)
+def _without_base(definition):
+    return {k: v for k, v in definition.items() if k != "base"}
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=rel)
 def test_every_study_toml_gives_the_problem_of_its_study(spec, monkeypatch, tmp_path):
-    problem = problem_of(spec, monkeypatch)
-    assert _check_trials_csv(spec, tmp_path) == json.loads(json.dumps(problem.definition()))
-
-
-@pytest.mark.parametrize("spec", OLD_BASE, ids=rel)
-def test_a_study_of_the_former_defaults_differs_only_by_its_recorded_base(spec, monkeypatch, tmp_path):
-    """Everything but the base matches; the stored base is the no-file defaults of its time,
-    so a resume is refused instead of walking today's defaults."""
+    """Its study.toml gives the problem its study.db stored.  A study whose base changed since
+    it was made differs only by the base: OLD_BASE stored the no-file defaults of its time,
+    MARKED_BASE its base file's earlier text; a resume of either is refused instead of
+    walking a base the study did not have."""
     problem = problem_of(spec, monkeypatch)
     stored = _check_trials_csv(spec, tmp_path)
     now = json.loads(json.dumps(problem.definition()))
-    assert stored["base"]["scenario_sha256"] is None and now["base"]["scenario_sha256"] is not None
-    assert {k: v for k, v in stored.items() if k != "base"} == {k: v for k, v in now.items() if k != "base"}
-    assert stored["base"]["overrides"] == now["base"]["overrides"]
-    with pytest.raises(tune.TuneError, match="another base"):
-        _resume(spec, problem, tmp_path)
-
-
-@pytest.mark.parametrize("spec", MARKED_BASE, ids=rel)
-def test_a_study_whose_base_was_marked_differs_only_by_its_base_files_text(spec, monkeypatch, tmp_path):
-    problem = problem_of(spec, monkeypatch)
-    stored = _check_trials_csv(spec, tmp_path)
-    now = json.loads(json.dumps(problem.definition()))
-    assert stored["base"]["scenario_sha256"] not in (None, now["base"]["scenario_sha256"])
-    assert {k: v for k, v in stored.items() if k != "base"} == {k: v for k, v in now.items() if k != "base"}
+    if spec not in OLD_BASE + MARKED_BASE:
+        assert stored == now
+        return
+    if spec in OLD_BASE:
+        assert stored["base"]["scenario_sha256"] is None and now["base"]["scenario_sha256"] is not None
+    else:
+        assert stored["base"]["scenario_sha256"] not in (None, now["base"]["scenario_sha256"])
+    assert _without_base(stored) == _without_base(now)
     assert stored["base"]["overrides"] == now["base"]["overrides"]
     with pytest.raises(tune.TuneError, match="another base"):
         _resume(spec, problem, tmp_path)
