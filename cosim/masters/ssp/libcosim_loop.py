@@ -66,6 +66,7 @@ class _Samples:
     called directly: libcosimpy's wrapper takes step number 0 for "no sample" and drops it)."""
 
     def __init__(self, obs: Any, observed: list[tuple[int, int]], columns: list[str], block: int) -> None:
+        self.obs = obs              # (kept: the C observer lives as long as its Python object)
         self.get = libcosim_real_samples()
         self.ptr = libcosim_observer_pointer(obs)
         self.observed, self.columns = observed, columns

@@ -6,8 +6,12 @@ start pose back); build_ssp() writes them with the FMUs through the SSP writer
 the scenario's robot is the one QuadrupedPlant.fmu bundles.
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from cosim.build import ensure
 from cosim.build.ssp import COORDINATION_COMPONENT, LEG_COMPONENT, PLANT_COMPONENT, pack_ssp
@@ -22,7 +26,8 @@ from lc_core.interface import COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS,
 from lc_core.interface import LEG_INPUTS as CONTROLLER_INPUTS
 
 
-def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
+def ssp_parameter_sets(scenario: Scenario | None = None, urdf: str | Path | None = None,
+                       coordinated: bool = False) -> dict[str, dict[str, Any]]:
     """{component: {variable: value}}: the scenario's values for the SSP's five components
     (coordinated: six, with the coordination's rule values, `enabled` true, and as start
     values of its inputs the controllers' initial stance and phase; the controllers then get
@@ -53,8 +58,8 @@ def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
     with Plant(urdf=robot.urdf, comm_step=scenario.comm_step, terrain=scenario.terrain_values) as plant:
         plant.reset(theta0)
         read = plant.read_legs()
-    sets = {}
-    plant_set = {"comm_step": scenario.comm_step, "substeps": pl.substeps,
+    sets: dict[str, dict[str, Any]] = {}
+    plant_set: dict[str, Any] = {"comm_step": scenario.comm_step, "substeps": pl.substeps,
                  "filter_tau": pl.filter_tau, "release_floor": pl.release_floor,
                  "base_height": 0.0, "settle": scenario.sim.settle}
     plant_set.update(terrain_and_payload(scenario))
@@ -84,10 +89,11 @@ def ssp_parameter_sets(scenario=None, urdf=None, coordinated=False) -> dict:
     return sets
 
 
-def terrain_and_payload(scenario) -> dict:
+def terrain_and_payload(scenario: Scenario) -> dict[str, Any]:
     """The plant's terrain and payload parameters where they differ from the defaults (the
     default SSP stays what it was); the plant FMU's names (fmu_src/QuadrupedPlant)."""
-    t, out = scenario.terrain, {}
+    t = scenario.terrain
+    out: dict[str, Any] = {}
     if t.kind != "flat" or t.friction != terrain.DEFAULTS["friction"]:
         out["terrain.kind"] = terrain.FMU_KINDS.index(t.kind)
         out["terrain.down"] = t.direction == "down"
@@ -101,7 +107,7 @@ def terrain_and_payload(scenario) -> dict:
     return out
 
 
-def coordination_set(scenario, sets) -> dict:
+def coordination_set(scenario: Scenario, sets: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The coordination's SSV values; adds the controllers' omega_mod/chi_mod start values."""
     params = {**scenario.coordination_params(), "enabled": True}
     legs = {leg: sets[LEG_COMPONENT.format(leg)] for leg in LEGS}
@@ -118,8 +124,9 @@ def coordination_set(scenario, sets) -> dict:
             **{f"{leg}.{phi_in}": phi[leg] for leg in LEGS}}
 
 
-def build_ssp(out_dir: Path, scenario=None, urdf=None, controller_fmu=None, plant_fmu=None,
-              name: str = None, coordinated: bool = False, coordination_fmu=None) -> Path:
+def build_ssp(out_dir: str | Path, scenario: Scenario | None = None, urdf: str | Path | None = None,
+              controller_fmu: str | Path | None = None, plant_fmu: str | Path | None = None, name: str | None = None,
+              coordinated: bool = False, coordination_fmu: str | Path | None = None) -> Path:
     """Write QuadrupedWalk.ssp for a scenario (default: cosim/scenario/default_scenario.toml) into out_dir;
     coordinated: QuadrupedWalkCoordinated.ssp, the same with the coordination (its `enabled`
     true whatever the scenario's coordination.enabled, its rules' values the scenario's).
@@ -132,19 +139,19 @@ def build_ssp(out_dir: Path, scenario=None, urdf=None, controller_fmu=None, plan
                     plant_fmu=plant_fmu, name=name, coordinated=coordinated, coordination_fmu=coordination_fmu)
 
 
-def ensure_fmus(log=print):
+def ensure_fmus(log: Callable[..., object] = print) -> tuple[Path, Path]:
     """(LegController.fmu, QuadrupedPlant.fmu) in the FMU folder, built first when missing or stale."""
     return ensure("controller", None, log), ensure("plant", None, log)
 
 
-def check_urdf(urdf):
+def check_urdf(urdf: str | Path | None) -> None:
     """ScenarioError unless urdf is None or the URDF QuadrupedPlant.fmu bundles."""
     if urdf is not None and Path(urdf).resolve() != DEFAULT_URDF.resolve():
         raise ScenarioError(f"the SSP masters run QuadrupedPlant.fmu, which bundles {DEFAULT_URDF.name}; "
                             f"--urdf {urdf} needs --master native")
 
 
-def check_robot(scenario, master=None):
+def check_robot(scenario: Scenario | None, master: str | None = None) -> None:
     """ScenarioError if the scenario's robot values are not the defaults QuadrupedPlant.fmu bundles,
     or it asks for what only the native master does: a heightfield from a file, the timed
     ablation, the additions of [adaptation] (the weight-following threshold only where it
@@ -171,7 +178,8 @@ def check_robot(scenario, master=None):
                             "other terrains and a payload as parameters, a push as inputs set by fmpy-ssp)")
 
 
-def write_ssp(scenario, out_dir, urdf=None, log=print):
+def write_ssp(scenario: Scenario, out_dir: str | Path, urdf: str | Path | None = None,
+              log: Callable[..., object] = print) -> Path:
     """Pack the scenario into out_dir/QuadrupedWalk.ssp, or QuadrupedWalkCoordinated.ssp with
     coordination.enabled (FMUs from the FMU folder, cosim.paths.fmu_dir(), rebuilt if stale)."""
     check_urdf(urdf)

@@ -7,13 +7,20 @@ it).  walk_result_from_series() turns it into the records (results.csv), the swi
 transitions and the summary, as cosim.masters.native.run_walk does (cosim.analysis.summary.summarize).
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from cosim.analysis.summary import WalkResult, record_dtype, summarize
 from lc_core.interface import COORDINATION_LEG_OUTPUTS, LEGS
 
+if TYPE_CHECKING:
+    from cosim.scenario.model import Scenario
 
-def series_dtype():
+
+def series_dtype() -> np.dtype:
     """One row per communication point: plant outputs, controller outputs, applied torques."""
     fields = [("time", "f8")]
     fields += [(n, "f8") for n in ("x", "y", "z", "roll", "pitch", "yaw", "vx", "vy", "vz")]
@@ -42,7 +49,8 @@ CONTROLLER_REAL = [("tau[1]", "tau1"), ("tau[2]", "tau2"), ("tau[3]", "tau3"), (
 COORDINATION_FIELDS = [(f"{leg}.{o}", f"{leg}_{o}") for leg in LEGS for o in COORDINATION_LEG_OUTPUTS]
 
 
-def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
+def walk_result_from_series(series: np.ndarray, scenario: Scenario, wall: float, status: str = "ok",
+                            extra: dict[str, Any] | None = None) -> WalkResult:
     """WalkResult (records, summary, transitions) from a series (series_dtype rows, k = 0, 1, ...).
 
     As cosim.masters.native.run_walk: records every sim.output_interval, the fall test at the records
@@ -82,7 +90,7 @@ def walk_result_from_series(series, scenario, wall, status="ok", extra=None):
             s0, s1 = prev[f"{leg}_stance"], cur[f"{leg}_stance"]
             if s0 != s1:
                 # (f_n, phi, chi) at t_{k-1} (the deciding step) and t_{k-2}, as run_walk's
-                def seen(r, leg=leg):
+                def seen(r: Any, leg: str = leg) -> tuple[float, float, float]:
                     return float(r[f"{leg}_f_n"]), float(r[f"{leg}_phi"]), chi_hat[leg] + float(r[f"{leg}_chi_mod"])
                 transitions.append((float(cur["time"]) - h, leg, "touchdown" if s1 else "liftoff",
                                     (float(cur[f"{leg}_foot_x"]), float(cur[f"{leg}_foot_y"])),
