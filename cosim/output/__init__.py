@@ -1,1 +1,2 @@
-"""A walk's output folder: results.csv, summary.json, transitions and the plots."""
+"""A walk's output folder: results.csv, summary.json, transitions.csv, robot.urdf and the plots
+(results), and the pictures themselves (plots)."""

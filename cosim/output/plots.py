@@ -1,6 +1,12 @@
 """The pictures of a walk: the footfall (gait) diagram, the trunk's motion, the leg loads with
 what ended each stance and swing (loads.png), and the Hildebrand plot of many walks."""
 
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -11,14 +17,14 @@ from cosim.analysis.gait import COHERENCE_MIN, TROT_PACE_BAND  # noqa: E402
 from lc_core.interface import LEGS  # noqa: E402
 
 
-def mark_pushes(ax, summary, label=True):
+def mark_pushes(ax: Any, summary: dict[str, Any], label: bool = True) -> None:
     """The pushes of summary.json as red bands (with their impulse)."""
     for k, push in enumerate(summary.get("pushes") or ()):
         ax.axvspan(push["time_s"], push["time_s"] + push["duration_s"], color="tab:red", alpha=0.35, lw=0,
                    label=f"push {push['impulse_Ns']:.2g} N.s" if label and k == 0 else None)
 
 
-def gait_diagram(rec, summary, path, window=5.0):
+def gait_diagram(rec: np.ndarray, summary: dict[str, Any], path: str | Path, window: float = 5.0) -> None:
     """Stance (black bars) of each leg over the last `window` seconds, or from 2 s before the
     first push (marked red) to the end."""
     t = rec["time"]
@@ -48,7 +54,9 @@ def gait_diagram(rec, summary, path, window=5.0):
     plt.close(fig)
 
 
-def trunk_plot(rec, path, summary=None):
+def trunk_plot(rec: np.ndarray, path: str | Path, summary: dict[str, Any] | None = None) -> None:
+    """The trunk's height, roll, pitch and forward speed (with its moving mean) over the walk,
+    the pushes marked."""
     t = rec["time"]
     fig, axs = plt.subplots(4, 1, figsize=(9, 7), sharex=True)
     axs[0].plot(t, rec["z"])
@@ -76,19 +84,20 @@ def trunk_plot(rec, path, summary=None):
 
 
 # ------------------------------------------------------------------ the gait mechanism
-TRIGGER_STYLE = {"load": ("tab:blue", "unloading / ground contact (gate open)"),
+TRIGGER_STYLE: dict[str | None, tuple[str, str]] = {"load": ("tab:blue", "unloading / ground contact (gate open)"),
                  "phase": ("tab:orange", "phase gate (load condition already true)"),
                  "both": ("tab:purple", "both at once"),
                  None: ("0.5", "no earlier step known")}
 
 
-def _stance_spans(t, st, dt):
+def _stance_spans(t: np.ndarray, st: np.ndarray, dt: float) -> list[tuple[float, float]]:
     edges = np.flatnonzero(np.diff(np.r_[0, st.astype(int), 0]))
     return [(t[a], t[b - 1] + dt) for a, b in zip(edges[::2], edges[1::2])]
 
 
-def loads_plot(rec, events, summary, path, window=3.0):
-    """The instrument for the gait mechanism (issue 16): the four legs' f_n over the last
+def loads_plot(rec: np.ndarray, events: list[dict[str, Any]], summary: dict[str, Any], path: str | Path,
+               window: float = 3.0) -> None:
+    """What ends each stance and swing: the four legs' f_n over the last
     `window` seconds with the unloading threshold chi = chi_hat + chi_mod (records' {leg}_chi),
     stance shaded, every transition marked by what triggered it (events from
     cosim.analysis.gait.classify_transitions: lift-off ^, touchdown v, colour = trigger), and the
@@ -106,7 +115,7 @@ def loads_plot(rec, events, summary, path, window=3.0):
         for a, b in _stance_spans(tt, rec[f"{leg}_stance"][sel].astype(bool), dt):
             ax.axvspan(a, b, color="0.88", lw=0)
         ax.plot(tt, rec[f"{leg}_f_n"][sel], color="k", lw=0.8)
-        if f"{leg}_chi" in rec.dtype.names:
+        if f"{leg}_chi" in (rec.dtype.names or ()):
             ax.step(tt, rec[f"{leg}_chi"][sel], where="post", color="tab:red", lw=1.0, ls="--")
         for e in events:
             if e["leg"] != leg or e["time"] < t0:
@@ -120,7 +129,7 @@ def loads_plot(rec, events, summary, path, window=3.0):
         ax.grid(alpha=0.3)
         lo = summary.get("legs", {}).get(leg, {}).get("liftoff_trigger") or {}
         if lo.get("n"):
-            def pct(k, lo=lo):
+            def pct(k: str, lo: dict = lo) -> float:
                 return 100.0 * (lo.get(k) or 0.0)
             ax.set_title(f"{leg} lift-offs after the warm-up (n = {lo['n']}): {pct('load'):.0f} % by unloading "
                          f"({pct('load_at_phase_end'):.0f} % at the stance's end), {pct('phase'):.0f} % by the "
@@ -146,18 +155,18 @@ def loads_plot(rec, events, summary, path, window=3.0):
     plt.close(fig)
 
 
-def hildebrand_plot(rows, path, title=None):
+def hildebrand_plot(rows: Iterable[dict[str, Any]], path: str | Path, title: str | None = None) -> None:
     """Hildebrand's gait plot (Hildebrand 1965, 1976) of a sweep or a study: limb phase (the
     percent of the stride by which the fore footfall follows the ipsilateral hind one) on x,
     the hind duty factor in percent on y, one point per row.
 
     rows: dicts with `limb_phase` and `duty_factor` (fractions, as summary.json's
     `limb_phase` and `duty_factor_hind`: cosim.analysis.gait.hildebrand_point(summary, label)),
-    optional `label` (annotated) and `coherence` (points below analysis.COHERENCE_MIN, not
+    optional `label` (annotated) and `coherence` (points below gait.COHERENCE_MIN, not
     phase-locked, are drawn hollow).  Rows with a missing value are skipped.  Regions:
     lateral-sequence (0-50 %) and diagonal-sequence (50-100 %) walks (duty factor >= 50 %)
     or runs, with lateral couplets towards 0 / 100 % and diagonal couplets towards 50 %;
-    trot (50 %) and pace (0 / 100 %) bands of +-analysis.TROT_PACE_BAND."""
+    trot (50 %) and pace (0 / 100 %) bands of +-gait.TROT_PACE_BAND."""
     pts = [r for r in rows if r.get("limb_phase") is not None and r.get("duty_factor") is not None]
     fig, ax = plt.subplots(figsize=(7, 5.5))
     band = 100.0 * TROT_PACE_BAND
@@ -165,13 +174,13 @@ def hildebrand_plot(rows, path, title=None):
     ax.axvspan(0, band, color="tab:olive", alpha=0.15, lw=0)
     ax.axvspan(100 - band, 100, color="tab:olive", alpha=0.15, lw=0)
     ax.axhline(50, color="0.3", lw=1)
-    for x in (25, 75):
-        ax.axvline(x, color="0.5", lw=0.8, ls=":")
+    for x_sequence in (25, 75):
+        ax.axvline(x_sequence, color="0.5", lw=0.8, ls=":")
     ax.axvline(50, color="0.3", lw=0.8)
     y_lo = min([20.0] + [100.0 * r["duty_factor"] - 5 for r in pts])
     ax.set_xlim(0, 100)
     ax.set_ylim(max(0.0, y_lo), 100)
-    style = dict(ha="center", va="center", color="0.25")
+    style: dict[str, Any] = dict(ha="center", va="center", color="0.25")
     ax.text(25, 95, "lateral-sequence walk", fontsize=9, **style)
     ax.text(75, 95, "diagonal-sequence walk", fontsize=9, **style)
     ax.text(25, 46, "lateral-sequence run", fontsize=8, **style)
@@ -182,8 +191,8 @@ def hildebrand_plot(rows, path, title=None):
     ax.text(50, 70, "trot", fontsize=9, rotation=90, **style)
     ax.text(band / 2, 70, "pace", fontsize=8, rotation=90, **style)
     ax.text(100 - band / 2, 70, "pace", fontsize=8, rotation=90, **style)
-    for x in (25, 75):
-        ax.text(x + 1.5, 70, "singlefoot", fontsize=6, rotation=90, **style)
+    for x_sequence in (25, 75):
+        ax.text(x_sequence + 1.5, 70, "singlefoot", fontsize=6, rotation=90, **style)
     for r in pts:
         x, y = 100.0 * (r["limb_phase"] % 1.0), 100.0 * r["duty_factor"]
         locked = r.get("coherence") is None or r["coherence"] >= COHERENCE_MIN

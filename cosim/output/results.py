@@ -1,9 +1,12 @@
 """Writing a walk's results: results.csv (a NumPy structured array), summary.json."""
 
+from __future__ import annotations
+
 import datetime
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -13,8 +16,11 @@ from cosim.output.plots import gait_diagram, loads_plot, trunk_plot
 from cosim.robot import DEFAULT_URDF
 from lc_core.interface import LEGS
 
+if TYPE_CHECKING:
+    from cosim.analysis.summary import WalkResult
 
-def new_run_dir(kind, given=None):
+
+def new_run_dir(kind: str, given: str | Path | None = None) -> Path:
     """The output folder: `given`, else a new runs/<kind>-<date>-<time>[-n]/ (not created)."""
     if given:
         return Path(given)
@@ -27,17 +33,20 @@ def new_run_dir(kind, given=None):
     return out
 
 
-def write_csv(path, records):
-    names = records.dtype.names
+def write_csv(path: str | Path, records: np.ndarray) -> None:
+    """results.csv: the records with a header of their field names (integers as integers)."""
+    names = records.dtype.names or ()
     fmt = ["%d" if records.dtype[n].kind in "iub" else "%.9g" for n in names]
     np.savetxt(path, records, delimiter=",", header=",".join(names), comments="", fmt=fmt)
 
 
-def read_csv(path):
+def read_csv(path: str | Path) -> np.ndarray:
+    """A results.csv back as a structured array (every field a float)."""
     return np.genfromtxt(path, delimiter=",", names=True)
 
 
-def _clean(obj):
+def _clean(obj: Any) -> Any:
+    """JSON-ready: NumPy scalars as Python numbers, tuples as lists, non-finite floats as None."""
     if isinstance(obj, dict):
         return {k: _clean(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -49,12 +58,13 @@ def _clean(obj):
     return obj
 
 
-def write_summary(path, summary):
+def write_summary(path: str | Path, summary: dict[str, Any]) -> None:
+    """summary.json, with the provenance record unless the summary has one."""
     summary = summary if "provenance" in summary else {**summary, "provenance": provenance.record()}
     Path(path).write_text(json.dumps(_clean(summary), indent=2) + "\n")
 
 
-def write_transitions(path, events):
+def write_transitions(path: str | Path, events: list[dict[str, Any]]) -> None:
     """transitions.csv: one row per swing/stance transition (cosim.analysis.gait.TRANSITION_FIELDS)."""
     lines = [",".join(TRANSITION_FIELDS)]
     for e in events:
@@ -63,7 +73,7 @@ def write_transitions(path, events):
     Path(path).write_text("\n".join(lines) + "\n")
 
 
-def write_all(out_dir, result, plots=True):
+def write_all(out_dir: str | Path, result: WalkResult, plots: bool = True) -> Path:
     """Write results.csv, summary.json, transitions.csv, robot.urdf (the URDF simulated) and
     (plots=True) gait.png, trunk.png and loads.png into out_dir."""
     out = Path(out_dir)
