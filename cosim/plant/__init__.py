@@ -11,7 +11,7 @@ _LAZY = {"Plant": "bullet_plant", "TrunkState": "bullet_plant", "ForceSensor": "
          "SensorParams": "sensor", "RobotSpec": "urdf", "load_robot": "urdf"}
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> object:
     """The public names, imported on first use (the sensor and the terrain without pybullet)."""
     if name in _LAZY:
         return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)

@@ -1,62 +1,13 @@
-"""The PyBullet plant: the quadruped of a URDF on the scenario's terrain.
+"""The PyBullet plant: the quadruped of a URDF on the scenario's terrain, stepped at a fixed
+communication step, in the controller's convention (docs/walk-and-robot.md, "The plant and
+the sensor": the angle mapping, the physics settings, the foot force, the precision).
 
     with Plant(DEFAULT_URDF, comm_step=1e-3, substeps=1) as plant:
         plant.reset({leg: (th1, th2, th3) for leg in LEGS})
         for k in range(n):
             legs = plant.read_legs()          # {leg: (theta, dtheta, f_n)}
-            plant.set_torques(tau)            # {leg: (tau1, tau2, tau3)}
-            plant.step()                      # one communication step
-
-Everything at this interface is in the CONTROLLER's convention (lc_core.kinematics):
-leg order LEGS = ("LF", "RF", "LH", "RH"); per leg, in the leg's sagittal plane, a
-frame at the hip with x forward and y DOWN; theta1 = femur angle from the downward
-vertical (positive towards +x), theta2 = knee interior angle between femur and
-tibia, theta3 = ankle interior angle between tibia and metatarsus (pi = straight).
-Segment directions (angle from the downward vertical, positive towards +x):
-    a1 = theta1,  a2 = theta1 + theta2 - pi,  a3 = a2 + pi - theta3
-    foot = l1 (sin a1, cos a1) + l2 (sin a2, cos a2) + l3 (sin a3, cos a3)
-(with theta3 = theta2 this is lc_core.kinematics.forward).
-
-URDF <-> controller mapping: cosim.plant.urdf (controller_to_joint, joint_to_controller,
-torque_to_joint), re-exported here.
-
-Simulation.  Fixed physics step h = comm_step / substeps (a communication step is
-exactly `substeps` physics steps), gravity 9.81 m/s^2 along -z, a static plane
-z = 0 (GEOM_PLANE) with lateral friction terrain.GROUND_FRICTION = 1.0 (PyBullet multiplies the
-frictions of the two bodies, so the foot's lateral_friction of the URDF is the friction
-coefficient), restitution 0; the scenario's terrain (cosim/plant/terrain.py: slope as tilted
-gravity, steps, stairs, rough ground, heightfields) adds static bodies and sets the
-friction of all.  The robot is loaded with
-URDF_USE_INERTIA_FROM_FILE (the URDF's inertia tensors), without self-collision
-(PyBullet's default), and PyBullet's default link damping (0.04) is set to 0, so the
-only dissipation is in the contacts, the controller and the URDF's joint damping
-(robot.joint_damping, 0 by default).  The default velocity motors
-are disabled (VELOCITY_CONTROL with force 0); the joints are then torque-controlled
-(TORQUE_CONTROL).  PyBullet clears applied torques after every stepSimulation, so the
-torques of set_torques are re-applied at every sub-step until the next call (a
-zero-order hold over the communication step).
-
-Effort limits.  set_torques clips each joint torque to +- the joint's effort limit of
-the URDF (<limit effort>); PyBullet's TORQUE_CONTROL would apply any torque.
-applied_torques() returns what was applied (controller convention).  Position limits
-are enforced by PyBullet (joint-limit constraints of the URDF); the velocity limits
-are not (PyBullet ignores them in torque control): they are informative.
-
-Foot force.  At every sub-step one getContactPoints(robot, body) call per terrain body
-(the plane alone on flat ground); the normal
-forces of the contact points on each foot link are summed per leg, averaged over the
-sub-steps of the communication step, and fed with a contact flag to one
-cosim.plant.sensor.ForceSensor per leg (see that module: low-pass + exact release to 0).
-Contacts of other links (trunk, segments) with the ground are not foot force.
-
-Perturbations (cosim.plant.perturbations): set_external_force, attach_payload.
-After reset() every f_n is 0 until the first step() (no contact force has been
-computed yet); a master that starts the controllers in stance should let the robot
-settle first (e.g. hold the reset pose with a PD for a few hundred steps).
-
-Precision.  The pip build of PyBullet computes in single precision: it keeps the URDF's
-lengths as float32 (0.075 m becomes 0.07500000298 m) and positions carry errors of
-~1e-8 m; joint angles and speeds read back exactly what resetJointState set.
+            plant.set_torques(tau)            # {leg: (tau1, tau2, tau3)}, clipped to the effort limits
+            plant.step()                      # one communication step = substeps physics steps
 """
 
 from __future__ import annotations
@@ -65,9 +16,9 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Mapping  # (isinstance on typing.Mapping costs three times as much)
+from collections.abc import Mapping, Sequence  # (isinstance on typing.Mapping costs three times as much)
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 import pybullet as p
@@ -97,6 +48,7 @@ __all__ = ["Plant", "LEGS", "TrunkState", "SensorParams", "controller_to_joint",
 
 
 class TrunkState(NamedTuple):
+    """The trunk frame's pose and velocity in the world frame."""
     position: tuple          # (x, y, z) [m] of the trunk frame's origin, world frame
     rpy: tuple               # (roll, pitch, yaw) [rad] (PyBullet's getEulerFromQuaternion)
     velocity: tuple          # [m/s] of the trunk frame's origin, world frame
@@ -105,7 +57,7 @@ class TrunkState(NamedTuple):
 
 # ---------------------------------------------------------------- the plant
 class Plant(Perturbations):
-    """The quadruped in PyBullet, stepped at a fixed communication step (see the module doc).
+    """The quadruped in PyBullet, stepped at a fixed communication step.
 
     urdf: robot file (cosim.robot.DEFAULT_URDF is the project's); comm_step [s]: communication
     step; substeps: physics steps per communication step (physics step comm_step /
@@ -116,8 +68,9 @@ class Plant(Perturbations):
     Attributes: spec (RobotSpec), client (PyBullet client id), robot, ground (body ids),
     time [s] since reset, dt (physics step) [s]."""
 
-    def __init__(self, urdf: str | Path, comm_step=1e-3, substeps=1, sensor=None, gui=False,
-                 fixed_base=False, terrain=None):
+    def __init__(self, urdf: str | Path, comm_step: float = 1e-3, substeps: int = 1,
+                 sensor: SensorParams | None = None, gui: bool = False, fixed_base: bool = False,
+                 terrain: Mapping[str, Any] | None = None) -> None:
         sensor = SensorParams() if sensor is None else sensor
         if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
             raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
@@ -155,7 +108,7 @@ class Plant(Perturbations):
             self.close()
             raise
 
-    def _build(self):
+    def _build(self) -> None:
         cid = self.client
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0,
                                     deterministicOverlappingPairs=1, physicsClientId=cid)
@@ -175,12 +128,13 @@ class Plant(Perturbations):
         # the terrain's other bodies, the friction of all, the gravity (tilted on a slope)
         self.terrain_bodies, g = build_terrain(cid, self.terrain, self.ground)
         p.setGravity(*g, physicsClientId=cid)
-        self._external = None           # (force, point, frame) applied at every physics step
+        self._external: tuple | None = None     # (force, point, frame) applied at every physics step
 
         self.robot = p.loadURDF(str(self.urdf), [0, 0, 1.0], [0, 0, 0, 1],
                                 useFixedBase=self.fixed_base,
                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
-        by_joint, by_link = {}, {}
+        by_joint: dict[str, tuple[int, int]] = {}
+        by_link: dict[str, int] = {}
         for i in range(p.getNumJoints(self.robot, physicsClientId=cid)):
             info = p.getJointInfo(self.robot, i, physicsClientId=cid)
             by_joint[info[1].decode()] = (i, info[2])
@@ -213,14 +167,14 @@ class Plant(Perturbations):
         self._base_inertial = (tuple(dyn[3]), tuple(dyn[4]))
         self._base_inertial_inv = p.invertTransform(*self._base_inertial)
 
-        self._tau = [0.0] * 12
+        self._tau: list[float] = [0.0] * 12
         self._sensors = [ForceSensor.from_params(self.sensor_params, self.comm_step) for _ in LEGS]
-        self._f = [0.0] * 4
-        self._raw = [0.0] * 4
-        self._contact = [False] * 4
+        self._f: list[float] = [0.0] * 4
+        self._raw: list[float] = [0.0] * 4
+        self._contact: list[bool] = [False] * 4
 
     # ------------------------------------------------------------ lifecycle
-    def close(self):
+    def close(self) -> None:
         """Disconnect from PyBullet (idempotent)."""
         if self.client >= 0:
             try:
@@ -229,41 +183,42 @@ class Plant(Perturbations):
                 pass
             self.client = -1
 
-    def __enter__(self):
+    def __enter__(self) -> Plant:
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> Literal[False]:
         self.close()
         return False
 
-    def __del__(self):
+    def __del__(self) -> None:
         try:
             self.close()
         except Exception:
             pass
 
     # ------------------------------------------------------------ trunk frame helpers
-    def _trunk_frame(self):
+    def _trunk_frame(self) -> tuple:
         """(position, orientation) of the trunk's URDF link frame in the world."""
         pos, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
         return p.multiplyTransforms(pos, orn, *self._base_inertial_inv)
 
-    def _set_trunk_frame(self, pos, orn=(0.0, 0.0, 0.0, 1.0)):
+    def _set_trunk_frame(self, pos: Sequence[float], orn: Sequence[float] = (0.0, 0.0, 0.0, 1.0)) -> None:
         com, com_orn = p.multiplyTransforms(pos, orn, *self._base_inertial)
         p.resetBasePositionAndOrientation(self.robot, com, com_orn, physicsClientId=self.client)
         p.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
 
     # ------------------------------------------------------------ reset
-    def reset(self, theta: Mapping, base_height=None, tolerance=1e-9):
+    def reset(self, theta: Mapping[str, Sequence[float]], base_height: float | None = None,
+              tolerance: float = 1e-9) -> float:
         """Place the robot: joint angles theta = {leg: (th1, th2, th3)} (controller
         convention, within the joint limits), zero velocities, trunk level at x = y = 0.
 
         base_height = None puts the trunk frame's origin at the height where the lowest
         foot (sphere) just touches the ground (computed from the feet's positions);
         otherwise at base_height [m].  Resets the time to 0, the torques to 0 and the
-        force sensors (f_n = 0 until the first step)."""
+        force sensors (f_n = 0 until the first step).  Returns the trunk's height [m]."""
         cid = self.client
-        q = []
+        q: list[float] = []
         for leg in LEGS:
             if leg not in theta:
                 raise KeyError(f"reset: no joint angles for leg {leg}")
@@ -296,10 +251,11 @@ class Plant(Perturbations):
         return float(base_height)
 
     # ------------------------------------------------------------ torques
-    def set_torques(self, tau):
+    def set_torques(self, tau: Mapping[str, Sequence[float]] | Sequence[Sequence[float]]) -> None:
         """Torques {leg: (tau1, tau2, tau3)} [N.m], controller convention (or an array
         (4, 3) in LEGS order); mapped to the joints, clipped to the effort limits, and
         applied at every physics sub-step until the next call."""
+        rows: Sequence[Sequence[float]]
         if isinstance(tau, Mapping):
             rows = []
             for leg in LEGS:
@@ -310,7 +266,7 @@ class Plant(Perturbations):
             rows = tau
             if len(rows) != 4:
                 raise ValueError(f"set_torques: expected 4 rows of torques, got {len(rows)}")
-        out = []
+        out: list[float] = []
         for row, (e1, e2, e3) in zip(rows, self._effort_legs):
             t1, t2, t3 = row
             t3 = -t3
@@ -321,13 +277,13 @@ class Plant(Perturbations):
         # floats for PyBullet and applied_torques (the master's torques already are)
         self._tau = out if tuple(map(type, out)) == _FLOATS_12 else [float(x) for x in out]
 
-    def applied_torques(self):
+    def applied_torques(self) -> dict[str, tuple[float, float, float]]:
         """The torques applied at the moment (after clipping), {leg: (tau1, tau2, tau3)}."""
         t = self._tau
         return {leg: (t[3 * k], t[3 * k + 1], -t[3 * k + 2]) for k, leg in enumerate(LEGS)}
 
     # ------------------------------------------------------------ stepping
-    def step(self):
+    def step(self) -> None:
         """Advance one communication step (= substeps physics steps) and update f_n."""
         cid, robot = self.client, self.robot
         ids, tau = self._joint_ids, self._tau
@@ -360,7 +316,7 @@ class Plant(Perturbations):
         self._f = update_all(self._sensors, raw, contact)
         self.time += self.comm_step
 
-    def _foot_force_sums(self):
+    def _foot_force_sums(self) -> list[float]:
         """Per leg the sum of the normal forces of the foot's contact points with the terrain."""
         foot = self._foot_index
         s = [0.0, 0.0, 0.0, 0.0]
@@ -372,7 +328,7 @@ class Plant(Perturbations):
         return s
 
     # ------------------------------------------------------------ state
-    def to_state(self) -> dict:
+    def to_state(self) -> dict[str, Any]:
         """The complete state (the PyBullet world as saveBullet bytes, the held torques, the
         sensors): from_state() of a Plant built with the same parameters continues exactly."""
         fd, path = tempfile.mkstemp(prefix="plant_state_", suffix=".bullet")
@@ -386,7 +342,7 @@ class Plant(Perturbations):
         return {"time": self.time, "tau": list(self._tau), "f": list(self._f), "raw": list(self._raw),
                 "contact": list(self._contact), "sensors": [s.value for s in self._sensors], "bullet": bullet}
 
-    def from_state(self, state: Mapping) -> None:
+    def from_state(self, state: Mapping[str, Any]) -> None:
         """Restore a state of to_state()."""
         fd, path = tempfile.mkstemp(prefix="plant_state_", suffix=".bullet")
         try:
@@ -404,11 +360,11 @@ class Plant(Perturbations):
             s.value = float(v)
 
     # ------------------------------------------------------------ measurements
-    def read_legs(self):
+    def read_legs(self) -> dict[str, tuple[tuple[float, ...], tuple[float, ...], float]]:
         """{leg: (theta (3), dtheta (3), f_n)} in controller convention, floats."""
         return {leg: (i[1:4], i[4:7], i[0]) for leg, i in zip(LEGS, self.read_inputs())}
 
-    def read_inputs(self):
+    def read_inputs(self) -> list[tuple[float, float, float, float, float, float, float]]:
         """Per leg (LEGS order) the leg controller's inputs (f_n, theta1..3, dtheta1..3):
         read_legs() flattened for the master's hot loop."""
         h0, k0, a0, h1, k1, a1, h2, k2, a2, h3, k3, a3 = p.getJointStates(self.robot, self._joint_ids,
@@ -419,7 +375,7 @@ class Plant(Perturbations):
                 (f2, h2[0], k2[0] + PI, PI - a2[0], h2[1], k2[1], -a2[1]),
                 (f3, h3[0], k3[0] + PI, PI - a3[0], h3[1], k3[1], -a3[1])]
 
-    def read_legs_array(self):
+    def read_legs_array(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(theta (4, 3), dtheta (4, 3), f_n (4,)) numpy arrays, LEGS order, controller convention."""
         js = p.getJointStates(self.robot, self._joint_ids, physicsClientId=self.client)
         q = np.array([s[0] for s in js]).reshape(4, 3)
@@ -427,11 +383,11 @@ class Plant(Perturbations):
         theta, dtheta = joint_to_controller(q, dq)
         return theta, dtheta, np.array(self._f)
 
-    def foot_forces(self):
+    def foot_forces(self) -> dict[str, float]:
         """{leg: f_n} [N], the sensor outputs of the last step."""
         return dict(zip(LEGS, self._f))
 
-    def raw_foot_forces(self):
+    def raw_foot_forces(self) -> dict[str, tuple[float, bool]]:
         """{leg: (mean raw normal force [N], had_contact)} of the last step, before the sensor."""
         return {leg: (self._raw[k], self._contact[k]) for k, leg in enumerate(LEGS)}
 
@@ -441,7 +397,7 @@ class Plant(Perturbations):
         com, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)
         return self._trunk(com, orn)[0]
 
-    def _trunk(self, com, orn):
+    def _trunk(self, com: Sequence[float], orn: Sequence[float]) -> tuple[TrunkState, tuple]:
         """(TrunkState, trunk frame (position, orientation)) from PyBullet's base pose."""
         frame = p.multiplyTransforms(com, orn, *self._base_inertial_inv)
         pos, orn_f = frame
@@ -451,28 +407,29 @@ class Plant(Perturbations):
              v[2] + w[0] * r[1] - w[1] * r[0])
         return TrunkState(tuple(pos), tuple(p.getEulerFromQuaternion(orn_f)), tuple(v), tuple(w)), frame
 
-    def _foot_states(self):
+    def _foot_states(self) -> list:
         return p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
                                physicsClientId=self.client)
 
-    def foot_positions_world(self):
+    def foot_positions_world(self) -> dict[str, tuple[float, float, float]]:
         """{leg: (x, y, z)} [m] of the foot spheres' centres in the world frame."""
         return {leg: tuple(s[4]) for leg, s in zip(LEGS, self._foot_states())}
 
-    def foot_positions_hip_frame(self):
+    def foot_positions_hip_frame(self) -> dict[str, tuple[float, float]]:
         """{leg: (x, y)} [m]: each foot's centre in its hip's controller frame (x forward,
         y down, in the trunk's sagittal plane), from PyBullet's forward kinematics."""
         return self._hip_frame(self._foot_states(), self._trunk_frame())
 
-    def _hip_frame(self, states, trunk_frame):
+    def _hip_frame(self, states: list, trunk_frame: tuple) -> dict[str, tuple[float, float]]:
         inv_pos, inv_orn = p.invertTransform(*trunk_frame)
-        out = {}
+        out: dict[str, tuple[float, float]] = {}
         for leg, s, hip in zip(LEGS, states, self._hips):
             x, y, z = p.multiplyTransforms(inv_pos, inv_orn, s[4], (0, 0, 0, 1))[0]
             out[leg] = (x - hip[0], -(z - hip[2]))
         return out
 
-    def feet_and_trunk(self):
+    def feet_and_trunk(self) -> tuple[dict[str, tuple[float, float, float]], dict[str, tuple[float, float]],
+                                      TrunkState]:
         """(foot_positions_world(), foot_positions_hip_frame(), trunk()), the same values from
         one read of the feet's link states and of the base pose (the plant FMU's outputs)."""
         states = self._foot_states()
@@ -480,8 +437,8 @@ class Plant(Perturbations):
         return {leg: tuple(s[4]) for leg, s in zip(LEGS, states)}, self._hip_frame(states, frame), trunk
 
     # ------------------------------------------------------------ pictures
-    def camera_image(self, width=320, height=240, distance=0.8, yaw=35.0, pitch=-20.0, fov=45.0,
-                     target_height=None):
+    def camera_image(self, width: int = 320, height: int = 240, distance: float = 0.8, yaw: float = 35.0,
+                     pitch: float = -20.0, fov: float = 45.0, target_height: float | None = None) -> np.ndarray:
         """RGB image (height, width, 3) uint8 of the robot, ER_TINY_RENDERER, camera
         following the trunk (looking at the trunk's x, y; at its height unless
         target_height [m] is given)."""

@@ -6,7 +6,10 @@ trunk frame, held at every physics step until changed (a push); attach_payload(m
 position) fixes a mass to the trunk.  What a scenario applies when is cosim.masters.disturbance's.
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
 
 import pybullet as p
 
@@ -15,7 +18,16 @@ class Perturbations:
     """Mixed into cosim.plant.bullet_plant.Plant: uses its client, robot, _trunk_frame() and _external
     (None, or the (force, point, frame) its step applies at every physics step)."""
 
-    def set_external_force(self, force=None, point=(0.0, 0.0, 0.0), frame="world"):
+    client: int
+    robot: int
+    _external: tuple | None
+
+    def _trunk_frame(self) -> tuple:
+        """(position, orientation) of the trunk's link frame in the world (the plant's)."""
+        raise NotImplementedError
+
+    def set_external_force(self, force: Sequence[float] | None = None, point: Sequence[float] = (0.0, 0.0, 0.0),
+                           frame: str = "world") -> None:
         """A force [N] on the trunk at `point` [m] (trunk frame, from its centre of mass),
         the force's vector in the world or the trunk frame; applied at every physics step
         until the next call; None removes it."""
@@ -29,20 +41,20 @@ class Perturbations:
             raise ValueError(f"set_external_force: force {force!r} and point {point!r} must be 3 finite numbers each")
         self._external = (vals[:3], vals[3:], frame)
 
-    def _apply_external(self):
-        force, point, frame = self._external
+    def _apply_external(self) -> None:
+        force, point, frame = self._external  # type: ignore[misc]  # (called only with a force set)
         cid = self.client
         com, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=cid)
         rot = p.getMatrixFromQuaternion(orn)
 
-        def turn(v):
+        def turn(v: Sequence[float]) -> tuple[float, ...]:
             return tuple(rot[3 * i] * v[0] + rot[3 * i + 1] * v[1] + rot[3 * i + 2] * v[2] for i in range(3))
 
         f = turn(force) if frame == "trunk" else force
         at = tuple(c + d for c, d in zip(com, turn(point)))
         p.applyExternalForce(self.robot, -1, f, at, p.WORLD_FRAME, physicsClientId=cid)
 
-    def attach_payload(self, mass, position=(0.0, 0.0, 0.0)):
+    def attach_payload(self, mass: float, position: Sequence[float] = (0.0, 0.0, 0.0)) -> int:
         """Fix a payload of `mass` [kg] (a 5 cm cube, no collisions) to the trunk at `position`
         [m] of the trunk link's frame; returns its body id."""
         if not (isinstance(mass, (int, float)) and math.isfinite(mass) and mass > 0):

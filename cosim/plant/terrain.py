@@ -4,30 +4,18 @@
     z = start_height(terrain)                       # the ground's height under the start (x = 0)
 
 `terrain` is a mapping of the scenario's [terrain] values (cosim.scenario.model.Terrain, or the
-plant FMU's parameters): kind and the values of that kind, all SI.  The robot starts at
-x = y = 0 heading +x; distances are along +x from there.
-
-- flat: the plane z = 0.
-- slope: an infinite slope of angle_deg, up or down (direction): the plane z = 0 with the
-  gravity vector tilted by the angle about the y axis, so the whole walk is on the slope
-  (uphill: gravity pulls back, -x).  The pictures show the plane level.
-- step: at x = position the ground rises (up) or falls (down) by height: a box on the plane
-  ahead of the robot, or under it (the robot starts on top).
-- stairs: count steps of rise and run from x = position, up or down (the robot then starts
-  on the top landing).
-- rough: from x = position on, over length, a heightfield of cells of size `cell` whose
-  vertex heights are uniform in [0, height_range], from the random seed `seed`.
-- heightfield: the same from a file of heights (CSV: rows along x, columns along y, values
-  times `scale` in m; PNG: grey level in [0, 1] times `scale`), cells of size `cell`, its
-  first row at x = position, centred on y = 0.
-
-Every body has the ground's friction `friction` (PyBullet multiplies it with the foot pad's),
-restitution 0; the plant senses a foot's contacts with all of them (cosim.plant.bullet_plant).
+plant FMU's parameters), all SI; the robot starts at x = y = 0 heading +x.  A slope tilts the
+gravity, the others add static bodies with the ground's friction (the kinds and their values:
+docs/robustness.md, "Disturbances as scenario values").
 """
+
+from __future__ import annotations
 
 import math
 import random
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 KINDS = ("flat", "slope", "step", "stairs", "rough", "heightfield")
 DIRECTIONS = ("up", "down")
@@ -59,7 +47,7 @@ class TerrainError(ValueError):
     """A terrain value that cannot be built (a heightfield file missing or malformed)."""
 
 
-def gravity(terrain):
+def gravity(terrain: Mapping[str, Any]) -> tuple[float, float, float]:
     """The gravity vector [m/s^2]: tilted about y for a slope, else straight down."""
     if terrain["kind"] != "slope":
         return (0.0, 0.0, -GRAVITY)
@@ -67,13 +55,13 @@ def gravity(terrain):
     return (-GRAVITY * math.sin(a), 0.0, -GRAVITY * math.cos(a))
 
 
-def start_height(terrain):
+def start_height(terrain: Mapping[str, Any]) -> float:
     """The ground's height [m] under the robot's start (x = 0): a step or stairs down start
     on their top (a rough patch or a heightfield begins ahead, at position > 0)."""
     return ground_height(terrain, 0.0)
 
 
-def ground_height(terrain, x):
+def ground_height(terrain: Mapping[str, Any], x: float) -> float:
     """The height [m] of the steps' and stairs' boxes under x (0 elsewhere: the plane, a
     slope's plane, and a rough patch's base), for the fall test's trunk height."""
     kind, up = terrain["kind"], terrain.get("direction", "up") == "up"
@@ -87,7 +75,7 @@ def ground_height(terrain, x):
     return 0.0
 
 
-def heights_from_file(path, scale):
+def heights_from_file(path: str | Path, scale: float) -> list[list[float]]:
     """The height grid [m] of a CSV or PNG file: a list of rows (along x) of floats."""
     path = Path(path)
     if not path.is_file():
@@ -115,7 +103,7 @@ def heights_from_file(path, scale):
     return rows
 
 
-def rough_heights(terrain):
+def rough_heights(terrain: Mapping[str, Any]) -> list[list[float]]:
     """The rough patch's grid: rows along x over `length`, columns across HEIGHTFIELD_WIDTH,
     vertex heights uniform in [0, height_range] from `seed`."""
     cell = terrain["cell"]
@@ -126,7 +114,7 @@ def rough_heights(terrain):
     return [[rng.uniform(0.0, hr) for _ in range(ny)] for _ in range(nx)]
 
 
-def _box(p, client, x0, x1, z_top):
+def _box(p: Any, client: int, x0: float, x1: float, z_top: float) -> int:
     half = [(x1 - x0) / 2.0, HALF_WIDTH, z_top / 2.0]
     col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
     vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.5, 0.45, 1.0],
@@ -134,7 +122,7 @@ def _box(p, client, x0, x1, z_top):
     return p.createMultiBody(0.0, col, vis, [(x0 + x1) / 2.0, 0.0, z_top / 2.0], physicsClientId=client)
 
 
-def _heightfield(p, client, rows, cell, x0):
+def _heightfield(p: Any, client: int, rows: list[list[float]], cell: float, x0: float) -> int:
     """A static heightfield whose first row lies at x = x0, centred on y = 0, its heights
     absolute (PyBullet centres the shape on its AABB: the body sits at the mid height)."""
     nx, ny = len(rows), len(rows[0])
@@ -147,7 +135,7 @@ def _heightfield(p, client, rows, cell, x0):
     return body
 
 
-def build(client, terrain, ground):
+def build(client: int, terrain: Mapping[str, Any], ground: int) -> tuple[list[int], tuple[float, float, float]]:
     """The terrain's static bodies besides the plane `ground` (a list, the plane first) and
     the gravity vector; every body gets the terrain's friction."""
     import pybullet as p  # pybullet: only to build the bodies (the plant FMU reads DEFAULTS without it)

@@ -1,39 +1,11 @@
-"""The robot's geometry, read from urdf/quadruped.urdf (the one source of truth).
+"""The robot's geometry read from its URDF, and the URDF <-> controller joint mapping.
 
-    spec = load_robot()            # or load_robot("path/to/other.urdf")
-    spec.l                         # (l1, l2, l3) [m], from the joint origins of a leg
-    spec.total_mass, spec.trunk_mass           # [kg]
-    spec.hip_positions["LF"]       # (x, y, z) [m] of the hip joint in the trunk frame
-    spec.foot_radius               # [m]
-    spec.foot_contact["stiffness"] # the foot link's <contact> values (lateral_friction, ...)
-    spec.joint_damping             # [N.m.s/rad], <dynamics damping> of every joint
+    spec = load_robot(path)        # a RobotSpec: spec.l (l1, l2, l3) [m], masses, hips, foot, limits
+    q = controller_to_joint((th1, th2, th3))
 
-The URDF is generated from named robot values by cosim/robot/design.py (urdf/quadruped.urdf
-is its default); this module reads whatever URDF a run uses.
-
-Nothing else in the project repeats these numbers: the master passes spec.l to the
-leg-controller FMUs, the plant reads its joint names and effort limits from here.
-
-Naming convention (checked on load): for each leg XX in LEGS, revolute joints XX_hip
-(trunk -> XX_femur), XX_knee (XX_femur -> XX_tibia), XX_ankle (XX_tibia ->
-XX_metatarsus), all about the axis (0, -1, 0), and a fixed joint XX_foot_joint
-(XX_metatarsus -> XX_foot); the foot link's collision sphere gives the foot radius.
-The segment lengths are the lengths of the knee, ankle and foot joint origins; the
-segments must hang straight down (origins along -z, no rotation) at q = 0, which is
-what the plant's joint <-> controller mapping assumes.  All four legs must be identical.
-
-URDF <-> controller mapping.  In the URDF (x forward, y left, z up) all three joints
-of a leg turn about the axis (0, -1, 0), so a positive joint angle q turns a
-downward-hanging segment towards +x; the segments hang straight down at q = 0 and q is
-the angle of a segment relative to its parent.  Hence a1 = q_hip, a2 = a1 + q_knee,
-a3 = a2 + q_ankle, and
-    q_hip   = theta1          dq_hip   = dtheta1        tau_hip   = tau1
-    q_knee  = theta2 - pi     dq_knee  = dtheta2        tau_knee  = tau2
-    q_ankle = pi - theta3     dq_ankle = -dtheta3       tau_ankle = -tau3
-(the torque mapping follows from equal power, tau . dtheta = tau_q . dq).  The pure
-functions controller_to_joint, joint_to_controller and torque_to_joint implement it.
-A foot position (x, y) in the controller's hip frame is (x, -z) of the URDF offset from
-the hip, in the trunk frame.
+The URDF is the one source of truth for a run's robot (cosim.robot writes the project's);
+load_robot checks the naming and geometry conventions the plant's joint mapping relies on
+(docs/walk-and-robot.md, "The URDF's conventions").
 """
 
 from __future__ import annotations
@@ -43,7 +15,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Mapping
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -94,27 +66,27 @@ class RobotSpec:
     # <contact> values of the foot links (lateral_friction, stiffness, damping, ...)
 
     @property
-    def weight(self):
+    def weight(self) -> float:
         """Total weight m g [N] with g = 9.81 m/s^2."""
         return self.total_mass * 9.81
 
     @property
-    def effort_limits(self):
+    def effort_limits(self) -> tuple[float, ...]:
         """(hip, knee, ankle) effort limits [N.m]."""
         return tuple(self.limits[k].effort for k in JOINT_KINDS)
 
 
-def _floats(text, n, what):
+def _floats(text: str | None, n: int, what: str) -> tuple[float, ...]:
     try:
-        vals = tuple(float(v) for v in text.split())
-    except (AttributeError, ValueError):
+        vals = tuple(float(v) for v in str(text).split())     # (None: "None", not a number)
+    except ValueError:
         raise RobotError(f"{what}: cannot read {text!r} as {n} numbers") from None
     if len(vals) != n:
         raise RobotError(f"{what}: expected {n} numbers, got {text!r}")
     return vals
 
 
-def _origin(elem, what):
+def _origin(elem: ET.Element, what: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
     o = elem.find("origin")
     if o is None:
         return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
@@ -122,138 +94,169 @@ def _origin(elem, what):
             _floats(o.get("rpy", "0 0 0"), 3, f"{what} origin rpy"))
 
 
-def _mass(link):
+def _mass(link: ET.Element) -> float:
     inertial = link.find("inertial")
-    if inertial is None or inertial.find("mass") is None:
+    mass = None if inertial is None else inertial.find("mass")
+    if mass is None:
         return 0.0
-    return float(inertial.find("mass").get("value"))
+    return float(mass.get("value"))  # type: ignore[arg-type]  # (no value: a TypeError)
 
 
-def load_robot(path: str | Path) -> RobotSpec:
-    """Read the quadruped's geometry from a URDF file."""
-    path = Path(path)
-    root = ET.parse(path).getroot()
-    links = {ln.get("name"): ln for ln in root.findall("link")}
-    joints = {jn.get("name"): jn for jn in root.findall("joint")}
-    if TRUNK_LINK not in links:
-        raise RobotError(f"{path}: no link named {TRUNK_LINK!r}")
+@dataclass
+class _Leg:
+    """One leg as read from the URDF (the values load_robot checks to be the same on every leg)."""
+    hip: tuple
+    lengths: tuple
+    joint_names: tuple
+    link_names: tuple
+    foot_radius: float
+    contact: dict
+    mass: float
 
-    def joint(name, jtype, parent, child):
-        j = joints.get(name)
+
+class _Reader:
+    """The URDF's links and joints by name, and the checks of the naming convention."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.root = ET.parse(self.path).getroot()
+        self.links = {ln.get("name"): ln for ln in self.root.findall("link")}
+        self.joints = {jn.get("name"): jn for jn in self.root.findall("joint")}
+        if TRUNK_LINK not in self.links:
+            raise RobotError(f"{self.path}: no link named {TRUNK_LINK!r}")
+
+    def joint(self, name: str, jtype: str, parent: str, child: str) -> ET.Element:
+        """The joint `name`, checked to be of type jtype and to connect parent -> child."""
+        path, j = self.path, self.joints.get(name)
         if j is None:
             raise RobotError(f"{path}: no joint named {name!r}")
         if j.get("type") != jtype:
             raise RobotError(f"{path}: joint {name} is {j.get('type')!r}, expected {jtype!r}")
-        p, c = j.find("parent").get("link"), j.find("child").get("link")
+        p, c = j.find("parent").get("link"), j.find("child").get("link")  # type: ignore[union-attr]
         if (p, c) != (parent, child):
             raise RobotError(f"{path}: joint {name} connects {p} -> {c}, expected {parent} -> {child}")
-        if child not in links:
+        if child not in self.links:
             raise RobotError(f"{path}: link {child!r} is missing")
         return j
 
-    lengths, hips, jnames, lnames, limits = {}, {}, {}, {}, {}
-    leg_masses, foot_radii, dampings, contacts = {}, {}, {}, {}
-    for leg in LEGS:
+    def revolute(self, name: str, parent: str, child: str, kind: str, limits: dict,
+                 dampings: dict) -> tuple[float, ...]:
+        """A leg's revolute joint: its axis, origin and limits checked (the limits the same as
+        the other legs' of that kind, collected in limits), its damping into dampings; its xyz."""
+        path, j = self.path, self.joint(name, "revolute", parent, child)
+        axis = j.find("axis")
+        ax = _floats(axis.get("xyz"), 3, f"joint {name} axis") if axis is not None else (1.0, 0.0, 0.0)
+        if any(abs(a - b) > _TOL for a, b in zip(ax, JOINT_AXIS)):
+            raise RobotError(f"{path}: joint {name} axis {ax}, expected {JOINT_AXIS}")
+        xyz, rpy = _origin(j, f"joint {name}")
+        if any(abs(r) > _TOL for r in rpy):
+            raise RobotError(f"{path}: joint {name} origin rpy {rpy} must be 0")
+        lengths = [] if kind == "hip" else [_segment_length(path, name, xyz)]
+        lim = j.find("limit")
+        if lim is None:
+            raise RobotError(f"{path}: joint {name} has no <limit>")
+        jl = JointLimit(*(float(lim.get(k)) for k in ("lower", "upper", "effort", "velocity")))  # type: ignore[arg-type]
+        if not (jl.lower < jl.upper and jl.effort > 0 and jl.velocity > 0):
+            raise RobotError(f"{path}: joint {name} has unusable limits {jl}")
+        if kind in limits and limits[kind] != jl:
+            raise RobotError(f"{path}: joint {name} limits {jl} differ from the other legs' {limits[kind]}")
+        limits[kind] = jl
+        dyn = j.find("dynamics")
+        dampings[name] = float(dyn.get("damping", 0.0)) if dyn is not None else 0.0
+        return xyz if kind == "hip" else (lengths[0],)
+
+    def leg(self, leg: str, limits: dict, dampings: dict) -> _Leg:
+        """Leg `leg`: its three revolute joints, the foot joint and the foot's sphere and contact."""
+        path = self.path
         seg_links = [f"{leg}_{s}" for s in SEGMENTS]
         foot_link = f"{leg}_foot"
         parents = [TRUNK_LINK] + seg_links[:-1]
         names = tuple(f"{leg}_{k}" for k in JOINT_KINDS)
-        lens = []
-        for kind, name, parent, child in zip(JOINT_KINDS, names, parents, seg_links):
-            j = joint(name, "revolute", parent, child)
-            axis = j.find("axis")
-            ax = _floats(axis.get("xyz"), 3, f"joint {name} axis") if axis is not None else (1.0, 0.0, 0.0)
-            if any(abs(a - b) > _TOL for a, b in zip(ax, JOINT_AXIS)):
-                raise RobotError(f"{path}: joint {name} axis {ax}, expected {JOINT_AXIS}")
-            xyz, rpy = _origin(j, f"joint {name}")
-            if any(abs(r) > _TOL for r in rpy):
-                raise RobotError(f"{path}: joint {name} origin rpy {rpy} must be 0")
-            if kind == "hip":
-                hips[leg] = xyz
-            else:
-                lens.append(_segment_length(path, name, xyz))
-            lim = j.find("limit")
-            if lim is None:
-                raise RobotError(f"{path}: joint {name} has no <limit>")
-            jl = JointLimit(float(lim.get("lower")), float(lim.get("upper")),
-                            float(lim.get("effort")), float(lim.get("velocity")))
-            if not (jl.lower < jl.upper and jl.effort > 0 and jl.velocity > 0):
-                raise RobotError(f"{path}: joint {name} has unusable limits {jl}")
-            if kind in limits and limits[kind] != jl:
-                raise RobotError(f"{path}: joint {name} limits {jl} differ from the other legs' {limits[kind]}")
-            limits[kind] = jl
-            dyn = j.find("dynamics")
-            dampings[name] = float(dyn.get("damping", 0.0)) if dyn is not None else 0.0
-        fj = joint(f"{leg}_foot_joint", "fixed", seg_links[-1], foot_link)
+        found = [self.revolute(name, parent, child, kind, limits, dampings)
+                 for kind, name, parent, child in zip(JOINT_KINDS, names, parents, seg_links)]
+        fj = self.joint(f"{leg}_foot_joint", "fixed", seg_links[-1], foot_link)
         xyz, rpy = _origin(fj, f"joint {leg}_foot_joint")
         if any(abs(r) > _TOL for r in rpy):
             raise RobotError(f"{path}: joint {leg}_foot_joint origin rpy {rpy} must be 0")
-        lens.append(_segment_length(path, f"{leg}_foot_joint", xyz))
-        lengths[leg] = tuple(lens)
-        spheres = links[foot_link].findall("collision/geometry/sphere")
+        lengths = (found[1][0], found[2][0], _segment_length(path, f"{leg}_foot_joint", xyz))
+        spheres = self.links[foot_link].findall("collision/geometry/sphere")
         if len(spheres) != 1:
             raise RobotError(f"{path}: link {foot_link} needs exactly one collision sphere")
-        foot_radii[leg] = float(spheres[0].get("radius"))
-        contact = links[foot_link].find("contact")
-        contacts[leg] = {} if contact is None else {
-            c.tag: float(c.get("value")) for c in contact if c.get("value") is not None}
-        jnames[leg] = names
-        lnames[leg] = tuple(seg_links) + (foot_link,)
-        leg_masses[leg] = sum(_mass(links[n]) for n in lnames[leg])
+        contact = self.links[foot_link].find("contact")
+        link_names = tuple(seg_links) + (foot_link,)
+        return _Leg(found[0], lengths, names, link_names, float(spheres[0].get("radius")),  # type: ignore[arg-type]
+                    {} if contact is None else {c.tag: float(c.get("value")) for c in contact  # type: ignore[arg-type]
+                                                if c.get("value") is not None},
+                    sum(_mass(self.links[n]) for n in link_names))
 
-    ref = LEGS[0]
+
+def _check_identical(path: Path, legs: dict[str, _Leg], dampings: dict[str, float]) -> None:
+    """RobotError unless the four legs have the same lengths, foot, mass and contact, and
+    every joint the same damping."""
+    ref = legs[LEGS[0]]
     for leg in LEGS[1:]:
-        for what, d in (("segment lengths", lengths), ("foot radius", foot_radii), ("mass", leg_masses)):
-            if abs(_maxdiff(d[leg], d[ref])) > 1e-12:
-                raise RobotError(f"{path}: leg {leg}'s {what} {d[leg]} differ from {ref}'s {d[ref]}")
-        if contacts[leg] != contacts[ref]:
-            raise RobotError(f"{path}: leg {leg}'s foot contact {contacts[leg]} differs from {ref}'s {contacts[ref]}")
+        this = legs[leg]
+        for what, a, b in (("segment lengths", this.lengths, ref.lengths),
+                           ("foot radius", this.foot_radius, ref.foot_radius), ("mass", this.mass, ref.mass)):
+            if abs(_maxdiff(a, b)) > 1e-12:
+                raise RobotError(f"{path}: leg {leg}'s {what} {a} differ from {LEGS[0]}'s {b}")
+        if this.contact != ref.contact:
+            raise RobotError(f"{path}: leg {leg}'s foot contact {this.contact} differs from {LEGS[0]}'s {ref.contact}")
     if len(set(dampings.values())) > 1:
         raise RobotError(f"{path}: the joints' damping differs: {dampings}")
 
+
+def load_robot(path: str | Path) -> RobotSpec:
+    """Read the quadruped's geometry from a URDF file (RobotError names what breaks the conventions)."""
+    reader = _Reader(path)
+    limits: dict[str, JointLimit] = {}
+    dampings: dict[str, float] = {}
+    legs = {leg: reader.leg(leg, limits, dampings) for leg in LEGS}
+    _check_identical(reader.path, legs, dampings)
+    links = reader.links
     trunk = links[TRUNK_LINK]
     boxes = trunk.findall("collision/geometry/box")
     trunk_size = _floats(boxes[0].get("size"), 3, "trunk box size") if boxes else (0.0, 0.0, 0.0)
     inertial = trunk.find("inertial")
     trunk_com = _origin(inertial, "trunk inertial")[0] if inertial is not None else (0.0, 0.0, 0.0)
     masses = {n: _mass(ln) for n, ln in links.items()}
-
+    ref = legs[LEGS[0]]
     return RobotSpec(
         urdf=Path(path).resolve(),
-        name=root.get("name", ""),
+        name=reader.root.get("name", ""),
         legs=LEGS,
-        l=lengths[ref],
+        l=ref.lengths,
         total_mass=sum(masses.values()),
         trunk_mass=masses[TRUNK_LINK],
-        leg_mass=leg_masses[ref],
-        foot_radius=foot_radii[ref],
+        leg_mass=ref.mass,
+        foot_radius=ref.foot_radius,
         trunk_size=trunk_size,
         trunk_com=trunk_com,
-        hip_positions=MappingProxyType(hips),
-        joint_names=MappingProxyType(jnames),
-        link_names=MappingProxyType(lnames),
+        hip_positions=MappingProxyType({leg: legs[leg].hip for leg in LEGS}),
+        joint_names=MappingProxyType({leg: legs[leg].joint_names for leg in LEGS}),
+        link_names=MappingProxyType({leg: legs[leg].link_names for leg in LEGS}),
         limits=MappingProxyType(limits),
         link_masses=MappingProxyType(masses),
         joint_damping=next(iter(dampings.values())),
-        foot_contact=MappingProxyType(contacts[ref]),
+        foot_contact=MappingProxyType(ref.contact),
     )
 
 
-def _segment_length(path, name, xyz):
+def _segment_length(path: Path, name: str, xyz: tuple[float, ...]) -> float:
     x, y, z = xyz
     if abs(x) > _TOL or abs(y) > _TOL or not z < 0.0:
         raise RobotError(f"{path}: joint {name} origin {xyz} must point straight down (0, 0, -l)")
     return math.sqrt(x * x + y * y + z * z)
 
 
-def _maxdiff(a, b):
+def _maxdiff(a: Any, b: Any) -> float:
     if isinstance(a, tuple):
         return max(abs(x - y) for x, y in zip(a, b))
     return abs(a - b)
 
 
 # ---------------------------------------------------------------- the joint mapping (pure functions)
-def controller_to_joint(theta):
+def controller_to_joint(theta: Any) -> Any:
     """Controller angles (theta1, theta2, theta3) -> URDF joint angles (q_hip, q_knee, q_ankle).
 
     Works on a 3-sequence (returns a tuple of floats) or an array of shape (..., 3)."""
@@ -263,7 +266,7 @@ def controller_to_joint(theta):
     return (float(t1), t2 - math.pi, math.pi - t3)
 
 
-def joint_to_controller(q, dq):
+def joint_to_controller(q: Any, dq: Any) -> tuple[Any, Any]:
     """URDF joint angles and speeds -> controller (theta, dtheta); inverse of controller_to_joint."""
     if isinstance(q, np.ndarray) or isinstance(dq, np.ndarray):
         q, dq = np.asarray(q, float), np.asarray(dq, float)
@@ -272,7 +275,7 @@ def joint_to_controller(q, dq):
     return ((float(q[0]), q[1] + math.pi, math.pi - q[2]), (float(dq[0]), float(dq[1]), -dq[2]))
 
 
-def torque_to_joint(tau):
+def torque_to_joint(tau: Any) -> Any:
     """Controller torques (tau1, tau2, tau3) -> URDF joint torques (tau1, tau2, -tau3)."""
     if isinstance(tau, np.ndarray):
         return np.stack([tau[..., 0], tau[..., 1], -tau[..., 2]], axis=-1)
@@ -282,7 +285,7 @@ def torque_to_joint(tau):
 joint_torque_to_controller = torque_to_joint   # the mapping is its own inverse
 
 
-def general_fk(theta, l):
+def general_fk(theta: tuple[float, float, float] | Any, l: tuple[float, ...] | Any) -> tuple[float, float]:
     """Foot (x, y) in the controller's hip frame for any (theta1, theta2, theta3), lengths l."""
     t1, t2, t3 = theta
     a1 = t1

@@ -3,101 +3,11 @@
     from cosim.robot.design import ROBOT_PARAMETERS, generate_urdf, defaults
     urdf_text = generate_urdf({"hip_y": 0.11})     # unnamed values keep their defaults
 
-A scenario sets them as robot.NAME (`--set robot.hip_y=0.11`); every run writes the URDF
-it used into its folder (robot.urdf).  urdf/quadruped.urdf is generate_urdf() with the
-defaults, regenerated with
-
-    python -m cosim.robot > urdf/quadruped.urdf
-
-(tests/test_robot_model.py checks the file equals the generator's output byte for byte).
-The URDF stays the one source of truth for a run: cosim/plant/urdf.py reads segment lengths,
-masses, hip positions and the foot radius back from it.  The generated file carries
-short comments with its own numbers; the reasons behind the default values are here.
-
-Frames (URDF/ROS): x forward, y left, z up.  The trunk link's origin is the trunk's
-geometric centre; its centre of mass is offset from it by (com_x, com_y, com_z) (0 by
-default).  PyBullet loads the URDF with URDF_USE_INERTIA_FROM_FILE, so the inertia tensors
-written are the ones simulated: those of the solid shapes, about each link's centre of
-mass.  A CoM offset moves the centre of mass as if ballast were shifted; the tensor about
-it stays that of the shapes.
-
-MASS BUDGET (default total 4.52 kg, weight 44.3 N; the controller's unloading threshold
-chi_hat = 10 N is 0.90 of a quarter of the weight, the ratio at which the walk locks
-(docs/studies.md); the seed's "slightly less than one fourth" was 0.97 with the earlier
-3.20 kg trunk, the named scenario seed-values): trunk 3.52 kg (body, batteries,
-electronics and the actuators: they sit in the trunk, so the legs are light), per leg
-0.25 kg: femur 0.10 (transmission parts near the hip), tibia 0.05, metatarsus 0.04, foot
-0.06 (rubber pad and its force sensor).  78 % of the mass is in the trunk, with its centre
-of mass 4 mm behind the middle of the four hips (com_x): standing, each leg carries about
-a quarter of the weight, and a swing leg hardly disturbs the body, so that leg loading
-(f_n) reflects the body's motion, the signal the leg controllers switch on.
-The distal masses are also a numerical-stability choice: the controller's PD law (eq.
-4.12) is sampled at the communication step h and its torque held over the step; for a
-joint-space mode of inertia I this is stable only if 2 Kd h / I + Kp h^2 / I < 4.  A
-leg's lightest mode is the ankle's (metatarsus and foot swinging about the ankle).  With
-Kd = 0.08 N.m.s/rad, Kp = 6 N.m/rad and h = 1 ms, a 30 g metatarsus and 20 g foot would
-give Kd h / I = 1.9 at a foot depth of 0.16 m (on the edge: a 500 Hz chatter); 40 g and
-60 g give Kd h / I = 1.1 at 0.13-0.16 m and <= 1.4 up to 0.18 m (stable: 2 Kd h / I +
-Kp h^2 / I = 2.2-2.9).  A nearly stretched leg, hip-foot distance > ~0.19 m (knee
-interior angle > ~2.55 rad), stays beyond these gains at h = 1 ms: that mode's inertia
-vanishes at the stretched singularity.  Lighter distal segments (metatarsus_mass,
-foot_mass) therefore need the gains or h checked.
-
-TRUNK: a core box and two side pods (the batteries) of width trunk_pod_ly on its outer
-sides, carrying trunk_pod_mass_share of the trunk mass.  The pods put mass away from the
-roll axis (default: roll inertia 2.5 times that of the core box with the whole trunk
-mass; a design lever, see the README: the slower the body rolls, the less the lateral
-rolling locks the two legs of a side together into a pace).  Inertia about the centre:
-core and pods Ixx = m (ly^2 + lz^2)/12, Iyy = m (lx^2 + lz^2)/12, Izz = m (lx^2 + ly^2)/12
-about their own centres, plus m d^2 on Ixx and Izz for the pods (d their lateral offset),
-all times trunk_inertia_scale.  The collision shape is one box trunk_lx x trunk_ly x
-trunk_lz.
-
-HIP SPACING: default hips at x = +-0.1553 m (fore/hind), y = +-0.1635 m (left/right),
-1 cm below the trunk's centre plane, the locked walk's (a tuner study's values); the
-earlier x = +-0.1933, y = +-0.1196 m were chosen by measurement (docs/walk-and-robot.md,
-"Design levers"): with the lateral base narrow (y = +-0.05..0.085 m) the body's rolling locks the
-two legs of each side together and the emergent gait is a pace, or the robot tips over;
-with it wide on a short body (y >= +-0.095 m, x = +-0.12 m) pitching locks the fore pair
-and the hind pair and it bounds.  The long, wide base keeps roll and pitch coupling
-comparable.  The hips lie outside the side pods (outer face at 0.09 m), so a leg swings
-beside the trunk.
-
-LEGS: four identical tri-segmented (pantograph-like) legs LF, RF, LH, RH.  Each has hip,
-knee and ankle revolute joints about the lateral axis, axis (0, -1, 0), so that a
-positive joint angle q rotates a downward-hanging segment towards +x (forward).  All
-segments hang straight down at q = 0: femur l1 (hip -> knee), tibia l2 (knee -> ankle),
-metatarsus l3 (ankle -> foot centre), rods of fixed radii (FEMUR_RADIUS, ...) with their
-centre of mass at mid-length, Ixx = Iyy = m (3 r^2 + L^2)/12, Izz = m r^2/2.  The
-controller (fmu_src/lc_core/kinematics.py) uses interior angles, its frame at the hip has
-x forward and y DOWN: q_hip = theta1, q_knee = theta2 - pi, q_ankle = pi - theta3 (see
-cosim/plant/bullet_plant.py).  Joint limits: hip q in [-1.2, 1.2]; knee q in [0.4 - pi, -0.1] (theta2
-in [0.4, pi - 0.1]: the knee never reaches or passes straight, it bends "forward"); ankle
-q in [0.1, pi - 0.4] (theta3 in [0.4, pi - 0.1]: zig-zag leg).  Effort joint_effort (a
-small servo; the plant clips commanded torques to it, PyBullet's TORQUE_CONTROL would
-not), velocity 30 rad/s (informative).  Joint damping joint_damping (default 0: the PD
-law of the controller is the only joint impedance), no joint friction.
-
-FOOT: a rubber pad, a sphere of radius foot_radius on its own link XX_foot, attached to
-the end of the metatarsus by a fixed joint XX_foot_joint whose origin gives l3; I = 2 m
-r^2 / 5.  The foot link's frame is the sphere's centre, the point the controller's
-kinematics calls "the foot".  Only the feet and the trunk need to touch the ground; the
-segments have collision shapes too, so that a fallen robot rests on its knees instead of
-sinking (their contacts are not counted as foot force).  The metatarsus collision rod
-ends METATARSUS_PAD_GAP (5 mm) above the pad: only the foot pad, whose load the force
-sensor measures, touches the ground, even with the pad sunk a few mm into the floor and
-the metatarsus far from vertical.
-
-CONTACT of the rubber pad (PyBullet reads lateral_friction, spinning_friction,
-rolling_friction, restitution, stiffness and damping from the link's <contact>):
-lateral friction 0.9, rubber on a floor (PyBullet multiplies it with the ground's, 1.0 in
-the plant).  Spinning and rolling friction 0: a rounded pad's rolling resistance and
-drilling torque are negligible next to the leg torques, and the ankle turns the pad
-during stance anyway, so they would only add a parasitic torque; PyBullet adds one solver
-row per contact for spinning and two for rolling friction, so leaving them out makes the
-plant ~1/3 faster.  Restitution 0: the pad does not bounce.  Stiffness 5000 N/m, damping
-100 N.s/m: a compliant pad, not a rigid impact; the generated comment gives the sink
-depth, natural frequency and damping ratio these give with the robot's mass.
+A scenario sets them as robot.NAME (`--set robot.hip_y=0.11`); urdf/quadruped.urdf is
+generate_urdf() of the defaults (`python -m cosim.robot > urdf/quadruped.urdf`, checked byte
+for byte by tests/test_robot_model.py), other values give a generated, content-hashed file
+(urdf_for).  The reasons for the defaults: docs/walk-and-robot.md, "The reasons for the
+default robot".
 """
 
 from __future__ import annotations
