@@ -16,7 +16,7 @@ _REPO = PACKAGE.parent
 CHECKOUT = (_REPO / "pyproject.toml").is_file() and (_REPO / "fmu_src").is_dir()
 
 
-def _data(name):
+def _data(name: str) -> Path:
     return _REPO / name if CHECKOUT else PACKAGE / "_data" / name
 
 

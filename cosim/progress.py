@@ -3,7 +3,7 @@
 from tqdm import tqdm
 
 
-def progress_bar(progress, n):
+def progress_bar(progress: bool, n: int) -> tqdm | None:
     """A tqdm bar over n communication steps if progress, else None."""
     if not progress:
         return None

@@ -5,6 +5,7 @@ import functools
 import platform
 import subprocess
 from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 from cosim import paths
 
@@ -12,14 +13,14 @@ PACKAGE = "quadruped-lc-cosim"
 DEPENDENCIES = ("pybullet", "fmpy", "optuna", "numpy")
 
 
-def _version(name):
+def _version(name: str) -> str | None:
     try:
         return version(name)
     except PackageNotFoundError:
         return None
 
 
-def _git(*args):
+def _git(*args: str) -> str | None:
     """git's stripped output in the checkout, or None (no checkout, no git, not a repository)."""
     try:
         proc = subprocess.run(["git", "-C", str(paths.PACKAGE.parent), *args], capture_output=True, text=True,
@@ -30,7 +31,7 @@ def _git(*args):
 
 
 @functools.cache
-def record():
+def record() -> dict[str, Any]:
     """{commit, describe, dirty, package, python, versions}: commit is the checkout's HEAD (None
     for an installed package or without git), dirty whether tracked files differ from it
     (None without a commit); versions maps each of DEPENDENCIES to its installed version
@@ -47,9 +48,9 @@ def record():
     }
 
 
-def toml_lines():
+def toml_lines() -> list[str]:
     """record() as a TOML [provenance] table (study.toml), a missing value left out."""
-    def value(v):
+    def value(v: object) -> str:
         return str(v).lower() if isinstance(v, bool) else f'"{v}"'
 
     rec = record()

@@ -12,12 +12,13 @@ WRITTEN_FOR (tests/test_thirdparty.py fails with a clear message on others).
 
 import importlib.metadata
 from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
+from typing import Any
 
 # package -> the versions whose internals this module was written against
 WRITTEN_FOR = {"fmpy": ("0.3.32",), "libcosimpy": ("0.0.6",)}
 
 
-def version_mismatches():
+def version_mismatches() -> dict[str, str]:
     """{package: installed version} for each installed package of WRITTEN_FOR at another
     version (a package not installed is not a mismatch: libcosimpy is optional)."""
     out = {}
@@ -31,13 +32,13 @@ def version_mismatches():
     return out
 
 
-def fmi_function(fmu, name):
+def fmi_function(fmu: Any, name: str) -> Any:
     """The ctypes function fmpy loaded for the FMI call `name` (e.g. "fmi2DoStep") of an
     instantiated fmpy FMU2Slave or FMU3Slave."""
     return fmu._functions[name]
 
 
-def libcosim_real_samples():
+def libcosim_real_samples() -> Any:
     """cosim_observer_slave_get_real_samples(observer, slave, ref, from_step, n, values,
     steps, times) -> the number of samples read, as a ctypes function."""
     # libcosimpy: optional (the test extra), only for the libcosim master
@@ -50,7 +51,7 @@ def libcosim_real_samples():
                          restype=c_int64)
 
 
-def libcosim_last_error():
+def libcosim_last_error() -> str:
     """libcosim's last error message."""
     # libcosimpy: optional (the test extra), only for the libcosim master
     from libcosimpy._internal import get_last_error_message
@@ -58,6 +59,6 @@ def libcosim_last_error():
     return get_last_error_message()
 
 
-def libcosim_observer_pointer(observer):
+def libcosim_observer_pointer(observer: Any) -> Any:
     """The C observer a libcosimpy CosimObserver wraps."""
     return observer._CosimObserver__ptr

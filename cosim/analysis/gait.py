@@ -25,7 +25,11 @@ limb's stride by which the fore footfall follows the ipsilateral hind one (Hilde
 1965, 1976), per side and pooled, with the hind limbs' duty factor.
 """
 
+from __future__ import annotations
+
 import math
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -46,11 +50,15 @@ GAIT_TEMPLATES = {
 
 TRIGGERS = ("load", "phase", "both")
 SIDES = {"left": ("LH", "LF"), "right": ("RH", "RF")}    # (hind, fore) of each side
-SPEED_WINDOW_S = 0.5        # moving mean of the forward speed (issue 16)
+SPEED_WINDOW_S = 0.5        # s, the moving mean of the forward speed
 TROT_PACE_BAND = 0.05       # limb phases within 0.05 cycle of 0.5 (0) are called trot (pace): our tolerance
 
 
-def _circ_mean(fracs):
+Offsets = dict[str, Any]       # {leg: a phase offset vs LF (fraction of a cycle) or a coherence, or None}
+Beta = float | Mapping[str, float]       # one beta, or {leg: beta}
+
+
+def _circ_mean(fracs: Sequence[float]) -> float | None:
     if not fracs:
         return None
     a = np.asarray(fracs) * 2 * math.pi
@@ -58,7 +66,7 @@ def _circ_mean(fracs):
     return m % 1.0
 
 
-def _coherence(fracs):
+def _coherence(fracs: Sequence[float]) -> float | None:
     """Mean resultant length of phases given as fractions of a cycle: 1 when every cycle has
     the same phase offset, near 0 when the offset drifts (the legs are not phase-locked)."""
     if not fracs:
@@ -67,16 +75,16 @@ def _coherence(fracs):
     return float(math.hypot(np.sin(a).mean(), np.cos(a).mean()))
 
 
-def circular_distance(a, b):
+def circular_distance(a: float, b: float) -> float:
     """Distance of two phases given as fractions of a cycle, in [0, 0.5]."""
     d = abs(a - b) % 1.0
     return min(d, 1.0 - d)
 
 
-def relative_phases(ref, times):
+def relative_phases(ref: Any, times: Sequence[float]) -> list[float]:
     """Each time in `times` as a fraction of the cycle of `ref` (sorted event times) that
     contains it: (t - ref[k]) / (ref[k + 1] - ref[k]); times outside ref's cycles are left out."""
-    fr = []
+    fr: list[float] = []
     for t in times:
         k = np.searchsorted(ref, t, side="right") - 1
         if 0 <= k < len(ref) - 1:
@@ -84,11 +92,12 @@ def relative_phases(ref, times):
     return fr
 
 
-def touchdown_offsets(td):
+def touchdown_offsets(td: Mapping[str, Sequence[float]]) -> tuple[Offsets, Offsets]:
     """({leg: phase offset vs LF}, {leg: coherence}) of the touchdown times {leg: [t]}
     (each leg's touchdowns as fractions of LF's cycles); None where a leg has no cycle."""
     ref = td["LF"]
-    offsets, coherence = {}, {}
+    offsets: Offsets = {}
+    coherence: Offsets = {}
     for leg in LEGS:
         fr = relative_phases(ref, td[leg])
         offsets[leg] = (0.0 if len(ref) > 1 else None) if leg == "LF" else _circ_mean(fr)
@@ -96,7 +105,7 @@ def touchdown_offsets(td):
     return offsets, coherence
 
 
-def window_offsets(transitions, t0, t1):
+def window_offsets(transitions: Sequence[tuple], t0: float, t1: float) -> tuple[Offsets, Offsets]:
     """touchdown_offsets of the touchdowns in [t0, t1) (transitions as gait_figures takes
     them)."""
     return touchdown_offsets({leg: [tr[0] for tr in transitions
@@ -104,10 +113,11 @@ def window_offsets(transitions, t0, t1):
                               for leg in LEGS})
 
 
-DRIFT_WINDOW_S = 60.0   # issue 16: the mean offsets of a 600 s walk's last 60 s vs its first 60 s
+DRIFT_WINDOW_S = 60.0   # s: a long walk's mean offsets over its last 60 s vs its first 60 s
 
 
-def drift_figures(transitions, warmup, t_end, window=DRIFT_WINDOW_S):
+def drift_figures(transitions: Sequence[tuple], warmup: float, t_end: float,
+                  window: float = DRIFT_WINDOW_S) -> dict[str, Any]:
     """For a walk of at least two windows after the warm-up: the phase offsets vs LF over
     the first `window` s after the warm-up and over the last `window` s, and the largest
     circular change of an offset between them (`offset_drift`); {} for shorter walks."""
@@ -124,7 +134,7 @@ def drift_figures(transitions, warmup, t_end, window=DRIFT_WINDOW_S):
 COHERENCE_MIN = 0.8   # below this a leg's phase offset drifts: no pattern is claimed
 
 
-def classify(offsets, coherence=None):
+def classify(offsets: Mapping[str, Any], coherence: Mapping[str, Any] | None = None) -> tuple[str, float | None]:
     """Nearest classic pattern to the phase offsets {leg: fraction}; (name, distance).
     With coherence {leg: R} (each leg's footfalls against LF's cycles, the reference of
     the offsets and of GAIT_TEMPLATES), legs whose offset is not steady
@@ -132,10 +142,10 @@ def classify(offsets, coherence=None):
     if any(offsets.get(leg) is None for leg in ("RF", "LH", "RH")):
         return "none", None
     obs = (offsets["RF"], offsets["LH"], offsets["RH"])
-    best, dist = None, None
+    best, dist = "none", 1.0
     for name, tpl in GAIT_TEMPLATES.items():
         d = max(circular_distance(o, t) for o, t in zip(obs, tpl))
-        if dist is None or d < dist:
+        if d < dist:
             best, dist = name, d
     if dist > 0.125:
         return "irregular", dist
@@ -146,7 +156,7 @@ def classify(offsets, coherence=None):
 
 
 # ------------------------------------------------------------------ what ended a phase
-def transition_conditions(kind, f_n, phi, chi, phi_aep):
+def transition_conditions(kind: str, f_n: float, phi: float, chi: float, phi_aep: float) -> tuple[bool, bool]:
     """(load condition, phase gate) of the transition `kind` for one step's values
     (Section 4.4.3): touchdown: (f_n > 0, phi > phi_AEP / 2); lift-off:
     (f_n < chi, phi > phi_AEP + pi / 2) with chi = chi_hat + chi_mod.  The same float
@@ -158,7 +168,8 @@ def transition_conditions(kind, f_n, phi, chi, phi_aep):
     raise ValueError(f"transition kind {kind!r}: expected 'touchdown' or 'liftoff'")
 
 
-def transition_trigger(kind, at, before, phi_aep):
+def transition_trigger(kind: str, at: tuple[float, float, float], before: tuple[float, float, float] | None,
+                       phi_aep: float) -> str | None:
     """What ended the phase: "load", "phase", "both", or None when `before` is unknown.
 
     at, before: (f_n, phi, chi) at the step t_k whose doStep switched and at t_{k-1}.
@@ -181,13 +192,13 @@ def transition_trigger(kind, at, before, phi_aep):
     return "both"
 
 
-def at_phase_end(kind, at, phi_aep):
+def at_phase_end(kind: str, at: Sequence[float], phi_aep: float) -> bool:
     """True if the phase had run to its end and was held there (Section 4.4.2) at the
     switching step: phi = 2 pi at a lift-off, phi = phi_AEP at a touchdown."""
     return at[1] >= (TWO_PI if kind == "liftoff" else phi_aep)
 
 
-def trigger_shares(kinds_at_before, kind, phi_aep):
+def trigger_shares(kinds_at_before: Sequence[tuple], kind: str, phi_aep: float) -> dict[str, Any]:
     """{"load", "phase", "both": shares, "n": count, "load_at_phase_end": share of the n
     triggered by load with the phase held at its end, "unexplained": count (not in n)}
     over a list of (at, before) value pairs of one leg's transitions of `kind`."""
@@ -204,12 +215,12 @@ def trigger_shares(kinds_at_before, kind, phi_aep):
         if trig == "load" and at_phase_end(kind, at, phi_aep):
             end += 1
     n = sum(counts.values())
-    out = {k: (counts[k] / n if n else None) for k in TRIGGERS}
+    out: dict[str, Any] = {k: (counts[k] / n if n else None) for k in TRIGGERS}
     out.update(n=n, load_at_phase_end=end / n if n else None, unexplained=unexplained)
     return out
 
 
-def leg_parameter(parameters, leg, name):
+def leg_parameter(parameters: Mapping[str, Any], leg: str, name: str) -> Any:
     """A controller parameter of one leg from summary.json's `parameters` (Scenario.flat():
     the common value under NAME, a leg's own value under controller.LEG.NAME)."""
     return parameters.get(f"controller.{leg}.{name}", parameters[name])
@@ -219,7 +230,7 @@ TRANSITION_FIELDS = ("time", "leg", "kind", "trigger", "at_phase_end", "f_n", "p
                      "f_n_before", "phi_before", "chi_before")
 
 
-def classify_transitions(transitions, beta):
+def classify_transitions(transitions: Sequence[tuple], beta: Beta) -> list[dict[str, Any]]:
     """One dict per transition (TRANSITION_FIELDS): time, leg, kind, its trigger
     (transition_trigger), whether the phase was held at its end, and the (f_n, phi, chi) the
     controller decided on and one step before (None where unknown).  beta: a number or
@@ -230,7 +241,7 @@ def classify_transitions(transitions, beta):
         at, before = (tr[5], tr[6]) if len(tr) > 6 else (None, None)
         aep = phase_at_AEP(beta[leg] if isinstance(beta, dict) else beta)
         trig = None if at is None else transition_trigger(kind, at, before, aep)
-        row = {"time": t, "leg": leg, "kind": kind, "trigger": trig,
+        row: dict[str, Any] = {"time": t, "leg": leg, "kind": kind, "trigger": trig,
                "at_phase_end": None if at is None else at_phase_end(kind, at, aep)}
         for suffix, vals in (("", at), ("_before", before)):
             for name, v in zip(("f_n", "phi", "chi"), vals or (None, None, None)):
@@ -240,11 +251,11 @@ def classify_transitions(transitions, beta):
 
 
 # ------------------------------------------------------------------ per-leg figures
-def _split(transitions, warmup):
+def _split(transitions: Sequence[tuple], warmup: float) -> tuple[dict[str, list], dict[str, list], dict[str, int]]:
     """({leg: [(t, foot_xy_world, foot_x_hip, at, before)]} of touchdowns, same of
     lift-offs, {leg: touchdowns including the warm-up}); t >= warmup."""
-    td = {leg: [] for leg in LEGS}
-    lo = {leg: [] for leg in LEGS}
+    td: dict[str, list] = {leg: [] for leg in LEGS}
+    lo: dict[str, list] = {leg: [] for leg in LEGS}
     td_all = {leg: 0 for leg in LEGS}
     for tr in transitions:
         t, leg, kind, xy, xh = tr[:5]
@@ -257,17 +268,22 @@ def _split(transitions, warmup):
     return td, lo, td_all
 
 
-def gait_figures(transitions, warmup, t_end, beta=None):
+def gait_figures(transitions: Sequence[tuple], warmup: float, t_end: float,
+                 beta: Beta | None = None) -> tuple[dict[str, dict[str, Any]], list[str], str, float | None]:
     """transitions: list of (t, leg, kind, foot_xy_world, foot_x_hip[, at, before]) with
     kind 'touchdown' or 'liftoff', at/before the (f_n, phi, chi) at the switching step and
     one step earlier (cosim.masters.native.run_walk).  beta (a number or {leg: beta}), if given,
     adds per leg liftoff_trigger and touchdown_trigger (trigger_shares)."""
     td, lo, td_all = _split(transitions, warmup)
-    legs = {}
+    legs: dict[str, dict[str, Any]] = {}
     for leg in LEGS:
         tds = [e[0] for e in td[leg]]
         los = [e[0] for e in lo[leg]]
-        duty, sw, st, strides, prints = [], [], [], [], []
+        duty: list[float] = []
+        sw: list[float] = []
+        st: list[float] = []
+        strides: list[float] = []
+        prints: list[float] = []
         for k in range(len(tds) - 1):
             t0, t1 = tds[k], tds[k + 1]
             between = [t for t in los if t0 < t < t1]
@@ -308,7 +324,7 @@ def gait_figures(transitions, warmup, t_end, beta=None):
 
 
 # ------------------------------------------------------------------ Hildebrand
-def hildebrand_region(limb_phase, duty_factor):
+def hildebrand_region(limb_phase: float | None, duty_factor: float | None) -> str | None:
     """Hildebrand's (1965, 1976) name for a symmetrical gait from its limb phase (fraction
     of the stride by which the fore footfall follows the ipsilateral hind one) and the hind
     duty factor: limb phase near 0.5 trot, near 0 (1) pace (within TROT_PACE_BAND), below
@@ -325,7 +341,7 @@ def hildebrand_region(limb_phase, duty_factor):
     return f"{seq} {'walk' if duty_factor >= 0.5 else 'run'}"
 
 
-def hildebrand_couplets(limb_phase):
+def hildebrand_couplets(limb_phase: float | None) -> str | None:
     """Which footfalls pair up in time (Hildebrand 1976): "diagonal" couplets when the limb
     phase is nearer 0.5 than 0 (circularly), "lateral" when nearer 0 (the ipsilateral feet
     land close together), "singlefoot" midway (0.25, 0.75: evenly spaced footfalls)."""
@@ -335,7 +351,8 @@ def hildebrand_couplets(limb_phase):
     return "diagonal" if d < 0.25 else "lateral" if d > 0.25 else "singlefoot"
 
 
-def hildebrand_figures(transitions, warmup, legs=None):
+def hildebrand_figures(transitions: Sequence[tuple], warmup: float,
+                       legs: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
     """Limb phase per side and pooled (touchdowns after the warm-up, each fore footfall
     against the ipsilateral hind stride containing it, mean on the circle, coherence as
     for the phase offsets) and Hildebrand's name for it.  legs: gait_figures' per-leg
@@ -344,7 +361,8 @@ def hildebrand_figures(transitions, warmup, legs=None):
     (hildebrand_couplets) likewise."""
     td, _, _ = _split(transitions, warmup)
     times = {leg: [e[0] for e in td[leg]] for leg in LEGS}
-    sides, pooled = {}, []
+    sides: dict[str, dict[str, Any]] = {}
+    pooled: list[float] = []
     for side, (hind, fore) in SIDES.items():
         fr = relative_phases(times[hind], times[fore])
         pooled += fr
@@ -366,12 +384,12 @@ def hildebrand_figures(transitions, warmup, legs=None):
     }
 
 
-def hildebrand_point(summary, label=None):
+def hildebrand_point(summary: Mapping[str, Any], label: object = None) -> dict[str, Any]:
     """The point of a walk's summary in a Hildebrand plot (cosim.output.plots.hildebrand_plot), with
     the lower of the two sides' limb-phase coherences."""
     cohs = [s.get("coherence") for s in (summary.get("limb_phase_sides") or {}).values()]
     cohs = [c for c in cohs if c is not None]
-    row = {"limb_phase": summary.get("limb_phase"), "duty_factor": summary.get("duty_factor_hind"),
+    row: dict[str, Any] = {"limb_phase": summary.get("limb_phase"), "duty_factor": summary.get("duty_factor_hind"),
            "coherence": min(cohs) if cohs else None}
     if label is not None:
         row["label"] = label
@@ -379,7 +397,7 @@ def hildebrand_point(summary, label=None):
 
 
 # ------------------------------------------------------------------ the trunk's motion
-def moving_mean_min(t, v, warmup, window=SPEED_WINDOW_S):
+def moving_mean_min(t: Any, v: Any, warmup: float, window: float = SPEED_WINDOW_S) -> float | None:
     """Minimum of the `window` s moving mean of v (equally spaced samples at times t) over
     the windows lying after `warmup`; None with fewer samples than one window."""
     t, v = np.asarray(t, float), np.asarray(v, float)
@@ -393,11 +411,11 @@ def moving_mean_min(t, v, warmup, window=SPEED_WINDOW_S):
     return float(np.convolve(v, np.ones(k) / k, mode="valid").min())
 
 
-def trunk_figures(rec, warmup):
+def trunk_figures(rec: np.ndarray, warmup: float) -> dict[str, float | None]:
     """min_speed_moving_mean_mps (forward speed, 0.5 s moving mean, after the warm-up) and
     heading_change_deg_per_60s (the yaw change from the warm-up to the end, unwrapped,
     per 60 s) from the records."""
-    out = {"min_speed_moving_mean_mps": None, "heading_change_deg_per_60s": None}
+    out: dict[str, float | None] = {"min_speed_moving_mean_mps": None, "heading_change_deg_per_60s": None}
     if len(rec) == 0:
         return out
     t = np.asarray(rec["time"], float)
@@ -415,7 +433,7 @@ CONTRALATERAL = CONTRA_OF
 PARTNERS = (("diagonal", DIAGONAL), ("ipsilateral", IPSILATERAL), ("contralateral", CONTRALATERAL))
 
 
-def _runs(flag):
+def _runs(flag: Any) -> list[tuple[int, int]]:
     """[(start, stop)] index ranges of the True runs of a boolean array, complete ones only
     (a run touching either end is cut by the record and left out)."""
     f = np.asarray(flag, bool)
@@ -426,7 +444,7 @@ def _runs(flag):
     return list(zip(starts, stops))          # zip leaves out a run open at its end
 
 
-def support_figures(rec, warmup):
+def support_figures(rec: np.ndarray, warmup: float) -> dict[str, Any]:
     """What the other legs do while a leg swings, from the records after the warm-up:
     per leg `during_swing` = the mean load (f_n, N) of its diagonal, ipsilateral and
     contralateral legs over its swings, and the share of its swings during which its
@@ -435,7 +453,8 @@ def support_figures(rec, warmup):
     feet (by the controllers' stance flags); and `speed_by_support`, the trunk's mean
     forward speed [m/s] over the samples on 4, 3, 2 and fewer feet (None where there are
     none; a body that stalls in four-foot support and surges on two shows it here)."""
-    empty = {"support_shares": None, "speed_by_support": None, "during_swing": {leg: None for leg in LEGS}}
+    empty: dict[str, Any] = {"support_shares": None, "speed_by_support": None,
+                             "during_swing": {leg: None for leg in LEGS}}
     if len(rec) == 0:
         return empty
     sel = np.asarray(rec["time"], float) >= warmup
@@ -444,12 +463,12 @@ def support_figures(rec, warmup):
     stance = {leg: np.asarray(rec[f"{leg}_stance"])[sel] > 0.5 for leg in LEGS}
     f_n = {leg: np.asarray(rec[f"{leg}_f_n"], float)[sel] for leg in LEGS}
     down = sum(stance[leg].astype(int) for leg in LEGS)
-    masks = {"4": down == 4, "3": down == 3, "2": down == 2, "1_or_0": down <= 1}
+    masks: dict[str, Any] = {"4": down == 4, "3": down == 3, "2": down == 2, "1_or_0": down <= 1}
     shares = {k: float(np.mean(m)) for k, m in masks.items()}
-    speed = np.asarray(rec["speed"], float)[sel] if "speed" in rec.dtype.names else None
+    speed = np.asarray(rec["speed"], float)[sel] if "speed" in (rec.dtype.names or ()) else None
     by_support = None if speed is None else {
         k: (float(np.mean(speed[m])) if m.any() else None) for k, m in masks.items()}
-    during = {}
+    during: dict[str, Any] = {}
     for leg in LEGS:
         swings = _runs(~stance[leg])
         if not swings:
@@ -464,7 +483,8 @@ def support_figures(rec, warmup):
     return {"support_shares": shares, "speed_by_support": by_support, "during_swing": during}
 
 
-def mechanism_figures(rec, transitions, scenario, legs, robot):
+def mechanism_figures(rec: np.ndarray, transitions: Sequence[tuple], scenario: Any,
+                      legs: Mapping[str, Mapping[str, Any]], robot: Any) -> dict[str, Any]:
     """The summary's figures of the gait mechanism beyond gait_figures': Hildebrand's
     (hildebrand_figures), the trunk's (trunk_figures), the other legs' loads while each leg
     swings and the support shares (support_figures), for long walks the offsets' drift
@@ -487,7 +507,7 @@ def mechanism_figures(rec, transitions, scenario, legs, robot):
 LOCKED_COHERENCE = 0.95      # every leg's phase coherence at least this: the pattern is locked
 
 
-def is_locked(gait, coherence):
+def is_locked(gait: str, coherence: Mapping[str, Any]) -> bool:
     """A classified pattern with every leg's phase coherence ({leg: R}) >= LOCKED_COHERENCE."""
     return gait in GAIT_TEMPLATES and all(
         coherence[leg] is not None and coherence[leg] >= LOCKED_COHERENCE for leg in LEGS)

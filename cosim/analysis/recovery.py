@@ -14,6 +14,11 @@ last END_WINDOW cycles and whether it is locked.  A slope or flat ground has no 
 walk's own distance and speed tell.
 """
 
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
 from cosim.analysis.gait import classify, is_locked, window_offsets
@@ -24,18 +29,18 @@ END_WINDOW = 8           # LF cycles at the walk's end: the pattern it ends in
 TERRAIN_WITH_START = ("step", "stairs", "rough", "heightfield")
 
 
-def _lf_touchdowns(transitions):
+def _lf_touchdowns(transitions: Sequence[tuple]) -> list[float]:
     return [tr[0] for tr in transitions if tr[1] == "LF" and tr[2] == "touchdown"]
 
 
-def window_pattern(transitions, t0, t1):
+def window_pattern(transitions: Sequence[tuple], t0: float, t1: float) -> tuple[str, bool]:
     """(pattern, locked) of the touchdowns in [t0, t1)."""
     offsets, coherence = window_offsets(transitions, t0, t1)
     pattern, _ = classify(offsets, coherence)
     return pattern, is_locked(pattern, coherence)
 
 
-def pattern_before(transitions, t):
+def pattern_before(transitions: Sequence[tuple], t: float) -> str | None:
     """The pattern of the RELOCK_WINDOW LF cycles that end before t (None: too few)."""
     td = [x for x in _lf_touchdowns(transitions) if x < t]
     if len(td) < RELOCK_WINDOW + 1:
@@ -44,7 +49,7 @@ def pattern_before(transitions, t):
     return pattern if locked else "irregular"
 
 
-def cycles_to_relock(transitions, t):
+def cycles_to_relock(transitions: Sequence[tuple], t: float) -> tuple[int, str] | tuple[None, None]:
     """(LF cycles from t to the first locked window, its pattern), or (None, None)."""
     td = [x for x in _lf_touchdowns(transitions) if x >= t]
     for k in range(len(td) - RELOCK_WINDOW):
@@ -54,7 +59,7 @@ def cycles_to_relock(transitions, t):
     return None, None
 
 
-def push_figures(scenario, transitions):
+def push_figures(scenario: Any, transitions: Sequence[tuple]) -> list[dict[str, Any]]:
     """One entry per push: its values, impulse, the pattern before, the cycles to relock,
     the pattern after and whether it relocked within RELOCK_CYCLES in the same pattern."""
     out = []
@@ -69,7 +74,7 @@ def push_figures(scenario, transitions):
     return out
 
 
-def end_figures(transitions):
+def end_figures(transitions: Sequence[tuple]) -> dict[str, Any]:
     """{"end_pattern", "end_locked"}: the pattern of the walk's last END_WINDOW LF cycles
     (None: too few) and whether it is locked."""
     td = _lf_touchdowns(transitions)
@@ -79,7 +84,7 @@ def end_figures(transitions):
     return {"end_pattern": pattern, "end_locked": locked}
 
 
-def terrain_figures(scenario, rec, x0, transitions=()):
+def terrain_figures(scenario: Any, rec: np.ndarray, x0: float, transitions: Sequence[tuple] = ()) -> dict[str, Any]:
     """When the trunk reached the terrain's start (terrain.position ahead of x0 along +x),
     the distance it walked beyond, its mean speed there; {} for a terrain without a start."""
     t = scenario.terrain

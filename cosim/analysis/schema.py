@@ -1,7 +1,7 @@
-"""The JSON Schema of a walk's summary.json (cosim/analysis/summary.schema.json, issue 26).
+"""The JSON Schema of a walk's summary.json (cosim/analysis/summary.schema.json).
 
-Every figure cosim.masters.native.summarize writes is a required property with its type (and range
-where it has one: fractions in [0, 1], counts >= 0); the fields only some walks have (a
+Every figure cosim.analysis.summary.summarize writes is a required property with its type (and
+range where it has one: fractions in [0, 1], counts >= 0); the fields only some walks have (a
 long walk's drift windows, an SSP master's labels, the walk's verdict) are optional; no
 other field is allowed, so that a renamed or reshaped field fails the tests
 (tests/conftest.py validates every summary.json a test writes) rather than a study script.
@@ -11,6 +11,7 @@ own const); a change to a field's name or type raises it.
 
 import json
 from pathlib import Path
+from typing import Any
 
 SCHEMA_PATH = Path(__file__).with_name("summary.schema.json")
 SCHEMA = json.loads(SCHEMA_PATH.read_text())
@@ -21,7 +22,7 @@ class SummarySchemaError(ValueError):
     """A summary that does not follow the schema; the message names every field that is wrong."""
 
 
-def problems(summary):
+def problems(summary: Any) -> list[str]:
     """["path: what is wrong", ...] of a summary (as written to summary.json: NaN as null),
     [] when it follows the schema.  Needs jsonschema (the test extra)."""
     import jsonschema
@@ -31,7 +32,7 @@ def problems(summary):
                   for e in validator.iter_errors(summary))
 
 
-def validate(summary, source="summary"):
+def validate(summary: Any, source: str = "summary") -> None:
     """Raise SummarySchemaError naming every field of `summary` that does not follow the schema."""
     found = problems(summary)
     if found:

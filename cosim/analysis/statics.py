@@ -1,36 +1,17 @@
 """Static leg loads of a nominal gait: which stances the seed's unloading rule would cut.
 
-cosim statics [--scenario F] [--set NAME=VALUE ...] [--pattern NAME ...]
+    legs, dynamic = stance_report(pattern, beta, L_str, robot, chi)   # per leg "cut", loads [N]
 
-The seed ends a stance when the foot's load falls below chi_hat (+ chi_mod) once the phase
-gate is open (Section 4.4.3: phi > phi_AEP + pi/2, a quarter cycle after touchdown), and
-sets chi_hat "slightly less than one fourth of the model weight".  Whether a gait pattern
-can last under that rule is, to first order, a question of statics: at each moment of the
-pattern's nominal cycle, which load does each stance foot carry?
-
-The model, stated so it can be checked:
-- the pattern is the nominal one: every leg at duty beta, swings lasting (1 - beta) of the
-  cycle, lift-offs at the template's offsets (analysis.GAIT_TEMPLATES, vs LF);
-- a stance foot sits under its hip in y and moves in x from +L_str/2 (touchdown, r_AEP,x)
-  to -L_str/2 at constant speed (C.29's stance speed; the stance start and end ramps are
-  ignored);
-- the trunk is rigid and level, the stance legs are equal vertical springs, so the loads
-  are affine in the foot positions, F_i = a + b x_i + c y_i, with a, b, c from the three
-  equilibrium equations (sum F = W, the moments about x and y vanish at the CoM); with
-  three feet this is the determinate tripod, with four the equal-stiffness solution;
-  with two the lever rule at the CoM's projection onto their line (the body tips about
-  that line: the share of the cycle on two feet is reported as dynamic);
-- the CoM is the mass-weighted mean of the trunk's (trunk_com) and of the legs' masses
-  at their hips; W = m g, from the URDF (robot.load_robot: one source of truth).
-
-Per leg the result is its load over its stance, the smallest load once its gate is open,
-and the fraction of the stance at which it first falls below chi_hat there: a "cut" below
-1 means the rule would end that stance early (unloading), i.e. the nominal pattern is not
-self-consistent at this threshold.  The leg diagonal to a swinging one carries almost
-nothing in a tripod (the CoM lies near the other diagonal), which is why single-swing
-walks lose their diagonal leg early at chi_hat ~ W/4.
+The seed ends a stance when the foot's load falls below chi_hat once the phase gate is open
+(Section 4.4.3); to first order whether a pattern can last under that rule is statics: a
+rigid level trunk on equal vertical leg springs, the nominal pattern's feet under the hips
+(the model and what it shows: docs/studies.md, "Statics of the support").
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +28,8 @@ class StaticsError(ValueError):
     unknown pattern; the command exits 3 with the message."""
 
 
-def support_loads(feet, com, weight):
+def support_loads(feet: Mapping[str, tuple[float, float]], com: tuple[float, float],
+                  weight: float) -> dict[str, float]:
     """Vertical loads [N] of the feet {leg: (x, y)} holding `weight` [N] with its CoM at
     com = (x, y): equal vertical springs under a rigid body, F_i = a + b x_i + c y_i.
     Raises StaticsError for fewer than three feet or feet on one line."""
@@ -64,7 +46,7 @@ def support_loads(feet, com, weight):
     return {leg: float(f) for leg, f in zip(feet, P @ abc)}
 
 
-def _lever(feet, com, weight):
+def _lever(feet: Mapping[str, tuple[float, float]], com: tuple[float, float], weight: float) -> dict[str, float]:
     """Two feet: the lever rule at the CoM's projection onto their line (the moment about
     that line is not balanced: the body tips about it, a dynamic support)."""
     (l0, (x0, y0)), (l1, (x1, y1)) = feet.items()
@@ -76,7 +58,7 @@ def _lever(feet, com, weight):
     return {l0: (1.0 - s) * weight, l1: s * weight}
 
 
-def robot_com(robot):
+def robot_com(robot: Any) -> tuple[float, float]:
     """(x, y) of the whole robot's CoM in the trunk frame: the trunk's CoM and each leg's
     mass at its hip (the legs' own offsets are small against the hip base)."""
     m_legs = robot.leg_mass
@@ -86,14 +68,14 @@ def robot_com(robot):
     return cx / m, cy / m
 
 
-def liftoff_offsets(pattern):
+def liftoff_offsets(pattern: str) -> dict[str, float]:
     """{leg: lift-off time as a fraction of the cycle} of a template (LF at 0)."""
     if pattern not in GAIT_TEMPLATES:
         raise KeyError(f"unknown pattern {pattern!r} (known: {', '.join(PATTERNS)})")
     return {"LF": 0.0, **dict(zip(("RF", "LH", "RH"), GAIT_TEMPLATES[pattern]))}
 
 
-def leg_state(s, beta):
+def leg_state(s: float, beta: float) -> tuple[bool, Any]:
     """(in_stance, fraction of the stance done) of a leg s cycles after its lift-off."""
     s %= 1.0
     if s < 1.0 - beta:
@@ -101,7 +83,7 @@ def leg_state(s, beta):
     return True, (s - (1.0 - beta)) / beta
 
 
-def pattern_loads(pattern, beta, L_str, robot, samples=SAMPLES):
+def pattern_loads(pattern: str, beta: float, L_str: float, robot: Any, samples: int = SAMPLES) -> list[tuple]:
     """[(t, {leg: load N or None (swing)}, dynamic, {leg in stance: fraction of its
     stance done})] over one nominal cycle of `pattern` (t in cycles from LF's lift-off);
     dynamic: fewer than three feet down (two: the lever rule's loads; one or none: every
@@ -111,7 +93,8 @@ def pattern_loads(pattern, beta, L_str, robot, samples=SAMPLES):
     out = []
     for k in range(samples):
         t = k / samples
-        feet, done = {}, {}
+        feet: dict[str, tuple[float, float]] = {}
+        done: dict[str, float | None] = {}
         for leg in LEGS:
             down, u = leg_state(t - offs[leg], beta)
             if down:
@@ -126,7 +109,8 @@ def pattern_loads(pattern, beta, L_str, robot, samples=SAMPLES):
     return out
 
 
-def stance_report(pattern, beta, L_str, robot, chi, samples=SAMPLES):
+def stance_report(pattern: str, beta: float, L_str: float, robot: Any, chi: float,
+                  samples: int = SAMPLES) -> tuple[dict[str, dict[str, Any]], float]:
     """{leg: {"min_load_N", "mean_load_N", "min_load_gate_open_N", "cut"}} and the share
     of the cycle with fewer than three feet down: per leg, over its stance, the smallest
     and the mean load, the smallest once its gate is open (a quarter cycle after
@@ -134,7 +118,7 @@ def stance_report(pattern, beta, L_str, robot, chi, samples=SAMPLES):
     chi once the gate is open (1.0 = it carries >= chi to the stance's end)."""
     rows = pattern_loads(pattern, beta, L_str, robot, samples)
     gate_u = GATE_CYCLES / beta
-    legs = {}
+    legs: dict[str, dict[str, Any]] = {}
     for leg in LEGS:
         seq = sorted((done[leg], loads[leg]) for _, loads, _, done in rows if leg in done)
         known = [f for _, f in seq if f is not None]

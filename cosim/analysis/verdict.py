@@ -17,6 +17,11 @@ pattern), liftoffs_by_unloading (the share of all lift-offs after the warm-up tr
 the load condition, Section 4.4.3, the phase gate already open) and verdict (one line).
 """
 
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
 from cosim.analysis.gait import GAIT_TEMPLATES, LOCKED_COHERENCE, is_locked  # noqa: F401  (the verdict's)
 from cosim.analysis.statics import stance_report
 from lc_core.interface import LEGS
@@ -24,11 +29,11 @@ from lc_core.interface import LEGS
 STALLED = "stalled"       # the first word of a stall's status (cosim.masters.stall)
 
 
-def _mean(scenario, name):
+def _mean(scenario: Any, name: str) -> float:
     return sum(getattr(scenario.controllers[leg], name) for leg in LEGS) / len(LEGS)
 
 
-def leg_statics(pattern, scenario, robot):
+def leg_statics(pattern: str, scenario: Any, robot: Any) -> dict[str, dict[str, Any]] | None:
     """{leg: {"pattern", "stance_fraction", "min_load_gate_open_N"}} of cosim.analysis.statics for a
     template pattern (beta, L_str and chi_hat averaged over the legs, as `cosim statics`
     does); None for "irregular" or "none"."""
@@ -42,10 +47,11 @@ def leg_statics(pattern, scenario, robot):
 
 
 
-def liftoffs_by_unloading(legs):
+def liftoffs_by_unloading(legs: Mapping[str, Mapping[str, Any]]) -> float | None:
     """The share of the lift-offs of all legs triggered by unloading (trigger "load"), or
     None without a classified lift-off."""
-    n = load = 0
+    n = 0
+    load = 0.0
     for leg in LEGS:
         trig = legs[leg].get("liftoff_trigger")
         if trig and trig["n"]:
@@ -54,7 +60,7 @@ def liftoffs_by_unloading(legs):
     return load / n if n else None
 
 
-def verdict_fields(legs, gait, scenario, robot):
+def verdict_fields(legs: dict[str, dict[str, Any]], gait: str, scenario: Any, robot: Any) -> dict[str, Any]:
     """The verdict's summary fields; adds stroke_fraction and statics to each legs[LEG]."""
     statics = leg_statics(gait, scenario, robot)
     for leg in LEGS:
@@ -72,7 +78,7 @@ def verdict_fields(legs, gait, scenario, robot):
             "verdict": f"{gait}, {'locked' if locked else 'not locked'}, {by}"}
 
 
-def verdict_line(summary):
+def verdict_line(summary: Mapping[str, Any]) -> str:
     """The verdict and, per leg, the stroke kept beside the statics' stance fraction."""
     parts = []
     for leg in LEGS:

@@ -18,8 +18,10 @@ import math
 import os
 import sys
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cosim.paths import DEFAULT_URDF
 from cosim.robot.urdf_writer import METATARSUS_PAD_GAP, trunk_inertia, urdf_text  # noqa: F401  (trunk_inertia: the URDF names it)
@@ -36,7 +38,7 @@ class RobotParameter:
     hi: float
 
 
-def _p(name, default, unit, lo, hi, description):
+def _p(name: str, default: float, unit: str, lo: float, hi: float, description: str) -> RobotParameter:
     return RobotParameter(name, float(default), unit, description, float(lo), float(hi))
 
 
@@ -90,12 +92,12 @@ class RobotValueError(ValueError):
     """A robot value is unknown, not a number or out of its range; the message names it."""
 
 
-def defaults() -> dict:
+def defaults() -> dict[str, float]:
     """{name: default} of all robot values, in ROBOT_PARAMETERS order."""
     return {p.name: p.default for p in ROBOT_PARAMETERS}
 
 
-def _as_dict(values):
+def _as_dict(values: Any) -> dict[str, Any]:
     """{name: value} from a dict, a dataclass (the scenario's robot section) or None."""
     if values is None:
         return {}
@@ -104,7 +106,7 @@ def _as_dict(values):
     return dict(values)
 
 
-def robot_problems(values=None) -> list:
+def robot_problems(values: Mapping[str, Any] | Any | None = None) -> list[str]:
     """Every problem of these robot values ({name: number}, or the scenario's robot section),
     each naming the value as robot.NAME: unknown names, values that are not finite numbers
     or lie outside [lo, hi], and values that contradict each other.  [] if they are usable."""
@@ -135,7 +137,7 @@ def robot_problems(values=None) -> list:
     return problems
 
 
-def robot_values(values=None) -> dict:
+def robot_values(values: Mapping[str, Any] | Any | None = None) -> dict[str, float]:
     """All robot values, defaults updated with `values` ({name: number}, or the scenario's
     robot section), checked: RobotValueError lists robot_problems(values), if any."""
     problems = robot_problems(values)
@@ -144,12 +146,12 @@ def robot_values(values=None) -> dict:
     return {**defaults(), **{k: float(x) for k, x in _as_dict(values).items()}}
 
 
-def non_defaults(values=None) -> dict:
+def non_defaults(values: Mapping[str, Any] | Any | None = None) -> dict[str, float]:
     """{name: value} of the values that differ from their defaults."""
     return {k: x for k, x in robot_values(values).items() if x != PARAMETERS_BY_NAME[k].default}
 
 
-def urdf_for(values=None, urdf=None) -> Path:
+def urdf_for(values: Mapping[str, Any] | Any | None = None, urdf: str | Path | None = None) -> Path:
     """The URDF file a run simulates.
 
     urdf given (--urdf FILE, an explicit override): that file; the robot values must then
@@ -178,14 +180,14 @@ def urdf_for(values=None, urdf=None) -> Path:
     return path
 
 
-def generate_urdf(values: dict | None = None) -> str:
+def generate_urdf(values: Mapping[str, Any] | None = None) -> str:
     """The quadruped's URDF text for the robot values (defaults for any not given)."""
     return urdf_text(robot_values(values), ROBOT_PARAMETERS)
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> None:
     """python -m cosim.robot [NAME=VALUE ...]: print the URDF (defaults, or these values)."""
-    values = {}
+    values: dict[str, float] = {}
     for arg in (sys.argv[1:] if argv is None else argv):
         name, sep, text = arg.partition("=")
         if not sep:

@@ -2,11 +2,15 @@
 values: the trunk (a core box and two side pods), four legs of three rods and a foot pad,
 their inertia tensors about each link's centre of mass, the joints and their limits."""
 
+from __future__ import annotations
+
 import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 from lc_core.interface import LEGS
 
-G = 9.81                        # m/s^2, as in cosim.robot.RobotSpec.weight
+G = 9.81                        # m/s^2, as in cosim.plant.urdf.RobotSpec.weight
 FEMUR_RADIUS = 0.012            # m, collision/visual rods of the segments
 TIBIA_RADIUS = 0.008
 METATARSUS_RADIUS = 0.006
@@ -19,17 +23,18 @@ LEG_COLOURS = ("leg_blue", "leg_orange", "leg_blue")
 LEG_SIGNS = tuple((leg, 1 if leg[1] == "F" else -1, 1 if leg[0] == "L" else -1) for leg in LEGS)
 
 
-def _n(x):
+def _n(x: float) -> str:
     """A number as URDF text: up to 10 significant digits, no '-0'."""
     s = f"{x:.10g}"
     return "0" if s in ("-0", "0") else s
 
 
-def _i6(x):
+def _i6(x: float) -> str:
     return "0" if x == 0 else f"{x:.6g}"
 
 
-def _inertial(xyz, mass, ixx, iyy, izz, fmt=_n):
+def _inertial(xyz: str, mass: float, ixx: float, iyy: float, izz: float,
+              fmt: Callable[[float], str] = _n) -> str:
     return (f'    <inertial>\n'
             f'      <origin xyz="{xyz}" rpy="0 0 0"/>\n'
             f'      <mass value="{_n(mass)}"/>\n'
@@ -37,7 +42,7 @@ def _inertial(xyz, mass, ixx, iyy, izz, fmt=_n):
             f'    </inertial>\n')
 
 
-def _geom(tag, xyz, geometry, material=None):
+def _geom(tag: str, xyz: str, geometry: str, material: str | None = None) -> str:
     mat = f'      <material name="{material}"/>\n' if material else ""
     return (f'    <{tag}>\n'
             f'      <origin xyz="{xyz}" rpy="0 0 0"/>\n'
@@ -46,11 +51,14 @@ def _geom(tag, xyz, geometry, material=None):
             f'    </{tag}>\n')
 
 
-def _box(m, lx, ly, lz):
+def _box(m: float, lx: float, ly: float, lz: float) -> tuple[float, float, float]:
     return (m * (ly * ly + lz * lz) / 12.0, m * (lx * lx + lz * lz) / 12.0, m * (lx * lx + ly * ly) / 12.0)
 
 
-def trunk_inertia(v) -> tuple:
+Triple = tuple[float, float, float]
+
+
+def trunk_inertia(v: Mapping[str, float]) -> tuple[Triple, Triple, Triple]:
     """(core, pod, total) inertia triples (Ixx, Iyy, Izz) [kg.m^2] of the trunk, about its
     centre of mass; pod includes its own m d^2 term; total = (core + 2 pod) * scale."""
     m_pod = v["trunk_mass"] * v["trunk_pod_mass_share"] / 2.0
@@ -60,16 +68,17 @@ def trunk_inertia(v) -> tuple:
     core = _box(m_core, v["trunk_lx"], core_ly, v["trunk_lz"])
     own = _box(m_pod, v["trunk_lx"], v["trunk_pod_ly"], v["trunk_lz"])
     pod = (own[0] + m_pod * d * d, own[1], own[2] + m_pod * d * d)
-    total = tuple(v["trunk_inertia_scale"] * (c + 2.0 * q) for c, q in zip(core, pod))
+    scale = v["trunk_inertia_scale"]
+    total = (scale * (core[0] + 2.0 * pod[0]), scale * (core[1] + 2.0 * pod[1]), scale * (core[2] + 2.0 * pod[2]))
     return core, pod, total
 
 
-def _rod(m, r, length):
+def _rod(m: float, r: float, length: float) -> tuple[float, float, float]:
     ixx = m * (3.0 * r * r + length * length) / 12.0
     return ixx, ixx, m * r * r / 2.0
 
 
-def _header(v, parameters):
+def _header(v: Mapping[str, float], parameters: Sequence[Any]) -> str:
     leg = v["femur_mass"] + v["tibia_mass"] + v["metatarsus_mass"] + v["foot_mass"]
     total = v["trunk_mass"] + 4.0 * leg
     weight = total * G
@@ -113,7 +122,7 @@ def _header(v, parameters):
 """
 
 
-def _trunk(v):
+def _trunk(v: Mapping[str, float]) -> str:
     core, pod, total = trunk_inertia(v)
     m_pod = v["trunk_mass"] * v["trunk_pod_mass_share"] / 2.0
     m_core = v["trunk_mass"] - 2.0 * m_pod
@@ -145,7 +154,7 @@ def _trunk(v):
             + '  </link>\n\n')
 
 
-def _joint(name, parent, child, xyz, lower, upper, v):
+def _joint(name: str, parent: str, child: str, xyz: str, lower: float, upper: float, v: Mapping[str, float]) -> str:
     return (f'  <joint name="{name}" type="revolute">\n'
             f'    <parent link="{parent}"/>\n'
             f'    <child link="{child}"/>\n'
@@ -157,7 +166,8 @@ def _joint(name, parent, child, xyz, lower, upper, v):
             f'  </joint>\n\n')
 
 
-def _segment(link, what, length, radius, mass, colour, collision_length=None, note=""):
+def _segment(link: str, what: str, length: float, radius: float, mass: float, colour: str,
+             collision_length: float | None = None, note: str = "") -> str:
     half = f"0 0 {_n(-length / 2.0)}"
     rod = f'<cylinder radius="{_n(radius)}" length="{_n(length)}"/>'
     if collision_length is None:
@@ -175,7 +185,7 @@ def _segment(link, what, length, radius, mass, colour, collision_length=None, no
             + '  </link>\n\n')
 
 
-def _leg(leg, sx, sy, v):
+def _leg(leg: str, sx: int, sy: int, v: Mapping[str, float]) -> str:
     pi = math.pi
     hip = f"{_n(sx * v['hip_x'])} {_n(sy * v['hip_y'])} {_n(v['hip_z'])}"
     l1, l2, l3, r = v["l1"], v["l2"], v["l3"], v["foot_radius"]
@@ -217,7 +227,7 @@ def _leg(leg, sx, sy, v):
         + '  </link>\n\n')
 
 
-def urdf_text(v, parameters) -> str:
+def urdf_text(v: Mapping[str, float], parameters: Sequence[Any]) -> str:
     """The URDF text of the robot values v ({name: value}, all of them, checked); parameters:
     the robot's parameter list (cosim.robot.design.ROBOT_PARAMETERS), listed in the header."""
     return (_header(v, parameters) + _trunk(v) + "".join(_leg(leg, sx, sy, v) for leg, sx, sy in LEG_SIGNS)
