@@ -5,7 +5,7 @@
 The seed ends a stance when the foot's load falls below chi_hat once the phase gate is open
 (Section 4.4.3); to first order whether a pattern can last under that rule is statics: a
 rigid level trunk on equal vertical leg springs, the nominal pattern's feet under the hips
-(the model and what it shows: docs/studies.md, "Statics of the support").
+(the model and what it shows: docs/studies.md, "Statics of the support: why stances end early").
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The PyBullet plant: the quadruped of a URDF on the scenario's terrain, stepped at a fixed
-communication step, in the controller's convention (docs/walk-and-robot.md, "The plant and
-the sensor": the angle mapping, the physics settings, the foot force, the precision).
+communication step, in the controller's convention (the angle mapping, the physics settings,
+the foot force, the precision: docs/walk-and-robot.md, "The plant and the sensor").
 
     with Plant(DEFAULT_URDF, comm_step=1e-3, substeps=1) as plant:
         plant.reset({leg: (th1, th2, th3) for leg in LEGS})

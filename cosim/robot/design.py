@@ -6,8 +6,8 @@
 A scenario sets them as robot.NAME (`--set robot.hip_y=0.11`); urdf/quadruped.urdf is
 generate_urdf() of the defaults (`python -m cosim.robot > urdf/quadruped.urdf`, checked byte
 for byte by tests/test_robot_model.py), other values give a generated, content-hashed file
-(urdf_for).  The reasons for the defaults: docs/walk-and-robot.md, "The reasons for the
-default robot".
+(urdf_for).  Why the defaults are what they are:
+docs/walk-and-robot.md, "The reasons for the default robot".
 """
 
 from __future__ import annotations
