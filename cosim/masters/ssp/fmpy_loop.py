@@ -411,7 +411,7 @@ def _step_all(w: _Wiring, coupling: str, t: float, dt: float) -> None:
             port.do_step(t, dt)
 
 
-def _stance_error(k: float, h: float, stance: tuple, w: _Wiring) -> str:
+def _stance_error(k: int, h: float, stance: tuple, w: _Wiring) -> str:
     """The status of a controller whose stance output disagrees with the phase rule."""
     yb_at, y_at = memoryview(w.values.yb), memoryview(w.values.y)
     i = [s != (yb_at[j] != 0) for s, j in zip(stance, w.st_idx)].index(True)
