@@ -18,7 +18,7 @@ import socket
 import tempfile
 import time
 import uuid
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -89,7 +89,7 @@ class Cluster:
             self._data_f = self.client.scatter(self.data, broadcast=True, hash=False)
         return self._data_f
 
-    def submit(self, pid: str, tables: Mapping[str, Any]) -> Future:
+    def submit(self, pid: str, tables: dict[str, Any]) -> Future:
         """One walk of the scenario `tables` (Scenario.to_tables()) on a worker, under a fresh
         key; its result (outcome()) carries `pid`."""
         return self.client.submit(run_point, pid, tables, self.sha, self.broadcast(),
@@ -165,7 +165,7 @@ def worker_fmu(sha: str, data: bytes) -> tuple[str, str]:
     return _FMU_CACHE[sha]
 
 
-def run_point(pid: str, scenario_tables: Mapping[str, Any] | Scenario, fmu_sha: str, fmu_data: bytes) -> Result:
+def run_point(pid: str, scenario_tables: dict[str, Any] | Scenario, fmu_sha: str, fmu_data: bytes) -> Result:
     """One walk on a worker; never raises: {"id", "summary" (or None), "status", "worker",
     "extractions"}.  scenario_tables: Scenario.to_tables() (or a Scenario); fmu_sha,
     fmu_data: fmu_payload()'s (fmu_data may be a scattered future)."""
@@ -173,7 +173,7 @@ def run_point(pid: str, scenario_tables: Mapping[str, Any] | Scenario, fmu_sha: 
     try:
         fmu_file, unzipdir = worker_fmu(fmu_sha, fmu_data)
         sc = scenario_tables if isinstance(scenario_tables, Scenario) else Scenario.from_tables(scenario_tables)
-        s = run_walk(sc, fmu_path=fmu_file, unzipdir=unzipdir).summary
+        s = run_walk(sc, fmu_path=Path(fmu_file), unzipdir=unzipdir).summary
         return {"id": pid, "summary": s, "status": s["status"], "worker": worker, "extractions": len(EXTRACTIONS)}
     except Exception as e:  # noqa: BLE001 -- any failure is recorded, the study goes on
         return {"id": pid, "summary": None, "status": f"error: {type(e).__name__}: {e}", "worker": worker,

@@ -115,7 +115,7 @@ class RowStore:
         self.close()
 
 
-def write_walk(folder: str | Path, summary: Mapping[str, Any] | None, info: Mapping[str, Any] | None = None) -> Path:
+def write_walk(folder: str | Path, summary: dict[str, Any] | None, info: Mapping[str, Any] | None = None) -> Path:
     """A walk's folder: summary.json (the full summary, when the walk has one) and, given
     info, point.json (what the study knows of the walk: its values, status, worker)."""
     d = Path(folder)

@@ -143,7 +143,8 @@ class Bisection:
 
     def __init__(self, hi: float, rounds: int) -> None:
         self.hi, self.rounds = hi, rounds
-        self.pass_at, self.fail_at = None, None
+        self.pass_at: float | None = None
+        self.fail_at: float | None = None
         self.steps = 0
 
     def next(self) -> float | None:
@@ -190,7 +191,7 @@ def judged(row: Row) -> dict[str, Any]:
 
 def variants(scenarios: Sequence[Any], baseline: bool) -> list[Variant]:
     """[(label, scenario file or name, extra overrides)] of the scenarios (and their baselines)."""
-    out = []
+    out: list[Variant] = []
     for s in scenarios:
         label = "default" if s is None else Path(str(s)).stem if str(s).endswith(".toml") else str(s)
         out.append((label, s, []))

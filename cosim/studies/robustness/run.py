@@ -7,7 +7,7 @@ scheduler cannot be reached; 130 interrupted (rerun the same command to resume).
 
 import argparse
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Hashable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -102,7 +102,7 @@ class _Search:
         """{walk: (scenario, extra --set values)} of the walks the bisections want next."""
         return {key: (sc, extra) for key, _, _, sc, extra in self._next() if key is not None}
 
-    def record(self, done: Mapping[WalkKey, Mapping[str, Any]]) -> None:
+    def record(self, done: Mapping[Hashable, Mapping[str, Any]]) -> None:
         """Each bisection's verdict of its walk, where done has it; the undisturbed patterns."""
         for label, _, _ in self.var:
             if label not in self.pattern0 and (label, UNDISTURBED, 0.0) in done:

@@ -103,7 +103,7 @@ TargetWalk = tuple[str, Target | None, float, str, dict[str, Any]]   # (label, t
 def walks(var: Sequence[Variant], overrides: Sequence[str]) -> list[TargetWalk]:
     """[(label, target or None, value, phase, scenario tables)]: per variant its undisturbed
     walk and each target's walks."""
-    out = []
+    out: list[TargetWalk] = []
     for label, sc, extra in var:
         base = Scenario.load(sc, [*overrides, *extra])
         mass = load_robot(urdf_for(base.robot)).total_mass
@@ -132,13 +132,13 @@ def rows(results: Sequence[tuple[str, Target | None, float, str, Result]]) -> li
 
 def met(table: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, tuple[int, int]]]:
     """{label: {target text: (walks passed, walks)}}."""
-    out = {}
+    out: dict[str, dict[str, list[int]]] = {}
     for row in table:
         if row["target"]:
             n = out.setdefault(row["label"], {}).setdefault(row["target"], [0, 0])
             n[0] += bool(row["passed"])
             n[1] += 1
-    return {label: {k: tuple(v) for k, v in by.items()} for label, by in out.items()}
+    return {label: {k: (v[0], v[1]) for k, v in by.items()} for label, by in out.items()}
 
 
 def write(out: str | Path, table: Sequence[Mapping[str, Any]], meta: Mapping[str, Any]) -> None:

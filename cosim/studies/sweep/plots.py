@@ -40,18 +40,19 @@ def pair_offsets(row: Mapping[str, str]) -> dict[str, float | None]:
     """{'LF-LH': ..., 'RF-RH': ..., 'LF-RF': ..., 'LH-RH': ...} from a row's per-leg phase
     offsets (relative to LF): circular differences in [0, 1), None where unknown."""
     off = {leg: value(row.get(f"{leg}_phase_offset")) for leg in LEGS}
-    res = {}
+    res: dict[str, float | None] = {}
     for label, a, b in PAIRS:
-        if off[a] is None or off[b] is None:
-            res[label] = None
+        lead, follow = off[a], off[b]
+        if isinstance(lead, float) and isinstance(follow, float):
+            res[label] = (follow - lead) % 1.0
         else:
-            res[label] = (off[b] - off[a]) % 1.0
+            res[label] = None
     return res
 
 
 def _groups(grid: Grid, points: Sequence[Point], rows: Mapping[str, Row]) -> Groups:
     """grid-value tuple -> list of rows (the repeats with a walk result)."""
-    groups = {}
+    groups: Groups = {}
     for p in points:
         key = tuple(p.values[n] for n, _ in grid)
         groups.setdefault(key, [])
@@ -63,7 +64,9 @@ def _groups(grid: Grid, points: Sequence[Point], rows: Mapping[str, Row]) -> Gro
 
 def _wrap_breaks(x: Sequence[float], m: Sequence[float], s: Sequence[float]) -> tuple[list, list, list]:
     """Break the line where a phase jumps by more than half a cycle (a wrap at 0/1)."""
-    xo, mo, so = [], [], []
+    xo: list[float] = []
+    mo: list[float] = []
+    so: list[float] = []
     for i, (xi, mi, si) in enumerate(zip(x, m, s)):
         if i and math.isfinite(mi) and math.isfinite(mo[-1]) and abs(mi - mo[-1]) > 0.5:
             xo.append((xi + xo[-1]) / 2)

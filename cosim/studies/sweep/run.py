@@ -126,6 +126,7 @@ def _walk(cluster: Cluster, walks: list[Point], record: Record, report: SweepRep
     t_submit = time.perf_counter()
     by_key = {}
     for p in walks:
+        assert p.scenario is not None, p.id        # the walks are the points with a scenario
         f = cluster.submit(p.id, p.scenario.to_tables())
         by_key[f.key] = (f, p)
     for f, res in finished(f for f, _ in by_key.values()):

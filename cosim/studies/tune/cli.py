@@ -16,7 +16,7 @@ from cosim.studies.tune.problem import TuneError, make_problem
 from cosim.studies.tune.run import run_tune
 
 
-def parse_int(text: str | int | None, flag: str, lo: int) -> int:
+def parse_int(text: str | int, flag: str, lo: int) -> int:
     """An integer argument of at least lo, or a TuneError naming the flag."""
     try:
         v = int(text)
@@ -134,8 +134,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     rep = run_tune(problem, args.study, trials, seed=seed, scheduler=args.scheduler, workers=workers,
                    progress=not args.quiet, log=log)
+    params = (rep.best_params or {}).items()
     best = (f"best trial {rep.best_trial}: {problem.objective.spec} = {rep.best_value:.4g} at "
-            + ", ".join(f"{n} = {v:.4g}" if isinstance(v, float) else f"{n} = {v}" for n, v in rep.best_params.items())
+            + ", ".join(f"{n} = {v:.4g}" if isinstance(v, float) else f"{n} = {v}" for n, v in params)
             if rep.best_trial is not None else "no completed trial")
     print(f"{rep.out}: {rep.trials} trials in the study ({rep.ran} ran now on {rep.workers} workers, {rep.fell} fell, "
           f"{rep.errors} errors, {time.perf_counter() - t0:.0f} s); {best}")

@@ -2,7 +2,7 @@
 workers (cosim.studies.cluster), each trial told with its objective as its walks finish."""
 
 import contextlib
-from collections.abc import Iterator
+from collections.abc import Hashable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -79,7 +79,7 @@ class _Trials:
     def __init__(self, study: optuna.Study, problem: Problem, out: Path, report: TuneReport) -> None:
         self.study, self.problem, self.out, self.report = study, problem, out, report
         self.bar: tqdm | None = None
-        self.in_flight: dict[str, tuple[optuna.Trial, int]] = {}   # future key -> (trial, start index)
+        self.in_flight: dict[Hashable, tuple[optuna.Trial, int]] = {}   # future key -> (trial, start index)
         self.pending: dict[int, list[Result | None]] = {}         # trial number -> its walks' results
         self.asked = 0
 
@@ -89,9 +89,10 @@ class _Trials:
         self._submit(cluster, queue, todo)
         for f in queue:
             trial, k = self.in_flight.pop(f.key)
-            done = self.pending[trial.number]
-            done[k] = outcome(f)
-            if all(r is not None for r in done):
+            walks = self.pending[trial.number]
+            walks[k] = outcome(f)
+            done = [r for r in walks if r is not None]
+            if len(done) == len(walks):
                 del self.pending[trial.number]
                 self._conclude_trial(trial, done)
                 self._submit(cluster, queue, todo)
@@ -148,8 +149,8 @@ class _Trials:
             self.study.tell(trial, value)
         else:
             self.study.tell(trial, state=state)
-        for k, sm in enumerate(summaries or []):        # one summary per start set
-            write_walk(self.out / "trials" / str(trial.number) / (f"start-{k}" if k else ""), sm)
+        for i, sm in enumerate(summaries or []):        # one summary per start set
+            write_walk(self.out / "trials" / str(trial.number) / (f"start-{i}" if i else ""), sm)
         write_trials_csv(self.study, self.out / "trials.csv")
         write_best(self.study, self.problem, self.out / "best.toml")
         if self.bar is not None:
