@@ -58,7 +58,7 @@ class WalkResult:
     records: np.ndarray
     summary: dict
     transitions: list = field(default_factory=list)
-    urdf: Path = None       # the URDF simulated (None: urdf/quadruped.urdf, as the plant FMU bundles)
+    urdf: Path | None = None     # the URDF simulated (None: urdf/quadruped.urdf, as the plant FMU bundles)
 
 
 def summarize(rec: np.ndarray, transitions: list, scenario, end: WalkEnd) -> dict:

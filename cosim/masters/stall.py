@@ -10,7 +10,7 @@ from cosim.analysis.verdict import STALLED
 class StallWatch:
     """The scenario's stall watch for one walk, fed at the records."""
 
-    def __init__(self, scenario):
+    def __init__(self, scenario) -> None:
         self.window = scenario.stall.window_s
         self.min_progress = scenario.stall.min_progress_m
         self._history: list[tuple[float, float, int]] = []     # (t, progress, transitions)

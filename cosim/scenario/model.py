@@ -325,7 +325,7 @@ class Scenario:
         resolved (the URDF of the [robot] values, or the explicit urdf) and every value
         validated against it, every problem reported in one ScenarioError."""
         tables = default_tables()
-        problems = []
+        problems: list[str] = []
         if path is not None:
             _merge(tables, _load_toml(path), "", problems)
         for item in overrides:
@@ -353,13 +353,14 @@ class Scenario:
                 {**common, **own}, lambda k, leg=leg, own=own: f"controller.{leg}" if k in own else "controller",
                 problems)
         spec = None
-        if dataclasses.is_dataclass(sections["robot"]):        # (else its problems are listed)
+        robot = sections["robot"]
+        if isinstance(robot, Robot):                          # (else its problems are listed)
             try:
-                spec = _robot(tuple(sorted(dataclasses.asdict(sections["robot"]).items())),
+                spec = _robot(tuple(sorted(dataclasses.asdict(robot).items())),
                               None if urdf is None else str(urdf))
             except RobotValueError as e:
                 problems.append(str(e))
-        if dataclasses.is_dataclass(sections["start"]):
+        if isinstance(sections["start"], Start):
             # (bad values replaced by defaults above; a bad robot's legs checked on the default robot)
             problems += _controller_problems(controllers, sections["start"], (spec or _robot((), None)).l)
         problems = list(dict.fromkeys(problems))      # a common value's problem once, not per leg
