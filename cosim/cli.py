@@ -23,8 +23,8 @@ from cosim.output.results import new_run_dir, write_all
 from cosim.scenario.model import Scenario, ScenarioError
 from cosim.scenario.named import add_parser as add_scenarios_parser
 from cosim.studies.robustness.run import add_parser as add_robustness_parser
-from cosim.studies.sweep import add_parser as add_sweep_parser
-from cosim.studies.tune import add_parser as add_tune_parser
+from cosim.studies.sweep.cli import add_parser as add_sweep_parser
+from cosim.studies.tune.cli import add_parser as add_tune_parser
 from lc_core.interface import LEGS
 
 
@@ -175,7 +175,7 @@ def build_parser():
     add_tune_parser(sub)
     # statics: the static leg loads of the nominal patterns (cosim/analysis/statics.py)
     add_statics_parser(sub)
-    # robustness: the margins against terrain, pushes and payloads (cosim/robustness*.py)
+    # robustness: the margins against terrain, pushes and payloads (cosim/studies/robustness/)
     add_robustness_parser(sub)
     # scenarios: the named scenarios shipped with the package (cosim/scenario/named.py)
     add_scenarios_parser(sub)

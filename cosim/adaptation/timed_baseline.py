@@ -16,7 +16,7 @@ ablation.timed_transitions switches it on (native master only).
 """
 
 from cosim.adaptation.base import Adaptation, WalkContext
-from cosim.scenario.model import ScenarioError
+from cosim.scenario.errors import ScenarioError
 from lc_core.oscillator import TWO_PI, phi_AEP
 
 LOADED = 1.0e3      # N: above any unloading threshold chi_hat + chi_mod a scenario admits

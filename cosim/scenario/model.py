@@ -42,6 +42,7 @@ from cosim.plant.sensor import SensorParams
 from cosim.robot import RobotSpec, RobotValueError, load_robot, urdf_for
 from cosim.robot.design import ROBOT_PARAMETERS
 from cosim.scenario import named as named_scenarios
+from cosim.scenario.errors import ScenarioError
 from cosim.scenario.sections import (
     ARRAY_PARAMS,
     CONTROLLER_KEYS,
@@ -75,17 +76,6 @@ from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "default_scenario.toml"
 
 
-class ScenarioError(ValueError):
-    """An invalid scenario; .problems names every invalid value (the message lists them)."""
-
-    def __init__(self, problems):
-        self.problems = [problems] if isinstance(problems, str) else list(problems)
-        if len(self.problems) == 1:
-            text = self.problems[0]
-        else:
-            text = f"{len(self.problems)} problems in the scenario:\n" + "\n".join(
-                f"  - {p}" for p in self.problems)
-        super().__init__(text)
 
 
 @functools.lru_cache(maxsize=64)

@@ -13,7 +13,7 @@ from optuna.trial import TrialState
 from tqdm import tqdm
 
 from cosim.analysis.objectives import offsets
-from cosim.scenario.model import ScenarioError
+from cosim.scenario.errors import ScenarioError
 from cosim.studies.cluster import Cluster, Log, Result, open_cluster, outcome
 from cosim.studies.store import write_walk
 from cosim.studies.tune.plots import make_plots
