@@ -51,6 +51,10 @@ def test_the_headline_figures_are_all_measured():
         for what, fid in missing)
 
 
+IN_GIT = subprocess.run(["git", "rev-parse", "--is-inside-work-tree"], cwd=ROOT, capture_output=True).returncode == 0
+
+
+@pytest.mark.skipif(not IN_GIT, reason="not a git checkout: a figure's commit cannot be compared with the tree")
 @pytest.mark.parametrize("fid", sorted(DATA["figures"]))
 def test_the_figure_is_not_stale(fid):
     f = DATA["figures"][fid]
@@ -58,6 +62,7 @@ def test_the_figure_is_not_stale(fid):
     assert not why, f"figure {fid} is stale ({'; '.join(why)}): measure it again with `{f['command']}`, {REMEASURE}"
 
 
+@pytest.mark.skipif(not IN_GIT, reason="not a git checkout: the tracked files are unknown")
 @pytest.mark.parametrize("part", figures.PARTS)
 def test_every_declared_source_exists(part):
     """A dependency that matches no tracked file would make its figures never stale."""
