@@ -512,7 +512,7 @@ def render_speed(figs: dict) -> list[str]:
                      f"{v('speed.scaling_longest_over_shortest_cpu'):.2f}", ""))
     if have(figs, "speed.peak_rss_mb_60s"):
         rows.append(("peak RSS of a 60 s walk", f"{v('speed.peak_rss_mb_60s'):.1f} MB",
-                     _target(figs, "peak_rss_mb_60s", "")))
+                     _target(figs, "peak_rss_mb_60s")))
     return lines + table(("figure", "measured", "target"), rows)
 
 

@@ -157,3 +157,39 @@ def test_the_checker_finds_an_uncommitted_change_and_a_foreign_commit(tree):
 def test_a_missing_figure_renders_as_not_measured():
     rows = dict((what, fig) for what, fig, _ in figures.headline({}))
     assert rows["mutation score"].startswith("not measured (`benchmarks/figures.py --only mutation`)")
+
+
+def made_up(part, values):
+    prov = {"part": part, "command": figures.PARTS[part].command, "commit": "0" * 40, "dirty_sources": [],
+            "machine": {"cpus": 2, "cpu": "Some CPU", "python": "3.11.7"}, "depends_on": ["cosim/"]}
+    return {f"{part}.{k}": {"value": v, **prov} for k, v in values.items()}
+
+
+def test_the_speed_and_mutation_tables_render_from_their_files():
+    """The benchmark's and the mutation run's JSON, read as figures.py reads them, give the
+    tables of docs/benchmarks.md (with the benchmark's own targets)."""
+    from run import TARGETS
+    run = {k: 2.0 for k in figures.SPEED_KEYS}
+    run.update(mode="full", fmu_over_direct=1.47, realtime_factor_fmu=12.5,
+               variants={"fmu": {"us_per_step": 127.0, "cpu_over_wall": 0.98}, "direct": {"us_per_step": 86.0}},
+               scaling={"longest_over_shortest": 1.05, "longest_over_shortest_cpu": 0.99},
+               targets={"fmu_over_direct": {"met": False}, "realtime_factor_fmu": {"met": True}},
+               walk={"duration_s": 20.0, "reps": 5}, machine={"loadavg_start": [0.5, 0, 0], "loadavg_end": [0.9, 0, 0]})
+    speed = "\n".join(figures.render_speed(made_up("speed", figures.speed_figures(run))))
+    op, bound = TARGETS["fmu_over_direct"]
+    assert f"| fmu / direct | 1.47 | {'≤' if op == '<=' else '≥'} {bound:g}, not met |" in speed
+    assert "| fmu walk, µs per step | 127 |" in speed and "(wall; CPU) | 1.05; 0.99 |" in speed
+    with pytest.raises(figures.FiguresError, match="full run"):
+        figures.speed_figures(dict(run, mode="quick"))
+
+    from mutation import PATTERNS
+    modules = {"lc_core.controller": {"killed": 900, "survived": 0, "equivalent": 10},
+               "lc_core.coordination": {"killed": 200, "survived": 1, "equivalent": 4},
+               "fmu_src.fmu_base": {"killed": 600, "survived": 0, "equivalent": 67}}
+    mut = {"patterns": PATTERNS, "killed": 1700, "survived": 1, "equivalent": 81, "score": 1700 / 1701,
+           "modules": modules, "wall_time_total_s": 416.0, "stale_equivalents": [], "no_tests": ["a"] * 85}
+    text = "\n".join(figures.render_mutation(made_up("mutation", figures.mutation_figures(mut))))
+    assert "killed **1,700**, survived **1**, equivalent 81" in text and "score **0.999**" in text
+    assert "trajectory) | 900, 200 | 10, 4 | 1 |" in text and "| `fmu_src.fmu_base` | 600 | 67 | 0 |" in text
+    with pytest.raises(figures.FiguresError, match="some patterns only"):
+        figures.mutation_figures(dict(mut, patterns=["lc_core.*"]))
