@@ -17,7 +17,8 @@ from cosim.analysis import statics
 from cosim.analysis.objectives import ObjectiveError, template_key
 from cosim.analysis.verdict import verdict_line
 from cosim.build import add_parser as add_build_parser
-from cosim.masters import MASTERS, run_walk
+from cosim.masters import run_walk
+from cosim.masters.ssp import MASTERS
 from cosim.masters.ssp.pack import write_ssps
 from cosim.output.results import new_run_dir, write_all
 from cosim.scenario.model import Scenario, ScenarioError

@@ -63,7 +63,7 @@ MODEL_IDENTIFIER3 = MODEL_IDENTIFIER + "3"            # the FMI 3.0 one (fmu_src
 PLANT_IDENTIFIER = "QuadrupedPlant"
 COORDINATION_IDENTIFIER = "Coordination"
 LINUX_BINARY = f"binaries/linux64/{MODEL_IDENTIFIER}.so"   # the loader, the FMU's only binary
-RUNTIME_FILE = "python_runtime.txt"                        # under resources/
+RUNTIME_FILE = loader.RUNTIME_FILE                          # under resources/ (the loader's)
 PYTHONFMU_VERSION = "0.7.0"  # the loader (lc_pymodel.h) speaks this version's run-time protocol
 # pythonfmu's run-time part, bundled as resources/<prefix>_pythonfmu/ (its __init__.py imports the builder)
 PYTHONFMU_RUNTIME = ("_version.py", "default_experiment.py", "enums.py", "fmi2slave.py", "logmsg.py", "variables.py")

@@ -8,8 +8,6 @@ the SSP masters (ssp: packing, fmpy's and libcosim's loops).
 
 from __future__ import annotations
 
-MASTERS = ("native", "fmpy-ssp", "libcosim")
-
 
 def run_walk(scenario, master: str = "native", **options):
     """One walk of a resolved scenario with a master; a WalkResult (cosim.analysis.summary).
@@ -18,7 +16,7 @@ def run_walk(scenario, master: str = "native", **options):
     if master == "native":
         from cosim.masters.native import run_walk as native
         return native(scenario, **options)
+    from cosim.masters.ssp import MASTERS, run_walk_ssp
     if master in MASTERS:
-        from cosim.masters.ssp import run_walk_ssp
         return run_walk_ssp(scenario, master=master, **options)
     raise ValueError(f"unknown master {master!r} (known: {', '.join(MASTERS)})")

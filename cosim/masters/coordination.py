@@ -10,7 +10,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from cosim.adaptation.base import Adaptation
-from cosim.build import ensure_coordination_fmu
 from cosim.masters.banks import DirectCoordination, FMUCoordination
 
 
@@ -37,11 +36,17 @@ class CoordinationAdaptation(Adaptation):
 def coordination(scenario, legs, backend: str, fmu_path: Path | None,
                  stance, phi) -> CoordinationAdaptation | None:
     """The scenario's coordination ([coordination] or [inhibition] on), initialized with the
-    controllers' start stance and phase; None without one."""
+    controllers' start stance and phase (backend "fmu": Coordination.fmu at fmu_path,
+    "direct": the core); None without one."""
     if not scenario.coordinated:
         return None
     params = scenario.coordination_params()
-    made = (FMUCoordination(ensure_coordination_fmu(fmu_path), legs, params) if backend == "fmu"
-            else DirectCoordination(legs, params))
+    made: FMUCoordination | DirectCoordination
+    if backend == "fmu":
+        if fmu_path is None:
+            raise ValueError("the coordination of backend 'fmu' needs its Coordination.fmu")
+        made = FMUCoordination(fmu_path, legs, params)
+    else:
+        made = DirectCoordination(legs, params)
     made.initialize(0.0, stance, phi)
     return CoordinationAdaptation(made)

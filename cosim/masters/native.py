@@ -27,7 +27,7 @@ import numpy as np
 from cosim.adaptation.base import Adaptation, WalkContext
 from cosim.adaptation.registry import adaptations as scenario_adaptations
 from cosim.analysis.summary import Transition, WalkEnd, WalkResult, record_dtype, summarize
-from cosim.build import ensure, ensure_fmu
+from cosim.build.ensure import ensure, ensure_coordination_fmu, ensure_fmu
 from cosim.masters.banks import ControllerError, DirectBank, FMUBank
 from cosim.masters.banks3 import FMU3Bank
 from cosim.masters.coordination import coordination
@@ -76,7 +76,8 @@ def run_walk(scenario: Scenario, *, backend: str = "fmu", fmu_path: Path | None 
         loop.disturb.place(plant)
         bank = _bank(backend, fmi, fmu_path, params, unzipdir)
         bank.initialize(0.0, plant.read_inputs())
-        coord = coordination(scenario, LEGS, backend, coordination_fmu, bank.stance, bank.phi)
+        coord_fmu = ensure_coordination_fmu(coordination_fmu) if scenario.coordinated and backend == "fmu" else None
+        coord = coordination(scenario, LEGS, backend, coord_fmu, bank.stance, bank.phi)
         if coord is not None:
             adaptations.insert(0, coord)
         loop.settle(bank, adaptations)

@@ -39,8 +39,8 @@ from pathlib import Path
 
 from cosim.plant import terrain
 from cosim.plant.sensor import SensorParams
-from cosim.robot import RobotSpec, RobotValueError, load_robot, urdf_for
-from cosim.robot.design import ROBOT_PARAMETERS
+from cosim.plant.urdf import RobotSpec, load_robot
+from cosim.robot.design import ROBOT_PARAMETERS, RobotValueError, urdf_for
 from cosim.scenario import named as named_scenarios
 from cosim.scenario.errors import ScenarioError
 from cosim.scenario.sections import (

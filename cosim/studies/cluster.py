@@ -26,7 +26,7 @@ from typing import Any
 from dask.distributed import Client, Future, LocalCluster, as_completed
 from fmpy import extract
 
-from cosim.build import ensure_fmu
+from cosim.build.ensure import ensure_fmu
 from cosim.masters.native import run_walk
 from cosim.scenario.model import Scenario, ScenarioError
 

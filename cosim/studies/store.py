@@ -125,3 +125,14 @@ def write_walk(folder: str | Path, summary: dict[str, Any] | None, info: Mapping
     if info is not None:
         (d / "point.json").write_text(json.dumps(info, indent=2) + "\n")
     return d
+
+def value(text: str | None) -> bool | float | str | None:
+    """A stored CSV cell as a Python value: None, bool, float or str."""
+    if text is None or text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    try:
+        return float(text)
+    except ValueError:
+        return text

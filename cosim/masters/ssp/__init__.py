@@ -17,7 +17,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from cosim.masters import MASTERS
 from cosim.masters.ssp.fmpy_loop import COUPLINGS, run_fmpy
 from cosim.masters.ssp.pack import check_robot, write_ssp  # noqa: F401  (write_ssp: the packing, for the callers of run_walk_ssp)
 
@@ -25,6 +24,7 @@ if TYPE_CHECKING:
     from cosim.analysis.summary import WalkResult
     from cosim.scenario.model import Scenario
 
+MASTERS = ("native", "fmpy-ssp", "libcosim")   # cosim walk --master
 __all__ = ["COUPLINGS", "MASTERS", "run_walk_ssp", "write_ssp"]
 
 

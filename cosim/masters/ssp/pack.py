@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from cosim.build import ensure
+from cosim.build.ensure import ensure
 from cosim.build.ssp import COORDINATION_COMPONENT, LEG_COMPONENT, PLANT_COMPONENT, pack_ssp
 from cosim.plant import terrain
 from cosim.plant.bullet_plant import Plant

@@ -9,9 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from cosim.output.plots import hildebrand_plot, plt  # (pyplot with the Agg backend cosim.output.plots selects)
-from cosim.studies.store import Row
+from cosim.studies.store import Row, value
 from cosim.studies.sweep.grid import Grid, Point
-from cosim.studies.sweep.store import value
 from lc_core.interface import LEGS
 
 # (label, leading leg, following leg): offset = phase by which the second leg's

@@ -64,16 +64,6 @@ def make_row(point: Point, summary: dict | None, status: str, worker: str = "") 
     return {k: _cell(v) for k, v in row.items()}
 
 
-def value(text: str | None) -> bool | float | str | None:
-    """A sweep.csv cell as a Python value: None, bool, float or str."""
-    if text is None or text == "":
-        return None
-    if text in ("True", "False"):
-        return text == "True"
-    try:
-        return float(text)
-    except ValueError:
-        return text
 
 
 def write_point(out: str | Path, point: Point, summary: dict | None, status: str, worker: str) -> Path:
