@@ -14,6 +14,7 @@ from pathlib import Path
 
 from . import paths
 from .build import add_parser as add_build_parser
+from .engines import ENGINES
 from .master import run_walk
 from .named_scenarios import add_parser as add_scenarios_parser
 from .results import new_run_dir, write_all
@@ -34,6 +35,8 @@ def cmd_walk(args):
         overrides.append(f"sim.duration={args.duration}")
     if args.comm_step is not None:
         overrides.append(f"sim.comm_step={args.comm_step}")
+    if args.engine is not None:
+        overrides.append(f"sim.engine={args.engine}")
     scenario = Scenario.load(args.scenario, overrides, robot.l)
     out = new_run_dir("walk", args.out)
     frames = []
@@ -119,6 +122,8 @@ def build_parser():
                    help="native: cosim.master with PyBullet in-process (default); fmpy-ssp / libcosim: "
                         "QuadrupedWalk.ssp (plant FMU + four controller FMUs) run by fmpy's SSP support or "
                         "libcosim, Jacobi coupling (docs/ssp-and-masters.md)")
+    w.add_argument("--engine", help=f"the plant's physics engine: {' or '.join(ENGINES)} (scenario sim.engine; "
+                                    "docs/mujoco.md)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_walk)
     # sweep: a grid of walks on Dask; arguments and command in cosim/sweep/cli.py

@@ -27,8 +27,8 @@ from .build import ensure, ensure_coordination_fmu, ensure_fmu
 from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBank, FMUCoordination
 from .controllers3 import FMU3Bank
 from .disturbance import Disturbances
+from .engines import plant_class
 from .load_threshold import LoadThreshold
-from .plant import Plant
 from .progress import progress_bar
 from .robot import load_robot
 from .robot_model import RobotValueError, urdf_for
@@ -55,7 +55,8 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     (f_n, theta[1..3], dtheta[1..3]) on their way from the plant (fault injection in tests).
     unzipdir, if given, is an existing extraction of the FMU, reused (not deleted) by FMUBank.
     plant_type, if given, is the plant class to run (a subclass of cosim.plant.Plant, e.g.
-    one recording its calls, as benchmarks/run.py does); default cosim.plant.Plant.
+    one recording its calls, as benchmarks/run.py does); default the scenario's sim.engine's
+    (cosim.engines.plant_class).
     coordination_fmu: Coordination.fmu to run with scenario coordination.enabled and backend
     "fmu" (default fmus/Coordination.fmu, built when missing or stale).
     fmi: 2 (LegController.fmu) or 3 (LegController3.fmu, FMI 3.0: cosim/controllers3.py).
@@ -90,7 +91,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
     adapt = (LoadThreshold([params[leg]["chi_hat"] for leg in LEGS], robot.weight / 4, scenario.adaptation.tau_s, h)
              if scenario.adaptation.load_threshold else weight_threshold(scenario, params, LEGS, robot.weight, h))
     wall0 = time.perf_counter()
-    plant = (plant_type or Plant)(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
+    plant = (plant_type or plant_class(scenario.sim.engine))(urdf=robot.urdf, comm_step=h, substeps=pl.substeps,
                   sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui,
                   terrain=scenario.terrain_values)
     bank = coord = None

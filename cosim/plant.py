@@ -264,6 +264,23 @@ class Plant(Perturbations):
         otherwise at base_height [m].  Resets the time to 0, the torques to 0 and the
         force sensors (f_n = 0 until the first step)."""
         cid = self.client
+        q = self._joint_angles(theta, tolerance)
+        for jid, qi in zip(self._joint_ids, q):
+            p.resetJointState(self.robot, jid, qi, 0.0, physicsClientId=cid)
+        if base_height is None:
+            z0 = 1.0
+            self._set_trunk_frame((0.0, 0.0, z0))
+            states = p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
+                                     physicsClientId=cid)
+            lowest = min(s[4][2] for s in states) - self.spec.foot_radius
+            base_height = z0 - lowest + start_height(self.terrain)
+        self._set_trunk_frame((0.0, 0.0, float(base_height)))
+        self._restart()
+        return float(base_height)
+
+    def _joint_angles(self, theta: Mapping, tolerance: float) -> list:
+        """The twelve URDF joint angles of theta = {leg: (th1, th2, th3)}, checked: every leg
+        there, finite, within the joint limits (+- tolerance)."""
         q = []
         for leg in LEGS:
             if leg not in theta:
@@ -277,16 +294,11 @@ class Plant(Perturbations):
                 leg, j = LEGS[i // 3], i % 3
                 raise ValueError(f"reset: leg {leg} theta{j + 1} maps to {JOINT_KINDS[j]} angle "
                                  f"{qi:.6g} rad outside the joint limits [{lo:.6g}, {hi:.6g}]")
-        for jid, qi in zip(self._joint_ids, q):
-            p.resetJointState(self.robot, jid, qi, 0.0, physicsClientId=cid)
-        if base_height is None:
-            z0 = 1.0
-            self._set_trunk_frame((0.0, 0.0, z0))
-            states = p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
-                                     physicsClientId=cid)
-            lowest = min(s[4][2] for s in states) - self.spec.foot_radius
-            base_height = z0 - lowest + start_height(self.terrain)
-        self._set_trunk_frame((0.0, 0.0, float(base_height)))
+        return q
+
+    def _restart(self) -> None:
+        """After a placement: time 0, torques 0, the force sensors reset (f_n = 0 until the
+        first step)."""
         self.time = 0.0
         self._tau = [0.0] * 12
         for s in self._sensors:
@@ -294,7 +306,6 @@ class Plant(Perturbations):
         self._f = [0.0] * 4
         self._raw = [0.0] * 4
         self._contact = [False] * 4
-        return float(base_height)
 
     # ------------------------------------------------------------ torques
     def set_torques(self, tau):

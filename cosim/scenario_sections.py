@@ -17,6 +17,7 @@ from lc_core import params as lc_params
 from lc_core.interface import PARAMETER_DEFAULTS, PARAMETERS
 
 from . import terrain
+from .engines import ENGINES
 from .robot_model import PARAMETERS_BY_NAME
 
 # FMU parameters the scenario does not set: l[j] come from the URDF, the start phase from [start]
@@ -101,6 +102,7 @@ class Sim:
     output_interval: float = check(0.0, lo_open=True)   # s, sampling of results.csv
     warmup: float = check(0.0)                          # s, excluded from the gait figures
     settle: float = check(0.0)                          # s, before t = 0, controllers' clocks stopped
+    engine: str = choice(*ENGINES)                      # the plant's physics engine (cosim/engines.py)
 
     def problems(self):
         if self.output_interval < self.comm_step:
