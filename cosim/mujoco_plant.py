@@ -28,8 +28,12 @@ Contact options (the reasons: docs/mujoco.md).
   damping c with a quarter of the robot's mass m: MuJoCo's contact is a mass-normalised
   spring-damper, its natural frequency 1 / (timeconst dampratio) and damping ratio
   dampratio are set to the pad's, sqrt(k / m) and c / (2 sqrt(k m)) (67 rad/s, 0.67 for
-  the default robot); solimp SOLIMP.  It sinks less than PyBullet's pad at rest (MuJoCo's
-  impedance takes most of the load as a constraint; docs/mujoco.md gives the figures).
+  the default robot); solimp SOLIMP: a constant impedance d = 0.83, the value at which
+  the standing robot's feet sink as deep as PyBullet's pads (2.3 mm).  MuJoCo's contact
+  is a constraint regularised in acceleration space: a foot's sink is about
+  (1 - d) tc^2 dr^2 f / m_eff, with m_eff the light effective mass of the foot, so
+  MuJoCo's default d = 0.9-0.95 sinks 1 mm and d = 0.4 sinks 8 mm (docs/mujoco.md has
+  the walks of each).
 - Integrator implicitfast, time step h = comm_step / substeps as PyBullet's, Newton
   solver, gravity along -z (tilted on a slope, as cosim.terrain does it).
 
@@ -67,7 +71,7 @@ from .terrain import (
 )
 
 IMPRATIO = 100.0                          # frictional-to-normal impedance ratio (elliptic cone)
-SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)     # MuJoCo's default impedance: d from 0.9 to 0.95 over 1 mm
+SOLIMP = (0.83, 0.83, 0.001, 0.5, 2.0)    # impedance d = 0.83 at any depth (docs/mujoco.md: why)
 DEFAULT_LINK_FRICTION = 0.5               # PyBullet's lateral friction of a link without <contact>
 ROBOT_BIT, TERRAIN_BIT = 2, 1             # contype/conaffinity: robot geoms touch terrain geoms only
 TERRAIN_RGBA = (0.55, 0.5, 0.45, 1.0)
@@ -179,6 +183,7 @@ class MujocoPlant(Plant):
         self._ms = ms
         self.model = ms.compile()
         self.data = mj.MjData(self.model)
+        mj.mj_forward(self.model, self.data)        # (the frames of the geoms, before any reset)
         self._index()
         self._tau = [0.0] * 12
         self._sensors = [ForceSensor.from_params(self.sensor_params, self.comm_step) for _ in LEGS]
