@@ -1,13 +1,14 @@
 """The physics floor: the walk's own torques recorded from a direct walk and played back to
-the Plant alone (replay, hold, zero), and the bare physics step (PyBullet's torque
-application and stepSimulation, nothing else)."""
+the Plant alone (replay, hold, zero), and the bare physics step (the engine's torque
+application and step, nothing else: PyBullet's setJointMotorControlArray and stepSimulation,
+MuJoCo's qfrc_applied and mj_step), on the scenario's engine (sim.engine)."""
 
 import time
 from collections.abc import Mapping
 
 import pybullet as p
 
-from cosim import plant as plant_mod
+from cosim.engines import plant_class
 from cosim.master import run_walk
 from lc_core.interface import LEGS
 
@@ -16,16 +17,17 @@ from bench_walks import loop_shape
 
 class PlantRecorder:
     """Records what a run_walk does to its Plant (constructor arguments, reset, every
-    set_torques): run_walk(..., plant_type=recorder.plant_type) runs a Plant subclass
-    that records each call and then does what Plant does."""
+    set_torques): run_walk(..., plant_type=recorder.plant_type) runs a subclass of the
+    engine's plant class `base` that records each call and then does what that class does."""
 
-    def __init__(self):
+    def __init__(self, base):
+        self.base = base
         self.init = None
         self.reset = None
         self.torques = []
         rec = self
 
-        class RecordingPlant(plant_mod.Plant):
+        class RecordingPlant(base):
             def __init__(self, *a, **k):
                 rec.init = (a, dict(k))
                 super().__init__(*a, **k)
@@ -47,7 +49,7 @@ class PlantRecorder:
 
 def record_walk(sc):
     """One direct walk (identical to the fmu walk, tests/test_walk.py) with its plant calls recorded."""
-    rec = PlantRecorder()
+    rec = PlantRecorder(plant_class(sc.sim.engine))
     res = run_walk(sc, backend="direct", plant_type=rec.plant_type)
     _, n_settle, n, _ = loop_shape(sc)
     if rec.init is None or rec.reset is None or len(rec.torques) != n_settle + n:
@@ -61,7 +63,7 @@ def settled_plant(rec, n_settle, trunk_reads=False):
     torques (reading the legs each step as the master does); trunk_reads: also the
     master's two trunk reads before and after the settling.  The caller closes it."""
     a, k = rec.init
-    plant = plant_mod.Plant(*a, **k)
+    plant = rec.base(*a, **k)
     try:
         theta, ra, rk = rec.reset
         plant.reset(theta, *ra, **rk)
@@ -119,6 +121,10 @@ def floor_run(sc, rec, mode):
 
 
 def contacts_of(plant):
+    if getattr(plant, "engine", "pybullet") == "mujoco":
+        d = plant.data
+        pads = [int(plant._geom_leg[g1] >= 0 or plant._geom_leg[g2] >= 0) for g1, g2 in d.contact.geom[:d.ncon]]
+        return {"total": d.ncon, "non_foot": d.ncon - sum(pads)}
     cps = p.getContactPoints(bodyA=plant.robot, bodyB=plant.ground, physicsClientId=plant.client)
     feet = set(plant._foot_links)
     return {"total": len(cps), "non_foot": sum(1 for c in cps if c[3] not in feet)}
@@ -126,8 +132,9 @@ def contacts_of(plant):
 
 def bare_run(sc, rec):
     """The physics engine's own cost: the Plant built and settled as in floor_run, then the
-    n steps of the walk with nothing but PyBullet's torque application and stepSimulation
-    (at every sub-step), the walk's torques mapped to joint torques beforehand (with
+    n steps of the walk with nothing but the engine's torque application and step (at every
+    sub-step: PyBullet's setJointMotorControlArray and stepSimulation; MuJoCo's torques in
+    qfrc_applied, held, and mj_step), the walk's torques mapped to joint torques beforehand (with
     Plant.set_torques's mapping and clipping).  No reads: the robot walks as in the walk
     (checked: the trunk's final position equals the replay floor's, bit for bit)."""
     h, n_settle, n, rec_every = loop_shape(sc)
@@ -138,14 +145,25 @@ def bare_run(sc, rec):
         for row in T[n_settle:n_settle + n]:
             plant.set_torques(row)
             joint.append(list(plant._tau))
-        cid, robot, ids, sub = plant.client, plant.robot, plant._joint_ids, plant.substeps
-        setj, stepsim, TORQUE = p.setJointMotorControlArray, p.stepSimulation, p.TORQUE_CONTROL
-        w0, c0 = time.perf_counter(), time.process_time()
-        for tau in joint:
-            for _ in range(sub):
-                setj(robot, ids, TORQUE, forces=tau, physicsClientId=cid)
-                stepsim(physicsClientId=cid)
-        w1, c1 = time.perf_counter(), time.process_time()
+        sub = plant.substeps
+        if getattr(plant, "engine", "pybullet") == "mujoco":
+            import mujoco
+            m, d, dadr, mj_step = plant.model, plant.data, plant._dadr, mujoco.mj_step
+            w0, c0 = time.perf_counter(), time.process_time()
+            for tau in joint:
+                d.qfrc_applied[dadr] = tau
+                for _ in range(sub):
+                    mj_step(m, d)
+            w1, c1 = time.perf_counter(), time.process_time()
+        else:
+            cid, robot, ids = plant.client, plant.robot, plant._joint_ids
+            setj, stepsim, TORQUE = p.setJointMotorControlArray, p.stepSimulation, p.TORQUE_CONTROL
+            w0, c0 = time.perf_counter(), time.process_time()
+            for tau in joint:
+                for _ in range(sub):
+                    setj(robot, ids, TORQUE, forces=tau, physicsClientId=cid)
+                    stepsim(physicsClientId=cid)
+            w1, c1 = time.perf_counter(), time.process_time()
         end = plant.trunk()[0]
         return {"loop_s": w1 - w0, "loop_cpu_s": c1 - c0, "sim_s": n * h, "steps": n,
                 "final_height_m": float(end[2]), "final_position": tuple(end),

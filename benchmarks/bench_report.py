@@ -86,6 +86,25 @@ def _print_micro(r):
     print()
 
 
+def _print_engines(r):
+    """The two physics engines (bench_engines.py), if measured."""
+    if "engines" not in r:
+        return
+    e = r["engines"]
+    print("physics engines (medians, us per step):")
+    print(f"  {'engine':>9s} {'bare step':>10s} {'floor':>8s} {'direct':>8s} {'fmu':>8s} {'RTF fmu':>8s} "
+          f"{'fmu/direct':>11s} {'floor/bare':>11s}")
+    for name, v in e.items():
+        if isinstance(v, dict):
+            u = v["us_per_step"]
+            print(f"  {name:>9s} {u['bare step']:10.1f} {u['floor']:8.1f} {u['direct']:8.1f} {u['fmu']:8.1f} "
+                  f"{v['realtime_factor_fmu']:8.1f} {v['fmu_over_direct']:11.3f} "
+                  f"{v['physics_floor_over_bare_step']:11.3f}")
+    print(f"  MuJoCo over PyBullet, real-time factor: fmu walk {e['mujoco_over_pybullet_realtime_factor_fmu']:.2f}, "
+          f"bare step {e['mujoco_over_pybullet_realtime_factor_bare_step']:.2f}")
+    print()
+
+
 def _print_comm_steps(r):
     """The communication steps, and (full run) memory and scaling."""
     print("communication steps (medians):")
@@ -126,7 +145,7 @@ def _print_targets(r):
 
 def print_report(r):
     """The report of run.py's result dict r, to stdout."""
-    for part in (_print_main, _print_split, _print_micro, _print_comm_steps, _print_targets):
+    for part in (_print_main, _print_split, _print_micro, _print_comm_steps, _print_engines, _print_targets):
         part(r)
 
 

@@ -26,6 +26,8 @@ medians are reported; see benchmarks/README.md for the methods.  In short:
 - the cost split of the fmu run: from cProfile (tottime by function, in categories) and by
   subtraction of the unprofiled medians;
 - comm steps 0.5, 1, 2 ms;
+- the engines: the bare step, the physics floor, the direct and fmu walks on PyBullet and on
+  MuJoCo (sim.engine), interleaved, and the MuJoCo fmu walk's real-time factor over PyBullet's;
 - (full run only) peak RSS of a 60 s walk, and wall time / memory at 10, 60, 300 s of
   simulated time, each in a subprocess.
 
@@ -35,7 +37,7 @@ and of the last communication point.  The whole run_walk call is reported too.
 --quick is a few seconds for CI; the full run takes several minutes.
 
 The parts: bench_walks.py (the timed walks), bench_physics.py (the physics floor),
-bench_rounds.py (one round of one instance), bench_profile.py (the cost split),
+bench_engines.py (both physics engines), bench_rounds.py (one round of one instance), bench_profile.py (the cost split),
 bench_memory.py (memory and scaling), bench_ssp.py (the SSP masters), bench_report.py
 (the printed report and the JSON file); this file assembles them and is the command line.
 """
@@ -57,6 +59,7 @@ import fmpy  # noqa: E402
 
 from cosim.master import ensure_fmu  # noqa: E402
 
+from bench_engines import engines_section  # noqa: E402
 from bench_memory import child_walk, run_child  # noqa: E402
 from bench_physics import bare_run, floor_run, record_walk, replay_matches  # noqa: E402
 from bench_profile import profiled_walk  # noqa: E402
@@ -79,10 +82,10 @@ from bench_walks import (  # noqa: E402
 # run sizes: the full run is for the note, --quick for CI (a few seconds)
 FULL = dict(duration=20.0, reps=5, sweep_duration=10.0, sweep_reps=3, profile_duration=10.0,
             micro_n=1000, micro_blocks=20, chost_rounds=(1000, 11000), chost_reps=3,
-            memory=(10.0, 60.0, 300.0), masters_duration=10.0, masters_reps=2)
+            memory=(10.0, 60.0, 300.0), masters_duration=10.0, masters_reps=2, engines_duration=10.0, engines_reps=3)
 QUICK = dict(duration=1.0, reps=2, sweep_duration=0.3, sweep_reps=1, profile_duration=0.5,
              micro_n=200, micro_blocks=3, chost_rounds=(100, 600), chost_reps=1, memory=(),
-             masters_duration=0.0, masters_reps=1)     # masters: --masters S
+             masters_duration=0.0, masters_reps=1, engines_duration=0.5, engines_reps=1)     # masters: --masters S
 COMM_STEPS = (0.0005, 0.001, 0.002)
 
 TARGETS = {  # key: (comparison, bound); see docs/benchmarks.md
@@ -297,6 +300,11 @@ def _run(cfg, fmu, quick, work):
     sc = _main_part(res, cfg, fmu, unzipdir)
     res["machine"]["loadavg_after_main"] = os.getloadavg()
 
+    log(f"the engines: {cfg['engines_duration']} s walks, {cfg['engines_reps']} reps ...")
+    eng = engines_section({"duration": cfg["engines_duration"], "reps": cfg["engines_reps"]}, fmu, unzipdir)
+    res["engines"] = eng
+    res["realtime_factor_fmu_mujoco"] = eng["mujoco"]["realtime_factor_fmu"]
+    res["mujoco_over_pybullet_realtime_factor_fmu"] = eng["mujoco_over_pybullet_realtime_factor_fmu"]
     log(f"profiling one fmu walk ({cfg['profile_duration']} s) ...")
     res["profile"] = profiled_walk(scenario(walk_overrides(cfg["profile_duration"])), fmu, unzipdir)
     log("micro-benchmarks ...")

@@ -160,6 +160,7 @@ def check_robot(scenario, master=None):
         return
     native_only = [what for what, used in (
         ("terrain.kind = 'heightfield' (a file)", scenario.terrain.kind == "heightfield"),
+        ("sim.engine = 'mujoco' (QuadrupedPlant.fmu is PyBullet's)", scenario.sim.engine != "pybullet"),
         (f"{len(scenario.pushes)} push(es) with libcosim", bool(scenario.pushes) and master == "libcosim"),
         ("ablation.timed_transitions", scenario.ablation.timed_transitions),
         ("adaptation.load_threshold", scenario.adaptation.load_threshold),

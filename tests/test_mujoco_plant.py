@@ -315,3 +315,9 @@ def test_a_mujoco_walk_with_a_push_and_a_payload_runs_and_is_pushed():
     assert push.records["y"][before] == base.records["y"][before]
     assert push.records["y"][during] - base.records["y"][during] > 0.002
     assert base.summary["status"] == "ok" and push.summary["pushes"][0]["impulse_Ns"] == pytest.approx(3.0)
+
+
+def test_the_ssp_masters_name_the_engine_they_cannot_run():
+    from cosim.ssp_pack import check_robot
+    with pytest.raises(ScenarioError, match=r"sim\.engine = 'mujoco'.*needs --master native"):
+        check_robot(Scenario.load(None, ["sim.engine=mujoco"]), "fmpy-ssp")
