@@ -8,8 +8,8 @@ from collections.abc import Mapping
 
 import pybullet as p
 
-from cosim.engines import plant_class
-from cosim.master import run_walk
+from cosim.masters.native import run_walk
+from cosim.plant.engines import plant_class
 from lc_core.interface import LEGS
 
 from bench_walks import loop_shape

@@ -57,7 +57,7 @@ if str(HERE) not in sys.path:    # run through runpy (cosim bench), the script's
 
 import fmpy  # noqa: E402
 
-from cosim.master import ensure_fmu  # noqa: E402
+from cosim.masters.native import ensure_fmu  # noqa: E402
 
 from bench_engines import engines_section  # noqa: E402
 from bench_memory import child_walk, run_child  # noqa: E402

@@ -13,14 +13,14 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from cosim import terrain
-from cosim.controllers import DirectBank
-from cosim.engines import ENGINES, plant_class
-from cosim.master import run_walk
-from cosim.mujoco_plant import MujocoPlant, _rpy, contact_solref
-from cosim.plant import Plant
-from cosim.robot import load_robot
-from cosim.scenario import Scenario, ScenarioError
+from cosim.masters.banks import DirectBank
+from cosim.masters.native import run_walk
+from cosim.plant import terrain
+from cosim.plant.bullet_plant import Plant
+from cosim.plant.engines import ENGINES, plant_class
+from cosim.plant.mujoco_plant import MujocoPlant, _rpy, contact_solref
+from cosim.robot import DEFAULT_URDF, load_robot
+from cosim.scenario.model import Scenario, ScenarioError
 from lc_core import kinematics
 from lc_core.interface import LEGS
 
@@ -79,7 +79,7 @@ def test_the_robot_stands_on_the_same_foot_loads_and_torques_in_both_engines():
     by the contacts' compliance and the settling, not by gravity alone; a 0.5 N internal
     force along a 0.13 m leg is 0.07 N.m at the hip.  Measured: loads 0.31 N, sink
     0.08 mm, torques 0.07 N.m."""
-    with Plant() as bullet, MujocoPlant() as mj:
+    with Plant(DEFAULT_URDF) as bullet, MujocoPlant(DEFAULT_URDF) as mj:
         stand(bullet), stand(mj)
         fb, fm = bullet.foot_forces(), mj.foot_forces()
         tb, tm = bullet.applied_torques(), mj.applied_torques()
@@ -95,7 +95,7 @@ def test_the_robot_stands_on_the_same_foot_loads_and_torques_in_both_engines():
 
 
 def test_the_model_has_the_urdfs_masses_inertias_joints_and_friction():
-    with MujocoPlant() as plant:
+    with MujocoPlant(DEFAULT_URDF) as plant:
         m = plant.model
         name = lambda i: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, i)  # noqa: E731
         masses = {name(i): m.body_mass[i] for i in range(1, m.nbody)}
@@ -139,7 +139,7 @@ def test_the_trunk_reads_as_pybullets():
     q /= np.linalg.norm(q)
     w, x, y, z = q
     assert _rpy(w, x, y, z) == pytest.approx(p.getEulerFromQuaternion([x, y, z, w]), abs=1e-12)
-    with Plant() as bullet, MujocoPlant() as mj:
+    with Plant(DEFAULT_URDF) as bullet, MujocoPlant(DEFAULT_URDF) as mj:
         for plant in (bullet, mj):
             plant.reset(start_pose())
             plant.set_external_force((0.0, 8.0, 0.0), (0.1, 0.0, 0.0))      # a yaw and a lateral push
@@ -156,7 +156,7 @@ def test_the_trunk_reads_as_pybullets():
 
 # ------------------------------------------------------------------ state
 def test_a_state_continues_exactly():
-    with MujocoPlant() as plant:
+    with MujocoPlant(DEFAULT_URDF) as plant:
         stand(plant, 200)
         plant.set_torques({leg: (0.2, 0.4, 0.3) for leg in LEGS})
         state = plant.to_state()
@@ -167,7 +167,7 @@ def test_a_state_continues_exactly():
                 plant.step()
             runs.append((plant.read_inputs(), plant.trunk(), plant.time))
         assert runs[0] == runs[1]
-    with MujocoPlant() as other:                          # another plant of the same parameters
+    with MujocoPlant(DEFAULT_URDF) as other:                          # another plant of the same parameters
         other.from_state(state)
         for _ in range(100):
             other.step()
@@ -176,11 +176,11 @@ def test_a_state_continues_exactly():
 
 # ------------------------------------------------------------------ terrain
 def test_flat_ground_is_the_plane_and_only_terrain_contacts_are_foot_force():
-    with MujocoPlant() as plant:
+    with MujocoPlant(DEFAULT_URDF) as plant:
         assert len(plant.terrain_geoms) == 1 and ray_height(plant, 3.0, 1.0) == pytest.approx(0.0, abs=1e-12)
         stand(plant, 500)
         assert all(f > 5.0 for f in plant.foot_forces().values())
-    with MujocoPlant(fixed_base=True) as hanging:             # no terrain under the feet: nothing is sensed
+    with MujocoPlant(DEFAULT_URDF, fixed_base=True) as hanging:     # no terrain under the feet: nothing sensed
         hanging.reset(start_pose(), base_height=0.5)
         for _ in range(50):
             hanging.step()
@@ -190,7 +190,7 @@ def test_flat_ground_is_the_plane_and_only_terrain_contacts_are_foot_force():
 
 def test_a_slope_tilts_gravity():
     t = kind("slope", angle_deg=5.0)
-    with MujocoPlant(terrain=t) as plant:
+    with MujocoPlant(DEFAULT_URDF, terrain=t) as plant:
         assert tuple(plant.model.opt.gravity) == pytest.approx(terrain.gravity(t))
         stand(plant, 1500)
         # standing on the slope: the feet carry the weight's normal component, the trunk is pulled back
@@ -203,7 +203,7 @@ def test_a_slope_tilts_gravity():
                                kind("stairs", rise=0.015, run=0.2, count=3, position=0.4, direction="down")],
                          ids=["step-up", "step-down", "stairs-up", "stairs-down"])
 def test_steps_and_stairs_are_where_ground_height_says(t):
-    with MujocoPlant(terrain=t) as plant:
+    with MujocoPlant(DEFAULT_URDF, terrain=t) as plant:
         for x in (-0.3, 0.39, 0.45, 0.55, 0.65, 0.85, 1.5, 3.0):
             assert ray_height(plant, x, 2.0) == pytest.approx(terrain.ground_height(t, x), abs=1e-9), x
         stand(plant, 2000)                         # a start on a box (down) stands on it, sensed
@@ -214,7 +214,7 @@ def test_steps_and_stairs_are_where_ground_height_says(t):
 def test_rough_ground_is_the_pybullet_plants_grid():
     t = kind("rough", height_range=0.01, cell=0.05, length=1.0, position=0.5, seed=7)
     rows = terrain.rough_heights(t)
-    with MujocoPlant(terrain=t) as plant:
+    with MujocoPlant(DEFAULT_URDF, terrain=t) as plant:
         mid = len(rows[0]) // 2
         for i in (0, 5, 10, 19):                   # at the grid's vertices along the middle column
             assert ray_height(plant, 0.5 + i * 0.05, 0.0) == pytest.approx(rows[i][mid], abs=1e-6)
@@ -228,17 +228,17 @@ def test_a_heightfield_from_a_file(tmp_path):
     grid = [[0.0, 0.01, 0.02], [0.03, 0.04, 0.05], [0.0, 0.0, 0.0], [0.02, 0.02, 0.02]]
     (tmp_path / "h.csv").write_text("\n".join(",".join(str(v * 100) for v in r) for r in grid))
     t = kind("heightfield", file=str(tmp_path / "h.csv"), scale=0.01, cell=0.1, position=1.0)
-    with MujocoPlant(terrain=t) as plant:
+    with MujocoPlant(DEFAULT_URDF, terrain=t) as plant:
         assert ray_height(plant, 1.1, 0.0) == pytest.approx(0.04, abs=1e-6)     # row 1, middle column
         assert ray_height(plant, 1.1, -0.1) == pytest.approx(0.03, abs=1e-6)    # row 1, first column
         assert ray_height(plant, 1.25, 0.0) == pytest.approx(0.01, abs=1e-6)    # between rows 2 and 3
     with pytest.raises(terrain.TerrainError, match="no such file"):
-        MujocoPlant(terrain={**t, "file": str(tmp_path / "none.csv")})
+        MujocoPlant(DEFAULT_URDF, terrain={**t, "file": str(tmp_path / "none.csv")})
 
 
 # ------------------------------------------------------------------ pushes and payloads
 def test_a_payload_adds_its_weight_to_the_feet_and_a_state_keeps_it():
-    with MujocoPlant() as plant:
+    with MujocoPlant(DEFAULT_URDF) as plant:
         stand(plant, 200)
         plant.attach_payload(1.0, (0.0, 0.0, 0.05))
         assert plant.model.body_subtreemass[plant._trunk_id] == pytest.approx(ROBOT.total_mass + 1.0)
@@ -251,13 +251,13 @@ def test_a_payload_adds_its_weight_to_the_feet_and_a_state_keeps_it():
         state = plant.to_state()
         with pytest.raises(ValueError, match="mass"):
             plant.attach_payload(0.0)
-    with MujocoPlant() as other:
+    with MujocoPlant(DEFAULT_URDF) as other:
         other.from_state(state)
         assert other.model.body_subtreemass[other._trunk_id] == pytest.approx(ROBOT.total_mass + 1.0)
 
 
 def test_a_push_in_the_trunk_frame_turns_with_the_trunk():
-    with MujocoPlant() as plant:
+    with MujocoPlant(DEFAULT_URDF) as plant:
         plant.reset(start_pose(), base_height=0.5)
         a = plant._free_q
         plant.data.qpos[a + 3:a + 7] = (math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4))   # yaw 90 deg
@@ -285,7 +285,7 @@ def test_the_engine_is_a_checked_scenario_value():
     with pytest.raises(ValueError, match="unknown physics engine 'ode'"):
         plant_class("ode")
     with pytest.raises(RuntimeError, match="no viewer"):
-        MujocoPlant(gui=True)
+        MujocoPlant(DEFAULT_URDF, gui=True)
 
 
 def test_cosim_walk_engine_names_a_bad_engine(tmp_path):
@@ -318,6 +318,6 @@ def test_a_mujoco_walk_with_a_push_and_a_payload_runs_and_is_pushed():
 
 
 def test_the_ssp_masters_name_the_engine_they_cannot_run():
-    from cosim.ssp_pack import check_robot
+    from cosim.masters.ssp.pack import check_robot
     with pytest.raises(ScenarioError, match=r"sim\.engine = 'mujoco'.*needs --master native"):
         check_robot(Scenario.load(None, ["sim.engine=mujoco"]), "fmpy-ssp")
