@@ -118,13 +118,7 @@ class Plant(Perturbations):
 
     def __init__(self, urdf: str | Path, comm_step=1e-3, substeps=1, sensor=None, gui=False,
                  fixed_base=False, terrain=None):
-        sensor = SensorParams() if sensor is None else sensor
-        if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
-            raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise ValueError(f"substeps = {substeps!r} must be an integer >= 1")
-        if not isinstance(sensor, SensorParams):
-            raise TypeError(f"sensor must be a SensorParams, got {type(sensor).__name__}")
+        sensor = self._checked(comm_step, substeps, sensor)
         self.urdf = Path(urdf)
         self.spec: RobotSpec = load_robot(self.urdf)
         self.comm_step = float(comm_step)
@@ -154,6 +148,19 @@ class Plant(Perturbations):
         except BaseException:
             self.close()
             raise
+
+    @staticmethod
+    def _checked(comm_step, substeps, sensor) -> SensorParams:
+        """The constructor's step and sensor arguments checked; the sensor's parameters
+        (the defaults for None)."""
+        sensor = SensorParams() if sensor is None else sensor
+        if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
+            raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise ValueError(f"substeps = {substeps!r} must be an integer >= 1")
+        if not isinstance(sensor, SensorParams):
+            raise TypeError(f"sensor must be a SensorParams, got {type(sensor).__name__}")
+        return sensor
 
     def _build(self):
         cid = self.client
@@ -394,8 +401,22 @@ class Plant(Perturbations):
                 bullet = f.read()
         finally:
             os.unlink(path)
+        return {**self._held_state(), "bullet": bullet}
+
+    def _held_state(self) -> dict:
+        """The plant's own part of a state: the time, the held torques, the sensors."""
         return {"time": self.time, "tau": list(self._tau), "f": list(self._f), "raw": list(self._raw),
-                "contact": list(self._contact), "sensors": [s.value for s in self._sensors], "bullet": bullet}
+                "contact": list(self._contact), "sensors": [s.value for s in self._sensors]}
+
+    def _restore_held(self, state: Mapping) -> None:
+        """Restore _held_state()'s part of a state."""
+        self.time = float(state["time"])
+        self._tau = [float(v) for v in state["tau"]]
+        self._f = [float(v) for v in state["f"]]
+        self._raw = [float(v) for v in state["raw"]]
+        self._contact = [bool(v) for v in state["contact"]]
+        for s, v in zip(self._sensors, state["sensors"]):
+            s.value = float(v)
 
     def from_state(self, state: Mapping) -> None:
         """Restore a state of to_state()."""
@@ -406,13 +427,7 @@ class Plant(Perturbations):
             p.restoreState(fileName=path, physicsClientId=self.client)
         finally:
             os.unlink(path)
-        self.time = float(state["time"])
-        self._tau = [float(v) for v in state["tau"]]
-        self._f = [float(v) for v in state["f"]]
-        self._raw = [float(v) for v in state["raw"]]
-        self._contact = [bool(v) for v in state["contact"]]
-        for s, v in zip(self._sensors, state["sensors"]):
-            s.value = float(v)
+        self._restore_held(state)
 
     # ------------------------------------------------------------ measurements
     def read_legs(self):

@@ -57,7 +57,7 @@ from pathlib import Path
 import numpy as np
 
 from .bullet_plant import LEGS, Plant, TrunkState
-from .sensor import ForceSensor, SensorParams, update_all
+from .sensor import ForceSensor, update_all
 from .terrain import (
     FAR,
     FLAT,
@@ -125,13 +125,7 @@ class MujocoPlant(Plant):
         self.client = -1            # (Plant.close: no PyBullet connection)
         if gui:
             raise RuntimeError("the MuJoCo plant has no viewer (gui=True, --gui): use sim.engine = 'pybullet'")
-        sensor = SensorParams() if sensor is None else sensor
-        if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
-            raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise ValueError(f"substeps = {substeps!r} must be an integer >= 1")
-        if not isinstance(sensor, SensorParams):
-            raise TypeError(f"sensor must be a SensorParams, got {type(sensor).__name__}")
+        sensor = self._checked(comm_step, substeps, sensor)
         self._mj = _mujoco()
         self.urdf = Path(urdf)
         self.spec = load_robot(self.urdf)
@@ -391,9 +385,7 @@ class MujocoPlant(Plant):
         what = mj.mjtState.mjSTATE_INTEGRATION
         buf = np.empty(mj.mj_stateSize(self.model, what))
         mj.mj_getState(self.model, self.data, buf, what)
-        return {"time": self.time, "tau": list(self._tau), "f": list(self._f), "raw": list(self._raw),
-                "contact": list(self._contact), "sensors": [s.value for s in self._sensors],
-                "payloads": list(self._payloads), "mujoco": buf.tobytes()}
+        return {**self._held_state(), "payloads": list(self._payloads), "mujoco": buf.tobytes()}
 
     def from_state(self, state: Mapping) -> None:
         """Restore a state of to_state() (payloads attached since are attached here too)."""
@@ -411,13 +403,7 @@ class MujocoPlant(Plant):
                              f"{mj.mj_stateSize(self.model, what)} (built with other parameters?)")
         mj.mj_setState(self.model, self.data, buf, what)
         mj.mj_forward(self.model, self.data)
-        self.time = float(state["time"])
-        self._tau = [float(v) for v in state["tau"]]
-        self._f = [float(v) for v in state["f"]]
-        self._raw = [float(v) for v in state["raw"]]
-        self._contact = [bool(v) for v in state["contact"]]
-        for s, v in zip(self._sensors, state["sensors"]):
-            s.value = float(v)
+        self._restore_held(state)
 
     # ------------------------------------------------------------ measurements
     def read_inputs(self):
