@@ -21,12 +21,11 @@ from cosim.plant.engines import ENGINES, plant_class
 from cosim.plant.mujoco_plant import MujocoPlant, _rpy, contact_solref
 from cosim.robot import DEFAULT_URDF, load_robot
 from cosim.scenario.model import Scenario, ScenarioError
-from lc_core import kinematics
 from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = load_robot()
-SCENARIO = Scenario.load(None, [], ROBOT.l)
+SCENARIO = Scenario.load(None, [])
 
 
 def kind(name, **values):
@@ -37,17 +36,13 @@ def kind(name, **values):
 
 
 def start_pose():
-    """The default scenario's start pose, as cosim.master.run_walk computes it."""
-    out = {}
-    for leg in LEGS:
-        rc, _, _ = kinematics.clamp_to_workspace(SCENARIO.start_foot(leg), (0.0, 0.0), *ROBOT.l)
-        out[leg] = kinematics.inverse(rc, (0.0, 0.0), *ROBOT.l)[0]
-    return out
+    """The default scenario's start pose, as every master places the robot."""
+    return SCENARIO.start_pose()
 
 
 def stand(plant, steps=3000, pose=None):
     """The master's settling: the controllers' own PD law holding the start references."""
-    params = {leg: SCENARIO.controller_params(leg, ROBOT.l) for leg in LEGS}
+    params = {leg: SCENARIO.controller_params(leg) for leg in LEGS}
     plant.reset(pose or start_pose())
     bank = DirectBank(LEGS, params)
     bank.initialize(0.0, plant.read_inputs())
