@@ -9,7 +9,7 @@ from importlib.metadata import PackageNotFoundError, version
 from cosim import paths
 
 PACKAGE = "quadruped-lc-cosim"
-DEPENDENCIES = ("pybullet", "fmpy", "optuna", "numpy")
+DEPENDENCIES = ("pybullet", "mujoco", "fmpy", "optuna", "numpy")
 
 
 def _version(name):
