@@ -45,6 +45,9 @@ def cmd_walk(args):
     if args.gif:
         oi = scenario.sim.output_interval
         frame_every = max(1, int(round(1.0 / (fps * oi))))
+    if scenario.sim.engine != "pybullet" and (args.gif or args.gui):
+        raise ScenarioError(f"{'--gif' if args.gif else '--gui'} needs sim.engine = 'pybullet' (the "
+                            f"{scenario.sim.engine} plant renders no pictures)")
     master = getattr(args, "master", "native")
     if master != "native":
         # the walk as an SSP (QuadrupedWalk.ssp) run by fmpy's SSP support or libcosim

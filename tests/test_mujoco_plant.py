@@ -287,6 +287,9 @@ def test_cosim_walk_engine_names_a_bad_engine(tmp_path):
     r = subprocess.run([sys.executable, "-m", "cosim", "walk", "--engine", "havok", "--duration", "1",
                         "--quiet", "--out", str(tmp_path / "w")], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 3 and "sim.engine = 'havok'" in r.stdout + r.stderr
+    r = subprocess.run([sys.executable, "-m", "cosim", "walk", "--engine", "mujoco", "--gif", "--duration", "1",
+                        "--quiet", "--out", str(tmp_path / "g")], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 3 and "--gif needs sim.engine = 'pybullet'" in r.stdout + r.stderr
 
 
 def test_a_20s_mujoco_walk_through_the_fmus_is_the_locked_diagonal_sequence_walk(tmp_path):
