@@ -3,7 +3,7 @@ walk's torques recorded, then its bare physics step, its physics floor (replay) 
 direct and fmu walks, all interleaved in one run, so that the ratios of each engine and the
 MuJoCo walk's speed against the PyBullet walk's come from the same minutes of the machine."""
 
-from cosim.engines import ENGINES
+from cosim.plant.engines import ENGINES
 
 from bench_physics import bare_run, floor_run, record_walk
 from bench_walks import interleaved, log, per_step_us, rtf, scenario, timed_walk, walk_overrides

@@ -33,7 +33,7 @@ Contact options (the reasons: docs/mujoco.md).
   the standing robot's feet sink as deep as PyBullet's pads (2.3 mm).  MuJoCo's contact
   is a constraint regularised in acceleration space: a foot's sink is about
   (1 - d) tc^2 dr^2 f / m_eff, with m_eff the light effective mass of the foot, so
-  MuJoCo's default d = 0.9-0.95 sinks 1 mm and d = 0.4 sinks 8 mm (docs/mujoco.md has
+  MuJoCo's default d = 0.9-0.95 sinks 0.8 mm and d = 0.4 sinks 7-9 mm (docs/mujoco.md has
   the walks of each).
 - Integrator implicitfast, time step h = comm_step / substeps as PyBullet's, Newton
   solver, gravity along -z (tilted on a slope, as cosim.plant.terrain does it).
