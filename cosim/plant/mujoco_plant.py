@@ -273,8 +273,9 @@ class MujocoPlant(Plant):
 
     # ------------------------------------------------------------ reset
     def _set_trunk(self, pos):
-        if self.fixed_base:
+        if self.fixed_base:         # (in the spec too: a payload's recompile keeps it)
             self.model.body_pos[self._trunk_id] = pos
+            self._ms.body("trunk").pos = list(pos)
         else:
             a, v = self._free_q, self._free_v
             self.data.qpos[a:a + 7] = (*pos, 1.0, 0.0, 0.0, 0.0)
