@@ -74,6 +74,7 @@ from .urdf import JOINT_KINDS, joint_to_controller, load_robot
 IMPRATIO = 100.0                          # frictional-to-normal impedance ratio (elliptic cone)
 SOLIMP = (0.83, 0.83, 0.001, 0.5, 2.0)    # impedance d = 0.83 at any depth (docs/mujoco.md: why)
 DEFAULT_LINK_FRICTION = 0.5               # PyBullet's lateral friction of a link without <contact>
+DEFAULT_SOLREF = (0.02, 1.0)              # MuJoCo's reference (timeconst [s], dampratio), for a pad without a spring
 ROBOT_BIT, TERRAIN_BIT = 2, 1             # contype/conaffinity: robot geoms touch terrain geoms only
 TERRAIN_RGBA = (0.55, 0.5, 0.45, 1.0)
 
@@ -161,9 +162,11 @@ class MujocoPlant(Plant):
             trunk.add_freejoint(name="trunk_free")
         quarter = robot.total_mass / 4.0
         fc = robot.foot_contact
-        self.solref = contact_solref(fc.get("stiffness", 5000.0), fc.get("damping", 100.0), quarter)
+        # the pad's spring-damper; a URDF without one has PyBullet's rigid contact: MuJoCo's default reference
+        self.solref = (contact_solref(fc["stiffness"], fc["damping"], quarter)
+                       if "stiffness" in fc and "damping" in fc else DEFAULT_SOLREF)
         foot_mu = fc.get("lateral_friction", DEFAULT_LINK_FRICTION)
-        foot_bodies = {robot.link_names[leg][3]: k for k, leg in enumerate(LEGS)}
+        foot_bodies = {robot.link_names[leg][3] for leg in LEGS}
         for g in ms.geoms:
             on_foot = g.parent.name in foot_bodies
             self._contact_params(g, foot_mu if on_foot else DEFAULT_LINK_FRICTION)
