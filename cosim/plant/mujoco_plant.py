@@ -51,13 +51,14 @@ Not there: pictures and the viewer (camera_image, gui=True): a clear error.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .bullet_plant import LEGS, Plant, TrunkState
-from .sensor import ForceSensor, update_all
+from .sensor import ForceSensor, SensorParams, update_all
 from .terrain import (
     FAR,
     FLAT,
@@ -81,7 +82,7 @@ TERRAIN_RGBA = (0.55, 0.5, 0.45, 1.0)
 __all__ = ["MujocoPlant", "contact_solref"]
 
 
-def _mujoco():
+def _mujoco() -> Any:
     try:
         import mujoco
     except ImportError as e:        # a clear error where the engine is chosen
@@ -101,7 +102,7 @@ def contact_solref(stiffness: float, damping: float, mass: float) -> tuple:
     return (1.0 / (w * z), z)
 
 
-def _rpy(w, x, y, z):
+def _rpy(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
     """(roll, pitch, yaw) of a unit quaternion, PyBullet's getEulerFromQuaternion convention."""
     s = 2.0 * (w * y - z * x)
     return (math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
@@ -121,8 +122,9 @@ class MujocoPlant(Plant):
 
     engine = "mujoco"
 
-    def __init__(self, urdf: str | Path, comm_step=1e-3, substeps=1, sensor=None, gui=False,
-                 fixed_base=False, terrain=None):
+    def __init__(self, urdf: str | Path, comm_step: float = 1e-3, substeps: int = 1,
+                 sensor: SensorParams | None = None, gui: bool = False, fixed_base: bool = False,
+                 terrain: Mapping[str, Any] | None = None) -> None:
         self.client = -1            # (Plant.close: no PyBullet connection)
         if gui:
             raise RuntimeError("the MuJoCo plant has no viewer (gui=True, --gui): use sim.engine = 'pybullet'")
@@ -136,16 +138,16 @@ class MujocoPlant(Plant):
         self.sensor_params = sensor
         self.fixed_base = bool(fixed_base)
         self.gui = False
-        self.terrain = dict(terrain) if terrain is not None else dict(FLAT)
+        self.terrain: dict[str, Any] = dict(terrain) if terrain is not None else dict(FLAT)
         if self.terrain["kind"] not in KINDS:
             raise TerrainError(f"terrain.kind {self.terrain['kind']!r}: expected one of {', '.join(KINDS)}")
         self.time = 0.0
         self._external = None
-        self._payloads = []
+        self._payloads: list[tuple[float, tuple[float, ...]]] = []
         self._build()
 
     # ------------------------------------------------------------ the model
-    def _build(self):
+    def _build(self) -> None:
         mj, robot = self._mj, self.spec
         ms = mj.MjSpec.from_file(str(self.urdf))
         ms.compiler.fusestatic = False          # the foot links stay bodies
@@ -189,7 +191,7 @@ class MujocoPlant(Plant):
         self._raw = [0.0] * 4
         self._contact = [False] * 4
 
-    def _contact_params(self, g, mu):
+    def _contact_params(self, g: Any, mu: float) -> None:
         """A geom's friction (the square of its coefficient: geometric mixing gives the
         product, as PyBullet) and the contact's softness (solref, solimp), condim 3."""
         g.friction = [mu * mu, 0.0, 0.0]
@@ -197,7 +199,7 @@ class MujocoPlant(Plant):
         g.solref = list(self.solref)
         g.solimp = list(SOLIMP)
 
-    def _terrain_geom(self, ms, body_pos=(0.0, 0.0, 0.0), **kw):
+    def _terrain_geom(self, ms: Any, body_pos: Sequence[float] = (0.0, 0.0, 0.0), **kw: Any) -> Any:
         g = ms.worldbody.add_geom(pos=list(body_pos), rgba=list(TERRAIN_RGBA), **kw)
         g.name = f"terrain{len(self._terrain_names)}"
         g.contype, g.conaffinity = TERRAIN_BIT, ROBOT_BIT
@@ -205,11 +207,11 @@ class MujocoPlant(Plant):
         self._terrain_names.append(g.name)
         return g
 
-    def _box(self, ms, x0, x1, z_top):
+    def _box(self, ms: Any, x0: float, x1: float, z_top: float) -> None:
         self._terrain_geom(ms, ((x0 + x1) / 2.0, 0.0, z_top / 2.0), type=self._mj.mjtGeom.mjGEOM_BOX,
                            size=[(x1 - x0) / 2.0, HALF_WIDTH, z_top / 2.0])
 
-    def _heightfield(self, ms, rows, cell, x0):
+    def _heightfield(self, ms: Any, rows: Sequence[Sequence[float]], cell: float, x0: float) -> None:
         """cosim.plant.terrain's grid (rows along x, columns along y, absolute heights) as a MuJoCo
         hfield: its rows are along y, its elevations normalised to [0, 1] times the range."""
         nx, ny = len(rows), len(rows[0])
@@ -223,10 +225,10 @@ class MujocoPlant(Plant):
         self._terrain_geom(ms, (x0 + (nx - 1) * cell / 2.0, 0.0, lo), type=self._mj.mjtGeom.mjGEOM_HFIELD,
                            hfieldname=name)
 
-    def _add_terrain(self, ms):
+    def _add_terrain(self, ms: Any) -> None:
         """cosim.plant.terrain's bodies as world geoms: the plane first, then a step's or the
         stairs' boxes, or a rough patch's or a file's heightfield."""
-        self._terrain_names = []
+        self._terrain_names: list[str] = []
         t = self.terrain
         kind = t["kind"]
         self._terrain_geom(ms, type=self._mj.mjtGeom.mjGEOM_PLANE, size=[0.0, 0.0, 1.0])
@@ -247,7 +249,7 @@ class MujocoPlant(Plant):
         elif kind == "heightfield":
             self._heightfield(ms, heights_from_file(t["file"], float(t["scale"])), float(t["cell"]), x)
 
-    def _index(self):
+    def _index(self) -> None:
         """Ids and addresses of the compiled model (again after a recompile)."""
         mj, m, robot = self._mj, self.model, self.spec
         obj = mj.mjtObj
@@ -256,8 +258,9 @@ class MujocoPlant(Plant):
         self._qadr = np.array([m.jnt_qposadr[j] for j in joints])
         self._dadr = np.array([m.jnt_dofadr[j] for j in joints])
         self._foot_ids = [mj.mj_name2id(m, obj.mjOBJ_BODY, robot.link_names[leg][3]) for leg in LEGS]
-        self._free_q = m.jnt_qposadr[mj.mj_name2id(m, obj.mjOBJ_JOINT, "trunk_free")] if not self.fixed_base else None
-        self._free_v = m.jnt_dofadr[mj.mj_name2id(m, obj.mjOBJ_JOINT, "trunk_free")] if not self.fixed_base else None
+        free = -1 if self.fixed_base else mj.mj_name2id(m, obj.mjOBJ_JOINT, "trunk_free")
+        self._free_q = int(m.jnt_qposadr[free]) if free >= 0 else -1      # (-1: a fixed base)
+        self._free_v = int(m.jnt_dofadr[free]) if free >= 0 else -1
         self.terrain_geoms = [mj.mj_name2id(m, obj.mjOBJ_GEOM, n) for n in self._terrain_names]
         self._geom_leg = np.full(m.ngeom, -1, dtype=np.int64)
         for k, foot in enumerate(self._foot_ids):
@@ -271,11 +274,11 @@ class MujocoPlant(Plant):
         self._hips = [robot.hip_positions[leg] for leg in LEGS]
 
     # ------------------------------------------------------------ lifecycle
-    def close(self):
+    def close(self) -> None:
         """Nothing to disconnect (MuJoCo's model and data are freed with the object)."""
 
     # ------------------------------------------------------------ reset
-    def _set_trunk(self, pos):
+    def _set_trunk(self, pos: Sequence[float]) -> None:
         if self.fixed_base:         # (in the spec too: a payload's recompile keeps it)
             self.model.body_pos[self._trunk_id] = pos
             self._ms.body("trunk").pos = list(pos)
@@ -284,7 +287,8 @@ class MujocoPlant(Plant):
             self.data.qpos[a:a + 7] = (*pos, 1.0, 0.0, 0.0, 0.0)
             self.data.qvel[v:v + 6] = 0.0
 
-    def reset(self, theta: Mapping, base_height=None, tolerance=1e-9):
+    def reset(self, theta: Mapping[str, Sequence[float]], base_height: float | None = None,
+              tolerance: float = 1e-9) -> float:
         """Place the robot as bullet_plant.Plant.reset does (joint angles theta in the
         controller convention, zero velocities, the trunk level at x = y = 0, its height
         base_height or where the lowest foot just touches the ground); time 0, torques 0."""
@@ -304,7 +308,7 @@ class MujocoPlant(Plant):
         return float(base_height)
 
     # ------------------------------------------------------------ stepping
-    def step(self):
+    def step(self) -> None:
         """Advance one communication step (= substeps physics steps) and update f_n."""
         mj, m, d = self._mj, self.model, self.data
         d.qfrc_applied[self._dadr] = self._tau
@@ -325,7 +329,7 @@ class MujocoPlant(Plant):
         self._f = update_all(self._sensors, self._raw, contact)
         self.time += self.comm_step
 
-    def _foot_force_sums(self):
+    def _foot_force_sums(self) -> list[float]:
         """Per leg the sum of the normal forces of the foot's contacts with the terrain geoms
         (elliptic cones: a contact's first constraint row is its normal force)."""
         d = self.data
@@ -343,7 +347,8 @@ class MujocoPlant(Plant):
         return np.bincount(leg[use], weights=d.efc_force[adr[use]], minlength=4).tolist()
 
     # ------------------------------------------------------------ perturbations
-    def _apply_external(self):
+    def _apply_external(self) -> None:
+        assert self._external is not None
         force, point, frame = self._external
         d = self.data
         rot = d.xmat[self._trunk_id].reshape(3, 3)
@@ -351,14 +356,15 @@ class MujocoPlant(Plant):
         d.xfrc_applied[self._trunk_id, :3] = f
         d.xfrc_applied[self._trunk_id, 3:] = np.cross(rot @ point, f)    # about the trunk's CoM
 
-    def set_external_force(self, force=None, point=(0.0, 0.0, 0.0), frame="world"):
+    def set_external_force(self, force: Sequence[float] | None = None, point: Sequence[float] = (0.0, 0.0, 0.0),
+                           frame: str = "world") -> None:
         """cosim.plant.perturbations' set_external_force: a force [N] on the trunk at
         `point` (trunk frame, from its centre of mass), held until the next call."""
         super().set_external_force(force, point, frame)
         if self._external is None:
             self.data.xfrc_applied[self._trunk_id] = 0.0
 
-    def attach_payload(self, mass, position=(0.0, 0.0, 0.0)):
+    def attach_payload(self, mass: float, position: Sequence[float] = (0.0, 0.0, 0.0)) -> int:
         """Fix a payload of `mass` [kg] (a 5 cm cube's inertia, no collisions) to the trunk at
         `position` [m] of the trunk link's frame; the model is recompiled, the state kept.
         Returns the payload body's id."""
@@ -374,14 +380,14 @@ class MujocoPlant(Plant):
         self._mj.mj_forward(self.model, self.data)
         return self._mj.mj_name2id(self.model, self._mj.mjtObj.mjOBJ_BODY, f"payload{len(self._payloads) - 1}")
 
-    def _add_payload(self, mass, pos):
+    def _add_payload(self, mass: float, pos: list[float]) -> None:
         side = 0.05
         i = mass * side * side / 6.0
         self._ms.body("trunk").add_body(name=f"payload{len(self._payloads) - 1}", pos=pos, mass=mass,
                                         inertia=[i, i, i], explicitinertial=True)
 
     # ------------------------------------------------------------ state
-    def to_state(self) -> dict:
+    def to_state(self) -> dict[str, Any]:
         """The complete state (MuJoCo's integration state: time, positions, velocities, the
         solver's warm start, applied forces; the payloads, the held torques, the sensors):
         from_state() of a MujocoPlant built with the same parameters continues exactly."""
@@ -391,7 +397,7 @@ class MujocoPlant(Plant):
         mj.mj_getState(self.model, self.data, buf, what)
         return {**self._held_state(), "payloads": list(self._payloads), "mujoco": buf.tobytes()}
 
-    def from_state(self, state: Mapping) -> None:
+    def from_state(self, state: Mapping[str, Any]) -> None:
         """Restore a state of to_state() (payloads attached since are attached here too)."""
         mj = self._mj
         payloads = [(float(m), tuple(p)) for m, p in state.get("payloads", [])]
@@ -410,7 +416,7 @@ class MujocoPlant(Plant):
         self._restore_held(state)
 
     # ------------------------------------------------------------ measurements
-    def read_inputs(self):
+    def read_inputs(self) -> list[tuple[float, float, float, float, float, float, float]]:
         """Per leg (LEGS order) the leg controller's inputs (f_n, theta1..3, dtheta1..3)."""
         q = self.data.qpos[self._qadr].tolist()
         v = self.data.qvel[self._dadr].tolist()
@@ -419,7 +425,7 @@ class MujocoPlant(Plant):
         return [(f[k], q[3 * k], q[3 * k + 1] + pi, pi - q[3 * k + 2], v[3 * k], v[3 * k + 1], -v[3 * k + 2])
                 for k in range(4)]
 
-    def read_legs_array(self):
+    def read_legs_array(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(theta (4, 3), dtheta (4, 3), f_n (4,)) numpy arrays, LEGS order, controller convention."""
         q = self.data.qpos[self._qadr].reshape(4, 3)
         dq = self.data.qvel[self._dadr].reshape(4, 3)
@@ -439,11 +445,11 @@ class MujocoPlant(Plant):
         w = rot @ d.qvel[a + 3:a + 6]           # MuJoCo's free joint: angular velocity in the body frame
         return TrunkState(pos, rpy, tuple(d.qvel[a:a + 3].tolist()), tuple(w.tolist()))
 
-    def foot_positions_world(self):
+    def foot_positions_world(self) -> dict[str, tuple[float, float, float]]:
         """{leg: (x, y, z)} [m] of the foot spheres' centres in the world frame."""
         return {leg: tuple(self.data.xpos[f].tolist()) for leg, f in zip(LEGS, self._foot_ids)}
 
-    def foot_positions_hip_frame(self):
+    def foot_positions_hip_frame(self) -> dict[str, tuple[float, float]]:
         """{leg: (x, y)} [m]: each foot's centre in its hip's controller frame (x forward,
         y down, in the trunk's sagittal plane)."""
         d, b = self.data, self._trunk_id
@@ -454,10 +460,11 @@ class MujocoPlant(Plant):
             out[leg] = (float(x) - hip[0], -(float(z) - hip[2]))
         return out
 
-    def feet_and_trunk(self):
+    def feet_and_trunk(self) -> tuple[dict[str, tuple[float, float, float]], dict[str, tuple[float, float]],
+                                      TrunkState]:
         """(foot_positions_world(), foot_positions_hip_frame(), trunk())."""
         return self.foot_positions_world(), self.foot_positions_hip_frame(), self.trunk()
 
-    def camera_image(self, *args, **kwargs):
+    def camera_image(self, *args: Any, **kwargs: Any) -> np.ndarray:
         """Not there: the MuJoCo plant renders no pictures (walk.gif needs sim.engine = 'pybullet')."""
         raise RuntimeError("the MuJoCo plant renders no pictures (--gif): use sim.engine = 'pybullet'")
