@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 from cosim.plant import terrain
+from cosim.plant.engines import ENGINES
 from cosim.robot.design import PARAMETERS_BY_NAME
 from lc_core import coordination as lc_coordination
 from lc_core import params as lc_params
@@ -100,6 +101,7 @@ class Sim:
     output_interval: float = check(0.0, lo_open=True)   # s, sampling of results.csv
     warmup: float = check(0.0)                          # s, excluded from the gait figures
     settle: float = check(0.0)                          # s, before t = 0, controllers' clocks stopped
+    engine: str = choice(*ENGINES)                      # the plant's physics engine (cosim/plant/engines.py)
 
     def problems(self):
         if self.output_interval < self.comm_step:
