@@ -328,7 +328,7 @@ class Missing:
         self.fid = fid
 
     def __format__(self, spec: str) -> str:
-        return f"not measured (`benchmarks/figures.py --only {self.fid.split('.')[0]}`)"
+        return f"unmeasured (`benchmarks/figures.py --only {self.fid.split('.')[0]}`)"
 
     def __getitem__(self, key):
         return self
@@ -382,7 +382,7 @@ def headline(figs: dict) -> list[tuple[str, str, tuple[str, ...]]]:
         rows.append(("stance stroke, fore / hind",
                      f"{pct(v('walk.stroke_fore'))} / {pct(v('walk.stroke_hind'))} of L_str",
                      ("walk.stroke_fore", "walk.stroke_hind")))
-        rows.append(("statics, fore legs", f"unloaded at {v('walk.statics_fore'):.2f} of the stance (the tripod)",
+        rows.append(("statics, fore legs", f"unloaded at {v('walk.statics_fore'):.2f} of the stance",
                      ("walk.statics_fore",)))
     else:
         rows.append(("walk figures", f"{v('walk.mean_speed_mps')}", ("walk.mean_speed_mps",)))
@@ -391,11 +391,12 @@ def headline(figs: dict) -> list[tuple[str, str, tuple[str, ...]]]:
     rows.append(("determinism", "golden walk bit-identical; builds byte-reproducible (`tests/test_walk.py`)", ()))
     link = "([benchmarks.md](docs/benchmarks.md#mutation-testing))"
     if have(figs, "mutation.score"):
-        rows.append(("mutation score", f"{v('mutation.score'):.3f}, {v('mutation.killed'):,} mutants killed, "
+        rows.append(("mutation score", f"{v('mutation.score'):.3f}: {v('mutation.killed'):,} killed, "
                      f"{v('mutation.survived')} survived {link}",
                      ("mutation.score", "mutation.killed", "mutation.survived")))
     else:
         rows.append(("mutation score", f"{v('mutation.score')} {link}", ("mutation.score",)))
+    rows.append(("MuJoCo", "[same walk](docs/mujoco.md)", ()))
     rows.append(("robustness", robustness_headline(figs), ("robustness.targets_met",)))
     return rows
 

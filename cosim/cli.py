@@ -17,9 +17,11 @@ from cosim.analysis import statics
 from cosim.analysis.objectives import ObjectiveError, template_key
 from cosim.analysis.verdict import verdict_line
 from cosim.build import add_parser as add_build_parser
-from cosim.masters import MASTERS, run_walk
+from cosim.masters import run_walk
+from cosim.masters.ssp import MASTERS
 from cosim.masters.ssp.pack import write_ssps
 from cosim.output.results import new_run_dir, write_all
+from cosim.plant.engines import ENGINES
 from cosim.scenario.model import Scenario, ScenarioError
 from cosim.scenario.named import add_parser as add_scenarios_parser
 from cosim.studies.robustness.run import add_parser as add_robustness_parser
@@ -34,6 +36,8 @@ def cmd_walk(args):
         overrides.append(f"sim.duration={args.duration}")
     if args.comm_step is not None:
         overrides.append(f"sim.comm_step={args.comm_step}")
+    if args.engine is not None:
+        overrides.append(f"sim.engine={args.engine}")
     scenario = Scenario.load(args.scenario, overrides, args.urdf)
     out = new_run_dir("walk", args.out)
     frames = []
@@ -42,6 +46,9 @@ def cmd_walk(args):
     if args.gif:
         oi = scenario.sim.output_interval
         frame_every = max(1, int(round(1.0 / (fps * oi))))
+    if scenario.sim.engine != "pybullet" and (args.gif or args.gui):
+        raise ScenarioError(f"{'--gif' if args.gif else '--gui'} needs sim.engine = 'pybullet' (the "
+                            f"{scenario.sim.engine} plant renders no pictures)")
     master = getattr(args, "master", "native")
     if master != "native":
         # the walk as an SSP (QuadrupedWalk.ssp) run by fmpy's SSP support or libcosim
@@ -167,6 +174,8 @@ def build_parser():
                    help="native: cosim.masters.native with PyBullet in-process (default); fmpy-ssp / libcosim: "
                         "QuadrupedWalk.ssp (plant FMU + four controller FMUs) run by fmpy's SSP support or "
                         "libcosim, Jacobi coupling (docs/ssp-and-masters.md)")
+    w.add_argument("--engine", help=f"the plant's physics engine: {' or '.join(ENGINES)} (scenario sim.engine; "
+                                    "docs/mujoco.md)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.set_defaults(func=cmd_walk)
     # sweep: a grid of walks on Dask; arguments and command in cosim/studies/sweep/cli.py

@@ -10,7 +10,7 @@ from typing import Any
 from cosim import paths
 
 PACKAGE = "quadruped-lc-cosim"
-DEPENDENCIES = ("pybullet", "fmpy", "optuna", "numpy")
+DEPENDENCIES = ("pybullet", "mujoco", "fmpy", "optuna", "numpy")
 
 
 def _version(name: str) -> str | None:

@@ -156,7 +156,7 @@ def test_the_checker_finds_an_uncommitted_change_and_a_foreign_commit(tree):
 
 def test_a_missing_figure_renders_as_not_measured():
     rows = dict((what, fig) for what, fig, _ in figures.headline({}))
-    assert rows["mutation score"].startswith("not measured (`benchmarks/figures.py --only mutation`)")
+    assert rows["mutation score"].startswith("unmeasured (`benchmarks/figures.py --only mutation`)")
 
 
 def made_up(part, values):

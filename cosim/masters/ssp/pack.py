@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from cosim.build import ensure
+from cosim.build.ensure import ensure
 from cosim.build.ssp import COORDINATION_COMPONENT, LEG_COMPONENT, PLANT_COMPONENT, pack_ssp
 from cosim.plant import terrain
 from cosim.plant.bullet_plant import Plant
@@ -161,6 +161,7 @@ def check_robot(scenario: Scenario | None, master: str | None = None) -> None:
         return
     native_only = [what for what, used in (
         ("terrain.kind = 'heightfield' (a file)", scenario.terrain.kind == "heightfield"),
+        ("sim.engine = 'mujoco' (QuadrupedPlant.fmu is PyBullet's)", scenario.sim.engine != "pybullet"),
         (f"{len(scenario.pushes)} push(es) with libcosim", bool(scenario.pushes) and master == "libcosim"),
         ("ablation.timed_transitions", scenario.ablation.timed_transitions),
         ("adaptation.load_threshold", scenario.adaptation.load_threshold),
