@@ -27,6 +27,7 @@ from .build import ensure, ensure_coordination_fmu, ensure_fmu
 from .controllers import ControllerError, DirectBank, DirectCoordination, FMUBank, FMUCoordination
 from .controllers3 import FMU3Bank
 from .disturbance import Disturbances
+from .latency import Latency
 from .load_threshold import LoadThreshold
 from .plant import Plant
 from .progress import progress_bar
@@ -94,12 +95,15 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                   sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor), gui=gui,
                   terrain=scenario.terrain_values)
     bank = coord = None
+    lat = Latency.of(scenario.sim)      # the latencies between plant and controllers (None: none)
     k = 0
     t = 0.0
     x0 = y0 = yaw0 = 0.0
     try:
         plant.reset(theta0)
         disturb.place(plant)
+        if lat is not None:
+            lat.start(plant.read_inputs())
         if backend == "fmu" and fmi == 3:
             bank = FMU3Bank(ensure("controller3", fmu_path), LEGS, params, unzipdir=unzipdir)
         elif backend == "fmu":
@@ -118,10 +122,11 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         # feedthrough, read without stepping the controllers, whose clock starts after).
         weighs = adapt if isinstance(adapt, WeightThreshold) else None     # (it weighs the standing robot)
         for _ in range(scenario.sim.settle_steps):
-            inputs = plant.read_inputs()
+            inputs = plant.read_inputs() if lat is None else lat.sense(plant.read_inputs())
             if weighs is not None:
                 weighs.update([inp[0] for inp in inputs])
-            plant.set_torques([bank.exchange(i, inputs[i]) for i in range(4)])
+            settle_taus = [bank.exchange(i, inputs[i]) for i in range(4)]
+            plant.set_torques(settle_taus if lat is None else lat.actuate(settle_taus))
             plant.step()
         trunk0 = plant.trunk()
         (x0, y0, _), yaw0 = trunk0[0], trunk0[1][2]
@@ -138,7 +143,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
         exchange = bank.exchange
         for k in range(n_steps + 1):
             t = k * h
-            inputs = plant.read_inputs()
+            inputs = plant.read_inputs() if lat is None else lat.sense(plant.read_inputs())
             if input_hook is not None:
                 inputs = [input_hook(t, leg, inp) for leg, inp in zip(LEGS, inputs)]
             sensed = inputs
@@ -197,7 +202,7 @@ def run_walk(scenario: Scenario, urdf=None, backend="fmu", fmu_path=None, progre
                     break
             if k == n_steps:
                 break
-            plant.set_torques(taus)
+            plant.set_torques(taus if lat is None else lat.actuate(taus))
             disturb.apply(plant, t)
             plant.step()
             bank.step(t, h)

@@ -94,6 +94,10 @@ def build_section(cls, name, table, problems):
 
 
 # ------------------------------------------------------------------ the sections
+# the latencies between the plant and the controllers (sim.NAME, seconds, whole steps)
+DELAYS = ("actuation_delay", "joint_state_delay", "force_delay")
+
+
 @dataclass(frozen=True)
 class Sim:
     duration: float = check(0.0, lo_open=True)          # s, simulated time
@@ -101,12 +105,27 @@ class Sim:
     output_interval: float = check(0.0, lo_open=True)   # s, sampling of results.csv
     warmup: float = check(0.0)                          # s, excluded from the gait figures
     settle: float = check(0.0)                          # s, before t = 0, controllers' clocks stopped
+    actuation_delay: float = check(0.0)                 # s, torques applied this late (whole steps)
+    joint_state_delay: float = check(0.0)               # s, theta, dtheta read this late (whole steps)
+    force_delay: float = check(0.0)                     # s, f_n read this late (whole steps)
 
     def problems(self):
+        out = []
         if self.output_interval < self.comm_step:
-            return [f"scenario value sim.output_interval = {self.output_interval} must be >= "
-                    f"sim.comm_step = {self.comm_step}"]
-        return []
+            out.append(f"scenario value sim.output_interval = {self.output_interval} must be >= "
+                       f"sim.comm_step = {self.comm_step}")
+        for name in DELAYS:
+            d = getattr(self, name)
+            n = d / self.comm_step
+            if abs(n - round(n)) > 1e-9 * max(1.0, n):
+                out.append(f"scenario value sim.{name} = {d!r} s must be a whole multiple of sim.comm_step = "
+                           f"{self.comm_step!r} s (a delay of whole communication steps: 0, "
+                           f"{self.comm_step!r}, {2 * self.comm_step!r}, ...)")
+        return out
+
+    def delay_steps(self, name):
+        """The delay sim.NAME (actuation_delay, joint_state_delay, force_delay) in communication steps."""
+        return int(round(getattr(self, name) / self.comm_step))
 
     @property
     def n_steps(self):

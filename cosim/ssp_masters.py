@@ -55,6 +55,8 @@ import tempfile
 from pathlib import Path
 
 from .fmpy_ssp import COUPLINGS, run_fmpy
+from .scenario import ScenarioError
+from .scenario_sections import DELAYS
 from .ssp_pack import check_robot, write_ssp  # noqa: F401  (write_ssp: the packing, for the callers of run_walk_ssp)
 
 MASTERS = ("native", "fmpy-ssp", "libcosim")
@@ -75,6 +77,10 @@ def run_walk_ssp(scenario, master="fmpy-ssp", coupling=None, urdf=None, ssp_path
     nanoseconds and step sizes t_{k+1} - t_k, which differ from h in the last bits."""
     scenario.validate()
     check_robot(scenario, master)
+    delayed = [f"sim.{n} = {getattr(scenario.sim, n)!r} s" for n in DELAYS if getattr(scenario.sim, n)]
+    if delayed:
+        raise ScenarioError(f"{', '.join(delayed)}: the latencies are the native master's (--master native); "
+                            f"an SSP host couples the FMUs at its own step")
     tmp = None
     try:
         if ssp_path is None:

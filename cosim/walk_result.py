@@ -13,6 +13,7 @@ from lc_core.interface import LEGS
 from . import provenance
 from .analysis import gait_figures, mechanism_figures
 from .disturbance import STALLED
+from .latency import latency_report
 from .recovery import end_figures, push_figures, terrain_figures
 from .robot import load_robot
 from .summary_schema import VERSION as SCHEMA_VERSION
@@ -87,6 +88,7 @@ def summarize(rec, transitions, scenario, t_end, wall, fell, status, x0, y0, yaw
         "terrain": terrain_figures(scenario, rec, x0, transitions),
         "pushes": push_figures(scenario, transitions),
         "weight_threshold": weight_threshold,
+        "latency": latency_report(scenario.sim),
         **end_figures(transitions),
         **mechanism_figures(rec, transitions, scenario, legs, robot or load_robot()),
         "parameters": scenario.flat(),
