@@ -171,6 +171,9 @@ ROBOT_PARAMETERS = (
     # joints
     _p("joint_effort", 5.0, "N.m", 0.1, 100.0, "torque limit of every joint (the plant clips commanded torques)"),
     _p("joint_damping", 0.0, "N.m.s/rad", 0.0, 1.0, "passive viscous damping of every joint"),
+    _p("joint_armature", 0.0, "kg.m^2", 0.0, 0.1,
+       "reflected rotor inertia of every joint's actuator (gear ratio^2 x rotor inertia), added to the "
+       "inertia of the joint's child segment about the joint axis"),
 )
 
 PARAMETERS_BY_NAME = {p.name: p for p in ROBOT_PARAMETERS}

@@ -264,6 +264,7 @@ class Robot:
     foot_contact_damping: float = robot_check("foot_contact_damping")
     joint_effort: float = robot_check("joint_effort")
     joint_damping: float = robot_check("joint_damping")
+    joint_armature: float = robot_check("joint_armature")
 
 
 @dataclass(frozen=True)

@@ -157,7 +157,9 @@ def _joint(name, parent, child, xyz, lower, upper, v):
             f'  </joint>\n\n')
 
 
-def _segment(link, what, length, radius, mass, colour, collision_length=None, note=""):
+def _segment(link, what, length, radius, mass, colour, collision_length=None, note="", armature=0.0):
+    """A rod segment; armature [kg.m^2], its joint's reflected rotor inertia, added to the
+    rod's inertia about the joint axis (y)."""
     half = f"0 0 {_n(-length / 2.0)}"
     rod = f'<cylinder radius="{_n(radius)}" length="{_n(length)}"/>'
     if collision_length is None:
@@ -169,10 +171,18 @@ def _segment(link, what, length, radius, mass, colour, collision_length=None, no
     return (f"  <!-- {what}: rod {_n(length)} m long, radius {_n(radius)} m, {_n(mass)} kg, "
             f"centre of mass at mid-length. -->\n"
             f'  <link name="{link}">\n'
-            + _inertial(half, mass, *_rod(mass, radius, length))
+            + _inertial(half, mass, *_with_armature(_rod(mass, radius, length), armature))
             + _geom("visual", half, rod, colour)
             + collision
             + '  </link>\n\n')
+
+
+def _with_armature(inertia, armature):
+    """(Ixx, Iyy, Izz) with a rotor disc's (A/2, A, A/2): A on the joint axis (y), and half of
+    it on the two others, which keeps the tensor physical (PyBullet sets a tensor that breaks
+    the triangle inequality Iyy <= Ixx + Izz to zero); unchanged when A is 0."""
+    ixx, iyy, izz = inertia
+    return (ixx + armature / 2.0, iyy + armature, izz + armature / 2.0) if armature else inertia
 
 
 def _leg(leg, sx, sy, v):
@@ -188,14 +198,17 @@ def _leg(leg, sx, sy, v):
     return (
         f"  <!-- ===================== leg {leg} ===================== -->\n"
         + _joint(f"{leg}_hip", "trunk", f"{leg}_femur", hip, -HIP_LIMIT, HIP_LIMIT, v)
-        + _segment(f"{leg}_femur", "Femur", l1, FEMUR_RADIUS, v["femur_mass"], LEG_COLOURS[0])
+        + _segment(f"{leg}_femur", "Femur", l1, FEMUR_RADIUS, v["femur_mass"], LEG_COLOURS[0],
+                   armature=v["joint_armature"])
         + _joint(f"{leg}_knee", f"{leg}_femur", f"{leg}_tibia", f"0 0 {_n(-l1)}",
                  THETA_MIN - pi, -THETA_MAX_GAP, v)
-        + _segment(f"{leg}_tibia", "Tibia", l2, TIBIA_RADIUS, v["tibia_mass"], LEG_COLOURS[1])
+        + _segment(f"{leg}_tibia", "Tibia", l2, TIBIA_RADIUS, v["tibia_mass"], LEG_COLOURS[1],
+                   armature=v["joint_armature"])
         + _joint(f"{leg}_ankle", f"{leg}_tibia", f"{leg}_metatarsus", f"0 0 {_n(-l2)}",
                  THETA_MAX_GAP, pi - THETA_MIN, v)
         + _segment(f"{leg}_metatarsus", "Metatarsus", l3, METATARSUS_RADIUS, v["metatarsus_mass"],
-                   LEG_COLOURS[2], collision_length=l3 - above, note=note)
+                   LEG_COLOURS[2], collision_length=l3 - above, note=note,
+                   armature=v["joint_armature"])
         + f'  <joint name="{leg}_foot_joint" type="fixed">\n'
           f'    <parent link="{leg}_metatarsus"/>\n'
           f'    <child link="{leg}_foot"/>\n'

@@ -41,6 +41,7 @@
     foot_contact_damping            100 N.s/m
     joint_effort                      5 N.m
     joint_damping                     0 N.m.s/rad
+    joint_armature                    0 kg.m^2
 
   Mass 4.52 kg (trunk 3.52 kg, 77.9 %; each leg 0.25 kg), weight 44.3 N,
   a quarter of it 11.09 N.  Legs LF, RF, LH, RH: hip, knee, ankle revolute about
