@@ -1,6 +1,7 @@
 """Static leg loads of a nominal gait: which stances the seed's unloading rule would cut.
 
 cosim statics [--scenario F] [--set NAME=VALUE ...] [--pattern NAME ...]
+cosim statics --joints [--scenario F] [--set NAME=VALUE ...]   (the joint modes: cosim/joints.py)
 
 The seed ends a stance when the foot's load falls below chi_hat (+ chi_mod) once the phase
 gate is open (Section 4.4.3: phi > phi_AEP + pi/2, a quarter cycle after touchdown), and
@@ -156,7 +157,19 @@ def stance_report(pattern, beta, L_str, robot, chi, samples=SAMPLES):
     return legs, dynamic
 
 
+def cmd_joints(args):
+    """Print the joint modes' table (cosim.joints) of the scenario's robot and gains."""
+    from .joints import format_report, joint_report
+
+    sc = Scenario.load(args.scenario, list(args.set or []), load_robot().l)
+    urdf = urdf_for(sc.robot)
+    print(format_report(joint_report(sc, urdf), sc, load_robot(urdf)))
+    return 0
+
+
 def cmd_statics(args):
+    if getattr(args, "joints", False):
+        return cmd_joints(args)
     patterns, unknown = [], []
     for x in args.pattern or PATTERNS:
         try:
@@ -199,5 +212,8 @@ def add_parser(sub):
                    help="a scenario override, as in walk --set (beta, L_str, robot.hip_x, ...)")
     s.add_argument("--pattern", action="append", metavar="NAME",
                    help=f"a gait template (default: all): {', '.join(x.replace(' ', '-') for x in PATTERNS)}")
+    s.add_argument("--joints", action="store_true",
+                   help="the joint modes instead: inertia over the workspace, natural frequency, damping ratio, "
+                        "the largest delay the sampled PD law holds and its gain margins (cosim/joints.py)")
     s.set_defaults(func=cmd_statics)
     return s
