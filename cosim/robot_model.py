@@ -31,17 +31,25 @@ electronics and the actuators: they sit in the trunk, so the legs are light), pe
 of mass 4 mm behind the middle of the four hips (com_x): standing, each leg carries about
 a quarter of the weight, and a swing leg hardly disturbs the body, so that leg loading
 (f_n) reflects the body's motion, the signal the leg controllers switch on.
-The distal masses are also a numerical-stability choice: the controller's PD law (eq.
-4.12) is sampled at the communication step h and its torque held over the step; for a
-joint-space mode of inertia I this is stable only if 2 Kd h / I + Kp h^2 / I < 4.  A
-leg's lightest mode is the ankle's (metatarsus and foot swinging about the ankle).  With
-Kd = 0.08 N.m.s/rad, Kp = 6 N.m/rad and h = 1 ms, a 30 g metatarsus and 20 g foot would
-give Kd h / I = 1.9 at a foot depth of 0.16 m (on the edge: a 500 Hz chatter); 40 g and
-60 g give Kd h / I = 1.1 at 0.13-0.16 m and <= 1.4 up to 0.18 m (stable: 2 Kd h / I +
-Kp h^2 / I = 2.2-2.9).  A nearly stretched leg, hip-foot distance > ~0.19 m (knee
-interior angle > ~2.55 rad), stays beyond these gains at h = 1 ms: that mode's inertia
-vanishes at the stretched singularity.  Lighter distal segments (metatarsus_mass,
-foot_mass) therefore need the gains or h checked.
+The joint loops: the controller's PD law (eq. 4.12) is sampled at the communication step h
+and its torque held over the step, and a real robot's latencies (sim.actuation_delay,
+sim.joint_state_delay; a Jacobi host adds one step) delay it by whole steps.  What each
+joint mode holds is `cosim statics --joints` (cosim/joints.py, table in docs/joints.md):
+without joint damping and armature, the hip and the ankle modes are stable without delay
+only (their damping ratios 0.08-0.35: Kd is small next to sqrt(Kp I)), and one step of
+delay makes them oscillate.  The margin comes from the actuator: its passive damping
+(joint_damping, viscous friction of the gear and the motor, acting on the joint's current
+speed at the physics step, so it is neither sampled at h nor delayed) and its reflected
+rotor inertia (joint_armature).  PyBullet has no armature; it is added here to the inertia
+of the joint's child segment as a rotor disc's (A/2, A, A/2), A about the joint axis (y):
+exact for that joint's own diagonal entry of the joint-space inertia, it also adds A to the
+proximal joints' entries and couplings (the segment's absolute rotation) and 6 A to the
+robot's roll and yaw inertia (12 segments x A/2), small next to the trunk's.  (A rotor
+link geared to its joint by a JOINT_GEAR constraint would be exact, but that constraint is
+solved by the contact solver, softly, at every step.)  PyBullet's joint damping is an
+explicit force at the physics step (measured: a joint whose c dt / I exceeds 2 blows up;
+without armature the light ankle mode, 8e-5 kg m^2 with the others free, is past that edge
+with Kd at c = 0.15, where the robot fell at once): the armature keeps c dt / I small.
 
 TRUNK: a core box and two side pods (the batteries) of width trunk_pod_ly on its outer
 sides, carrying trunk_pod_mass_share of the trunk mass.  The pods put mass away from the
@@ -75,8 +83,8 @@ cosim/plant.py).  Joint limits: hip q in [-1.2, 1.2]; knee q in [0.4 - pi, -0.1]
 in [0.4, pi - 0.1]: the knee never reaches or passes straight, it bends "forward"); ankle
 q in [0.1, pi - 0.4] (theta3 in [0.4, pi - 0.1]: zig-zag leg).  Effort joint_effort (a
 small servo; the plant clips commanded torques to it, PyBullet's TORQUE_CONTROL would
-not), velocity 30 rad/s (informative).  Joint damping joint_damping (default 0: the PD
-law of the controller is the only joint impedance), no joint friction.
+not), velocity 30 rad/s (informative).  Joint damping joint_damping and armature
+joint_armature (above), no joint friction.
 
 FOOT: a rubber pad, a sphere of radius foot_radius on its own link XX_foot, attached to
 the end of the metatarsus by a fixed joint XX_foot_joint whose origin gives l3; I = 2 m
@@ -170,8 +178,8 @@ ROBOT_PARAMETERS = (
     _p("foot_contact_damping", 100.0, "N.s/m", 1.0, 1.0e5, "foot pad contact damping"),
     # joints
     _p("joint_effort", 5.0, "N.m", 0.1, 100.0, "torque limit of every joint (the plant clips commanded torques)"),
-    _p("joint_damping", 0.0, "N.m.s/rad", 0.0, 1.0, "passive viscous damping of every joint"),
-    _p("joint_armature", 0.0, "kg.m^2", 0.0, 0.1,
+    _p("joint_damping", 0.1, "N.m.s/rad", 0.0, 1.0, "passive viscous damping of every joint"),
+    _p("joint_armature", 0.0005, "kg.m^2", 0.0, 0.1,
        "reflected rotor inertia of every joint's actuator (gear ratio^2 x rotor inertia), added to the "
        "inertia of the joint's child segment about the joint axis"),
 )
