@@ -14,9 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from cosim.master import run_walk
-from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.masters.native import run_walk
+from cosim.scenario.model import Scenario
 from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,7 +33,7 @@ def bench(part):
 
 def scenario(*overrides):
     # the default scenario, 2 s; no warm-up, so that every leg has a duty factor in 2 s
-    return Scenario.load(None, ["sim.duration=2", "sim.warmup=0", *overrides], load_robot().l)
+    return Scenario.load(None, ["sim.duration=2", "sim.warmup=0", *overrides])
 
 
 def figures(res):
@@ -107,7 +106,7 @@ def test_physics_floor_replays_the_walk_exactly():
     """The floor the ratios use: the plant alone, driven by the walk's recorded torques,
     follows the walk's trunk trajectory bit for bit (so it has the walk's contacts)."""
     b = bench("physics")
-    sc = Scenario.load(None, ["sim.duration=0.5"], load_robot().l)
+    sc = Scenario.load(None, ["sim.duration=0.5"])
     rec, ref = b.record_walk(sc)
     out, traj = b.floor_run(sc, rec, "replay")
     assert out["steps"] == 500 and out["loop_s"] > 0
@@ -125,9 +124,9 @@ def test_physics_floor_replays_the_walk_exactly():
     (("/x/extracted/resources/leg_controller_fmu.py", 200, "set_real"), "FMI slave side"),
     (("/x/extracted/resources/_LegController_fmu_base.py", 409, "set_real"), "FMI slave side"),
     (("/x/extracted/resources/lc_core/controller.py", 161, "step"), "controller code"),
-    (("/x/checkout/cosim/master.py", 71, "run_walk"), "master loop + recording"),
-    (("/x/checkout/cosim/plant.py", 356, "step"), "physics"),
-    (("/x/checkout/cosim/plant.py", 386, "read_legs"), "sensor reads"),
+    (("/x/checkout/cosim/masters/native.py", 71, "run_walk"), "master loop + recording"),
+    (("/x/checkout/cosim/plant/bullet_plant.py", 356, "step"), "physics"),
+    (("/x/checkout/cosim/plant/bullet_plant.py", 386, "read_legs"), "sensor reads"),
 ])
 def test_profile_categories(func, expected):
     assert bench("profile").classify(func) == expected

@@ -26,18 +26,18 @@ def test_do_step_returns_ok_through_a_60s_walk(new):
     walk has none)."""
     from collections import Counter
 
-    from cosim.plant import Plant
+    from cosim.plant.bullet_plant import Plant
+    from cosim.plant.sensor import SensorParams
     from cosim.robot import load_robot
-    from cosim.robot_model import urdf_for
-    from cosim.scenario import Scenario
-    from cosim.sensor import SensorParams
+    from cosim.robot.design import urdf_for
+    from cosim.scenario.model import Scenario
     from lc_core.interface import LEG_INPUTS, LEGS, TAU_NAMES
 
     sc = Scenario.load("seed-values", [f"sim.duration={WALK_S}"])
     robot = load_robot(urdf_for(sc.robot))
     l, h = robot.l, sc.comm_step
     theta0 = {}
-    for leg in LEGS:                                     # the start pose of cosim.master.run_walk
+    for leg in LEGS:                                     # the start pose of cosim.masters.native.run_walk
         rc, _, _ = K.clamp_to_workspace(sc.start_foot(leg), (0.0, 0.0), *l)
         theta0[leg] = K.inverse(rc, (0.0, 0.0), *l)[0]
     statuses, readings = Counter(), Counter()
@@ -45,7 +45,7 @@ def test_do_step_returns_ok_through_a_60s_walk(new):
                sensor=SensorParams(filter_tau=sc.plant.filter_tau, release_floor=sc.plant.release_floor)) as plant:
         plant.reset(theta0)
         start = plant.read_inputs()
-        insts = [new(leg, params=sc.controller_params(leg, l), inputs=dict(zip(LEG_INPUTS, start[i])))
+        insts = [new(leg, params=sc.controller_params(leg), inputs=dict(zip(LEG_INPUTS, start[i])))
                  for i, leg in enumerate(LEGS)]
         # the FMI functions on prebuilt ctypes arrays (fmpy's setReal/getReal build them per call)
         in_vr = (ctypes.c_uint * 7)(*[insts[0].vr[n] for n in LEG_INPUTS])

@@ -6,11 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from cosim import joints
+from cosim.analysis import joints
 from cosim.cli import main
-from cosim.robot import load_robot
-from cosim.robot_model import defaults, urdf_for
-from cosim.scenario import Scenario
+from cosim.robot import defaults, load_robot, urdf_for
+from cosim.scenario.model import Scenario
 
 H = 0.001
 
@@ -67,7 +66,7 @@ def test_max_delay_and_gain_margin_agree():
 
 def _ankle_inertia(v):
     """The metatarsus (rod, centre at l3/2) and the foot (sphere at l3) about the ankle's axis."""
-    from cosim.urdf_text import METATARSUS_RADIUS
+    from cosim.robot.urdf_writer import METATARSUS_RADIUS
 
     m, l3, mf, r = v["metatarsus_mass"], v["l3"], v["foot_mass"], v["foot_radius"]
     rod = m * (3 * METATARSUS_RADIUS ** 2 + l3 ** 2) / 12 + m * (l3 / 2) ** 2
@@ -78,7 +77,7 @@ def _ankle_inertia(v):
 def test_the_mass_matrix_is_the_urdfs(armature):
     v = {**defaults(), "joint_armature": armature}
     urdf = urdf_for({"joint_armature": armature})
-    poses = joints.workspace_poses(Scenario.load(None, [], load_robot().l).controller, load_robot().l)
+    poses = joints.workspace_poses(Scenario.load(None, []).controller, load_robot().l)
     Ms = joints.mass_matrices(urdf, poses)
     for M in Ms:
         assert np.allclose(M, M.T)

@@ -6,14 +6,12 @@ import math
 import pytest
 
 from cosim.cli import main
-from cosim.master import run_walk
-from cosim.plant import Plant
-from cosim.robot import load_robot
-from cosim.scenario import Scenario, ScenarioError
-from cosim.ssp_masters import run_walk_ssp
+from cosim.masters.native import run_walk
+from cosim.masters.ssp import run_walk_ssp
+from cosim.plant.bullet_plant import Plant
+from cosim.scenario.model import Scenario, ScenarioError
 from lc_core.interface import LEGS
 
-ROBOT = load_robot()
 H = 0.001
 SETTLE_STEPS = 10
 # a short walk recorded at every step, settling 10 steps
@@ -45,7 +43,7 @@ def walk(*overrides):
         plants.append(RecordingPlant(*a, **kw))
         return plants[-1]
 
-    res = run_walk(Scenario.load(None, [*SHORT, *overrides], ROBOT.l), backend="direct", plant_type=plant_type)
+    res = run_walk(Scenario.load(None, [*SHORT, *overrides]), backend="direct", plant_type=plant_type)
     return res, plants[0]
 
 
@@ -123,14 +121,14 @@ def test_bad_delays_exit_3_naming_the_value(capsys, name, value, says):
 
 
 def test_a_delay_of_whole_steps_of_another_step_is_accepted():
-    sc = Scenario.load(None, ["sim.comm_step=0.0005", "sim.actuation_delay=0.0015"], ROBOT.l)
+    sc = Scenario.load(None, ["sim.comm_step=0.0005", "sim.actuation_delay=0.0015"])
     assert sc.sim.delay_steps("actuation_delay") == 3
     with pytest.raises(ScenarioError, match="whole multiple"):
-        Scenario.load(None, ["sim.comm_step=0.002", "sim.force_delay=0.001"], ROBOT.l)
+        Scenario.load(None, ["sim.comm_step=0.002", "sim.force_delay=0.001"])
 
 
 def test_the_ssp_masters_refuse_delays():
-    sc = Scenario.load(None, ["sim.duration=0.1", "sim.actuation_delay=0.001"], ROBOT.l)
+    sc = Scenario.load(None, ["sim.duration=0.1", "sim.actuation_delay=0.001"])
     with pytest.raises(ScenarioError, match="sim.actuation_delay"):
         run_walk_ssp(sc, master="fmpy-ssp")
 

@@ -1,4 +1,4 @@
-"""Parameter sweeps on Dask (cosim/sweep/): a LocalCluster against in-process walks,
+"""Parameter sweeps on Dask (cosim/studies/sweep/): a LocalCluster against in-process walks,
 failures, resuming, the CLI."""
 
 import csv
@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 
-from cosim import sweep
 from cosim.cli import main
-from cosim.master import run_walk
-from cosim.results import write_summary
+from cosim.masters.native import run_walk
+from cosim.output.results import write_summary
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
+from cosim.scenario.model import Scenario
+from cosim.studies import sweep
 from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,7 +85,7 @@ def test_point_ids_are_stable_and_repeats_perturb_only_the_settling():
     f0, f1 = r0.scenario.flat(), r1.scenario.flat()
     assert f1["sim.settle"] == pytest.approx(f0["sim.settle"] + sweep.SETTLE_STEP)
     assert {k for k in f0 if f0[k] != f1[k]} == {"sim.settle"}
-    assert r0.scenario == Scenario.load(None, SHORT + ["dy_AEP=0.0", "beta=0.75"], L)
+    assert r0.scenario == Scenario.load(None, SHORT + ["dy_AEP=0.0", "beta=0.75"])
 
 
 def test_scenario_file_content_is_part_of_the_id(tmp_path):
@@ -125,8 +125,8 @@ def test_zip_varies_its_names_in_lockstep_as_one_dimension_after_the_grid():
 
 
 def test_start_sets_are_lockstep_columns_of_the_scenarios_start_sets():
-    from cosim.scenario_sections import START_SETS
-    from cosim.sweep.cli import start_set_columns
+    from cosim.scenario.sections import START_SETS
+    from cosim.studies.sweep.cli import start_set_columns
 
     cols = start_set_columns(3, ["dy_AEP"])
     pts = sweep.plan([], None, SHORT, 1, L, cols)
@@ -152,7 +152,7 @@ def test_worker_extracts_the_fmu_once_per_process(fmu_path):
     b = sweep.worker_fmu(sha, data)
     assert a == b and Path(a[1], "modelDescription.xml").is_file()
     assert len(sweep.EXTRACTIONS) - n <= 1 and sweep.EXTRACTIONS.count(sha) == 1
-    bad = sweep.run_point("x", Scenario.load(None, SHORT, L).to_tables(), "0" * 64, data)
+    bad = sweep.run_point("x", Scenario.load(None, SHORT).to_tables(), "0" * 64, data)
     assert bad["summary"] is None and bad["status"].startswith("error: RuntimeError")
 
 

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.master import run_walk
-from cosim.results import read_csv, write_all
+from cosim.masters.native import run_walk
+from cosim.output.results import read_csv, write_all
 from cosim.robot import load_robot
-from cosim.scenario import Scenario, ScenarioError
+from cosim.scenario.model import Scenario, ScenarioError
 from lc_core.interface import LEGS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -25,7 +25,7 @@ LEG_KEYS = ["duty_factor", "swing_duration_s", "stance_duration_s", "stride_leng
 
 
 def scenario(*overrides):
-    return Scenario.load(None, list(overrides), ROBOT.l)
+    return Scenario.load(None, list(overrides))
 
 
 @pytest.fixture(scope="module")
@@ -147,7 +147,7 @@ def test_cli_bad_value_fails_fast_and_writes_nothing(tmp_path):
 
 def test_missing_scenario_file_is_a_clear_error(tmp_path):
     with pytest.raises(ScenarioError, match="no such file"):
-        Scenario.load(tmp_path / "nope.toml", [], ROBOT.l)
+        Scenario.load(tmp_path / "nope.toml", [])
 
 
 def test_fall_ends_the_run_and_keeps_what_was_recorded(fmu_path, tmp_path):
