@@ -22,12 +22,12 @@ OVERRIDES = ["sim.duration=3", "sim.warmup=0.5", "beta=0.7903378528503884", "T_s
              "L_str=0.09978324290705526", "H=0.13639704849601675", "dy_AEP=-0.004483583272413608",
              "chi_hat=10", "h_tc=0.045144595297433324", "a1=0.25", "a_td=0.1", "a_m=0.26065540872968307",
              "a_d=0.613069394955231", "kappa=0.01",
-             "Kp=[30.0,6.093949002181776,30.176354970758773]", "Kd=[0.056,0.04,0.035]",
+             "Kp=[41.107159659511936,6.093949002181776,30.176354970758773]", "Kd=[0.056,0.04,0.035]",
              "plant.substeps=1", "plant.filter_tau=0.020543521011269675", "plant.release_floor=0.5",
              "sim.comm_step=0.001", "sim.output_interval=0.005", "sim.settle=0.5", "start.LF=0.75",
              "start.RF=0.25", "start.LH=1.0", "start.RH=0.5", "robot.hip_x=0.15530239306806054",
              "robot.hip_y=0.1635080199062427", "robot.trunk_mass=3.52", "robot.com_x=-0.004074201155016463",
-             "robot.joint_damping=0.1", "robot.joint_armature=0.0005"]
+             "robot.joint_damping=0.0", "robot.joint_armature=0.0"]
 # the per-leg figures the reference holds (figures added to the summary later are not in it)
 LEG_KEYS = ["duty_factor", "swing_duration_s", "stance_duration_s", "cycle_duration_s", "stride_length_m",
             "footprint_stride_m", "touchdowns", "cycles", "phase_offset", "phase_coherence"]

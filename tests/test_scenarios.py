@@ -42,11 +42,8 @@ def test_a_named_scenario_has_the_values_of_its_study(name):
     got = Scenario.load(name, []).flat()
     study = Scenario.load(ROOT / s.source, []).flat()
     # the default walk is its study's with the swing inhibition, which leaves that walk's motion
-    # as it was (tests/test_inhibition.py), and with the actuators' damping and armature and the
-    # hip's Kp that give its joint loops their margin against latency (docs/joints.md); its study
-    # was made without them
-    skip = (("sim.duration", "inhibition.enabled", "robot.joint_damping", "robot.joint_armature", "Kp[1]")
-            if name == named_scenarios.DEFAULT_NAME else ("sim.duration",))
+    # as it was (tests/test_inhibition.py); its study was made without it
+    skip = ("sim.duration", "inhibition.enabled") if name == named_scenarios.DEFAULT_NAME else ("sim.duration",)
     assert {k: v for k, v in got.items() if k not in skip} == {k: v for k, v in study.items() if k not in skip}
 
 

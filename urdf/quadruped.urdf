@@ -40,8 +40,8 @@
     foot_contact_stiffness         5000 N/m
     foot_contact_damping            100 N.s/m
     joint_effort                      5 N.m
-    joint_damping                   0.1 N.m.s/rad
-    joint_armature               0.0005 kg.m^2
+    joint_damping                     0 N.m.s/rad
+    joint_armature                    0 kg.m^2
 
   Mass 4.52 kg (trunk 3.52 kg, 77.9 %; each leg 0.25 kg), weight 44.3 N,
   a quarter of it 11.09 N.  Legs LF, RF, LH, RH: hip, knee, ankle revolute about
@@ -99,7 +99,7 @@
     <origin xyz="0.1553023931 0.1635080199 -0.01" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Femur: rod 0.07 m long, radius 0.012 m, 0.1 kg, centre of mass at mid-length. -->
@@ -107,7 +107,7 @@
     <inertial>
       <origin xyz="0 0 -0.035" rpy="0 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="0.0002944333333" ixy="0" ixz="0" iyy="0.0005444333333" iyz="0" izz="0.0002572"/>
+      <inertia ixx="4.443333333e-05" ixy="0" ixz="0" iyy="4.443333333e-05" iyz="0" izz="7.2e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.035" rpy="0 0 0"/>
@@ -126,7 +126,7 @@
     <origin xyz="0 0 -0.07" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-2.741592654" upper="-0.1" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Tibia: rod 0.08 m long, radius 0.008 m, 0.05 kg, centre of mass at mid-length. -->
@@ -134,7 +134,7 @@
     <inertial>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
       <mass value="0.05"/>
-      <inertia ixx="0.0002774666667" ixy="0" ixz="0" iyy="0.0005274666667" iyz="0" izz="0.0002516"/>
+      <inertia ixx="2.746666667e-05" ixy="0" ixz="0" iyy="2.746666667e-05" iyz="0" izz="1.6e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
@@ -153,7 +153,7 @@
     <origin xyz="0 0 -0.08" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0.1" upper="2.741592654" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Metatarsus: rod 0.05 m long, radius 0.006 m, 0.04 kg, centre of mass at mid-length. -->
@@ -161,7 +161,7 @@
     <inertial>
       <origin xyz="0 0 -0.025" rpy="0 0 0"/>
       <mass value="0.04"/>
-      <inertia ixx="0.0002586933333" ixy="0" ixz="0" iyy="0.0005086933333" iyz="0" izz="0.00025072"/>
+      <inertia ixx="8.693333333e-06" ixy="0" ixz="0" iyy="8.693333333e-06" iyz="0" izz="7.2e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.025" rpy="0 0 0"/>
@@ -215,7 +215,7 @@
     <origin xyz="0.1553023931 -0.1635080199 -0.01" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Femur: rod 0.07 m long, radius 0.012 m, 0.1 kg, centre of mass at mid-length. -->
@@ -223,7 +223,7 @@
     <inertial>
       <origin xyz="0 0 -0.035" rpy="0 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="0.0002944333333" ixy="0" ixz="0" iyy="0.0005444333333" iyz="0" izz="0.0002572"/>
+      <inertia ixx="4.443333333e-05" ixy="0" ixz="0" iyy="4.443333333e-05" iyz="0" izz="7.2e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.035" rpy="0 0 0"/>
@@ -242,7 +242,7 @@
     <origin xyz="0 0 -0.07" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-2.741592654" upper="-0.1" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Tibia: rod 0.08 m long, radius 0.008 m, 0.05 kg, centre of mass at mid-length. -->
@@ -250,7 +250,7 @@
     <inertial>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
       <mass value="0.05"/>
-      <inertia ixx="0.0002774666667" ixy="0" ixz="0" iyy="0.0005274666667" iyz="0" izz="0.0002516"/>
+      <inertia ixx="2.746666667e-05" ixy="0" ixz="0" iyy="2.746666667e-05" iyz="0" izz="1.6e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
@@ -269,7 +269,7 @@
     <origin xyz="0 0 -0.08" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0.1" upper="2.741592654" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Metatarsus: rod 0.05 m long, radius 0.006 m, 0.04 kg, centre of mass at mid-length. -->
@@ -277,7 +277,7 @@
     <inertial>
       <origin xyz="0 0 -0.025" rpy="0 0 0"/>
       <mass value="0.04"/>
-      <inertia ixx="0.0002586933333" ixy="0" ixz="0" iyy="0.0005086933333" iyz="0" izz="0.00025072"/>
+      <inertia ixx="8.693333333e-06" ixy="0" ixz="0" iyy="8.693333333e-06" iyz="0" izz="7.2e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.025" rpy="0 0 0"/>
@@ -331,7 +331,7 @@
     <origin xyz="-0.1553023931 0.1635080199 -0.01" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Femur: rod 0.07 m long, radius 0.012 m, 0.1 kg, centre of mass at mid-length. -->
@@ -339,7 +339,7 @@
     <inertial>
       <origin xyz="0 0 -0.035" rpy="0 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="0.0002944333333" ixy="0" ixz="0" iyy="0.0005444333333" iyz="0" izz="0.0002572"/>
+      <inertia ixx="4.443333333e-05" ixy="0" ixz="0" iyy="4.443333333e-05" iyz="0" izz="7.2e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.035" rpy="0 0 0"/>
@@ -358,7 +358,7 @@
     <origin xyz="0 0 -0.07" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-2.741592654" upper="-0.1" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Tibia: rod 0.08 m long, radius 0.008 m, 0.05 kg, centre of mass at mid-length. -->
@@ -366,7 +366,7 @@
     <inertial>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
       <mass value="0.05"/>
-      <inertia ixx="0.0002774666667" ixy="0" ixz="0" iyy="0.0005274666667" iyz="0" izz="0.0002516"/>
+      <inertia ixx="2.746666667e-05" ixy="0" ixz="0" iyy="2.746666667e-05" iyz="0" izz="1.6e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
@@ -385,7 +385,7 @@
     <origin xyz="0 0 -0.08" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0.1" upper="2.741592654" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Metatarsus: rod 0.05 m long, radius 0.006 m, 0.04 kg, centre of mass at mid-length. -->
@@ -393,7 +393,7 @@
     <inertial>
       <origin xyz="0 0 -0.025" rpy="0 0 0"/>
       <mass value="0.04"/>
-      <inertia ixx="0.0002586933333" ixy="0" ixz="0" iyy="0.0005086933333" iyz="0" izz="0.00025072"/>
+      <inertia ixx="8.693333333e-06" ixy="0" ixz="0" iyy="8.693333333e-06" iyz="0" izz="7.2e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.025" rpy="0 0 0"/>
@@ -447,7 +447,7 @@
     <origin xyz="-0.1553023931 -0.1635080199 -0.01" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-1.2" upper="1.2" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Femur: rod 0.07 m long, radius 0.012 m, 0.1 kg, centre of mass at mid-length. -->
@@ -455,7 +455,7 @@
     <inertial>
       <origin xyz="0 0 -0.035" rpy="0 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="0.0002944333333" ixy="0" ixz="0" iyy="0.0005444333333" iyz="0" izz="0.0002572"/>
+      <inertia ixx="4.443333333e-05" ixy="0" ixz="0" iyy="4.443333333e-05" iyz="0" izz="7.2e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.035" rpy="0 0 0"/>
@@ -474,7 +474,7 @@
     <origin xyz="0 0 -0.07" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="-2.741592654" upper="-0.1" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Tibia: rod 0.08 m long, radius 0.008 m, 0.05 kg, centre of mass at mid-length. -->
@@ -482,7 +482,7 @@
     <inertial>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
       <mass value="0.05"/>
-      <inertia ixx="0.0002774666667" ixy="0" ixz="0" iyy="0.0005274666667" iyz="0" izz="0.0002516"/>
+      <inertia ixx="2.746666667e-05" ixy="0" ixz="0" iyy="2.746666667e-05" iyz="0" izz="1.6e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.04" rpy="0 0 0"/>
@@ -501,7 +501,7 @@
     <origin xyz="0 0 -0.08" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0.1" upper="2.741592654" effort="5" velocity="30"/>
-    <dynamics damping="0.1" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 
   <!-- Metatarsus: rod 0.05 m long, radius 0.006 m, 0.04 kg, centre of mass at mid-length. -->
@@ -509,7 +509,7 @@
     <inertial>
       <origin xyz="0 0 -0.025" rpy="0 0 0"/>
       <mass value="0.04"/>
-      <inertia ixx="0.0002586933333" ixy="0" ixz="0" iyy="0.0005086933333" iyz="0" izz="0.00025072"/>
+      <inertia ixx="8.693333333e-06" ixy="0" ixz="0" iyy="8.693333333e-06" iyz="0" izz="7.2e-07"/>
     </inertial>
     <visual>
       <origin xyz="0 0 -0.025" rpy="0 0 0"/>

@@ -37,7 +37,9 @@ sim.joint_state_delay; a Jacobi host adds one step) delay it by whole steps.  Wh
 joint mode holds is `cosim statics --joints` (cosim/analysis/joints.py, table in docs/joints.md):
 without joint damping and armature, the hip and the ankle modes are stable without delay
 only (their damping ratios 0.08-0.35: Kd is small next to sqrt(Kp I)), and one step of
-delay makes them oscillate.  The margin comes from the actuator: its passive damping
+delay makes them oscillate.  The margin would come from the actuator (both 0 by default:
+with them the walk keeps its pattern under latency but loses robustness targets, see
+docs/joints.md): its passive damping
 (joint_damping, viscous friction of the gear and the motor, acting on the joint's current
 speed at the physics step, so it is neither sampled at h nor delayed) and its reflected
 rotor inertia (joint_armature).  PyBullet has no armature; it is added here to the inertia
@@ -178,8 +180,8 @@ ROBOT_PARAMETERS = (
     _p("foot_contact_damping", 100.0, "N.s/m", 1.0, 1.0e5, "foot pad contact damping"),
     # joints
     _p("joint_effort", 5.0, "N.m", 0.1, 100.0, "torque limit of every joint (the plant clips commanded torques)"),
-    _p("joint_damping", 0.1, "N.m.s/rad", 0.0, 1.0, "passive viscous damping of every joint"),
-    _p("joint_armature", 0.0005, "kg.m^2", 0.0, 0.1,
+    _p("joint_damping", 0.0, "N.m.s/rad", 0.0, 1.0, "passive viscous damping of every joint"),
+    _p("joint_armature", 0.0, "kg.m^2", 0.0, 0.1,
        "reflected rotor inertia of every joint's actuator (gear ratio^2 x rotor inertia), added to the "
        "inertia of the joint's child segment about the joint axis"),
 )

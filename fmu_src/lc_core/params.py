@@ -82,7 +82,7 @@ PARAMETERS = [
     _positive("l[1]", 0.07, "m", "Length l1 of segment 1, the femur (C.37)"),
     _positive("l[2]", 0.08, "m", "Length l2 of segment 2, the tibia (C.37)"),
     _positive("l[3]", 0.05, "m", "Length l3 of segment 3, the metatarsus (C.37)"),
-    _gain("Kp[1]", 30.0, "N.m/rad", "Proportional gain Kp1 of the hip joint (eq. 4.12)"),
+    _gain("Kp[1]", 41.107159659511936, "N.m/rad", "Proportional gain Kp1 of the hip joint (eq. 4.12)"),
     _gain("Kp[2]", 6.093949002181776, "N.m/rad", "Proportional gain Kp2 of the knee joint (eq. 4.12)"),
     _gain("Kp[3]", 30.176354970758773, "N.m/rad", "Proportional gain Kp3 of the ankle joint (eq. 4.12)"),
     _gain("Kd[1]", 0.056, "N.m.s/rad", "Derivative gain Kd1 of the hip joint (eq. 4.12)"),
