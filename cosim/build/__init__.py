@@ -37,6 +37,7 @@ from cosim.build.fmus import (  # noqa: F401
     build_plant,
     compile_loader,
     python_runtime,
+    remember_python,
     source_files,
 )
 from cosim.build.ssp import COORDINATED_SSP_NAME, SSP_NAME, pack_ssp  # noqa: F401
@@ -117,6 +118,14 @@ def add_arguments(ap):
                     help="build the FMUs, QuadrupedWalk.ssp (the default scenario's legs and plant, uncoupled) and "
                          "QuadrupedWalkCoordinated.ssp (the same with Coordination.fmu: the default walk with its "
                          "swing inhibition)")
+    ap.add_argument("--cross-check", type=Path, default=None, metavar="DIR",
+                    help="also write the FMUs in the FMI Cross-Check layout under DIR (fmus/2.0/cs/linux64/..., the "
+                         "FMI 3.0 controller under fmus/3.0, fmpy's results under results/), validated with "
+                         "fmpy.cross_check (cosim/build/cross_check.py)")
+    ap.add_argument("--remember-python", action="store_true",
+                    help="also write this python's path into ~/.config/quadruped-fmu/python ($XDG_CONFIG_HOME), "
+                         "where the FMUs' loader looks in a host without Python (a local choice of this machine's "
+                         "user, not in any FMU)")
     return ap
 
 
@@ -125,11 +134,25 @@ def run(args, write_ssps=None) -> int:
     plant, coordination) packs (the masters' packing, cosim.masters.ssp.pack.write_ssps,
     handed in by the command line: the builders never import the simulator)."""
     out = Path(args.out) if args.out is not None else paths.fmu_dir()
+    if args.ssp and write_ssps is None:
+        print("cosim build: --ssp needs the simulator: run it as `cosim build --ssp`", file=sys.stderr)
+        return 3
     if getattr(args, "fmi", 2) == 3 and args.ssp:
         print("cosim build: --ssp holds the FMI 2.0 FMUs; build them without --fmi 3", file=sys.stderr)
         return 3
     path = (build_controller3 if getattr(args, "fmi", 2) == 3 else build)(out)
     print(f"wrote {path}")
+    if getattr(args, "remember_python", False):
+        print(f"wrote {remember_python()}")
+    if getattr(args, "cross_check", None) is not None:
+        from . import cross_check
+        for d in cross_check.write_tree(args.cross_check):
+            print(f"wrote {d}")
+        problems = cross_check.validate(args.cross_check)[2]
+        for problem in problems:
+            print(f"cosim build --cross-check: {problem}", file=sys.stderr)
+        if problems:
+            return 1
     coordination = None
     if args.coordination or args.ssp:
         coordination = build_coordination(out)
@@ -150,3 +173,11 @@ def add_parser(sub, write_ssps):
     add_arguments(b)
     b.set_defaults(func=lambda args: run(args, write_ssps))
     return b
+
+
+def main(argv=None, write_ssps=None) -> int:
+    """`python build_fmu.py ...` (write_ssps: see run; without it, --ssp is refused)."""
+    import argparse
+
+    ap = add_arguments(argparse.ArgumentParser(prog="build_fmu.py", description=__doc__.split("\n\n")[0]))
+    return run(ap.parse_args(argv), write_ssps)

@@ -3,111 +3,11 @@
     from cosim.robot.design import ROBOT_PARAMETERS, generate_urdf, defaults
     urdf_text = generate_urdf({"hip_y": 0.11})     # unnamed values keep their defaults
 
-A scenario sets them as robot.NAME (`--set robot.hip_y=0.11`); every run writes the URDF
-it used into its folder (robot.urdf).  urdf/quadruped.urdf is generate_urdf() with the
-defaults, regenerated with
-
-    python -m cosim.robot > urdf/quadruped.urdf
-
-(tests/test_robot_model.py checks the file equals the generator's output byte for byte).
-The URDF stays the one source of truth for a run: cosim/plant/urdf.py reads segment lengths,
-masses, hip positions and the foot radius back from it.  The generated file carries
-short comments with its own numbers; the reasons behind the default values are here.
-
-Frames (URDF/ROS): x forward, y left, z up.  The trunk link's origin is the trunk's
-geometric centre; its centre of mass is offset from it by (com_x, com_y, com_z) (0 by
-default).  PyBullet loads the URDF with URDF_USE_INERTIA_FROM_FILE, so the inertia tensors
-written are the ones simulated: those of the solid shapes, about each link's centre of
-mass.  A CoM offset moves the centre of mass as if ballast were shifted; the tensor about
-it stays that of the shapes.
-
-MASS BUDGET (default total 4.52 kg, weight 44.3 N; the controller's unloading threshold
-chi_hat = 10 N is 0.90 of a quarter of the weight, the ratio at which the walk locks
-(docs/studies.md); the seed's "slightly less than one fourth" was 0.97 with the earlier
-3.20 kg trunk, the named scenario seed-values): trunk 3.52 kg (body, batteries,
-electronics and the actuators: they sit in the trunk, so the legs are light), per leg
-0.25 kg: femur 0.10 (transmission parts near the hip), tibia 0.05, metatarsus 0.04, foot
-0.06 (rubber pad and its force sensor).  78 % of the mass is in the trunk, with its centre
-of mass 4 mm behind the middle of the four hips (com_x): standing, each leg carries about
-a quarter of the weight, and a swing leg hardly disturbs the body, so that leg loading
-(f_n) reflects the body's motion, the signal the leg controllers switch on.
-The joint loops: the controller's PD law (eq. 4.12) is sampled at the communication step h
-and its torque held over the step, and a real robot's latencies (sim.actuation_delay,
-sim.joint_state_delay; a Jacobi host adds one step) delay it by whole steps.  What each
-joint mode holds is `cosim statics --joints` (cosim/analysis/joints.py, table in docs/joints.md):
-without joint damping and armature, the hip and the ankle modes are stable without delay
-only (their damping ratios 0.08-0.35: Kd is small next to sqrt(Kp I)), and one step of
-delay makes them oscillate.  The margin would come from the actuator (both 0 by default:
-with them the walk keeps its pattern under latency but loses robustness targets, see
-docs/joints.md): its passive damping
-(joint_damping, viscous friction of the gear and the motor, acting on the joint's current
-speed at the physics step, so it is neither sampled at h nor delayed) and its reflected
-rotor inertia (joint_armature).  PyBullet has no armature; it is added here to the inertia
-of the joint's child segment as a rotor disc's (A/2, A, A/2), A about the joint axis (y):
-exact for that joint's own diagonal entry of the joint-space inertia, it also adds A to the
-proximal joints' entries and couplings (the segment's absolute rotation) and 6 A to the
-robot's roll and yaw inertia (12 segments x A/2), small next to the trunk's.  (A rotor
-link geared to its joint by a JOINT_GEAR constraint would be exact, but that constraint is
-solved by the contact solver, softly, at every step.)  PyBullet's joint damping is an
-explicit force at the physics step (measured: a joint whose c dt / I exceeds 2 blows up;
-without armature the light ankle mode, 8e-5 kg m^2 with the others free, is past that edge
-with Kd at c = 0.15, where the robot fell at once): the armature keeps c dt / I small.
-
-TRUNK: a core box and two side pods (the batteries) of width trunk_pod_ly on its outer
-sides, carrying trunk_pod_mass_share of the trunk mass.  The pods put mass away from the
-roll axis (default: roll inertia 2.5 times that of the core box with the whole trunk
-mass; a design lever, see the README: the slower the body rolls, the less the lateral
-rolling locks the two legs of a side together into a pace).  Inertia about the centre:
-core and pods Ixx = m (ly^2 + lz^2)/12, Iyy = m (lx^2 + lz^2)/12, Izz = m (lx^2 + ly^2)/12
-about their own centres, plus m d^2 on Ixx and Izz for the pods (d their lateral offset),
-all times trunk_inertia_scale.  The collision shape is one box trunk_lx x trunk_ly x
-trunk_lz.
-
-HIP SPACING: default hips at x = +-0.1553 m (fore/hind), y = +-0.1635 m (left/right),
-1 cm below the trunk's centre plane, the locked walk's (a tuner study's values); the
-earlier x = +-0.1933, y = +-0.1196 m were chosen by measurement (docs/walk-and-robot.md,
-"Design levers"): with the lateral base narrow (y = +-0.05..0.085 m) the body's rolling locks the
-two legs of each side together and the emergent gait is a pace, or the robot tips over;
-with it wide on a short body (y >= +-0.095 m, x = +-0.12 m) pitching locks the fore pair
-and the hind pair and it bounds.  The long, wide base keeps roll and pitch coupling
-comparable.  The hips lie outside the side pods (outer face at 0.09 m), so a leg swings
-beside the trunk.
-
-LEGS: four identical tri-segmented (pantograph-like) legs LF, RF, LH, RH.  Each has hip,
-knee and ankle revolute joints about the lateral axis, axis (0, -1, 0), so that a
-positive joint angle q rotates a downward-hanging segment towards +x (forward).  All
-segments hang straight down at q = 0: femur l1 (hip -> knee), tibia l2 (knee -> ankle),
-metatarsus l3 (ankle -> foot centre), rods of fixed radii (FEMUR_RADIUS, ...) with their
-centre of mass at mid-length, Ixx = Iyy = m (3 r^2 + L^2)/12, Izz = m r^2/2.  The
-controller (fmu_src/lc_core/kinematics.py) uses interior angles, its frame at the hip has
-x forward and y DOWN: q_hip = theta1, q_knee = theta2 - pi, q_ankle = pi - theta3 (see
-cosim/plant/bullet_plant.py).  Joint limits: hip q in [-1.2, 1.2]; knee q in [0.4 - pi, -0.1] (theta2
-in [0.4, pi - 0.1]: the knee never reaches or passes straight, it bends "forward"); ankle
-q in [0.1, pi - 0.4] (theta3 in [0.4, pi - 0.1]: zig-zag leg).  Effort joint_effort (a
-small servo; the plant clips commanded torques to it, PyBullet's TORQUE_CONTROL would
-not), velocity 30 rad/s (informative).  Joint damping joint_damping and armature
-joint_armature (above), no joint friction.
-
-FOOT: a rubber pad, a sphere of radius foot_radius on its own link XX_foot, attached to
-the end of the metatarsus by a fixed joint XX_foot_joint whose origin gives l3; I = 2 m
-r^2 / 5.  The foot link's frame is the sphere's centre, the point the controller's
-kinematics calls "the foot".  Only the feet and the trunk need to touch the ground; the
-segments have collision shapes too, so that a fallen robot rests on its knees instead of
-sinking (their contacts are not counted as foot force).  The metatarsus collision rod
-ends METATARSUS_PAD_GAP (5 mm) above the pad: only the foot pad, whose load the force
-sensor measures, touches the ground, even with the pad sunk a few mm into the floor and
-the metatarsus far from vertical.
-
-CONTACT of the rubber pad (PyBullet reads lateral_friction, spinning_friction,
-rolling_friction, restitution, stiffness and damping from the link's <contact>):
-lateral friction 0.9, rubber on a floor (PyBullet multiplies it with the ground's, 1.0 in
-the plant).  Spinning and rolling friction 0: a rounded pad's rolling resistance and
-drilling torque are negligible next to the leg torques, and the ankle turns the pad
-during stance anyway, so they would only add a parasitic torque; PyBullet adds one solver
-row per contact for spinning and two for rolling friction, so leaving them out makes the
-plant ~1/3 faster.  Restitution 0: the pad does not bounce.  Stiffness 5000 N/m, damping
-100 N.s/m: a compliant pad, not a rigid impact; the generated comment gives the sink
-depth, natural frequency and damping ratio these give with the robot's mass.
+A scenario sets them as robot.NAME (`--set robot.hip_y=0.11`); urdf/quadruped.urdf is
+generate_urdf() of the defaults (`python -m cosim.robot > urdf/quadruped.urdf`, checked byte
+for byte by tests/test_robot_model.py), other values give a generated, content-hashed file
+(urdf_for).  Why the defaults are what they are:
+docs/walk-and-robot.md, "The reasons for the default robot".
 """
 
 from __future__ import annotations
@@ -118,8 +18,10 @@ import math
 import os
 import sys
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cosim.paths import DEFAULT_URDF
 from cosim.robot.urdf_writer import METATARSUS_PAD_GAP, trunk_inertia, urdf_text  # noqa: F401  (trunk_inertia: the URDF names it)
@@ -136,7 +38,7 @@ class RobotParameter:
     hi: float
 
 
-def _p(name, default, unit, lo, hi, description):
+def _p(name: str, default: float, unit: str, lo: float, hi: float, description: str) -> RobotParameter:
     return RobotParameter(name, float(default), unit, description, float(lo), float(hi))
 
 
@@ -193,12 +95,12 @@ class RobotValueError(ValueError):
     """A robot value is unknown, not a number or out of its range; the message names it."""
 
 
-def defaults() -> dict:
+def defaults() -> dict[str, float]:
     """{name: default} of all robot values, in ROBOT_PARAMETERS order."""
     return {p.name: p.default for p in ROBOT_PARAMETERS}
 
 
-def _as_dict(values):
+def _as_dict(values: Any) -> dict[str, Any]:
     """{name: value} from a dict, a dataclass (the scenario's robot section) or None."""
     if values is None:
         return {}
@@ -207,7 +109,7 @@ def _as_dict(values):
     return dict(values)
 
 
-def robot_problems(values=None) -> list:
+def robot_problems(values: Mapping[str, Any] | Any | None = None) -> list[str]:
     """Every problem of these robot values ({name: number}, or the scenario's robot section),
     each naming the value as robot.NAME: unknown names, values that are not finite numbers
     or lie outside [lo, hi], and values that contradict each other.  [] if they are usable."""
@@ -238,7 +140,7 @@ def robot_problems(values=None) -> list:
     return problems
 
 
-def robot_values(values=None) -> dict:
+def robot_values(values: Mapping[str, Any] | Any | None = None) -> dict[str, float]:
     """All robot values, defaults updated with `values` ({name: number}, or the scenario's
     robot section), checked: RobotValueError lists robot_problems(values), if any."""
     problems = robot_problems(values)
@@ -247,12 +149,12 @@ def robot_values(values=None) -> dict:
     return {**defaults(), **{k: float(x) for k, x in _as_dict(values).items()}}
 
 
-def non_defaults(values=None) -> dict:
+def non_defaults(values: Mapping[str, Any] | Any | None = None) -> dict[str, float]:
     """{name: value} of the values that differ from their defaults."""
     return {k: x for k, x in robot_values(values).items() if x != PARAMETERS_BY_NAME[k].default}
 
 
-def urdf_for(values=None, urdf=None) -> Path:
+def urdf_for(values: Mapping[str, Any] | Any | None = None, urdf: str | Path | None = None) -> Path:
     """The URDF file a run simulates.
 
     urdf given (--urdf FILE, an explicit override): that file; the robot values must then
@@ -281,14 +183,14 @@ def urdf_for(values=None, urdf=None) -> Path:
     return path
 
 
-def generate_urdf(values: dict | None = None) -> str:
+def generate_urdf(values: Mapping[str, Any] | None = None) -> str:
     """The quadruped's URDF text for the robot values (defaults for any not given)."""
     return urdf_text(robot_values(values), ROBOT_PARAMETERS)
 
 
-def main(argv=None):
+def main(argv: list[str] | None = None) -> None:
     """python -m cosim.robot [NAME=VALUE ...]: print the URDF (defaults, or these values)."""
-    values = {}
+    values: dict[str, float] = {}
     for arg in (sys.argv[1:] if argv is None else argv):
         name, sep, text = arg.partition("=")
         if not sep:
