@@ -112,6 +112,7 @@ def summarize(rec: np.ndarray, transitions: list, scenario, end: WalkEnd) -> dic
         "terrain": terrain_figures(scenario, rec, x0, transitions),
         "pushes": push_figures(scenario, transitions),
         "weight_threshold": end.reports.get("weight_threshold"),
+        "latency": scenario.sim.latency_report(),
         **end_figures(transitions),
         **mechanism_figures(rec, transitions, scenario, legs, robot),
         "parameters": scenario.flat(),

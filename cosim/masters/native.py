@@ -11,8 +11,10 @@ adaptations (cosim.adaptation.base: the coordination first, then the scenario's 
 ones) give omega_mod, chi_mod at t_k from the stance and phase at t_k, set on the
 controllers before their doStep(t_k); they step after the controllers.  The controllers
 are a bank: FMUBank (the shipped configuration, fmpy), FMU3Bank (FMI 3.0) or DirectBank
-(the cores in-process, for comparison).  The records' layout and the summary are
-cosim.analysis.summary's.
+(the cores in-process, for comparison).  The scenario's latencies (sim.actuation_delay,
+sim.joint_state_delay, sim.force_delay) sit between the plant and the controllers as FIFO
+buffers of whole steps (cosim.masters.latency), from the start, settling included.  The
+records' layout and the summary are cosim.analysis.summary's.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from cosim.masters.banks import ControllerError, DirectBank, FMUBank
 from cosim.masters.banks3 import FMU3Bank
 from cosim.masters.coordination import coordination
 from cosim.masters.disturbance import Disturbances
+from cosim.masters.latency import Latency
 from cosim.masters.stall import StallWatch
 from cosim.plant.engines import plant_class
 from cosim.plant.sensor import SensorParams
@@ -75,6 +78,8 @@ def run_walk(scenario: Scenario, *, backend: str = "fmu", fmu_path: Path | None 
     try:
         plant.reset(scenario.start_pose())
         loop.disturb.place(plant)
+        if loop.latency is not None:
+            loop.latency.start(plant.read_inputs())
         bank = _bank(backend, fmi, fmu_path, params, unzipdir)
         bank.initialize(0.0, plant.read_inputs())
         coord_fmu = ensure_coordination_fmu(coordination_fmu) if scenario.coordinated and backend == "fmu" else None
@@ -122,17 +127,19 @@ class _Loop:
         self.start = (0.0, 0.0, 0.0)
         self.disturb = Disturbances(scenario)
         self.stall = StallWatch(scenario)
+        self.latency = Latency.of(scenario.sim)     # the latencies between plant and controllers (None: none)
 
     def settle(self, bank, adaptations: list[Adaptation]) -> None:
         """The robot, placed with its feet just touching the ground, comes to rest under the
         controllers' own PD law holding their initial references (tau is feedthrough, read
         without stepping the controllers, whose clock starts after)."""
-        plant = self.plant
+        plant, lat = self.plant, self.latency
         for _ in range(self.scenario.sim.settle_steps):
-            inputs = plant.read_inputs()
+            inputs = plant.read_inputs() if lat is None else lat.sense(plant.read_inputs())
             for a in adaptations:
                 a.settle([inp[0] for inp in inputs])
-            plant.set_torques([bank.exchange(i, inputs[i]) for i in range(4)])
+            taus = [bank.exchange(i, inputs[i]) for i in range(4)]
+            plant.set_torques(taus if lat is None else lat.actuate(taus))
             plant.step()
         (x0, y0, _), rpy = self.plant.trunk()[:2]
         self.start = (x0, y0, rpy[2])
@@ -149,10 +156,10 @@ class _Loop:
         prev_stance = seen = seen_before = None   # seen: per leg (f_n, phi, chi) at t_{k-1} (_seen)
         bar = progress_bar(self.progress, n_steps)
         taus = [None] * len(LEGS)
-        exchange, hook = bank.exchange, self.input_hook
+        exchange, hook, lat = bank.exchange, self.input_hook, self.latency
         for k in range(n_steps + 1):
             t = self.t = k * h
-            inputs = plant.read_inputs()
+            inputs = plant.read_inputs() if lat is None else lat.sense(plant.read_inputs())
             if hook is not None:
                 inputs = [hook(t, leg, inp) for leg, inp in zip(LEGS, inputs)]
             sensed = inputs
@@ -177,7 +184,7 @@ class _Loop:
                 break
             if k == n_steps:
                 break
-            plant.set_torques(taus)
+            plant.set_torques(taus if lat is None else lat.actuate(taus))
             self.disturb.apply(plant, t)
             plant.step()
             bank.step(t, h)

@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING
 
 from cosim.masters.ssp.fmpy_loop import COUPLINGS, run_fmpy
 from cosim.masters.ssp.pack import check_robot, write_ssp  # noqa: F401  (write_ssp: the packing, for the callers of run_walk_ssp)
+from cosim.scenario.model import ScenarioError
+from cosim.scenario.sections import DELAYS
 
 if TYPE_CHECKING:
     from cosim.analysis.summary import WalkResult
@@ -42,6 +44,10 @@ def run_walk_ssp(scenario: Scenario, master: str = "fmpy-ssp", coupling: str | N
     simulate_ssp); "ns", libcosim's: t_k = (k h_ns) / 1e9 s from the integer step h_ns in
     nanoseconds and step sizes t_{k+1} - t_k, which differ from h in the last bits."""
     check_robot(scenario, master)
+    delayed = [f"sim.{n} = {getattr(scenario.sim, n)!r} s" for n in DELAYS if getattr(scenario.sim, n)]
+    if delayed:
+        raise ScenarioError(f"{', '.join(delayed)}: the latencies are the native master's (--master native); "
+                            f"an SSP host couples the FMUs at its own step")
     tmp = None
     try:
         if ssp_path is None:
