@@ -2,9 +2,11 @@
 
 Every FMU of the project (LegController, QuadrupedPlant, Coordination, and any later one) is
 one class on `FmuModel`, which keeps only its variables and its step.  This module holds the
-rest, with its two parts beside it: model_description.py (`Var`, the rows' helpers and the
-modelDescription writer) and never_raise.py (the never-raise discipline: no FMI entry point
-raises into pythonfmu, an exception is logged as an error and the loader returns fmi2Error):
+rest, with its parts beside it: model_description.py (`Var`, the rows' helpers and the
+modelDescription writer), never_raise.py (the never-raise discipline: no FMI entry point
+raises into pythonfmu, an exception is logged as an error and the loader returns fmi2Error)
+and loader_values.py (the inputs and outputs the loader keeps in C, one call into Python
+per step):
 
 - set/get with their checks (type, causality, finiteness, fixed parameters after
   initialization), the per-step fast paths, and the pending problems that the next doStep
@@ -64,16 +66,18 @@ def _part(name):
 
 _description = _part("model_description")
 _never = _part("never_raise")
+_values = _part("loader_values")
 # the rows, the writer and the discipline, as the adapters use them (base.parameter, base.ModelError, ...)
 Var, parameter, core_parameter = _description.Var, _description.parameter, _description.core_parameter
 calculated_parameter, input_var, output = _description.calculated_parameter, _description.input_var, _description.output
 LOG_CATEGORIES, UNITS, DISPLAY_UNITS = _description.LOG_CATEGORIES, _description.UNITS, _description.DISPLAY_UNITS
 ModelError, never_raises, guarded_inline = _never.ModelError, _never.never_raises, _never.guarded_inline
 raised, FMI_NAMES, NONE, NAN_LIST, FALSE = _never.raised, _never.FMI_NAMES, _never.NONE, _never.NAN_LIST, _never.FALSE
+PD = _values.PD                          # a formula the loader evaluates in C (LoaderValues.value_outputs)
 
 STEP_RTOL = 1e-9                         # a communication step within this of the fixed step is that step
 SLIVER_RTOL = 1e-6                       # a step below this fraction of the fixed step is a rounding sliver
-SLIVER = 1e-9                            # [s] a step below this of a variable-step model is a rounding sliver
+SLIVER = _values.SLIVER                  # [s] a step below this of a variable-step model is a rounding sliver
 
 
 _NAN = {"Real": float("nan"), "Integer": 0, "Boolean": False, "String": ""}
@@ -90,7 +94,7 @@ def _json_to_bytes(d):
 
 
 # ------------------------------------------------------------------ the base class
-class FmuModel(_description.ModelDescription, Fmi2Slave):
+class FmuModel(_description.ModelDescription, _values.LoaderValues, Fmi2Slave):
     """A pythonfmu slave with the project's conventions.  A model sets the class attributes
     MODEL_NAME, VARIABLES (list of Var), EVENTS and READINGS (what its logEvents and
     logReadings hold),

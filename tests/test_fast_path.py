@@ -94,3 +94,66 @@ def test_fmpy_api_calls_agree_with_and_without_the_fast_path(fmu_path, slow_fmu)
     import tempfile
     with tempfile.TemporaryDirectory() as a, tempfile.TemporaryDirectory() as b:
         assert run(fmu_path, a) == run(slow_fmu, b)
+
+
+def test_calls_around_the_values_kept_in_c_agree_with_and_without_the_fast_path(fmu_path, slow_fmu):
+    """The calls that go to the model between steps whose values the loader keeps in C (a
+    parameter read, an FMU state taken with inputs just set and set back, a rejected input,
+    a reset, reads after fmi2Terminate) give the same values and errors on both builds."""
+    import tempfile
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+
+    def run(path, tmp):
+        md = read_model_description(str(path))
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        names = ["tau[1]", "tau[2]", "tau[3]", "phi", "theta[1]", "dtheta[2]", "omega_mod", "theta_ref[2]"]
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), tmp),
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="LF")
+        fmu.instantiate()
+        out = []
+
+        def start():
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+
+        def drive(k):
+            fmu.setReal([vr["f_n"], vr["theta[1]"], vr["dtheta[2]"], vr["omega_mod"]],
+                        [30.0 if k % 300 > 120 else 0.0, 0.4 + 0.1 * math.sin(k / 7), math.cos(k / 5), 0.5])
+            out.append(fmu.getReal([vr[n] for n in names]))
+            out.append(fmu.getBoolean([vr["stance"]]))
+
+        start()
+        state = None
+        for k in range(400):
+            drive(k)
+            if k == 150:
+                state = fmu.getFMUstate()
+                out.append(fmu.getReal([vr["beta"], vr["tau[1]"]]))
+            fmu.doStep(k * 1e-3, 1e-3)
+        fmu.setFMUstate(state)
+        out.append(fmu.getReal([vr[n] for n in names]))
+        fmu.doStep(150e-3, 1e-3)
+        drive(151)
+        try:
+            fmu.setReal([vr["theta[1]"], vr["theta[2]"]], [0.3, math.nan])
+        except FMICallException as e:
+            out.append(str(e))
+        out.append(fmu.getReal([vr["theta[1]"], vr["theta[2]"], vr["tau[1]"]]))
+        fmu.reset()
+        start()
+        for k in range(3):
+            drive(k)
+            fmu.doStep(k * 1e-3, 1e-3)
+        fmu.terminate()
+        out.append(fmu.getReal([vr[n] for n in names]))
+        fmu.freeInstance()
+        return out
+
+    with tempfile.TemporaryDirectory() as a, tempfile.TemporaryDirectory() as b:
+        fast, slow = run(fmu_path, a), run(slow_fmu, b)
+    assert [x for x in fast if isinstance(x, str)] == [x for x in slow if isinstance(x, str)] != []   # the NaN
+    assert fast == slow

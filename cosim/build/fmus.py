@@ -53,7 +53,8 @@ BUILDER_SOURCES = tuple(sorted(Path(__file__).resolve().parent.glob("*.py")))
 SRC = paths.FMU_SRC
 CORE = paths.LC_CORE
 BASE = SRC / "fmu_base.py"      # the adapters' shared base, bundled as resources/<prefix>_fmu_base.py
-SHARED = (BASE, SRC / "model_description.py", SRC / "never_raise.py")   # it and its parts, each <prefix>_<name>
+# it and its parts, each <prefix>_<name>
+SHARED = (BASE, SRC / "model_description.py", SRC / "never_raise.py", SRC / "loader_values.py")
 LOADER = paths.LOADER
 GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 ZIP_DATE = (1980, 1, 1, 0, 0, 0)

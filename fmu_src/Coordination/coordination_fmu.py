@@ -149,6 +149,16 @@ class Coordination(base.FmuModel):
             out[2 * j] = omega[leg]
             out[2 * j + 1] = chi[leg]
 
+    STEP_CHANGES_OUTPUTS = False          # (stateless: a step only advances the clock)
+
+    def value_outputs(self):
+        first = len(VARIABLES) - len(self._out)
+
+        def read():
+            self.begin_get()
+            return self._out
+        return list(range(first, len(VARIABLES))), 0, read, {}
+
     # ------------------------------------------------------------- set: tunable parameters
     def _set(self, vrs, values, typ):
         """The base's checks, and tunable parameters after initialization: validated with the

@@ -773,6 +773,7 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[],
 {
     BEGIN("fmi2GetReal", M_GET);
     CHECK_ARRAYS("fmi2GetReal");
+    if (values_get(c, vr, nvr, value, NULL)) return finish(c, fmi2OK); /* from the array (lc_values.h) */
     return finish(c, g_api.GetReal(c->inner, vr, nvr, value));
 }
 
@@ -780,6 +781,7 @@ EXPORT fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr
 {
     BEGIN("fmi2GetBoolean", M_GET);
     CHECK_ARRAYS("fmi2GetBoolean");
+    if (values_get(c, vr, nvr, NULL, value)) return finish(c, fmi2OK);
     return finish(c, g_api.GetBoolean(c->inner, vr, nvr, value));
 }
 
@@ -803,6 +805,7 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[],
 {
     BEGIN("fmi2SetReal", M_SET);
     CHECK_ARRAYS("fmi2SetReal");
+    if (values_set(c, vr, nvr, value, NULL)) return fmi2OK; /* into the array (lc_values.h) */
     return finish(c, g_api.SetReal(c->inner, vr, nvr, value));
 }
 
@@ -811,6 +814,7 @@ EXPORT fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr
 {
     BEGIN("fmi2SetBoolean", M_SET);
     CHECK_ARRAYS("fmi2SetBoolean");
+    if (values_set(c, vr, nvr, NULL, value)) return fmi2OK;
     return finish(c, g_api.SetBoolean(c->inner, vr, nvr, value));
 }
 

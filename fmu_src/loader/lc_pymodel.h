@@ -15,6 +15,10 @@
  * A Python exception in a call is reported (status fmi2Fatal to inner_logger, which makes it
  * an error) and the instance stays intact (pythonfmu 0.7 dropped its references to it).
  *
+ * With the values kept in C (lc_values.h) fmi2SetReal/GetReal/SetBoolean/GetBoolean of inputs and
+ * outputs do not reach this file, and fmi2DoStep is one call (_lc_step); every other call hands
+ * the inputs set in C over first (values_flush) and makes the array stale after it.
+ *
  * Each function takes the GIL (PyGILState_Ensure/Release) around its Python calls.
  * Part of lc_loader.c (included once, after inner_logger). */
 #ifndef LC_PYMODEL_H
@@ -35,8 +39,17 @@ typedef struct {
     PyObject *list;
 } FastKey;
 
+typedef struct Values Values; /* lc_values.h */
+struct Model;
+static void values_attach(struct Model *m);
+static void values_detach(struct Model *m);
+static void values_flush(struct Model *m);
+static void values_invalidate(struct Model *m);
+static fmi2Status values_do_step(struct Model *m, fmi2Real t, fmi2Real h);
+
 typedef struct Model {
     PyObject *cls, *inst, *queue;
+    Values *values;           /* the values kept in C (lc_values.h), NULL: none */
     PyObject *kept[MM_KEPT];  /* bound methods (LC_FAST_PATH) */
     FastKey keys[FK_KINDS][FAST_KEYS];
     int next[FK_KINDS];
@@ -141,6 +154,7 @@ static PyObject *vr_list(Model *m, int kind, const fmi2ValueReference vr[], size
 
 static void model_drop_instance(Model *m)
 {
+    values_detach(m);
     for (int i = 0; i < MM_KEPT; i++) py_xdecref(m->kept[i]), m->kept[i] = NULL;
     for (int k = 0; k < FK_KINDS; k++)
         for (int i = 0; i < FAST_KEYS; i++) py_xdecref(m->keys[k][i].list), m->keys[k][i].list = NULL;
@@ -162,6 +176,7 @@ static int model_create(Model *m)
     if (m->inst) m->queue = call_method(m->inst, NULL, "_get_log_queue", NULL, 0);
     for (int i = 0; LC_FAST_PATH && m->queue && i < MM_KEPT; i++)
         if (!(m->kept[i] = py.PyObject_GetAttrString(m->inst, KEPT_METHODS[i]))) break;
+    if (m->queue && !py.PyErr_Occurred()) values_attach(m);
     return model_after(m, !m->inst || !m->queue || py.PyErr_Occurred(), "creating the model's instance") == fmi2OK
                ? 0 : -1;
 }
@@ -275,7 +290,9 @@ static fmi2Status model_call(Model *m, const char *name, PyObject *const *args, 
 
 #define GIL_CALL(expr)                                                                                  \
     PyGILState_STATE g = py.PyGILState_Ensure();                                                        \
+    values_flush(c);                                                                                    \
     fmi2Status st = (expr);                                                                             \
+    values_invalidate(c);                                                                               \
     py.PyGILState_Release(g);                                                                           \
     return st
 
@@ -284,6 +301,8 @@ static fmi2Status model_setup_experiment(fmi2Component c, fmi2Boolean tol_define
 {
     Model *m = c;
     PyGILState_STATE g = py.PyGILState_Ensure();
+    values_flush(m);
+    values_invalidate(m);
     PyObject *a[3] = {py.PyFloat_FromDouble(start), stop_defined ? py.PyFloat_FromDouble(stop) : py.none,
                       tol_defined ? py.PyFloat_FromDouble(tol) : py.none};
     if (!stop_defined) py.Py_IncRef(py.none);
@@ -349,6 +368,8 @@ static fmi2Status model_get_string(fmi2Component c, const fmi2ValueReference vr[
 {
     Model *m = c;
     PyGILState_STATE g = py.PyGILState_Ensure();
+    values_flush(m);
+    values_invalidate(m);
     py_xdecref(m->strings);
     m->strings = py.PyList_New((Py_ssize_t)nvr);
     fmi2Status st = m->strings ? model_get(m, -1, "get_string", -1, vr, nvr, put_string, v)
@@ -418,6 +439,13 @@ static fmi2Status model_do_step_gil(Model *m, fmi2Real t, fmi2Real h)
 static fmi2Status model_do_step(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_set_prior)
 {
     (void)no_set_prior;
+    Model *m = c;
+    if (m->values) {
+        PyGILState_STATE g = py.PyGILState_Ensure();
+        fmi2Status st = values_do_step(m, t, h);
+        py.PyGILState_Release(g);
+        return st;
+    }
     GIL_CALL(model_do_step_gil(c, t, h));
 }
 
@@ -486,5 +514,7 @@ static fmi2Status model_deserialize(fmi2Component c, const fmi2Byte in[], size_t
     GIL_CALL(model_deserialize_gil(c, in, size, s));
 }
 #undef GIL_CALL
+
+#include "lc_values.h"
 
 #endif

@@ -40,6 +40,7 @@ typedef int PyGILState_STATE;
     X(char *, PyBytes_AsString, (PyObject *))                                                           \
     X(Py_ssize_t, PyBytes_Size, (PyObject *))                                                           \
     X(PyObject *, PyBytes_FromStringAndSize, (const char *, Py_ssize_t))                                \
+    X(PyObject *, PyMemoryView_FromMemory, (char *, Py_ssize_t, int))                                   \
     X(PyObject *, PyFloat_FromDouble, (double))                                                         \
     X(double, PyFloat_AsDouble, (PyObject *))                                                           \
     X(PyObject *, PyLong_FromLong, (long))                                                              \
