@@ -31,8 +31,8 @@ def model_entries(run):
         if event == "call" and "/resources/" in frame.f_code.co_filename:
             back = frame.f_back
             if back is None or "/resources/" not in back.f_code.co_filename:
-                model = frame.f_code.co_filename.rsplit("/", 1)[1].split("_")[1]
-                counts[(model, frame.f_code.co_name)] += 1
+                model = frame.f_code.co_filename.split("/resources/")[1].split("_")
+                counts[(model[1] if len(model) > 1 else model[0], frame.f_code.co_name)] += 1
 
     sys.setprofile(profile)
     try:
@@ -53,10 +53,10 @@ def test_one_call_into_python_per_leg_controller_and_step(fmu_path, coordination
     leg = {name: c for (model, name), c in counts.items() if model == "LegController"}
     coord = {name: c for (model, name), c in counts.items() if model == "Coordination"}
     assert leg["_lc_step"] == 4 * n
-    # what is left: instantiation and initialization (a few calls per instance), not per step
-    assert sum(leg.values()) - leg["_lc_step"] < 30 * 4, leg
+    # what is left: imports, instantiation and initialization, not per step
+    assert sum(leg.values()) - leg["_lc_step"] < n / 4, leg
     assert n <= coord["_lc_sync"] <= n + 2 and "_lc_step" not in coord, coord
-    assert sum(coord.values()) - coord["_lc_sync"] < 30, coord
+    assert sum(coord.values()) - coord["_lc_sync"] < n / 4, coord
 
 
 def test_feedthrough_in_c_equals_the_core_bit_for_bit_over_a_walk(fmu_path):
@@ -93,13 +93,13 @@ def test_feedthrough_in_c_equals_the_core_bit_for_bit_over_a_walk(fmu_path):
                     assert fmus.phi[i] == cores.phi[i]
                     taus.append(tau)
                     compared += 4
+                fmus.check_stance()                      # the FMUs' stance output, from the array
+                assert fmus.stance == cores.stance
                 stances.add(tuple(cores.stance))
                 plant.set_torques(taus)
                 plant.step()
                 fmus.step(k * h, h)
                 cores.step(k * h, h)
-                if k % 100 == 0:
-                    fmus.check_stance()
         finally:
             fmus.close()
     assert compared == 4 * 4 * 3000
