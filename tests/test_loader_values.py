@@ -6,12 +6,12 @@ import collections
 import struct
 import sys
 
-from cosim.controllers import DirectBank, FMUBank
-from cosim.master import run_walk
-from cosim.plant import Plant
+from cosim.masters.banks import DirectBank, FMUBank
+from cosim.masters.native import run_walk
+from cosim.plant.bullet_plant import Plant
+from cosim.plant.sensor import SensorParams
 from cosim.robot import load_robot
-from cosim.scenario import Scenario
-from cosim.sensor import SensorParams
+from cosim.scenario.model import Scenario
 from lc_core import kinematics as K
 from lc_core.interface import LEGS
 
@@ -70,7 +70,7 @@ def test_feedthrough_in_c_equals_the_core_bit_for_bit_over_a_walk(fmu_path):
     l, h = robot.l, sc.comm_step
     params = {leg: sc.controller_params(leg, l) for leg in LEGS}
     theta0 = {}
-    for leg in LEGS:                                     # the start pose of cosim.master.run_walk
+    for leg in LEGS:                                     # the start pose of cosim.masters.native.run_walk
         rc, _, _ = K.clamp_to_workspace(sc.start_foot(leg), (0.0, 0.0), *l)
         theta0[leg] = K.inverse(rc, (0.0, 0.0), *l)[0]
     compared, stances = 0, set()
