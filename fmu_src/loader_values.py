@@ -46,27 +46,32 @@ class LoaderValues:
 
     def value_outputs(self):
         """The outputs the loader keeps in C, or None (the default: none, every get goes to
-        Python).  A tuple (vrs, n_aux, read, formulas):
+        Python).  A tuple (vrs, n_aux, read, formulas, step_read, step_first):
         - vrs: value references of Real or Boolean outputs;
         - read(): after initialization, the values get_real / get_boolean give for vrs, in
           order, then n_aux coefficients;
         - formulas: {output vr: (PD, aux index, output vr, input vr, aux index, output vr,
-          input vr)}: outputs evaluated in C when an input they depend on was set.
+          input vr)}: outputs the loader evaluates in C from the other values (always: the
+          formula must give what get_real gives);
+        - step_read(): the values of vrs[step_first:] only, what a step changes (the
+          coefficients, the formulas' outputs and the inputs it leaves as they are), or None:
+          read() after every step.
         `self` is a weak proxy of the instance in read (see FmuModel.getter)."""
         return None
 
     # ------------------------------------------------------------- called by the loader
     def _lc_layout(self):
         """The array's layout as a flat list of ints, or [] (nothing kept): version, the counts
-        of inputs, outputs and coefficients; per input its vr and type; per output its vr,
-        type, mask of the inputs it depends on, formula kind and the formula's six slots."""
+        of inputs, outputs and coefficients, step_first (-1: no step_read); per input its vr,
+        type and index in input_store(); per output its vr, type, mask of the inputs it
+        depends on, formula kind and the formula's six slots."""
         self._lc_mem = None
         plan = type(self).value_outputs(weakref.proxy(self))
         inputs = [vr for vr, v in enumerate(self.VARIABLES) if v.causality == "input"]
         if plan is None or len(inputs) > MAX_INPUTS or any(self._types[vr] not in ("Real", "Boolean")
                                                              for vr in inputs):
             return []
-        out_vrs, n_aux, read, formulas = plan
+        out_vrs, n_aux, read, formulas, step_read, step_first = plan
         slot_in = {vr: k for k, vr in enumerate(inputs)}
         slot_out = {vr: k for k, vr in enumerate(out_vrs)}
         index = self._in_index
@@ -75,13 +80,15 @@ class LoaderValues:
         contiguous = where == list(range(where[0], where[0] + len(where))) if where else True
         self._lc_in_slice = slice(where[0], where[0] + len(where)) if where and contiguous else None
         self._lc_read = read
+        self._lc_step_read = step_read
+        self._lc_store = None
         self._lc_plans = {}
         self._lc_pack = struct.Struct(f"{HEADER + len(inputs) + len(out_vrs) + n_aux}d")
         self._lc_unpack_in = struct.Struct(f"{len(inputs)}d")
         names = {v.name: vr for vr, v in enumerate(self.VARIABLES)}
-        layout = [LAYOUT_VERSION, len(inputs), len(out_vrs), n_aux]
+        layout = [LAYOUT_VERSION, len(inputs), len(out_vrs), n_aux, -1 if step_read is None else step_first]
         for vr in inputs:
-            layout += [vr, BOOLEAN if self._types[vr] == "Boolean" else REAL]
+            layout += [vr, BOOLEAN if self._types[vr] == "Boolean" else REAL, index[vr]]
         for vr in out_vrs:
             mask = 0
             for name in self.output_dependencies(self.VARIABLES[vr].name):
@@ -132,11 +139,13 @@ class LoaderValues:
         only armed = 0 before initialization or if the outputs cannot be read (every get then
         goes to the model's own entry points, which report what is wrong)."""
         mem = self._lc_mem
+        self._lc_store = None
         if not self.initialized:
             _ARMED.pack_into(mem, 0, 0.0)
             return
         try:
             store = self.input_store()
+            self._lc_store = store if type(store) is list else None
             if self._lc_in_slice is not None:
                 ins = store[self._lc_in_slice]
             else:
@@ -148,10 +157,24 @@ class LoaderValues:
 
     def _lc_step(self):
         """fmi2DoStep: the inputs set in C, do_step(t, h), the values back; do_step's result."""
-        armed, t, h, mask = _HEAD.unpack_from(self._lc_mem, 0)     # armed: the array held the values
+        _, t, h, mask = _HEAD.unpack_from(self._lc_mem, 0)
         if mask:
             self._lc_push(int(mask))
         ok = self.do_step(t, h)
+        self._lc_pull()
+        return ok
+
+    def _lc_step_fast(self, t, h):
+        """fmi2DoStep when the array held the model's values and the loader wrote the inputs
+        set in C into _lc_store (the list input_store() gave at the last pull) itself:
+        do_step(t, h), then step_read()'s values (the loader writes them into the array), or
+        do_step's result after a full pull (a step refused or failed, another input store)."""
+        ok = self.do_step(t, h)
+        if ok is True and self.input_store() is self._lc_store:
+            try:
+                return self._lc_step_read()
+            except Exception:  # noqa: BLE001  (the model's own get reports it)
+                pass
         self._lc_pull()
         return ok
 

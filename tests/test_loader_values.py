@@ -52,10 +52,11 @@ def test_one_call_into_python_per_leg_controller_and_step(fmu_path, coordination
     assert walk.summary["status"] == "ok"
     leg = {name: c for (model, name), c in counts.items() if model == "LegController"}
     coord = {name: c for (model, name), c in counts.items() if model == "Coordination"}
-    assert leg["_lc_step"] == 4 * n
+    steps = leg.get("_lc_step", 0) + leg.get("_lc_step_fast", 0)
+    assert steps == 4 * n and leg["_lc_step_fast"] > 4 * (n - 2), leg
     # what is left: imports, instantiation and initialization, not per step
-    assert sum(leg.values()) - leg["_lc_step"] < n / 4, leg
-    assert n <= coord["_lc_sync"] <= n + 2 and "_lc_step" not in coord, coord
+    assert sum(leg.values()) - steps < n / 4, leg
+    assert n <= coord["_lc_sync"] <= n + 2 and "_lc_step" not in coord and "_lc_step_fast" not in coord, coord
     assert sum(coord.values()) - coord["_lc_sync"] < n / 4, coord
 
 

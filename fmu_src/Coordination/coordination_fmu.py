@@ -157,7 +157,7 @@ class Coordination(base.FmuModel):
         def read():
             self.begin_get()
             return self._out
-        return list(range(first, len(VARIABLES))), 0, read, {}
+        return list(range(first, len(VARIABLES))), 0, read, {}, None, 0
 
     # ------------------------------------------------------------- set: tunable parameters
     def _set(self, vrs, values, typ):

@@ -133,17 +133,20 @@ class LegController(base.FmuModel):
 
     def value_outputs(self):
         # every output, in OUTPUTS order, then Kp and Kd: the loader evaluates the torques'
-        # PD law (eq. 4.12) in C from them and the references of the last step
+        # PD law (eq. 4.12) in C from them, the references and the joint states; a step
+        # changes the outputs after the torques
         def read():
             core = self.core
-            t1, t2, t3 = core.get_action()
-            r, v, th, dth, kp, kd = core.r_ref, core.v_ref, core.theta_ref, core.dtheta_ref, core.Kp, core.Kd
-            return (t1, t2, t3, core.phi, core.stance, r[0], r[1], v[0], v[1], th[0], th[1], th[2],
-                    dth[0], dth[1], dth[2], kp[0], kp[1], kp[2], kd[0], kd[1], kd[2])
+            return (*core.get_action(), *step_read(), *core.Kp, *core.Kd)
+
+        def step_read():
+            core = self.core
+            r, v, th, dth = core.r_ref, core.v_ref, core.theta_ref, core.dtheta_ref
+            return (core.phi, core.stance, r[0], r[1], v[0], v[1], th[0], th[1], th[2], dth[0], dth[1], dth[2])
         vr = self.VR
         pd = {vr[f"tau[{j}]"]: (base.PD, j - 1, vr[f"theta_ref[{j}]"], vr[f"theta[{j}]"],
                                 3 + j - 1, vr[f"dtheta_ref[{j}]"], vr[f"dtheta[{j}]"]) for j in (1, 2, 3)}
-        return [vr[name] for name, *_ in OUTPUTS], 6, read, pd
+        return [vr[name] for name, *_ in OUTPUTS], 6, read, pd, step_read, 3
 
     def begin_get(self):
         self._init_view = None

@@ -7,12 +7,13 @@
  * the array holds and how the model fills it):
  *
  *   fmi2SetReal/SetBoolean  - inputs, all finite: written into the array, marked as set;
- *   fmi2GetReal/GetBoolean  - inputs and the kept outputs: read from the array.  An output
- *                             that depends directly on an input set since the last step
- *                             (ModelStructure) is evaluated in C if the model gave its formula
- *                             (the leg controller's PD law, eq. 4.12, from the references
- *                             and gains the last step left), else read from Python once
- *                             (_lc_sync: the inputs set in C handed over, the values back);
+ *   fmi2GetReal/GetBoolean  - inputs and the kept outputs: read from the array.  An output the
+ *                             model gave a formula for is evaluated in C (the leg controller's
+ *                             torques: the PD law, eq. 4.12, on the joint states set and the
+ *                             references and gains of the last step); one that depends directly
+ *                             on an input set since the last step (ModelStructure) without one
+ *                             is read from Python once (_lc_sync: the inputs set in C handed
+ *                             over, the values back);
  *   fmi2DoStep              - one call, _lc_step: the inputs set in C handed over, do_step,
  *                             the values back.  None for a stateless model (Coordination) when
  *                             the model said its do_step would do nothing but take the step
@@ -37,6 +38,11 @@
 #endif
 #define VAL_HEADER 5      /* armed, t, h, mask of the inputs set in C, skip_h (loader_values.HEADER) */
 #define VAL_VERSION 1     /* loader_values.LAYOUT_VERSION */
+#define VAL_LAYOUT_HEAD 5 /* _lc_layout: version, n_in, n_out, n_aux, step_first */
+#define VAL_IN_ITEMS 3    /* per input: vr, type, index in the input list */
+#define VAL_OUT_ITEMS 10  /* per output: vr, type, deps, kind, 6 formula slots */
+#define IN_AT(k) (VAL_LAYOUT_HEAD + VAL_IN_ITEMS * (Py_ssize_t)(k))
+#define OUT_AT(v, k) (IN_AT((v)->n_in) + VAL_OUT_ITEMS * (Py_ssize_t)(k))
 #define VAL_MAX_IN 52
 #define VAL_MAX_VR 100000
 #define PYBUF_WRITE_FLAG 0x200
@@ -54,14 +60,16 @@ typedef struct {
 
 struct Values {
     int valid;     /* the array holds the model's values (armed by the model) */
+    int step_first; /* the outputs a step changes: out[step_first..n_out) (-1: all, and the inputs) */
     int unarmed;   /* a sync found the model not initialized: no new try before another call */
     uint64_t dirty;
     int n_in, n_out, n_aux, n_vr;
     int *slot;     /* per value reference < n_vr: k for input k, n_in + k for output k, -1 */
-    int *in_type;
+    int *in_type, *in_store; /* per input: its type, its index in the model's input list */
     ValOut *out;
     double *buf;   /* VAL_HEADER + n_in + n_out + n_aux */
-    PyObject *view, *step, *sync;
+    PyObject *view, *step, *sync, *step_fast;
+    PyObject *store; /* the model's input list (_lc_store) as of the last full pull, or NULL */
 };
 
 static void values_free(Values *v)
@@ -72,8 +80,8 @@ static void values_free(Values *v)
         if (!r) py.PyErr_Clear();
         py_xdecref(r);
     }
-    py_xdecref(v->view), py_xdecref(v->step), py_xdecref(v->sync);
-    free(v->slot), free(v->in_type), free(v->out), free(v->buf), free(v);
+    py_xdecref(v->view), py_xdecref(v->step), py_xdecref(v->sync), py_xdecref(v->step_fast), py_xdecref(v->store);
+    free(v->slot), free(v->in_type), free(v->in_store), free(v->out), free(v->buf), free(v);
 }
 
 /* The instance's Python instance is going (GIL held). */
@@ -101,22 +109,24 @@ static void values_attach(Model *m)
     Py_ssize_t n = layout ? py.PyList_Size(layout) : -1;
     Values *v = NULL;
     int bad = n < 0;
-    if (n > 4) {
+    if (n > VAL_LAYOUT_HEAD) {
         bad = !(v = calloc(1, sizeof *v));
         long version = bad ? 0 : layout_int(layout, 0, &bad);
         if (!bad) v->n_in = (int)layout_int(layout, 1, &bad), v->n_out = (int)layout_int(layout, 2, &bad),
-                  v->n_aux = (int)layout_int(layout, 3, &bad);
+                  v->n_aux = (int)layout_int(layout, 3, &bad), v->step_first = (int)layout_int(layout, 4, &bad);
         bad = bad || version != VAL_VERSION || v->n_in < 0 || v->n_in > VAL_MAX_IN || v->n_out < 0 || v->n_aux < 0 ||
-              n != 4 + 2 * (Py_ssize_t)v->n_in + 10 * (Py_ssize_t)v->n_out;
+              v->step_first < -1 || v->step_first > v->n_out ||
+              n != VAL_LAYOUT_HEAD + VAL_IN_ITEMS * (Py_ssize_t)v->n_in + VAL_OUT_ITEMS * (Py_ssize_t)v->n_out;
         if (!bad) {
             v->in_type = calloc((size_t)v->n_in + 1, sizeof *v->in_type);
+            v->in_store = calloc((size_t)v->n_in + 1, sizeof *v->in_store);
             v->out = calloc((size_t)v->n_out + 1, sizeof *v->out);
             v->buf = calloc(VAL_HEADER + (size_t)(v->n_in + v->n_out + v->n_aux), sizeof *v->buf);
-            bad = !v->in_type || !v->out || !v->buf;
+            bad = !v->in_type || !v->in_store || !v->out || !v->buf;
         }
         int max_vr = -1;
         for (int k = 0; !bad && k < v->n_in + v->n_out; k++) {
-            long vr = layout_int(layout, k < v->n_in ? 4 + 2 * k : 4 + 2 * v->n_in + 10 * (k - v->n_in), &bad);
+            long vr = layout_int(layout, k < v->n_in ? IN_AT(k) : OUT_AT(v, k - v->n_in), &bad);
             if (vr < 0 || vr >= VAL_MAX_VR) bad = 1;
             if (vr > max_vr) max_vr = (int)vr;
         }
@@ -126,11 +136,12 @@ static void values_attach(Model *m)
         }
         for (int i = 0; !bad && i < v->n_vr; i++) v->slot[i] = -1;
         for (int k = 0; !bad && k < v->n_in; k++) {
-            v->slot[layout_int(layout, 4 + 2 * k, &bad)] = k;
-            v->in_type[k] = (int)layout_int(layout, 5 + 2 * k, &bad);
+            v->slot[layout_int(layout, IN_AT(k), &bad)] = k;
+            v->in_type[k] = (int)layout_int(layout, IN_AT(k) + 1, &bad);
+            v->in_store[k] = (int)layout_int(layout, IN_AT(k) + 2, &bad);
         }
         for (int k = 0; !bad && k < v->n_out; k++) {
-            Py_ssize_t at = 4 + 2 * v->n_in + 10 * k;
+            Py_ssize_t at = OUT_AT(v, k);
             ValOut *o = &v->out[k];
             v->slot[layout_int(layout, at, &bad)] = v->n_in + k;
             o->type = (int)layout_int(layout, at + 1, &bad);
@@ -153,15 +164,26 @@ static void values_attach(Model *m)
             py_xdecref(r);
         }
         if (!bad) bad = !(v->step = py.PyObject_GetAttrString(m->inst, "_lc_step")) ||
-                        !(v->sync = py.PyObject_GetAttrString(m->inst, "_lc_sync"));
+                        !(v->sync = py.PyObject_GetAttrString(m->inst, "_lc_sync")) ||
+                        !(v->step_fast = py.PyObject_GetAttrString(m->inst, "_lc_step_fast"));
     }
     py_xdecref(layout);
     if (py.PyErr_Occurred()) py.PyErr_Clear(); /* a model without the values: the calls as before */
-    if (bad || n <= 4) {
+    if (bad || n <= VAL_LAYOUT_HEAD) {
         values_free(v);
         return;
     }
     m->values = v;
+}
+
+/* After a full pull: the model's input list, which values_do_step writes into (GIL held). */
+static void values_take_store(Model *m)
+{
+    Values *v = m->values;
+    py_xdecref(v->store);
+    v->store = v->valid && v->step_first >= 0 ? py.PyObject_GetAttrString(m->inst, "_lc_store") : NULL;
+    if (!v->store) py.PyErr_Clear();
+    else if (v->store == py.none) py.Py_DecRef(v->store), v->store = NULL;
 }
 
 /* One of the calls into the model that hand the values over (GIL held): its messages, and
@@ -176,6 +198,7 @@ static int values_call(Model *m, PyObject *fn, const char *what, int *ok)
     py_xdecref(r);
     v->dirty = 0;
     v->valid = r && v->buf[0] != 0.0;
+    values_take_store(m);
     return model_after(m, *ok < 0, what) == fmi2OK;
 }
 
@@ -192,12 +215,57 @@ static void values_invalidate(Model *m)
     if (m->values) m->values->valid = m->values->unarmed = 0;
 }
 
+/* fmi2DoStep with the array armed and the model's input list known (GIL held): the inputs
+ * set in C written into the list as Python floats (bools), as the model's set path stores
+ * them; _lc_step_fast(t, h); its step_read() values into the array (or, if it returned
+ * do_step's result, the full pull it made). */
+static int values_step_fast(Model *m, fmi2Real t, fmi2Real h, fmi2Status *status)
+{
+    Values *v = m->values;
+    const double *in = v->buf + VAL_HEADER;
+    for (int k = 0; v->dirty && k < v->n_in; k++) {
+        if (!(v->dirty >> k & 1)) continue;
+        PyObject *x = v->in_type[k] == VAL_BOOLEAN ? py.PyBool_FromLong(in[k] != 0.0) : py.PyFloat_FromDouble(in[k]);
+        if (!x || py.PyList_SetItem(v->store, v->in_store[k], x) < 0) { /* (SetItem took x) */
+            py.PyErr_Clear(); /* not the list it was: the model's own hand-over (values_do_step) */
+            py.Py_DecRef(v->store);
+            v->store = NULL;
+            return 0;
+        }
+    }
+    v->dirty = 0;
+    PyObject *a[2] = {py.PyFloat_FromDouble(t), py.PyFloat_FromDouble(h)}, *r = NULL;
+    if (a[0] && a[1]) r = call_method(m->inst, v->step_fast, "_lc_step_fast", a, 2);
+    py_xdecref(a[0]), py_xdecref(a[1]);
+    int ok = -1;
+    Py_ssize_t n = v->n_out - v->step_first;
+    if (r && py.PyTuple_Size(r) == n) {
+        double *out = v->buf + VAL_HEADER + v->n_in + v->step_first;
+        for (Py_ssize_t i = 0; i < n; i++) out[i] = py.PyFloat_AsDouble(py.PyTuple_GetItem(r, i));
+        ok = py.PyErr_Occurred() ? -1 : 1;
+        v->valid = ok == 1;
+    } else if (r) {
+        py.PyErr_Clear(); /* (PyTuple_Size of a bool) */
+        ok = py.PyObject_IsTrue(r);
+        v->valid = v->buf[0] != 0.0;
+        values_take_store(m);
+    } else {
+        v->valid = 0;
+    }
+    py_xdecref(r);
+    fmi2Status st = model_after(m, ok < 0, "do_step");
+    *status = st != fmi2OK ? st : ok == 1 ? fmi2OK : fmi2Discard;
+    return 1;
+}
+
 /* fmi2DoStep with the array (GIL held): the status as model_do_step_gil gives it. */
 static fmi2Status values_do_step(Model *m, fmi2Real t, fmi2Real h)
 {
     Values *v = m->values;
     int ok;
     if (v->valid && h >= v->buf[4]) return fmi2OK; /* a stateless model's step (skip_h) */
+    fmi2Status st;
+    if (v->valid && v->store && values_step_fast(m, t, h, &st)) return st;
     v->buf[1] = t;
     v->buf[2] = h;
     v->unarmed = 0;
@@ -254,7 +322,7 @@ static int values_get(LC *c, const fmi2ValueReference vr[], size_t nvr, fmi2Real
             x = in[k];
         } else {
             const ValOut *o = &v->out[k - v->n_in];
-            x = (o->deps & v->dirty) && o->kind == VAL_PD ? values_pd(v, o) : out[k - v->n_in];
+            x = o->kind == VAL_PD ? values_pd(v, o) : out[k - v->n_in];
         }
         if (real) real[i] = x;
         else boolean[i] = x != 0.0 ? fmi2True : fmi2False;
