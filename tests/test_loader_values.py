@@ -10,9 +10,7 @@ from cosim.masters.banks import DirectBank, FMUBank
 from cosim.masters.native import run_walk
 from cosim.plant.bullet_plant import Plant
 from cosim.plant.sensor import SensorParams
-from cosim.robot import load_robot
 from cosim.scenario.model import Scenario
-from lc_core import kinematics as K
 from lc_core.interface import LEGS
 
 
@@ -46,7 +44,7 @@ def test_one_call_into_python_per_leg_controller_and_step(fmu_path, coordination
     """The default walk (with the coordination), 0.4 s: each LegController instance is
     entered once per communication step (its doStep), the Coordination instance once (its
     feedthrough outputs read after their inputs were set; its doStep, stateless, needs none)."""
-    sc = Scenario.load(None, ["sim.duration=0.4", "sim.warmup=0"], load_robot().l)
+    sc = Scenario.load(None, ["sim.duration=0.4", "sim.warmup=0"])
     n = sc.sim.n_steps
     walk, counts = model_entries(lambda: run_walk(sc, fmu_path=fmu_path, coordination_fmu=coordination_fmu))
     assert walk.summary["status"] == "ok"
@@ -66,18 +64,13 @@ def test_feedthrough_in_c_equals_the_core_bit_for_bit_over_a_walk(fmu_path):
     step between: the loader's PD law on the last step's references) equal the core's
     get_action() bit for bit, for the plant's joint states and for three other joint states
     set after them (before the real ones again), through swing and stance."""
-    sc = Scenario.load(None, ["sim.duration=3", "sim.warmup=0"], load_robot().l)
-    robot = load_robot()
-    l, h = robot.l, sc.comm_step
-    params = {leg: sc.controller_params(leg, l) for leg in LEGS}
-    theta0 = {}
-    for leg in LEGS:                                     # the start pose of cosim.masters.native.run_walk
-        rc, _, _ = K.clamp_to_workspace(sc.start_foot(leg), (0.0, 0.0), *l)
-        theta0[leg] = K.inverse(rc, (0.0, 0.0), *l)[0]
+    sc = Scenario.load(None, ["sim.duration=3", "sim.warmup=0"])
+    h = sc.comm_step
+    params = {leg: sc.controller_params(leg) for leg in LEGS}
     compared, stances = 0, set()
-    with Plant(urdf=robot.urdf, comm_step=h, substeps=sc.plant.substeps,
+    with Plant(urdf=sc.robot_spec.urdf, comm_step=h, substeps=sc.plant.substeps,
                sensor=SensorParams(filter_tau=sc.plant.filter_tau, release_floor=sc.plant.release_floor)) as plant:
-        plant.reset(theta0)
+        plant.reset(sc.start_pose())
         fmus, cores = FMUBank(fmu_path, LEGS, params), DirectBank(LEGS, params)
         try:
             fmus.initialize(0.0, plant.read_inputs())
