@@ -464,6 +464,15 @@ class QuadrupedPlant(base.FmuModel):
         pick = operator.itemgetter(*idx)      # (two or more: one is a slice above)
         return lambda: list(pick(self._output_values(body)))
 
+    def value_outputs(self):
+        # the legs' part (f_n, theta, dtheta), read after every step as get_real reads it; the
+        # feet and the trunk stay with the model's get (read only when asked)
+        pick = operator.itemgetter(*LEG_PART)
+
+        def read():
+            return pick(self._output_values(False))
+        return [FIRST_OUTPUT + k for k in LEG_PART], 0, read, {}, read, 0
+
     # ------------------------------------------------------------- lifecycle
     def initialize(self):
         if self.plant is None:
