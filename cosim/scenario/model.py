@@ -42,6 +42,7 @@ from cosim.plant.sensor import SensorParams
 from cosim.robot import RobotSpec, RobotValueError, load_robot, urdf_for
 from cosim.robot.design import ROBOT_PARAMETERS
 from cosim.scenario import named as named_scenarios
+from cosim.scenario.errors import ScenarioError
 from cosim.scenario.sections import (
     ARRAY_PARAMS,
     CONTROLLER_KEYS,
@@ -75,17 +76,6 @@ from lc_core.interface import LEGS, PARAMETER_DEFAULTS
 DEFAULT_SCENARIO = Path(__file__).resolve().parent / "default_scenario.toml"
 
 
-class ScenarioError(ValueError):
-    """An invalid scenario; .problems names every invalid value (the message lists them)."""
-
-    def __init__(self, problems):
-        self.problems = [problems] if isinstance(problems, str) else list(problems)
-        if len(self.problems) == 1:
-            text = self.problems[0]
-        else:
-            text = f"{len(self.problems)} problems in the scenario:\n" + "\n".join(
-                f"  - {p}" for p in self.problems)
-        super().__init__(text)
 
 
 @functools.lru_cache(maxsize=64)
@@ -325,7 +315,7 @@ class Scenario:
         resolved (the URDF of the [robot] values, or the explicit urdf) and every value
         validated against it, every problem reported in one ScenarioError."""
         tables = default_tables()
-        problems = []
+        problems: list[str] = []
         if path is not None:
             _merge(tables, _load_toml(path), "", problems)
         for item in overrides:
@@ -353,13 +343,14 @@ class Scenario:
                 {**common, **own}, lambda k, leg=leg, own=own: f"controller.{leg}" if k in own else "controller",
                 problems)
         spec = None
-        if dataclasses.is_dataclass(sections["robot"]):        # (else its problems are listed)
+        robot = sections["robot"]
+        if isinstance(robot, Robot):                          # (else its problems are listed)
             try:
-                spec = _robot(tuple(sorted(dataclasses.asdict(sections["robot"]).items())),
+                spec = _robot(tuple(sorted(dataclasses.asdict(robot).items())),
                               None if urdf is None else str(urdf))
             except RobotValueError as e:
                 problems.append(str(e))
-        if dataclasses.is_dataclass(sections["start"]):
+        if isinstance(sections["start"], Start):
             # (bad values replaced by defaults above; a bad robot's legs checked on the default robot)
             problems += _controller_problems(controllers, sections["start"], (spec or _robot((), None)).l)
         problems = list(dict.fromkeys(problems))      # a common value's problem once, not per leg
