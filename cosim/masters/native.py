@@ -27,13 +27,13 @@ import numpy as np
 from cosim.adaptation.base import Adaptation, WalkContext
 from cosim.adaptation.registry import adaptations as scenario_adaptations
 from cosim.analysis.summary import Transition, WalkEnd, WalkResult, record_dtype, summarize
-from cosim.build import ensure, ensure_fmu
+from cosim.build.ensure import ensure, ensure_coordination_fmu, ensure_fmu
 from cosim.masters.banks import ControllerError, DirectBank, FMUBank
 from cosim.masters.banks3 import FMU3Bank
 from cosim.masters.coordination import coordination
 from cosim.masters.disturbance import Disturbances
 from cosim.masters.stall import StallWatch
-from cosim.plant.bullet_plant import Plant
+from cosim.plant.engines import plant_class
 from cosim.plant.sensor import SensorParams
 from cosim.progress import progress_bar
 from cosim.scenario.model import Scenario
@@ -57,7 +57,8 @@ def run_walk(scenario: Scenario, *, backend: str = "fmu", fmu_path: Path | None 
     or "direct" (the cores in-process).  input_hook(t, leg, inputs) -> inputs may alter the
     seven controller inputs on their way from the plant (fault injection in tests); unzipdir:
     an existing extraction of the FMU, reused (not deleted); plant_type: the plant class (a
-    subclass of Plant, e.g. one recording its calls, as benchmarks/run.py does);
+    subclass of the engine's, e.g. one recording its calls, as benchmarks/run.py does;
+    default the scenario's sim.engine's, cosim.plant.engines.plant_class);
     coordination_fmu: the Coordination.fmu to run (default: built when missing or stale);
     frame_every, frame_size, on_frame: a camera frame every frame_every records; gui: PyBullet's viewer."""
     robot = scenario.robot_spec
@@ -66,7 +67,7 @@ def run_walk(scenario: Scenario, *, backend: str = "fmu", fmu_path: Path | None 
     adaptations = scenario_adaptations(scenario, WalkContext(LEGS, params, robot.weight, h))
     pl = scenario.plant
     wall0 = time.perf_counter()
-    plant = (plant_type or Plant)(robot.urdf, comm_step=h, substeps=pl.substeps,
+    plant = (plant_type or plant_class(scenario.sim.engine))(robot.urdf, comm_step=h, substeps=pl.substeps,
                                   sensor=SensorParams(filter_tau=pl.filter_tau, release_floor=pl.release_floor),
                                   gui=gui, terrain=scenario.terrain_values)
     bank = None
@@ -76,7 +77,8 @@ def run_walk(scenario: Scenario, *, backend: str = "fmu", fmu_path: Path | None 
         loop.disturb.place(plant)
         bank = _bank(backend, fmi, fmu_path, params, unzipdir)
         bank.initialize(0.0, plant.read_inputs())
-        coord = coordination(scenario, LEGS, backend, coordination_fmu, bank.stance, bank.phi)
+        coord_fmu = ensure_coordination_fmu(coordination_fmu) if scenario.coordinated and backend == "fmu" else None
+        coord = coordination(scenario, LEGS, backend, coord_fmu, bank.stance, bank.phi)
         if coord is not None:
             adaptations.insert(0, coord)
         loop.settle(bank, adaptations)

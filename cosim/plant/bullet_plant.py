@@ -71,13 +71,7 @@ class Plant(Perturbations):
     def __init__(self, urdf: str | Path, comm_step: float = 1e-3, substeps: int = 1,
                  sensor: SensorParams | None = None, gui: bool = False, fixed_base: bool = False,
                  terrain: Mapping[str, Any] | None = None) -> None:
-        sensor = SensorParams() if sensor is None else sensor
-        if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
-            raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
-        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-            raise ValueError(f"substeps = {substeps!r} must be an integer >= 1")
-        if not isinstance(sensor, SensorParams):
-            raise TypeError(f"sensor must be a SensorParams, got {type(sensor).__name__}")
+        sensor = self._checked(comm_step, substeps, sensor)
         self.urdf = Path(urdf)
         self.spec: RobotSpec = load_robot(self.urdf)
         self.comm_step = float(comm_step)
@@ -107,6 +101,19 @@ class Plant(Perturbations):
         except BaseException:
             self.close()
             raise
+
+    @staticmethod
+    def _checked(comm_step: float, substeps: int, sensor: SensorParams | None) -> SensorParams:
+        """The constructor's step and sensor arguments checked; the sensor's parameters
+        (the defaults for None)."""
+        sensor = SensorParams() if sensor is None else sensor
+        if not (isinstance(comm_step, (int, float)) and math.isfinite(comm_step) and comm_step > 0):
+            raise ValueError(f"comm_step = {comm_step!r} must be a finite number > 0")
+        if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+            raise ValueError(f"substeps = {substeps!r} must be an integer >= 1")
+        if not isinstance(sensor, SensorParams):
+            raise TypeError(f"sensor must be a SensorParams, got {type(sensor).__name__}")
+        return sensor
 
     def _build(self) -> None:
         cid = self.client
@@ -218,6 +225,23 @@ class Plant(Perturbations):
         otherwise at base_height [m].  Resets the time to 0, the torques to 0 and the
         force sensors (f_n = 0 until the first step).  Returns the trunk's height [m]."""
         cid = self.client
+        q = self._joint_angles(theta, tolerance)
+        for jid, qi in zip(self._joint_ids, q):
+            p.resetJointState(self.robot, jid, qi, 0.0, physicsClientId=cid)
+        if base_height is None:
+            z0 = 1.0
+            self._set_trunk_frame((0.0, 0.0, z0))
+            states = p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
+                                     physicsClientId=cid)
+            lowest = min(s[4][2] for s in states) - self.spec.foot_radius
+            base_height = z0 - lowest + start_height(self.terrain)
+        self._set_trunk_frame((0.0, 0.0, float(base_height)))
+        self._restart()
+        return float(base_height)
+
+    def _joint_angles(self, theta: Mapping[str, Sequence[float]], tolerance: float) -> list[float]:
+        """The twelve URDF joint angles of theta = {leg: (th1, th2, th3)}, checked: every leg
+        there, finite, within the joint limits (+- tolerance)."""
         q: list[float] = []
         for leg in LEGS:
             if leg not in theta:
@@ -231,16 +255,11 @@ class Plant(Perturbations):
                 leg, j = LEGS[i // 3], i % 3
                 raise ValueError(f"reset: leg {leg} theta{j + 1} maps to {JOINT_KINDS[j]} angle "
                                  f"{qi:.6g} rad outside the joint limits [{lo:.6g}, {hi:.6g}]")
-        for jid, qi in zip(self._joint_ids, q):
-            p.resetJointState(self.robot, jid, qi, 0.0, physicsClientId=cid)
-        if base_height is None:
-            z0 = 1.0
-            self._set_trunk_frame((0.0, 0.0, z0))
-            states = p.getLinkStates(self.robot, self._foot_links, computeForwardKinematics=1,
-                                     physicsClientId=cid)
-            lowest = min(s[4][2] for s in states) - self.spec.foot_radius
-            base_height = z0 - lowest + start_height(self.terrain)
-        self._set_trunk_frame((0.0, 0.0, float(base_height)))
+        return q
+
+    def _restart(self) -> None:
+        """After a placement: time 0, torques 0, the force sensors reset (f_n = 0 until the
+        first step)."""
         self.time = 0.0
         self._tau = [0.0] * 12
         for s in self._sensors:
@@ -248,7 +267,6 @@ class Plant(Perturbations):
         self._f = [0.0] * 4
         self._raw = [0.0] * 4
         self._contact = [False] * 4
-        return float(base_height)
 
     # ------------------------------------------------------------ torques
     def set_torques(self, tau: Mapping[str, Sequence[float]] | Sequence[Sequence[float]]) -> None:
@@ -339,8 +357,22 @@ class Plant(Perturbations):
                 bullet = f.read()
         finally:
             os.unlink(path)
+        return {**self._held_state(), "bullet": bullet}
+
+    def _held_state(self) -> dict[str, Any]:
+        """The plant's own part of a state: the time, the held torques, the sensors."""
         return {"time": self.time, "tau": list(self._tau), "f": list(self._f), "raw": list(self._raw),
-                "contact": list(self._contact), "sensors": [s.value for s in self._sensors], "bullet": bullet}
+                "contact": list(self._contact), "sensors": [s.value for s in self._sensors]}
+
+    def _restore_held(self, state: Mapping[str, Any]) -> None:
+        """Restore _held_state()'s part of a state."""
+        self.time = float(state["time"])
+        self._tau = [float(v) for v in state["tau"]]
+        self._f = [float(v) for v in state["f"]]
+        self._raw = [float(v) for v in state["raw"]]
+        self._contact = [bool(v) for v in state["contact"]]
+        for s, v in zip(self._sensors, state["sensors"]):
+            s.value = float(v)
 
     def from_state(self, state: Mapping[str, Any]) -> None:
         """Restore a state of to_state()."""
@@ -351,13 +383,7 @@ class Plant(Perturbations):
             p.restoreState(fileName=path, physicsClientId=self.client)
         finally:
             os.unlink(path)
-        self.time = float(state["time"])
-        self._tau = [float(v) for v in state["tau"]]
-        self._f = [float(v) for v in state["f"]]
-        self._raw = [float(v) for v in state["raw"]]
-        self._contact = [bool(v) for v in state["contact"]]
-        for s, v in zip(self._sensors, state["sensors"]):
-            s.value = float(v)
+        self._restore_held(state)
 
     # ------------------------------------------------------------ measurements
     def read_legs(self) -> dict[str, tuple[tuple[float, ...], tuple[float, ...], float]]:
