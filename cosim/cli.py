@@ -13,7 +13,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 from cosim import paths
-from cosim.analysis import statics
+from cosim.analysis import joints, statics
 from cosim.analysis.objectives import ObjectiveError, template_key
 from cosim.analysis.verdict import verdict_line
 from cosim.build import add_parser as add_build_parser
@@ -103,7 +103,12 @@ def _version():
 
 
 def cmd_statics(args):
-    """`cosim statics`: the static leg loads of the nominal patterns (cosim.analysis.statics)."""
+    """`cosim statics`: the static leg loads of the nominal patterns (cosim.analysis.statics);
+    with --joints the joint modes' margins (cosim.analysis.joints)."""
+    if args.joints:
+        sc = Scenario.load(args.scenario, list(args.set or []))
+        print(joints.format_report(joints.joint_report(sc), sc))
+        return 0
     patterns, unknown = [], []
     for x in args.pattern or statics.PATTERNS:
         try:
@@ -146,6 +151,9 @@ def add_statics_parser(sub):
                    help="a scenario override, as in walk --set (beta, L_str, robot.hip_x, ...)")
     s.add_argument("--pattern", action="append", metavar="NAME",
                    help=f"a gait template (default: all): {', '.join(x.replace(' ', '-') for x in statics.PATTERNS)}")
+    s.add_argument("--joints", action="store_true",
+                   help="the joint modes instead: inertia over the workspace, natural frequency, damping ratio, "
+                        "the largest delay the sampled PD law holds and its gain margins (cosim/analysis/joints.py)")
     s.set_defaults(func=cmd_statics)
     return s
 

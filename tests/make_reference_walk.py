@@ -26,7 +26,8 @@ OVERRIDES = ["sim.duration=3", "sim.warmup=0.5", "beta=0.7903378528503884", "T_s
              "plant.substeps=1", "plant.filter_tau=0.020543521011269675", "plant.release_floor=0.5",
              "sim.comm_step=0.001", "sim.output_interval=0.005", "sim.settle=0.5", "start.LF=0.75",
              "start.RF=0.25", "start.LH=1.0", "start.RH=0.5", "robot.hip_x=0.15530239306806054",
-             "robot.hip_y=0.1635080199062427", "robot.trunk_mass=3.52", "robot.com_x=-0.004074201155016463"]
+             "robot.hip_y=0.1635080199062427", "robot.trunk_mass=3.52", "robot.com_x=-0.004074201155016463",
+             "robot.joint_damping=0.0", "robot.joint_armature=0.0"]
 # the per-leg figures the reference holds (figures added to the summary later are not in it)
 LEG_KEYS = ["duty_factor", "swing_duration_s", "stance_duration_s", "cycle_duration_s", "stride_length_m",
             "footprint_stride_m", "touchdowns", "cycles", "phase_offset", "phase_coherence"]

@@ -94,6 +94,10 @@ def build_section(cls, name, table, problems):
 
 
 # ------------------------------------------------------------------ the sections
+# the latencies between the plant and the controllers (sim.NAME, seconds, whole steps)
+DELAYS = ("actuation_delay", "joint_state_delay", "force_delay")
+
+
 @dataclass(frozen=True)
 class Sim:
     duration: float = check(0.0, lo_open=True)          # s, simulated time
@@ -102,12 +106,35 @@ class Sim:
     warmup: float = check(0.0)                          # s, excluded from the gait figures
     settle: float = check(0.0)                          # s, before t = 0, controllers' clocks stopped
     engine: str = choice(*ENGINES)                      # the plant's physics engine (cosim/plant/engines.py)
+    actuation_delay: float = check(0.0)                 # s, torques applied this late (whole steps)
+    joint_state_delay: float = check(0.0)               # s, theta, dtheta read this late (whole steps)
+    force_delay: float = check(0.0)                     # s, f_n read this late (whole steps)
 
     def problems(self):
+        out = []
         if self.output_interval < self.comm_step:
-            return [f"scenario value sim.output_interval = {self.output_interval} must be >= "
-                    f"sim.comm_step = {self.comm_step}"]
-        return []
+            out.append(f"scenario value sim.output_interval = {self.output_interval} must be >= "
+                       f"sim.comm_step = {self.comm_step}")
+        for name in DELAYS:
+            d = getattr(self, name)
+            n = d / self.comm_step
+            if abs(n - round(n)) > 1e-9 * max(1.0, n):
+                out.append(f"scenario value sim.{name} = {d!r} s must be a whole multiple of sim.comm_step = "
+                           f"{self.comm_step!r} s (a delay of whole communication steps: 0, "
+                           f"{self.comm_step!r}, {2 * self.comm_step!r}, ...)")
+        return out
+
+    def delay_steps(self, name):
+        """The delay sim.NAME (actuation_delay, joint_state_delay, force_delay) in communication steps."""
+        return int(round(getattr(self, name) / self.comm_step))
+
+    def latency_report(self) -> dict:
+        """summary.json's `latency`: each delay in seconds and in communication steps."""
+        out = {}
+        for name in DELAYS:
+            out[f"{name}_s"] = getattr(self, name)
+            out[f"{name}_steps"] = self.delay_steps(name)
+        return out
 
     @property
     def n_steps(self):
@@ -246,6 +273,7 @@ class Robot:
     foot_contact_damping: float = robot_check("foot_contact_damping")
     joint_effort: float = robot_check("joint_effort")
     joint_damping: float = robot_check("joint_damping")
+    joint_armature: float = robot_check("joint_armature")
 
 
 @dataclass(frozen=True)
