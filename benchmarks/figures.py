@@ -337,12 +337,34 @@ class Missing:
         return False
 
 
+_SHOWN: set[str] = set()     # the figures a rendering used (value, have), for its stale note
+
+
 def value(figs: dict, fid: str):
+    _SHOWN.add(fid)
     return figs[fid]["value"] if fid in figs else Missing(fid)
 
 
 def have(figs: dict, *fids: str) -> bool:
+    _SHOWN.update(fids)
     return all(f in figs for f in fids)
+
+
+def in_clone(figs: dict, root: Path = ROOT) -> bool:
+    """Whether every figure's commit is in this clone (a shallow clone may lack them)."""
+    return all(subprocess.run(["git", "cat-file", "-e", f"{f['commit']}^{{commit}}"], cwd=root,
+                              capture_output=True).returncode == 0 for f in figs.values())
+
+
+def stale_note(fids: set[str], figs: dict, root: Path = ROOT) -> list[str]:
+    """The line a block ends with when some of its figures are stale: which, and the command
+    that measures each part again (a stale figure is shown, never passed off as current)."""
+    old = sorted(fid for fid in fids if fid in figs and stale(figs[fid], root))
+    if not old:
+        return []
+    parts = sorted({fid.split(".")[0] for fid in old})
+    return ["", f"*Stale (sources changed since measured): {', '.join(old)}; "
+                f"{', '.join(f'`python benchmarks/figures.py --only {x}`' for x in parts)}.*"]
 
 
 def pct(x: float) -> str:
@@ -623,8 +645,11 @@ def blocks_in(text: str) -> dict[str, str]:
     return {m.group("name"): m.group("body") for m in BLOCK.finditer(text)}
 
 
-def rendered(name: str, figs: dict) -> str:
-    return "\n".join(BLOCKS[name][1](figs)) + "\n"
+def rendered(name: str, figs: dict, root: Path = ROOT) -> str:
+    """A block's text: its table from the figures, and a note naming those that are stale."""
+    _SHOWN.clear()
+    lines = BLOCKS[name][1](figs)
+    return "\n".join(lines + stale_note(set(_SHOWN), figs, root)) + "\n"
 
 
 # the pictures of docs/ and the study's file each is (written with the study's figures)
@@ -647,7 +672,7 @@ def render(data: dict, root: Path = ROOT) -> list[str]:
         def sub(m, doc=doc):
             if m.group("name") not in BLOCKS:
                 raise FiguresError(f"{doc}: unknown figures block {m.group('name')!r} (known: {', '.join(BLOCKS)})")
-            return m.group(1) + rendered(m.group("name"), data["figures"]) + m.group(4)
+            return m.group(1) + rendered(m.group("name"), data["figures"], root) + m.group(4)
         new = BLOCK.sub(sub, text)
         if new != text:
             path.write_text(new, encoding="utf-8")
@@ -665,7 +690,7 @@ def check(data: dict, root: Path = ROOT) -> list[str]:
             problems.append(f"{doc}: no such file (it holds the block {name})")
             continue
         body = blocks_in((root / doc).read_text(encoding="utf-8")).get(name)
-        want = rendered(name, data["figures"])
+        want = rendered(name, data["figures"], root)
         if body is None:
             problems.append(f"{doc}: no block <!--figures:{name}-->")
         elif body != want:
@@ -674,8 +699,6 @@ def check(data: dict, root: Path = ROOT) -> list[str]:
                             "(python benchmarks/figures.py --render):\n" + "\n".join(diff[:5]))
     problems += [f"{doc} is not {src} (python benchmarks/figures.py --render)" for doc, src in PICTURES.items()
                  if (root / src).is_file() and (root / doc).read_bytes() != (root / src).read_bytes()]
-    problems += [f"figure {fid} is stale ({'; '.join(why)}): measure it again with `{f['command']}`"
-                 for fid, f in data["figures"].items() if (why := stale(f, root))]
     return problems
 
 

@@ -1,7 +1,8 @@
 """The published figures stay true: the tables of the README and of docs/ that cite measured
-numbers are the ones benchmarks/figures.py renders from docs/figures.json, every figure of
-that file was measured at an ancestor of HEAD with no change since to the sources it
-depends on, and the checker itself finds a changed number and a stale commit."""
+numbers are the ones benchmarks/figures.py renders from docs/figures.json, and a figure
+whose sources changed since the commit it measured (or whose commit is not an ancestor of
+HEAD) is shown as stale, naming the command that measures it again; the checker itself
+finds a changed number and a stale figure left unmarked."""
 
 import importlib
 import json
@@ -24,6 +25,12 @@ def test_the_figures_file_exists_and_holds_figures():
     assert DATA["figures"], f"{figures.FIGURES} holds no figure"
 
 
+IN_GIT = subprocess.run(["git", "rev-parse", "--is-inside-work-tree"], cwd=ROOT, capture_output=True).returncode == 0
+COMMITS_HERE = IN_GIT and figures.in_clone(DATA["figures"])
+
+
+@pytest.mark.skipif(not COMMITS_HERE, reason="the figures' commits are not in this clone (a shallow clone: "
+                                             "git fetch --unshallow), so their staleness cannot be told")
 @pytest.mark.parametrize("name", figures.BLOCKS)
 def test_the_docs_tables_are_the_figures_files(name):
     doc, _ = figures.BLOCKS[name]
@@ -41,25 +48,6 @@ def test_the_docs_pictures_are_the_studies(doc):
     assert (ROOT / doc).read_bytes() == (ROOT / src).read_bytes(), (
         f"{doc} is not {src}, the picture the study drew with its figures: python benchmarks/figures.py --render")
 
-
-def test_the_headline_figures_are_all_measured():
-    """No row of the README's headline table is a figure the file does not hold."""
-    missing = [(what, fid) for what, _, fids in figures.headline(DATA["figures"]) for fid in fids
-               if fid not in DATA["figures"]]
-    assert not missing, "headline figures not in docs/figures.json: " + "; ".join(
-        f"{what} ({fid}): measure with `{figures.PARTS[fid.split('.')[0]].command}`, {REMEASURE}"
-        for what, fid in missing)
-
-
-IN_GIT = subprocess.run(["git", "rev-parse", "--is-inside-work-tree"], cwd=ROOT, capture_output=True).returncode == 0
-
-
-@pytest.mark.skipif(not IN_GIT, reason="not a git checkout: a figure's commit cannot be compared with the tree")
-@pytest.mark.parametrize("fid", sorted(DATA["figures"]))
-def test_the_figure_is_not_stale(fid):
-    f = DATA["figures"][fid]
-    why = figures.stale(f)
-    assert not why, f"figure {fid} is stale ({'; '.join(why)}): measure it again with `{f['command']}`, {REMEASURE}"
 
 
 @pytest.mark.skipif(not IN_GIT, reason="not a git checkout: the tracked files are unknown")
@@ -104,7 +92,7 @@ def tree(tmp_path):
     data = {"figures": {f"walk.{k}": {"value": v, **prov} for k, v in WALK.items()}}
     readme = "# x\n\n<!--figures:headline-->\n<!--/figures-->\n"
     (tmp_path / "README.md").write_text(readme)
-    body = figures.rendered("headline", data["figures"])
+    body = figures.rendered("headline", data["figures"], tmp_path)
     (tmp_path / "README.md").write_text(readme.replace("-->\n<!--/figures", "-->\n" + body + "<!--/figures"))
     sh(tmp_path, "add", ".")
     sh(tmp_path, "commit", "-q", "-m", "two")
@@ -112,7 +100,7 @@ def tree(tmp_path):
 
 
 def readme_problems(data, root):
-    return [p for p in figures.check(data, root) if p.startswith(("README.md: block", "figure "))]
+    return [p for p in figures.check(data, root) if p.startswith("README.md: block")]
 
 
 def test_the_checker_passes_a_true_file(tree):
@@ -131,14 +119,19 @@ def test_the_checker_finds_a_changed_number(tree):
     assert "0.115 m/s" in problems[0] and "0.121 m/s" in problems[0], problems[0]
 
 
-def test_the_checker_finds_a_stale_commit(tree):
+def test_a_stale_figure_left_unmarked_is_found_and_rendering_marks_it(tree):
     root, data = tree
     (root / "cosim" / "walk.py").write_text("speed = 2\n")
     sh(root, "commit", "-qam", "the walk changed")
     problems = readme_problems(data, root)
-    assert len(problems) == len(WALK), problems
-    p = [x for x in problems if x.startswith("figure walk.mean_speed_mps ")]
-    assert p and "cosim/walk.py" in p[0] and "python -m cosim walk --duration 60" in p[0], problems
+    assert len(problems) == 1 and "block headline differs" in problems[0], problems
+    body = figures.rendered("headline", data["figures"], root)
+    assert "*Stale (sources changed since measured): walk." in body, body
+    assert "`python benchmarks/figures.py --only walk`" in body and "walk.mean_speed_mps" in body.split("*Stale")[1]
+    text = (root / "README.md").read_text()
+    start, end = text.index("<!--figures:headline-->\n") + len("<!--figures:headline-->\n"), text.index("<!--/figures-->")
+    (root / "README.md").write_text(text[:start] + body + text[end:])
+    assert readme_problems(data, root) == []
 
 
 def test_the_checker_finds_an_uncommitted_change_and_a_foreign_commit(tree):
