@@ -4,6 +4,7 @@
     cosim build [--out DIR]            # LegController.fmu
     cosim build --fmi 3                # LegController3.fmu instead (FMI 3.0; cosim/build/fmi3.py)
     cosim build --plant [--out DIR]    # and QuadrupedPlant.fmu (the PyBullet plant)
+    cosim build --plant --engine mujoco   # and QuadrupedPlantMuJoCo.fmu (the same adapter on MuJoCo)
     cosim build --coordination         # and Coordination.fmu (the legs' ascending coordination)
     cosim build --ssp [--out DIR]      # all three, QuadrupedWalk.ssp and QuadrupedWalkCoordinated.ssp
 
@@ -26,6 +27,8 @@ from cosim.build.fmus import (  # noqa: F401
     MODEL_IDENTIFIER,
     MODEL_IDENTIFIER3,
     PLANT_IDENTIFIER,
+    PLANT_IDENTIFIERS,
+    PLANT_MUJOCO_IDENTIFIER,
     PYTHONFMU_VERSION,
     RUNTIME_FILE,
     build,
@@ -34,6 +37,7 @@ from cosim.build.fmus import (  # noqa: F401
     build_fmu,
     build_plant,
     compile_loader,
+    plant_identifier,
     python_runtime,
     remember_python,
     source_files,
@@ -45,7 +49,10 @@ def add_arguments(ap):
     ap.add_argument("--out", type=Path, default=None, help=f"output folder (default: {paths.fmu_dir()})")
     ap.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                     help="FMI version of the leg controller: 2 (default) LegController.fmu, 3 LegController3.fmu")
-    ap.add_argument("--plant", action="store_true", help="also build QuadrupedPlant.fmu (the PyBullet plant)")
+    ap.add_argument("--plant", action="store_true", help="also build the plant FMU: QuadrupedPlant.fmu (PyBullet), "
+                    "with --engine mujoco QuadrupedPlantMuJoCo.fmu")
+    ap.add_argument("--engine", choices=tuple(PLANT_IDENTIFIERS), default="pybullet",
+                    help="the physics engine of the plant FMU --plant builds (default pybullet)")
     ap.add_argument("--coordination", action="store_true",
                     help="also build Coordination.fmu (the legs' coordination; the default walk's swing inhibition)")
     ap.add_argument("--ssp", action="store_true",
@@ -71,6 +78,11 @@ def run(args, write_ssps=None) -> int:
     if args.ssp and write_ssps is None:
         print("cosim build: --ssp needs the simulator: run it as `cosim build --ssp`", file=sys.stderr)
         return 3
+    engine = getattr(args, "engine", "pybullet")
+    if args.ssp and engine != "pybullet":
+        print(f"cosim build: --ssp packs the default scenario's plant (PyBullet); --engine {engine} builds its "
+              "plant FMU with --plant, and `cosim walk --engine mujoco --master fmpy-ssp` packs it", file=sys.stderr)
+        return 3
     if getattr(args, "fmi", 2) == 3 and args.ssp:
         print("cosim build: --ssp holds the FMI 2.0 FMUs; build them without --fmi 3", file=sys.stderr)
         return 3
@@ -92,7 +104,7 @@ def run(args, write_ssps=None) -> int:
         coordination = build_coordination(out)
         print(f"wrote {coordination}")
     if args.plant or args.ssp:
-        plant = build_plant(out)
+        plant = build_plant(out, engine)
         print(f"wrote {plant}")
         if args.ssp:
             for ssp in write_ssps(out, path, plant, coordination):

@@ -8,18 +8,26 @@ from pathlib import Path
 
 from cosim import paths
 from cosim.build import fmus
-from cosim.build.fmus import COORDINATION_IDENTIFIER, MODEL_IDENTIFIER, MODEL_IDENTIFIER3, PLANT_IDENTIFIER
+from cosim.build.fmus import (
+    COORDINATION_IDENTIFIER,
+    MODEL_IDENTIFIER,
+    MODEL_IDENTIFIER3,
+    PLANT_IDENTIFIER,
+    PLANT_MUJOCO_IDENTIFIER,
+)
 
 _KINDS = {   # kind -> modelIdentifier (fmu_src/*/build.py)
     "controller": MODEL_IDENTIFIER,
     "plant": PLANT_IDENTIFIER,
+    "plant-mujoco": PLANT_MUJOCO_IDENTIFIER,
     "coordination": COORDINATION_IDENTIFIER,
     "controller3": MODEL_IDENTIFIER3,
 }
 
 
 def ensure(kind, path=None, log=print) -> Path:
-    """The path of a built FMU (kind: controller, plant, coordination or controller3, the FMI 3.0 one).
+    """The path of a built FMU (kind: controller, plant, plant-mujoco, coordination or
+    controller3, the FMI 3.0 one).
 
     A given path must exist.  Without one, the FMU in paths.fmu_dir() is built first when
     it is missing or older than its sources: in a fresh interpreter (see

@@ -61,6 +61,8 @@ ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 MODEL_IDENTIFIER = "LegController"                   # (the folders' names, fmu_src/<this>/)
 MODEL_IDENTIFIER3 = MODEL_IDENTIFIER + "3"            # the FMI 3.0 one (fmu_src/LegController/build.py)
 PLANT_IDENTIFIER = "QuadrupedPlant"
+PLANT_MUJOCO_IDENTIFIER = "QuadrupedPlantMuJoCo"      # the same adapter on MuJoCo (fmu_src/QuadrupedPlantMuJoCo/)
+PLANT_IDENTIFIERS = {"pybullet": PLANT_IDENTIFIER, "mujoco": PLANT_MUJOCO_IDENTIFIER}   # sim.engine -> plant FMU
 COORDINATION_IDENTIFIER = "Coordination"
 LINUX_BINARY = f"binaries/linux64/{MODEL_IDENTIFIER}.so"   # the loader, the FMU's only binary
 RUNTIME_FILE = loader.RUNTIME_FILE                          # under resources/ (the loader's)
@@ -72,7 +74,7 @@ PROJECT_LICENSE = "documentation/licenses/LICENSE.txt"       # the project's own
 DISTRIBUTION = "quadruped-lc-cosim"
 HASH_LENGTH = 10                # hex digits of the bundled files' hash in the private prefix
 # the packages beyond the stdlib that the loader's interpreter must have
-REQUIRED_MODULES = {PLANT_IDENTIFIER: ("pybullet", "numpy")}
+REQUIRED_MODULES = {PLANT_IDENTIFIER: ("pybullet", "numpy"), PLANT_MUJOCO_IDENTIFIER: ("mujoco", "numpy")}
 
 
 def _constant(path, name):
@@ -91,7 +93,7 @@ class Fmu(NamedTuple):
     """One FMU, as its folder's build.py declares it (fmu_src/<folder>/build.py: FMUS)."""
     script: str                  # the adapter in the folder, pythonfmu's slave module
     identifier: Optional[str] = None       # the modelIdentifier; None: the folder's name
-    modules: tuple = ()          # more Python files of the folder, bundled beside it
+    modules: tuple = ()          # more Python files (of the folder, or absolute paths), bundled beside it
     pool: bool = True            # the loader keeps freed instances for reuse (LC_POOL_MAX)
     resources: Optional[Callable] = None   # prefix -> {archive name: bytes}: more files (the plant's)
     sources: tuple = ()          # more files it is built from (a change rebuilds it)
@@ -134,7 +136,7 @@ def source_files(identifier: str = MODEL_IDENTIFIER) -> list:
     """The files FMU `identifier` is built from: its folder's files, the base, the builder,
     lc_core, its extra sources and the loader (the masters rebuild an FMU older than any)."""
     fmu = model(identifier)
-    own = [fmu.folder / n for n in (fmu.script, *fmu.modules, "build.py")]
+    own = [fmu.folder / n for n in (fmu.script, *fmu.modules, "build.py")]     # (an absolute module: itself)
     return [*own, *SHARED, *BUILDER_SOURCES, *sorted(CORE.glob("*.py")), *fmu.sources,
             *sorted(LOADER.glob("*.c")), *sorted(LOADER.glob("*.h"))]
 
@@ -279,7 +281,7 @@ def _pythonfmu_runtime() -> dict:
 
 def _bundle(fmu: Fmu) -> dict:
     """{name: bytes} of the Python files staged for the build, with {P} for the prefix."""
-    files = {f"{{P}}_{n}": (fmu.folder / n).read_bytes() for n in (fmu.script, *fmu.modules)}
+    files = {f"{{P}}_{Path(n).name}": (fmu.folder / n).read_bytes() for n in (fmu.script, *fmu.modules)}
     for path in SHARED:
         files[f"{{P}}_{path.name}"] = path.read_bytes()
     for path in sorted(CORE.glob("*.py")):
@@ -346,6 +348,16 @@ def build_coordination(out_dir: Path) -> Path:
     return build_fmu(COORDINATION_IDENTIFIER, out_dir)
 
 
-def build_plant(out_dir: Path) -> Path:
-    """Build QuadrupedPlant.fmu (the PyBullet plant) into out_dir and return its path."""
-    return build_fmu(PLANT_IDENTIFIER, out_dir)
+def plant_identifier(engine: str = "pybullet") -> str:
+    """The model identifier of the plant FMU on a physics engine (sim.engine); ValueError names a bad one."""
+    try:
+        return PLANT_IDENTIFIERS[engine]
+    except KeyError:
+        raise ValueError(f"no plant FMU on the physics engine {engine!r}: expected one of "
+                         f"{', '.join(PLANT_IDENTIFIERS)}") from None
+
+
+def build_plant(out_dir: Path, engine: str = "pybullet") -> Path:
+    """Build the plant FMU on an engine into out_dir (QuadrupedPlant.fmu on PyBullet,
+    QuadrupedPlantMuJoCo.fmu on MuJoCo) and return its path."""
+    return build_fmu(plant_identifier(engine), out_dir)

@@ -1,4 +1,5 @@
-"""The SSP writer: QuadrupedWalk.ssp (the four LegController FMUs and QuadrupedPlant.fmu,
+"""The SSP writer: QuadrupedWalk.ssp (the four LegController FMUs and QuadrupedPlant.fmu, or
+QuadrupedPlantMuJoCo.fmu with sim.engine = "mujoco",
 their 40 connections, one SSV parameter set per component with the scenario's values, the
 communication step as OSP and OMSimulator annotations) and QuadrupedWalkCoordinated.ssp
 (the same with Coordination.fmu and its 16 connections); docs/ssp-and-masters.md.
@@ -14,11 +15,11 @@ from xml.etree import ElementTree
 
 from cosim.build.fmus import (
     COORDINATION_IDENTIFIER,
-    PLANT_IDENTIFIER,
     ZIP_DATE,
     build,
     build_coordination,
     build_plant,
+    plant_identifier,
     write_atomic,
 )
 from lc_core.interface import BOOLEAN_OUTPUTS, COORDINATION_LEG_INPUTS, COORDINATION_LEG_OUTPUTS, LEGS, STEP_OUTPUTS
@@ -38,6 +39,7 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"}
 LEG_COMPONENT = "leg_{}"          # the controller of leg XX is the component leg_XX
 PLANT_COMPONENT = "plant"
+ENGINE_NAMES = {"pybullet": "PyBullet", "mujoco": "MuJoCo"}     # sim.engine -> its name in the SSD's description
 COORDINATION_COMPONENT = "coordination"
 CONTROLLER_OUTPUTS = STEP_OUTPUTS + BOOLEAN_OUTPUTS       # the connected ones: torques, phase, stance
 PLANT_TRUNK_OUTPUTS = tuple(f"trunk.{v}[{j}]" for v in ("r", "rpy", "v", "omega") for j in (1, 2, 3))
@@ -110,8 +112,8 @@ def _controllers(elements: ElementTree.Element, coordinated: bool) -> None:
                 _connector(cons, v, "output", unit=_UNITS_OF[v.split("[")[0]])
 
 
-def _plant(elements: ElementTree.Element) -> None:
-    cons = _component(elements, PLANT_COMPONENT, "resources/QuadrupedPlant.fmu")
+def _plant(elements: ElementTree.Element, identifier: str) -> None:
+    cons = _component(elements, PLANT_COMPONENT, f"resources/{identifier}.fmu")
     for leg in LEGS:
         for j in (1, 2, 3):
             _connector(cons, f"{leg}.tau[{j}]", "input", unit="N.m")
@@ -183,13 +185,14 @@ def _ssd(scenario: Scenario, name: str, coordinated: bool = False) -> bytes:
     h = scenario.comm_step
     root = _Element(_q("ssd", "SystemStructureDescription"), {
         "version": "1.0", "name": name, "generationTool": "quadruped-lc-cosim build_fmu.py",
-        "description": "The quadruped walk: four LegController FMUs against the QuadrupedPlant FMU (PyBullet), "
+        "description": "The quadruped walk: four LegController FMUs against the "
+                       f"{plant_identifier(scenario.sim.engine)} FMU ({ENGINE_NAMES[scenario.sim.engine]}), "
                        f"fixed communication step {h!r} s"})
     system = _Sub(root, _q("ssd", "System"), {"name": name, "description": "Four leg controllers and the plant"
                                               + (", coupled by the coordination" if coordinated else "")})
     elements = _Sub(system, _q("ssd", "Elements"))
     _controllers(elements, coordinated)
-    _plant(elements)
+    _plant(elements, plant_identifier(scenario.sim.engine))
     if coordinated:
         _coordination(elements)
     _connections(system, coordinated)
@@ -212,7 +215,7 @@ def pack_ssp(out_dir: str | Path, scenario: Scenario, sets: dict[str, dict], con
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     controller_fmu = Path(controller_fmu) if controller_fmu else build(out_dir)
-    plant_fmu = Path(plant_fmu) if plant_fmu else build_plant(out_dir)
+    plant_fmu = Path(plant_fmu) if plant_fmu else build_plant(out_dir, scenario.sim.engine)
     coordination = None
     if coordinated:
         coordination = Path(coordination_fmu) if coordination_fmu else build_coordination(out_dir)
@@ -220,7 +223,7 @@ def pack_ssp(out_dir: str | Path, scenario: Scenario, sets: dict[str, dict], con
     system_name = Path(name).stem
     entries = {"SystemStructure.ssd": _ssd(scenario, system_name, coordinated),
                "resources/LegController.fmu": controller_fmu.read_bytes(),
-               f"resources/{PLANT_IDENTIFIER}.fmu": plant_fmu.read_bytes()}
+               f"resources/{plant_identifier(scenario.sim.engine)}.fmu": plant_fmu.read_bytes()}
     if coordination is not None:
         entries[f"resources/{COORDINATION_IDENTIFIER}.fmu"] = coordination.read_bytes()
     for comp, values in sets.items():

@@ -55,6 +55,13 @@ inputs held); a step below 1e-6 comm_step (the rounding sliver of an accumulated
 as OMSimulator's at t = 1.9999999999999 s) is a no-op with status OK; any other step size is
 refused with fmi2Discard, the state intact.
 
+Engines.  The class QuadrupedPlant runs on PyBullet (ENGINE "pybullet", the plant
+cosim.plant.bullet_plant.Plant); QuadrupedPlantMuJoCo.fmu's adapter
+(fmu_src/QuadrupedPlantMuJoCo/) is a subclass of it that sets ENGINE "mujoco" (the plant
+cosim.plant.mujoco_plant.MujocoPlant, chosen by the bundled cosim.plant.engines), its own
+MODEL_NAME and description: the variables, the preparation, the step and the FMU state are
+this module's, one source for both engines.
+
 Requirements: pybullet and numpy in the interpreter that runs the FMU (the host's Python,
 or one the loader finds in which they import, docs/fmu-in-other-tools.md); without them
 fmi2Instantiate fails with a message saying so.
@@ -110,7 +117,7 @@ def _parameters():
           "Communication step size h: every fmi2DoStep has this step size or a whole multiple of it"),
         P("substeps", "Integer", None, 1, "Physics steps per communication step (physics step = comm_step / substeps)",
           1),
-        base.calculated_parameter("physics_step", "Real", "s", "Fixed physics step of PyBullet, comm_step / substeps"),
+        base.calculated_parameter("physics_step", "Real", "s", "Fixed physics step of the engine, comm_step / substeps"),
         P("filter_tau", "Real", "s", SENSOR_DEFAULTS.filter_tau,
           "Foot force sensor: time constant of the first-order low-pass on the mean contact force (0 = off)", 0.0),
         P("release_floor", "Real", "N", SENSOR_DEFAULTS.release_floor,
@@ -226,22 +233,24 @@ class BundleError(RuntimeError):
     pass
 
 
-def _load_bundle(resources):
-    """Import the bundled plant under its private package name (pybullet and numpy needed)."""
+def _load_bundle(model_name, engine):
+    """The bundled plant's class on an engine and its sensor module, imported under the
+    private package name (the engine's package and numpy needed: a BundleError says so)."""
     try:
-        import numpy  # noqa: F401
-        import pybullet  # noqa: F401
+        importlib.import_module("numpy")
+        importlib.import_module(engine)
     except ImportError as e:
         raise BundleError(
-            f"{MODEL_NAME} needs the Python package {e.name or 'pybullet'} (pybullet and numpy) in the "
+            f"{model_name} needs the Python package {e.name or engine} ({engine} and numpy) in the "
             f"interpreter that runs the FMU, Python {sys.version.split()[0]} at {sys.prefix}: {e}. "
-            "Install them there (python -m pip install pybullet numpy), or run the FMU from a Python "
+            f"Install them there (python -m pip install {engine} numpy), or run the FMU from a Python "
             "host (fmpy, libcosimpy) whose interpreter has them") from None
-    return importlib.import_module(PACKAGE + ".bullet_plant"), importlib.import_module(PACKAGE + ".sensor")
+    plant_class = importlib.import_module(PACKAGE + ".engines").plant_class(engine)
+    return plant_class, importlib.import_module(PACKAGE + ".sensor")
 
 
 def _close_plant(holder):
-    """Release the PyBullet client (at fmi2FreeInstance: the instance is garbage-collected)."""
+    """Release the engine's world, PyBullet's client (at fmi2FreeInstance: the instance is garbage-collected)."""
     plant = holder.get("plant")
     if plant is not None:
         plant.close()
@@ -250,6 +259,7 @@ def _close_plant(holder):
 
 class QuadrupedPlant(base.FmuModel):
     MODEL_NAME = MODEL_NAME
+    ENGINE = "pybullet"       # the physics engine (cosim.plant.engines) and its Python package
     VARIABLES = VARIABLES
     EVENTS = "Initialization: the placement of the robot and the result of its settling; sliver steps"
     STATE_VERSION = 4
@@ -274,10 +284,10 @@ class QuadrupedPlant(base.FmuModel):
         resources = self.resources or os.path.dirname(os.path.abspath(__file__))
         if not os.path.isdir(os.path.join(resources, PACKAGE)):
             if self.instance_name == BUILD_INSTANCE:
-                self._mod = None          # pythonfmu's builder: modelDescription only, no physics
+                self._plant_class = None  # pythonfmu's builder: modelDescription only, no physics
                 return
-            raise BundleError(f"{MODEL_NAME}: the FMU's resources {resources} lack the bundled package {PACKAGE}")
-        self._mod, self._sensor_mod = _load_bundle(resources)
+            raise BundleError(f"{self.MODEL_NAME}: the FMU's resources {resources} lack the bundled package {PACKAGE}")
+        self._plant_class, self._sensor_mod = _load_bundle(self.MODEL_NAME, self.ENGINE)
         self.urdf = os.path.join(resources, *URDF_RESOURCE)
         self._build_plant(self._plant_config())
         weakref.finalize(self, _close_plant, self._holder)
@@ -309,8 +319,8 @@ class QuadrupedPlant(base.FmuModel):
         if old is not None:
             old.close()
             self._holder["plant"] = None
-        self._holder["plant"] = self._mod.Plant(urdf=self.urdf, comm_step=comm_step, substeps=substeps,
-                                                sensor=sensor, terrain=dict(terrain))
+        self._holder["plant"] = self._plant_class(urdf=self.urdf, comm_step=comm_step, substeps=substeps,
+                                                  sensor=sensor, terrain=dict(terrain))
         self._payload = None             # (time, mass, position) to attach, set at initialization
         self._built_with = config
         self._prepared = None
@@ -428,7 +438,7 @@ class QuadrupedPlant(base.FmuModel):
         if self._call_outputs is None:
             outs = None
             if self.plant is None:
-                self.error(f"{MODEL_NAME}: no physics in this instance")
+                self.error(f"{self.MODEL_NAME}: no physics in this instance")
             else:
                 try:
                     if not self.initialized:
@@ -436,7 +446,7 @@ class QuadrupedPlant(base.FmuModel):
                     outs = self._output_values()
                 except (base.ModelError, ValueError, KeyError) as e:
                     self.error(f"initial outputs cannot be computed: {e}")
-                except Exception as e:  # noqa: BLE001  (a PyBullet failure: logged, never raised)
+                except Exception as e:  # noqa: BLE001  (an engine's failure: logged, never raised)
                     self.error(f"getReal: the physics failed: {type(e).__name__}: {e}")
             self._call_outputs = outs or [float("nan")] * len(OUTPUTS)
         return self._call_outputs
@@ -467,12 +477,12 @@ class QuadrupedPlant(base.FmuModel):
     # ------------------------------------------------------------- lifecycle
     def initialize(self):
         if self.plant is None:
-            raise base.ModelError(f"{MODEL_NAME}: no physics in this instance")
+            raise base.ModelError(f"{self.MODEL_NAME}: no physics in this instance")
         self._prepare()              # nothing more if a read in Initialization Mode prepared it for these values
         self._stepped = True         # (the world steps from here on)
         self.time = self.start_time
         # (not logged at instantiation: pythonfmu 0.7's fmi2Reset mishandles a message logged in __init__)
-        self.event(f"physics: pybullet {sys.modules['pybullet'].__file__}, numpy {sys.modules['numpy'].__file__} "
+        self.event(f"physics: {self.ENGINE} {sys.modules[self.ENGINE].__file__}, numpy {sys.modules['numpy'].__file__} "
                    f"(Python {sys.version.split()[0]}, {sys.prefix})")
 
     def fixed_step(self):
@@ -485,7 +495,7 @@ class QuadrupedPlant(base.FmuModel):
             self.plant.set_torques(tau)
             self._perturb(t, vals[a + 12:a + 15], vals[a + 15:a + 18], vals[a + 18])
             self.plant.step()
-        except Exception as e:   # noqa: BLE001  (a PyBullet failure: lost connection, ...)
+        except Exception as e:   # noqa: BLE001  (an engine's failure: PyBullet's lost connection, ...)
             raise base.ModelError(f"the physics failed: {type(e).__name__}: {e}") from None
         finally:
             self._fresh = 0
@@ -509,7 +519,7 @@ class QuadrupedPlant(base.FmuModel):
 
     def restore_model_state(self, state):
         if self.plant is None:
-            raise base.ModelError(f"{MODEL_NAME}: no physics in this instance")
+            raise base.ModelError(f"{self.MODEL_NAME}: no physics in this instance")
         c = state["built_with"]
         config = (float(c[0]), int(c[1]), float(c[2]), float(c[3]), tuple(tuple(kv) for kv in c[4]))
         if config != self._built_with:

@@ -16,7 +16,7 @@ from typing import Any
 from cosim.build.ensure import ensure
 from cosim.build.ssp import COORDINATION_COMPONENT, LEG_COMPONENT, PLANT_COMPONENT, pack_ssp
 from cosim.plant import terrain
-from cosim.plant.bullet_plant import Plant
+from cosim.plant.engines import plant_class
 from cosim.robot import DEFAULT_URDF
 from cosim.robot.design import non_defaults
 from cosim.scenario.model import Scenario, ScenarioError
@@ -50,7 +50,8 @@ def ssp_parameter_sets(scenario: Scenario | None = None, urdf: str | Path | None
         raise ScenarioError("the SSP's plant settles with one set of gains Kp, Kd for the four legs: "
                             "per-leg controller.LEG.Kp / Kd need the native master")
     theta0 = scenario.start_pose()      # as every master places the robot
-    with Plant(urdf=robot.urdf, comm_step=scenario.comm_step, terrain=scenario.terrain_values) as plant:
+    engine = plant_class(scenario.sim.engine)     # the engine of the plant FMU packed
+    with engine(urdf=robot.urdf, comm_step=scenario.comm_step, terrain=scenario.terrain_values) as plant:
         plant.reset(theta0)
         read = plant.read_legs()
     sets: dict[str, dict[str, Any]] = {}
@@ -134,9 +135,10 @@ def build_ssp(out_dir: str | Path, scenario: Scenario | None = None, urdf: str |
                     plant_fmu=plant_fmu, name=name, coordinated=coordinated, coordination_fmu=coordination_fmu)
 
 
-def ensure_fmus(log: Callable[..., object] = print) -> tuple[Path, Path]:
-    """(LegController.fmu, QuadrupedPlant.fmu) in the FMU folder, built first when missing or stale."""
-    return ensure("controller", None, log), ensure("plant", None, log)
+def ensure_fmus(log: Callable[..., object] = print, engine: str = "pybullet") -> tuple[Path, Path]:
+    """(LegController.fmu, the plant FMU on the engine: QuadrupedPlant.fmu or
+    QuadrupedPlantMuJoCo.fmu) in the FMU folder, built first when missing or stale."""
+    return ensure("controller", None, log), ensure("plant" if engine == "pybullet" else f"plant-{engine}", None, log)
 
 
 def check_urdf(urdf: str | Path | None) -> None:
@@ -161,7 +163,6 @@ def check_robot(scenario: Scenario | None, master: str | None = None) -> None:
         return
     native_only = [what for what, used in (
         ("terrain.kind = 'heightfield' (a file)", scenario.terrain.kind == "heightfield"),
-        ("sim.engine = 'mujoco' (QuadrupedPlant.fmu is PyBullet's)", scenario.sim.engine != "pybullet"),
         (f"{len(scenario.pushes)} push(es) with libcosim", bool(scenario.pushes) and master == "libcosim"),
         ("ablation.timed_transitions", scenario.ablation.timed_transitions),
         ("adaptation.load_threshold", scenario.adaptation.load_threshold),
@@ -180,7 +181,7 @@ def write_ssp(scenario: Scenario, out_dir: str | Path, urdf: str | Path | None =
     coordination.enabled (FMUs from the FMU folder, cosim.paths.fmu_dir(), rebuilt if stale)."""
     check_urdf(urdf)
     check_robot(scenario)
-    controller, plant = ensure_fmus(log)
+    controller, plant = ensure_fmus(log, scenario.sim.engine)
     if scenario.coordinated:
         return build_ssp(out_dir, scenario, urdf, controller_fmu=controller, plant_fmu=plant,
                          coordinated=True, coordination_fmu=ensure("coordination", None, log))
