@@ -18,7 +18,7 @@ from cosim.analysis.objectives import ObjectiveError, template_key
 from cosim.analysis.verdict import verdict_line
 from cosim.build import add_parser as add_build_parser
 from cosim.masters import run_walk
-from cosim.masters.ssp import MASTERS
+from cosim.masters.ssp import COUPLINGS, MASTERS
 from cosim.masters.ssp.pack import write_ssps
 from cosim.output.results import new_run_dir, write_all
 from cosim.plant.engines import ENGINES
@@ -50,13 +50,17 @@ def cmd_walk(args):
         raise ScenarioError(f"{'--gif' if args.gif else '--gui'} needs sim.engine = 'pybullet' (the "
                             f"{scenario.sim.engine} plant renders no pictures)")
     master = getattr(args, "master", "native")
+    coupling = getattr(args, "coupling", None)
+    if coupling is not None and master == "native":
+        raise ScenarioError(f"--coupling {coupling} is an SSP master's (--master fmpy-ssp); the native master "
+                            "couples in its own order (gauss-seidel)")
     if master != "native":
         # the walk as an SSP (QuadrupedWalk.ssp) run by fmpy's SSP support or libcosim
         for flag, used in (("--gif", args.gif), ("--gui", args.gui), ("--backend direct", args.backend != "fmu"),
                            ("--fmi 3", getattr(args, "fmi", 2) == 3)):
             if used:
                 raise ScenarioError(f"{flag} needs --master native (the SSP masters run the plant as an FMU)")
-        result = run_walk(scenario, master, urdf=args.urdf, progress=not args.quiet)
+        result = run_walk(scenario, master, urdf=args.urdf, progress=not args.quiet, coupling=coupling)
     else:
         result = run_walk(scenario, backend=args.backend, progress=not args.quiet, gui=args.gui,
                           frame_every=frame_every, on_frame=frames.append, fmi=getattr(args, "fmi", 2))
@@ -182,6 +186,9 @@ def build_parser():
                    help="native: cosim.masters.native with PyBullet in-process (default); fmpy-ssp / libcosim: "
                         "QuadrupedWalk.ssp (plant FMU + four controller FMUs) run by fmpy's SSP support or "
                         "libcosim, Jacobi coupling (docs/ssp-and-masters.md)")
+    w.add_argument("--coupling", choices=COUPLINGS, default=None,
+                   help="the SSP master's coupling order: jacobi (its default) or, fmpy-ssp only, gauss-seidel "
+                        "(native's order: the native master's walk bit for bit)")
     w.add_argument("--engine", help=f"the plant's physics engine: {' or '.join(ENGINES)} (scenario sim.engine; "
                                     "docs/mujoco.md)")
     w.add_argument("--quiet", action="store_true", help="no progress bar")

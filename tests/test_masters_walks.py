@@ -161,7 +161,7 @@ def test_cli_walk_with_an_ssp_master(tmp_path, built, monkeypatch):
     from cosim.cli import main
     from cosim.output.results import read_csv
 
-    monkeypatch.setattr(sm, "ensure_fmus", lambda log=print: (built["controller"], built["plant"]))
+    monkeypatch.setattr(sm, "ensure_fmus", lambda log=print, engine="pybullet": (built["controller"], built["plant"]))
     out = tmp_path / "walk"
     n0 = _connections()
     assert main(["walk", "--master", "libcosim", "--duration", "0.2", "--out", str(out), "--quiet"]) == 0

@@ -315,7 +315,12 @@ def test_a_mujoco_walk_with_a_push_and_a_payload_runs_and_is_pushed():
     assert base.summary["status"] == "ok" and push.summary["pushes"][0]["impulse_Ns"] == pytest.approx(3.0)
 
 
-def test_the_ssp_masters_name_the_engine_they_cannot_run():
+def test_the_ssp_masters_take_the_mujoco_plant_fmu():
+    """The SSP masters pack QuadrupedPlantMuJoCo.fmu for sim.engine = "mujoco" (its walk:
+    tests/test_mujoco_plant_fmu.py); an engine without a plant FMU is named."""
+    from cosim.build.fmus import plant_identifier
     from cosim.masters.ssp.pack import check_robot
-    with pytest.raises(ScenarioError, match=r"sim\.engine = 'mujoco'.*needs --master native"):
-        check_robot(Scenario.load(None, ["sim.engine=mujoco"]), "fmpy-ssp")
+    check_robot(Scenario.load(None, ["sim.engine=mujoco"]), "fmpy-ssp")
+    assert plant_identifier("mujoco") == "QuadrupedPlantMuJoCo" and plant_identifier() == "QuadrupedPlant"
+    with pytest.raises(ValueError, match="no plant FMU on the physics engine 'ode'"):
+        plant_identifier("ode")

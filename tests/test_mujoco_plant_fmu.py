@@ -87,3 +87,11 @@ def test_fmpy_ssp_in_native_order_is_the_native_mujoco_walk(fmus, tmp_path):
     assert a.records["x"][-1] > a.records["x"][0]          # it walks
     for name in a.records.dtype.names:
         assert np.array_equal(a.records[name], b.records[name]), name
+
+
+def test_cli_coupling_is_an_ssp_masters_option(tmp_path, capsys):
+    from cosim.cli import main
+
+    assert main(["walk", "--coupling", "gauss-seidel", "--duration", "0.1", "--out", str(tmp_path / "w"),
+                 "--quiet"]) == 3
+    assert "--coupling gauss-seidel is an SSP master's" in capsys.readouterr().err
