@@ -95,3 +95,20 @@ def test_cli_coupling_is_an_ssp_masters_option(tmp_path, capsys):
     assert main(["walk", "--coupling", "gauss-seidel", "--duration", "0.1", "--out", str(tmp_path / "w"),
                  "--quiet"]) == 3
     assert "--coupling gauss-seidel is an SSP master's" in capsys.readouterr().err
+
+
+def test_runs_without_pybullet(fmus):
+    """The loader requires mujoco and numpy only, and that is all the FMU imports: in an
+    interpreter where pybullet does not import it simulates (with a payload attached), and
+    the PyBullet plant there names the missing package."""
+    code = ("import sys; sys.modules['pybullet'] = sys.modules['pybullet_data'] = None\n"
+            "import fmpy\n"
+            f"r = fmpy.simulate_fmu({str(fmus / 'QuadrupedPlantMuJoCo.fmu')!r}, stop_time=0.1, "
+            "start_values={'settle': 0.2, 'payload.mass': 0.5, 'payload.time': 0.05}, output=['LF.f_n'])\n"
+            "assert len(r) == 101 and r['LF.f_n'][0] > 0.0, r[:3]\n"
+            "from cosim.plant.bullet_plant import Plant\nfrom cosim.robot import DEFAULT_URDF\n"
+            "try:\n    Plant(DEFAULT_URDF)\nexcept RuntimeError as e:\n    print(e)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    assert "needs the pybullet package" in proc.stdout
+    assert "pybullet build time" not in proc.stdout + proc.stderr

@@ -21,8 +21,15 @@ from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
 import numpy as np
-import pybullet as p
-import pybullet_data
+
+try:
+    import pybullet as p
+    import pybullet_data
+except ImportError as _e:     # the MuJoCo plant subclasses Plant and runs without pybullet
+    p = pybullet_data = None
+    _NO_PYBULLET: ImportError | None = _e
+else:
+    _NO_PYBULLET = None
 
 from .perturbations import Perturbations
 from .sensor import ForceSensor, SensorParams, update_all
@@ -82,7 +89,9 @@ class Plant(Perturbations):
         self.terrain = dict(terrain) if terrain is not None else dict(FLAT)
         self.time = 0.0
         self.client = -1
-
+        if _NO_PYBULLET is not None:
+            raise RuntimeError(f"sim.engine = 'pybullet' needs the pybullet package (pip install pybullet): "
+                               f"{_NO_PYBULLET}")
         if gui:
             if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
                                                          or os.environ.get("WAYLAND_DISPLAY")):

@@ -12,7 +12,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import pybullet as p
+try:
+    import pybullet as p
+except ImportError:           # the MuJoCo plant's own perturbations use no PyBullet (bullet_plant says so)
+    p = None
 
 
 def payload_due(time: float, t: float | None) -> bool:
