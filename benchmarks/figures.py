@@ -363,8 +363,9 @@ def stale_note(fids: set[str], figs: dict, root: Path = ROOT) -> list[str]:
     if not old:
         return []
     parts = sorted({fid.split(".")[0] for fid in old})
-    return ["", f"*Stale (sources changed since measured): {', '.join(old)}; "
-                f"{', '.join(f'`python benchmarks/figures.py --only {x}`' for x in parts)}.*"]
+    listed = ", ".join(old) if len(old) <= 3 else f"{len(old)} figures"
+    return ["", f"*Stale (sources changed since measured): {listed}; `python benchmarks/figures.py --only PART` "
+                f"for {', '.join(parts)}.*"]
 
 
 def pct(x: float) -> str:

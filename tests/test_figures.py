@@ -126,10 +126,10 @@ def test_a_stale_figure_left_unmarked_is_found_and_rendering_marks_it(tree):
     problems = readme_problems(data, root)
     assert len(problems) == 1 and "block headline differs" in problems[0], problems
     body = figures.rendered("headline", data["figures"], root)
-    assert "*Stale (sources changed since measured): walk." in body, body
-    assert "`python benchmarks/figures.py --only walk`" in body and "walk.mean_speed_mps" in body.split("*Stale")[1]
-    text = (root / "README.md").read_text()
-    start, end = text.index("<!--figures:headline-->\n") + len("<!--figures:headline-->\n"), text.index("<!--/figures-->")
+    assert f"*Stale (sources changed since measured): {len(WALK)} figures;" in body, body
+    assert "`python benchmarks/figures.py --only PART` for walk.*" in body, body
+    text, mark = (root / "README.md").read_text(), "<!--figures:headline-->\n"
+    start, end = text.index(mark) + len(mark), text.index("<!--/figures-->")
     (root / "README.md").write_text(text[:start] + body + text[end:])
     assert readme_problems(data, root) == []
 
