@@ -153,7 +153,9 @@ def test_the_hosts_python_variables_change_nothing(m, tmp_path):
 @pytest.mark.parametrize("host", ["c", "fmpy"])
 def test_no_pyc_is_written_into_the_unpacked_fmu(m, host, tmp_path):
     d = tmp_path / "fmu"
-    shutil.copytree(m.dir, d)
+    # the unpacked FMU as an importer leaves it (without what other tests' own imports of its
+    # modules left in the shared extraction)
+    shutil.copytree(m.dir, d, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     lines = cs.nominal_script(m, n=5)
     run = (cs.run_c_host(lines, directory=d) if host == "c" else cs.run_fmpy(lines, directory=d)).check()
     assert set(run.statuses()) <= {"ok", "OK"}, run.stderr[-2000:]
