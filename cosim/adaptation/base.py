@@ -5,10 +5,10 @@ modulation inputs omega_mod (eq. 4.3) and chi_mod (the unloading threshold chi_h
 Section 4.4.3), or the force f_n they decide on.  The loop calls, per communication step t:
 
     inputs = a.inputs(inputs, stance, phi)               # the rows the controllers receive
-    omega_mod, chi_mod = a.modulation(t, f_n, stance, phi)   # None: this source gives none
+    omega_mod, chi_mod = a.modulation(t, rows, stance, phi)  # None: this source gives none
     a.step(t, h)                                         # after the controllers stepped
 
-and a.settle(f_n) at each step of the settle phase, a.report() into the summary, a.close()
+and a.settle(rows) at each step of the settle phase, a.report() into the summary, a.close()
 at the end.  The modulations of several sources add up (in the registry's order).  Adding
 an adaptation: its own module (a subclass of Adaptation) and one entry in
 cosim.adaptation.registry; the loop does not change.
@@ -42,14 +42,14 @@ class Adaptation:
     transforms_inputs = False
     modulates = False
 
-    def settle(self, f_n: Sequence[float]) -> None:
-        """One step of the settle phase (before t = 0), with the sensed forces [N]."""
+    def settle(self, rows: Rows) -> None:
+        """One step of the settle phase (before t = 0), with the plant's rows (f_n first)."""
 
     def inputs(self, rows: Rows, stance: Sequence[bool], phi: Sequence[float]) -> Rows:
         """The rows the controllers receive at this step (default: the plant's)."""
         return rows
 
-    def modulation(self, t: float, f_n: Sequence[float], stance: Sequence[bool],
+    def modulation(self, t: float, rows: Rows, stance: Sequence[bool],
                    phi: Sequence[float]) -> Modulation:
         """(omega_mod, chi_mod) per leg at t from the sensed forces and the controllers'
         stance and phase at t; None for a modulation this source does not give."""

@@ -39,9 +39,9 @@ class LoadThreshold(Adaptation):
         self.mean = [m + a * (f - m) for m, f in zip(self.mean, f_n)]
         return [r * m - c for r, m, c in zip(self.ratios, self.mean, self.chi_hats)]
 
-    def modulation(self, t, f_n, stance, phi):
-        """chi_mod from this step's f_n (no omega_mod)."""
-        return None, self.update(f_n, t)
+    def modulation(self, t, rows, stance, phi):
+        """chi_mod from this step's f_n, the rows' first values (no omega_mod)."""
+        return None, self.update([r[0] for r in rows], t)
 
 
 def load_threshold(scenario, context: WalkContext) -> LoadThreshold | None:

@@ -60,13 +60,13 @@ class WeightThreshold(Adaptation):
             self.engaged_at = t
         return [c * e for c in self.chi_hats]
 
-    def settle(self, f_n):
+    def settle(self, rows):
         """It weighs the standing robot (a payload carried from the start)."""
-        self.update(f_n)
+        self.update([r[0] for r in rows])
 
-    def modulation(self, t, f_n, stance, phi):
-        """chi_mod from this step's f_n (no omega_mod)."""
-        return None, self.update(f_n, t)
+    def modulation(self, t, rows, stance, phi):
+        """chi_mod from this step's f_n, the rows' first values (no omega_mod)."""
+        return None, self.update([r[0] for r in rows], t)
 
     def report(self):
         """What the walk's summary says of it."""

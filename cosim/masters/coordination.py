@@ -22,7 +22,7 @@ class CoordinationAdaptation(Adaptation):
     def __init__(self, coordination: FMUCoordination | DirectCoordination):
         self.coordination = coordination
 
-    def modulation(self, t, f_n, stance, phi):
+    def modulation(self, t, rows, stance, phi):
         """(omega_mod, chi_mod) from the stance and phase at t."""
         return self.coordination.exchange(stance, phi)
 

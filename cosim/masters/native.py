@@ -137,7 +137,7 @@ class _Loop:
         for _ in range(self.scenario.sim.settle_steps):
             inputs = plant.read_inputs() if lat is None else lat.sense(plant.read_inputs())
             for a in adaptations:
-                a.settle([inp[0] for inp in inputs])
+                a.settle(inputs)
             taus = [bank.exchange(i, inputs[i]) for i in range(4)]
             plant.set_torques(taus if lat is None else lat.actuate(taus))
             plant.step()
@@ -237,10 +237,9 @@ class _Loop:
 def _modulation(modulators: list[Adaptation], t: float, sensed, bank, omega_mod, chi_mod):
     """(omega_mod, chi_mod) at t: the sum of the modulators' (in their order); a modulation
     no modulator gives keeps its last value (0 from the start)."""
-    f_n = [inp[0] for inp in sensed]
     omega = chi = None
     for a in modulators:
-        o, c = a.modulation(t, f_n, bank.stance, bank.phi)
+        o, c = a.modulation(t, sensed, bank.stance, bank.phi)
         if o is not None:
             omega = o if omega is None else [x + y for x, y in zip(omega, o)]
         if c is not None:
